@@ -1,0 +1,215 @@
+//! The paper's baselines as pure functions of a radar's confirmed tracks (paper, "Numerical
+//! Results"; MODEL.md §8): equal allocation (EA), distance-based allocation (DA) and
+//! optimization-based allocation (OA). Each splits the tracking budget `δ T0`
+//! (`track_fraction` δ) among the tracks; with no track everything goes to scanning.
+//!
+//! The baselines decide from what the radar knows before the slot: each track's predicted
+//! position (the last posterior moved one slot by `F`), its current weight and, for OA, the
+//! interference factor at the predicted position.
+
+pub mod oa;
+
+use crate::env::RadarEnv;
+use crate::error::{Error, Result};
+use crate::measurement::interference_factor;
+use crate::rng::RandomSource;
+use crate::types::Position;
+use crate::vec_env::VecEnv;
+
+pub use oa::{OaModel, OaSolution, OaTrack};
+
+/// Which baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Baseline {
+    /// Equal allocation.
+    Equal,
+    /// Distance-based allocation.
+    Distance,
+    /// Optimization-based allocation (Schöpe et al. 2019).
+    Optimization,
+}
+
+/// What a baseline knows of one track before the slot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Forecast {
+    /// Predicted range (m).
+    pub range_m: f64,
+    /// Current weight `w_n`.
+    pub weight: f64,
+    /// Interference factor at the predicted position.
+    pub noise_factor: f64,
+}
+
+/// The forecast of every slot of `env` (`None` for an empty slot).
+pub fn forecasts<R: RandomSource>(env: &RadarEnv<R>, out: &mut Vec<Option<Forecast>>) {
+    let s = env.scenario();
+    let dt = s.time.revisit_interval_s;
+    out.clear();
+    out.extend(env.tracks().iter().map(|slot| {
+        slot.map(|t| {
+            let x = t.filter.x;
+            let p = Position::new(x[0] + dt * x[2], x[1] + dt * x[3]);
+            Forecast {
+                range_m: p.norm(),
+                weight: t.weight,
+                noise_factor: interference_factor(&s.interference, &p),
+            }
+        })
+    }));
+}
+
+/// EA: `budget_s` split equally among the active slots.
+pub fn equal_allocation(
+    active: impl Iterator<Item = bool> + Clone,
+    budget_s: f64,
+    out: &mut [f64],
+) {
+    let count = active.clone().filter(|&a| a).count();
+    for (o, a) in out.iter_mut().zip(active) {
+        *o = if a { budget_s / count as f64 } else { 0.0 };
+    }
+}
+
+/// DA: `budget_s` split in proportion to the predicted ranges.
+pub fn distance_allocation(ranges: &[Option<f64>], budget_s: f64, out: &mut [f64]) {
+    let total: f64 = ranges.iter().flatten().sum();
+    for (o, r) in out.iter_mut().zip(ranges) {
+        *o = match r {
+            Some(r) if total > 0.0 => budget_s * r / total,
+            _ => 0.0,
+        };
+    }
+}
+
+/// Checks a track fraction δ ∈ [0, 1].
+pub fn check_track_fraction(track_fraction: f64) -> Result<()> {
+    if track_fraction.is_finite() && (0.0..=1.0).contains(&track_fraction) {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument {
+            name: "track_fraction",
+            value: track_fraction,
+            reason: "must lie in [0, 1]",
+        })
+    }
+}
+
+/// The dwell times (s, by slot) that `baseline` chooses for `env`'s next slot.
+pub fn allocate<R: RandomSource>(
+    env: &RadarEnv<R>,
+    baseline: Baseline,
+    track_fraction: f64,
+    out: &mut [f64],
+) -> Result<()> {
+    check_track_fraction(track_fraction)?;
+    let n = env.scenario().max_tracks();
+    if out.len() != n {
+        return Err(crate::error::BufferError {
+            name: "dwell_times",
+            expected: n,
+            got: out.len(),
+        }
+        .into());
+    }
+    let budget = track_fraction * env.scenario().time.revisit_interval_s;
+    let mut fc = Vec::with_capacity(n);
+    forecasts(env, &mut fc);
+    match baseline {
+        Baseline::Equal => equal_allocation(fc.iter().map(Option::is_some), budget, out),
+        Baseline::Distance => {
+            let ranges: Vec<Option<f64>> = fc.iter().map(|f| f.map(|f| f.range_m)).collect();
+            distance_allocation(&ranges, budget, out);
+        }
+        Baseline::Optimization => {
+            let model = OaModel::from_scenario(env.scenario());
+            let tracks: Vec<OaTrack> = fc
+                .iter()
+                .flatten()
+                .map(|f| OaTrack {
+                    range_m: f.range_m,
+                    weight: f.weight,
+                    noise_factor: f.noise_factor,
+                })
+                .collect();
+            let mut dwell = vec![0.0; tracks.len()];
+            model.allocate(&tracks, budget, &mut dwell);
+            let mut it = dwell.into_iter();
+            for (o, f) in out.iter_mut().zip(&fc) {
+                *o = if f.is_some() {
+                    it.next().unwrap_or(0.0)
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    Ok(())
+}
+
+/// [`allocate`] for every env of a batch, in parallel, into `out` (`M × N`).
+pub fn allocate_batch(
+    envs: &VecEnv,
+    baseline: Baseline,
+    track_fraction: f64,
+    out: &mut [f64],
+) -> Result<()> {
+    check_track_fraction(track_fraction)?;
+    let n = envs.max_tracks();
+    if out.len() != envs.num_envs() * n {
+        return Err(crate::error::BufferError {
+            name: "dwell_times",
+            expected: envs.num_envs() * n,
+            got: out.len(),
+        }
+        .into());
+    }
+    envs.for_each_env_row(out, n, |env, row| {
+        // Arguments were checked above, so a per-env error cannot occur.
+        let _ = allocate(env, baseline, track_fraction, row);
+    });
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_allocation_exact() {
+        let mut out = [9.0; 5];
+        equal_allocation([true, false, true, true, false].into_iter(), 2.25, &mut out);
+        assert_eq!(out, [0.75, 0.0, 0.75, 0.75, 0.0]);
+        equal_allocation([false; 5].into_iter(), 2.25, &mut out);
+        assert_eq!(out, [0.0; 5]);
+        equal_allocation(
+            [false, true, false, false, false].into_iter(),
+            2.25,
+            &mut out,
+        );
+        assert_eq!(out, [0.0, 2.25, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn distance_allocation_exact() {
+        let mut out = [9.0; 4];
+        distance_allocation(
+            &[Some(6000.0), None, Some(9000.0), Some(15000.0)],
+            2.25,
+            &mut out,
+        );
+        for (got, want) in out.iter().zip([2.25 * 0.2, 0.0, 2.25 * 0.3, 2.25 * 0.5]) {
+            assert!((got - want).abs() < 1e-15, "{out:?}");
+        }
+        distance_allocation(&[None, Some(7000.0), None, None], 2.25, &mut out);
+        assert_eq!(out, [0.0, 2.25, 0.0, 0.0]);
+        distance_allocation(&[None; 4], 2.25, &mut out);
+        assert_eq!(out, [0.0; 4]);
+    }
+
+    #[test]
+    fn bad_track_fraction_is_an_error() {
+        assert!(check_track_fraction(1.1).is_err());
+        assert!(check_track_fraction(f64::NAN).is_err());
+        assert!(check_track_fraction(0.0).is_ok());
+    }
+}

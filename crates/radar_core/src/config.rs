@@ -1,0 +1,1011 @@
+//! The scenario: every parameter of the simulated radar, with `MODEL.md`'s defaults.
+//!
+//! A scenario is read from TOML (the format Python and Rust share). Every section and every
+//! field is optional and falls back to the default documented on it; unknown keys are
+//! rejected. [`Scenario::validate`] checks every value and names the first offending field.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+
+/// A complete scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    /// Free-form name, shown in results.
+    pub name: String,
+    /// Slot length and episode length.
+    pub time: TimeConfig,
+    /// Process noise of the truth and of the filter.
+    pub motion: MotionConfig,
+    /// The random target spawn model.
+    pub spawn: SpawnConfig,
+    /// The tracking-dwell measurement model.
+    pub measurement: MeasurementConfig,
+    /// The surveillance scan: radar equation, beams, detection, false alarms.
+    pub scan: ScanConfig,
+    /// M-of-N track initiation.
+    pub initiation: InitiationConfig,
+    /// Confirmed tracks: slots, initial covariance, deletion.
+    pub tracker: TrackerConfig,
+    /// Tracking priorities `w_n`.
+    pub weights: WeightsConfig,
+    /// Beam misalignment loss (Case III).
+    pub beam_misalignment: BeamMisalignmentConfig,
+    /// Rectangular regions that inflate the measurement noise (Case IV).
+    pub interference: Vec<InterferenceRegion>,
+    /// Utility and budget constraint.
+    pub reward: RewardConfig,
+    /// The dual variable λ.
+    pub dual: DualConfig,
+    /// The discrete action grid of the per-target agents.
+    pub action: ActionConfig,
+    /// Constant-velocity targets with a fixed appearance slot.
+    pub targets: Vec<ScriptedTarget>,
+    /// Targets on a circular arc around the radar (Case III).
+    pub arc_targets: Vec<ArcTarget>,
+}
+
+/// Slot length and episode length.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimeConfig {
+    /// Revisit interval `T0` (s): the physical length of one slot. Default 2.5.
+    pub revisit_interval_s: f64,
+    /// Slots per episode; the episode is truncated after this many steps. Default 2000.
+    pub episode_slots: u32,
+}
+
+impl Default for TimeConfig {
+    fn default() -> Self {
+        Self {
+            revisit_interval_s: 2.5,
+            episode_slots: 2000,
+        }
+    }
+}
+
+/// Process noise of the truth and of the filter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionConfig {
+    /// `σ²_w` of the filter's white-acceleration model (m²/s⁴). Default 16.
+    pub filter_process_noise: f64,
+    /// `σ²_w` of the truth (m²/s⁴); 0 gives deterministic constant velocity. Default 0.
+    pub truth_process_noise: f64,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        Self {
+            filter_process_noise: 16.0,
+            truth_process_noise: 0.0,
+        }
+    }
+}
+
+/// The random spawn model (paper, "Target Spawning Model").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SpawnConfig {
+    /// Whether random targets spawn at all. Default true.
+    pub enabled: bool,
+    /// A spawn is tried at every slot `t` with `t mod interval_slots = 0`. Default 100.
+    pub interval_slots: u32,
+    /// Probability that a try spawns a target. Default 0.03.
+    pub probability: f64,
+    /// Lower bound of the initial range (m). Default 5000.
+    pub range_min_m: f64,
+    /// Upper bound of the initial range (m). Default 15000.
+    pub range_max_m: f64,
+    /// Lower bound of the speed (m/s). Default 0.5.
+    pub speed_min_mps: f64,
+    /// Upper bound of the speed (m/s). Default 2.
+    pub speed_max_mps: f64,
+    /// Fewest targets present at reset (drawn uniformly between min and max). Default 0.
+    pub initial_targets_min: u32,
+    /// Most targets present at reset. Default 0.
+    pub initial_targets_max: u32,
+    /// A target is removed once its age (slots since it appeared) exceeds this. Default 3000.
+    pub max_age_slots: u32,
+    /// A target is removed once its range exceeds this (m). Default 20000.
+    pub exit_range_m: f64,
+}
+
+impl Default for SpawnConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            interval_slots: 100,
+            probability: 0.03,
+            range_min_m: 5000.0,
+            range_max_m: 15000.0,
+            speed_min_mps: 0.5,
+            speed_max_mps: 2.0,
+            initial_targets_min: 0,
+            initial_targets_max: 0,
+            max_age_slots: 3000,
+            exit_range_m: 20_000.0,
+        }
+    }
+}
+
+/// The tracking-dwell measurement model (paper, "Measurement Model").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MeasurementConfig {
+    /// Reference SNR `SNR0` (linear). Default 1 (0 dB).
+    pub snr0: f64,
+    /// Reference range `r0` (m). Default 3000.
+    pub reference_range_m: f64,
+    /// Reference dwell `τ0` (s). Default 1.
+    pub reference_dwell_s: f64,
+    /// Reference range variance `σ²_r0` (m²). Default 16.
+    pub range_noise_var_m2: f64,
+    /// Reference azimuth variance `σ²_θ0` (rad²). Default 1e-6.
+    pub azimuth_noise_var_rad2: f64,
+    /// Dwells shorter than this (s) count as no dwell. Default 1e-6.
+    pub min_dwell_s: f64,
+}
+
+impl Default for MeasurementConfig {
+    fn default() -> Self {
+        Self {
+            snr0: 1.0,
+            reference_range_m: 3000.0,
+            reference_dwell_s: 1.0,
+            range_noise_var_m2: 16.0,
+            azimuth_noise_var_rad2: 1e-6,
+            min_dwell_s: 1e-6,
+        }
+    }
+}
+
+/// How scan detections of already tracked targets are recognised and dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DropTracked {
+    /// By truth identity (the paper's reliable-association assumption).
+    Truth,
+    /// By a distance gate around each confirmed track's estimated position.
+    Gate,
+}
+
+/// The surveillance scan (paper, "Radar Scanning Model").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScanConfig {
+    /// Transmit power `Pt` (W). Default 10.
+    pub transmit_power_w: f64,
+    /// Transmit gain `Gt` (dB). Default 30.
+    pub transmit_gain_db: f64,
+    /// Receive gain `Gr` (dB). Default 30.
+    pub receive_gain_db: f64,
+    /// Wavelength `λ` (m). Default 0.03.
+    pub wavelength_m: f64,
+    /// Radar cross section `σ` (m²). Default 1.
+    pub rcs_m2: f64,
+    /// System loss `L` (dB). Default 10.
+    pub system_loss_db: f64,
+    /// System temperature `Ts` (K). Default 500.
+    pub system_temperature_k: f64,
+    /// Angle between adjacent scan beams `φ` (degrees); 360/φ beams. Default 2.
+    pub beam_spacing_deg: f64,
+    /// Per-cell false-alarm probability used to build the Pd table. Default 1e-3.
+    pub pfa: f64,
+    /// Pulses integrated per beam in Shnidman's equation. Default 1.
+    pub n_pulses: u32,
+    /// Swerling case 0–4 (0 = non-fluctuating). Default 1.
+    pub swerling: u8,
+    /// Probability `P_f` of one false detection per scan, uniform over the disc. Default 1e-3.
+    pub false_alarm_probability: f64,
+    /// Radius of the surveilled disc for false alarms (m). Default 20000.
+    pub surveillance_radius_m: f64,
+    /// How detections of tracked targets are dropped. Default `truth`.
+    pub drop_tracked: DropTracked,
+    /// Gate radius (m) of `drop_tracked = "gate"`. Default 100.
+    pub drop_gate_m: f64,
+}
+
+impl Default for ScanConfig {
+    fn default() -> Self {
+        Self {
+            transmit_power_w: 10.0,
+            transmit_gain_db: 30.0,
+            receive_gain_db: 30.0,
+            wavelength_m: 0.03,
+            rcs_m2: 1.0,
+            system_loss_db: 10.0,
+            system_temperature_k: 500.0,
+            beam_spacing_deg: 2.0,
+            pfa: 1e-3,
+            n_pulses: 1,
+            swerling: 1,
+            false_alarm_probability: 1e-3,
+            surveillance_radius_m: 20_000.0,
+            drop_tracked: DropTracked::Truth,
+            drop_gate_m: 100.0,
+        }
+    }
+}
+
+/// M-of-N track initiation (paper, "M-of-N Track Initiation Model").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InitiationConfig {
+    /// Detections `M` needed in the window. Default 3.
+    pub m: u32,
+    /// Window length `N` in scans. Default 4.
+    pub n: u32,
+    /// Association gate `T_d` (m). Default 100.
+    pub gate_m: f64,
+    /// Most tentative buffers at once `K`. Default 10.
+    pub max_buffers: u32,
+}
+
+impl Default for InitiationConfig {
+    fn default() -> Self {
+        Self {
+            m: 3,
+            n: 4,
+            gate_m: 100.0,
+            max_buffers: 10,
+        }
+    }
+}
+
+/// When a confirmed track is deleted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Deletion {
+    /// In the slot its target is removed; a false track after `max_missed_dwells` slots
+    /// without a measurement.
+    Truth,
+    /// After `max_missed_dwells` consecutive dwells without a measurement, or when the
+    /// predicted range exceeds `deletion_range_m` (what a real radar can observe).
+    MissedDwells,
+}
+
+/// Confirmed tracks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackerConfig {
+    /// Most confirmed tracks `N`: the length of the action vector. Default 5.
+    pub max_tracks: u32,
+    /// Initial position variance of a new track (m²). Default 1e4.
+    pub initial_position_var_m2: f64,
+    /// Initial velocity variance of a new track (m²/s²). Default 100.
+    pub initial_velocity_var_m2ps2: f64,
+    /// Deletion rule. Default `truth`.
+    pub deletion: Deletion,
+    /// Consecutive dwells (or slots, for a false track) without a measurement before
+    /// deletion. Default 3.
+    pub max_missed_dwells: u32,
+    /// Predicted range beyond which `missed_dwells` deletion drops a track (m). Default 21000.
+    pub deletion_range_m: f64,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        Self {
+            max_tracks: 5,
+            initial_position_var_m2: 1e4,
+            initial_velocity_var_m2ps2: 100.0,
+            deletion: Deletion::Truth,
+            max_missed_dwells: 3,
+            deletion_range_m: 21_000.0,
+        }
+    }
+}
+
+/// Which priority rule sets `w_n`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WeightKind {
+    /// `w_n = 1` (Cases I, III, IV).
+    Equal,
+    /// Case II: higher weight near the radar or the asset.
+    Asset,
+}
+
+/// Tracking priorities (paper, Case II, eq. `case2:weights`).
+///
+/// With `d` the smaller of the estimated distances to the radar and to the asset:
+/// `w = min(max_weight, base_weight + distance_scale_m / d)` if `d ≤ near_radius_m`, else
+/// `far_weight`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WeightsConfig {
+    /// The rule. Default `equal`.
+    pub kind: WeightKind,
+    /// Asset position (m). Default (2500, −10000).
+    pub asset_position_m: [f64; 2],
+    /// Radius of the high-priority zones (m). Default 10000.
+    pub near_radius_m: f64,
+    /// Cap of the weight. Default 10.
+    pub max_weight: f64,
+    /// Weight offset inside the zone. Default 4.
+    pub base_weight: f64,
+    /// Distance scale of the inverse-distance term (m). Default 10000.
+    pub distance_scale_m: f64,
+    /// Weight outside the zones. Default 1.
+    pub far_weight: f64,
+}
+
+impl Default for WeightsConfig {
+    fn default() -> Self {
+        Self {
+            kind: WeightKind::Equal,
+            asset_position_m: [2500.0, -10_000.0],
+            near_radius_m: 10_000.0,
+            max_weight: 10.0,
+            base_weight: 4.0,
+            distance_scale_m: 10_000.0,
+            far_weight: 1.0,
+        }
+    }
+}
+
+/// Beam misalignment loss `L_bm = cos^i(|Θ − Θ̂|)`, 0 beyond π/2 (paper, Case III).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeamMisalignmentConfig {
+    /// Whether the loss applies. Default false.
+    pub enabled: bool,
+    /// Beam-pattern exponent `i`. Default 2.
+    pub exponent: f64,
+}
+
+impl Default for BeamMisalignmentConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            exponent: 2.0,
+        }
+    }
+}
+
+/// An axis-aligned region that multiplies the measurement-noise variances (Case IV).
+/// Where regions overlap, the largest factor applies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InterferenceRegion {
+    /// Western edge (m).
+    pub x_min_m: f64,
+    /// Eastern edge (m).
+    pub x_max_m: f64,
+    /// Southern edge (m).
+    pub y_min_m: f64,
+    /// Northern edge (m).
+    pub y_max_m: f64,
+    /// Variance factor (≥ 1 for degradation).
+    pub noise_factor: f64,
+}
+
+/// Utility and budget constraint (paper, "Problem Formulation").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Trade-off coefficient `β` on missed targets. Default 3e4.
+    pub miss_penalty: f64,
+    /// Budget limit `Θmax` on the tracking fraction Σ τ_n / T0, in (0, 1]. Default 0.9.
+    pub budget_limit: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            miss_penalty: 3e4,
+            budget_limit: 0.9,
+        }
+    }
+}
+
+/// How the dual variable moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DualUpdate {
+    /// `λ ← max(0, λ + α g)` with `g = Σ τ/T0 − Θmax` (the paper's derivation).
+    Gradient,
+    /// PID Lagrangian (Stooke et al. 2020): integral `α`, plus proportional and derivative terms.
+    Pid,
+    /// λ stays at its initial value.
+    Fixed,
+}
+
+/// The dual variable λ (paper, DQL-based framework, dual update).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DualConfig {
+    /// Update rule. Default `gradient`.
+    pub update: DualUpdate,
+    /// Initial value `λ0`. Default 5000.
+    pub initial: f64,
+    /// Step size `α` (the integral gain of the PID rule). Default 5000.
+    pub learning_rate: f64,
+    /// Proportional gain of the PID rule. Default 0.
+    pub proportional_gain: f64,
+    /// Derivative gain of the PID rule (on the rise of the violation). Default 0.
+    pub derivative_gain: f64,
+}
+
+impl Default for DualConfig {
+    fn default() -> Self {
+        Self {
+            update: DualUpdate::Gradient,
+            initial: 5000.0,
+            learning_rate: 5000.0,
+            proportional_gain: 0.0,
+            derivative_gain: 0.0,
+        }
+    }
+}
+
+/// The discrete action grid of the per-target (DQN) agents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActionConfig {
+    /// Dwell levels `L`, evenly spaced on [0, T0]. Default 11.
+    pub dwell_levels: u32,
+}
+
+impl Default for ActionConfig {
+    fn default() -> Self {
+        Self { dwell_levels: 11 }
+    }
+}
+
+/// A constant-velocity target with a fixed appearance slot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScriptedTarget {
+    /// Optional label; unlabelled targets are numbered in order of appearance.
+    #[serde(default)]
+    pub id: Option<u32>,
+    /// Slot in which the target appears.
+    pub appear_slot: u32,
+    /// Position at `appear_slot` (m).
+    pub position_m: [f64; 2],
+    /// Velocity (m/s).
+    pub velocity_mps: [f64; 2],
+    /// Overrides `spawn.max_age_slots` for this target.
+    #[serde(default)]
+    pub max_age_slots: Option<u32>,
+}
+
+/// A target on a circle around the radar, ping-ponging between two azimuth limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArcTarget {
+    /// Optional label.
+    #[serde(default)]
+    pub id: Option<u32>,
+    /// Slot in which the target appears.
+    pub appear_slot: u32,
+    /// Radius of the arc (m).
+    pub radius_m: f64,
+    /// Azimuth at `appear_slot` (rad), within the limits.
+    pub azimuth_rad: f64,
+    /// Angular rate (rad/s); its sign is the initial direction.
+    pub angular_rate_radps: f64,
+    /// Lower azimuth limit (rad).
+    pub azimuth_min_rad: f64,
+    /// Upper azimuth limit (rad).
+    pub azimuth_max_rad: f64,
+    /// Overrides `spawn.max_age_slots` for this target.
+    #[serde(default)]
+    pub max_age_slots: Option<u32>,
+}
+
+/// Upper bound on `tracker.max_tracks`; keeps observation vectors small.
+pub const MAX_TRACKS_LIMIT: u32 = 64;
+/// Upper bound on the M-of-N window (the buffer history is a 64-bit word).
+pub const MAX_WINDOW: u32 = 32;
+
+impl Scenario {
+    /// Parses a scenario from TOML text and validates it.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let scenario: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    pub fn from_path(path: impl AsRef<std::path::Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        Self::from_toml_str(&text)
+    }
+
+    /// Writes the scenario as TOML (every field, defaults included).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// Number of track slots `N`.
+    pub fn max_tracks(&self) -> usize {
+        self.tracker.max_tracks as usize
+    }
+
+    /// Length of the DDPG observation, `2N + 1`.
+    pub fn ddpg_observation_len(&self) -> usize {
+        2 * self.max_tracks() + 1
+    }
+
+    /// Length of one per-target (DQN) observation row, `2N + 2`.
+    pub fn per_target_observation_len(&self) -> usize {
+        2 * self.max_tracks() + 2
+    }
+
+    /// The dwell time (s) of discrete level `level` of `action.dwell_levels`.
+    pub fn dwell_of_level(&self, level: usize) -> f64 {
+        let steps = f64::from(self.action.dwell_levels - 1);
+        self.time.revisit_interval_s * level as f64 / steps
+    }
+
+    /// Checks every field; the error names the first one out of its domain.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let t = &self.time;
+        positive("time.revisit_interval_s", t.revisit_interval_s)?;
+        at_least("time.episode_slots", t.episode_slots, 1)?;
+
+        let m = &self.motion;
+        non_negative("motion.filter_process_noise", m.filter_process_noise)?;
+        non_negative("motion.truth_process_noise", m.truth_process_noise)?;
+
+        self.validate_spawn()?;
+
+        let me = &self.measurement;
+        positive("measurement.snr0", me.snr0)?;
+        positive("measurement.reference_range_m", me.reference_range_m)?;
+        positive("measurement.reference_dwell_s", me.reference_dwell_s)?;
+        positive("measurement.range_noise_var_m2", me.range_noise_var_m2)?;
+        positive(
+            "measurement.azimuth_noise_var_rad2",
+            me.azimuth_noise_var_rad2,
+        )?;
+        non_negative("measurement.min_dwell_s", me.min_dwell_s)?;
+
+        self.validate_scan()?;
+
+        let i = &self.initiation;
+        at_least("initiation.m", i.m, 1)?;
+        at_least("initiation.n", i.n, i.m)?;
+        if i.n > MAX_WINDOW {
+            return Err(ConfigError::invalid(
+                "initiation.n",
+                i.n,
+                "must be at most 32",
+            ));
+        }
+        positive("initiation.gate_m", i.gate_m)?;
+        at_least("initiation.max_buffers", i.max_buffers, 1)?;
+
+        let tr = &self.tracker;
+        at_least("tracker.max_tracks", tr.max_tracks, 1)?;
+        if tr.max_tracks > MAX_TRACKS_LIMIT {
+            return Err(ConfigError::invalid(
+                "tracker.max_tracks",
+                tr.max_tracks,
+                "must be at most 64",
+            ));
+        }
+        positive(
+            "tracker.initial_position_var_m2",
+            tr.initial_position_var_m2,
+        )?;
+        positive(
+            "tracker.initial_velocity_var_m2ps2",
+            tr.initial_velocity_var_m2ps2,
+        )?;
+        at_least("tracker.max_missed_dwells", tr.max_missed_dwells, 1)?;
+        positive("tracker.deletion_range_m", tr.deletion_range_m)?;
+
+        let w = &self.weights;
+        finite("weights.asset_position_m[0]", w.asset_position_m[0])?;
+        finite("weights.asset_position_m[1]", w.asset_position_m[1])?;
+        positive("weights.near_radius_m", w.near_radius_m)?;
+        positive("weights.max_weight", w.max_weight)?;
+        non_negative("weights.base_weight", w.base_weight)?;
+        non_negative("weights.distance_scale_m", w.distance_scale_m)?;
+        positive("weights.far_weight", w.far_weight)?;
+
+        non_negative(
+            "beam_misalignment.exponent",
+            self.beam_misalignment.exponent,
+        )?;
+        self.validate_interference()?;
+
+        let r = &self.reward;
+        non_negative("reward.miss_penalty", r.miss_penalty)?;
+        finite("reward.budget_limit", r.budget_limit)?;
+        if !(r.budget_limit > 0.0 && r.budget_limit <= 1.0) {
+            return Err(ConfigError::invalid(
+                "reward.budget_limit",
+                r.budget_limit,
+                "must lie in (0, 1]",
+            ));
+        }
+
+        let d = &self.dual;
+        non_negative("dual.initial", d.initial)?;
+        non_negative("dual.learning_rate", d.learning_rate)?;
+        non_negative("dual.proportional_gain", d.proportional_gain)?;
+        non_negative("dual.derivative_gain", d.derivative_gain)?;
+
+        at_least("action.dwell_levels", self.action.dwell_levels, 2)?;
+        self.validate_targets()
+    }
+
+    fn validate_spawn(&self) -> Result<(), ConfigError> {
+        let s = &self.spawn;
+        at_least("spawn.interval_slots", s.interval_slots, 1)?;
+        probability("spawn.probability", s.probability)?;
+        non_negative("spawn.range_min_m", s.range_min_m)?;
+        positive("spawn.range_max_m", s.range_max_m)?;
+        if s.range_min_m > s.range_max_m {
+            return Err(ConfigError::invalid(
+                "spawn.range_min_m",
+                s.range_min_m,
+                "must not exceed spawn.range_max_m",
+            ));
+        }
+        non_negative("spawn.speed_min_mps", s.speed_min_mps)?;
+        non_negative("spawn.speed_max_mps", s.speed_max_mps)?;
+        if s.speed_min_mps > s.speed_max_mps {
+            return Err(ConfigError::invalid(
+                "spawn.speed_min_mps",
+                s.speed_min_mps,
+                "must not exceed spawn.speed_max_mps",
+            ));
+        }
+        if s.initial_targets_min > s.initial_targets_max {
+            return Err(ConfigError::invalid(
+                "spawn.initial_targets_min",
+                s.initial_targets_min,
+                "must not exceed spawn.initial_targets_max",
+            ));
+        }
+        if s.initial_targets_max > 1000 {
+            return Err(ConfigError::invalid(
+                "spawn.initial_targets_max",
+                s.initial_targets_max,
+                "must be at most 1000",
+            ));
+        }
+        at_least("spawn.max_age_slots", s.max_age_slots, 1)?;
+        positive("spawn.exit_range_m", s.exit_range_m)?;
+        if s.range_max_m >= s.exit_range_m {
+            return Err(ConfigError::invalid(
+                "spawn.range_max_m",
+                s.range_max_m,
+                "must be below spawn.exit_range_m",
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_scan(&self) -> Result<(), ConfigError> {
+        let s = &self.scan;
+        positive("scan.transmit_power_w", s.transmit_power_w)?;
+        finite("scan.transmit_gain_db", s.transmit_gain_db)?;
+        finite("scan.receive_gain_db", s.receive_gain_db)?;
+        positive("scan.wavelength_m", s.wavelength_m)?;
+        positive("scan.rcs_m2", s.rcs_m2)?;
+        finite("scan.system_loss_db", s.system_loss_db)?;
+        positive("scan.system_temperature_k", s.system_temperature_k)?;
+        positive("scan.beam_spacing_deg", s.beam_spacing_deg)?;
+        if s.beam_spacing_deg > 360.0 {
+            return Err(ConfigError::invalid(
+                "scan.beam_spacing_deg",
+                s.beam_spacing_deg,
+                "must be at most 360",
+            ));
+        }
+        finite("scan.pfa", s.pfa)?;
+        if !(s.pfa > 0.0 && s.pfa < 0.5) {
+            return Err(ConfigError::invalid(
+                "scan.pfa",
+                s.pfa,
+                "must lie in (0, 0.5)",
+            ));
+        }
+        at_least("scan.n_pulses", s.n_pulses, 1)?;
+        if s.swerling > 4 {
+            return Err(ConfigError::invalid(
+                "scan.swerling",
+                s.swerling,
+                "must be 0, 1, 2, 3 or 4",
+            ));
+        }
+        probability("scan.false_alarm_probability", s.false_alarm_probability)?;
+        positive("scan.surveillance_radius_m", s.surveillance_radius_m)?;
+        positive("scan.drop_gate_m", s.drop_gate_m)
+    }
+
+    fn validate_interference(&self) -> Result<(), ConfigError> {
+        for (k, region) in self.interference.iter().enumerate() {
+            let field = |name: &str| format!("interference[{k}].{name}");
+            for (name, v) in [
+                ("x_min_m", region.x_min_m),
+                ("x_max_m", region.x_max_m),
+                ("y_min_m", region.y_min_m),
+                ("y_max_m", region.y_max_m),
+            ] {
+                finite(&field(name), v)?;
+            }
+            if region.x_min_m >= region.x_max_m {
+                return Err(ConfigError::invalid(
+                    &field("x_min_m"),
+                    region.x_min_m,
+                    "must be below x_max_m (empty or inverted region)",
+                ));
+            }
+            if region.y_min_m >= region.y_max_m {
+                return Err(ConfigError::invalid(
+                    &field("y_min_m"),
+                    region.y_min_m,
+                    "must be below y_max_m (empty or inverted region)",
+                ));
+            }
+            positive(&field("noise_factor"), region.noise_factor)?;
+        }
+        Ok(())
+    }
+
+    fn validate_targets(&self) -> Result<(), ConfigError> {
+        for (k, target) in self.targets.iter().enumerate() {
+            let field = |name: &str| format!("targets[{k}].{name}");
+            for (j, v) in target.position_m.iter().enumerate() {
+                finite(&field(&format!("position_m[{j}]")), *v)?;
+            }
+            for (j, v) in target.velocity_mps.iter().enumerate() {
+                finite(&field(&format!("velocity_mps[{j}]")), *v)?;
+            }
+            if let Some(age) = target.max_age_slots {
+                at_least(&field("max_age_slots"), age, 1)?;
+            }
+        }
+        for (k, arc) in self.arc_targets.iter().enumerate() {
+            let field = |name: &str| format!("arc_targets[{k}].{name}");
+            positive(&field("radius_m"), arc.radius_m)?;
+            finite(&field("azimuth_min_rad"), arc.azimuth_min_rad)?;
+            finite(&field("azimuth_max_rad"), arc.azimuth_max_rad)?;
+            finite(&field("angular_rate_radps"), arc.angular_rate_radps)?;
+            finite(&field("azimuth_rad"), arc.azimuth_rad)?;
+            if arc.azimuth_min_rad >= arc.azimuth_max_rad {
+                return Err(ConfigError::invalid(
+                    &field("azimuth_min_rad"),
+                    arc.azimuth_min_rad,
+                    "must be below azimuth_max_rad",
+                ));
+            }
+            if !(arc.azimuth_min_rad..=arc.azimuth_max_rad).contains(&arc.azimuth_rad) {
+                return Err(ConfigError::invalid(
+                    &field("azimuth_rad"),
+                    arc.azimuth_rad,
+                    "must lie within the azimuth limits",
+                ));
+            }
+            if let Some(age) = arc.max_age_slots {
+                at_least(&field("max_age_slots"), age, 1)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, v, "must be finite"))
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, v, "must be positive"))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, v, "must not be negative"))
+    }
+}
+
+fn probability(field: &str, v: f64) -> Result<(), ConfigError> {
+    finite(field, v)?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, v, "must lie in [0, 1]"))
+    }
+}
+
+fn at_least(field: &str, v: u32, min: u32) -> Result<(), ConfigError> {
+    if v >= min {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            v,
+            &format!("must be at least {min}"),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(err: &ConfigError) -> &str {
+        match err {
+            ConfigError::InvalidValue { field, .. } => field,
+            other => panic!("expected an invalid value, got {other}"),
+        }
+    }
+
+    #[test]
+    fn defaults_are_model_md_and_valid() {
+        let s = Scenario::default();
+        s.validate().unwrap();
+        assert_eq!(s.time.revisit_interval_s, 2.5);
+        assert_eq!(s.max_tracks(), 5);
+        assert_eq!(s.ddpg_observation_len(), 11);
+        assert_eq!(s.per_target_observation_len(), 12);
+        assert_eq!(s.dwell_of_level(10), 2.5);
+        assert_eq!(s.dwell_of_level(4), 1.0);
+    }
+
+    #[test]
+    fn toml_round_trip() {
+        let mut s = Scenario::default();
+        s.interference.push(InterferenceRegion {
+            x_min_m: 0.0,
+            x_max_m: 1.0,
+            y_min_m: -1.0,
+            y_max_m: 0.0,
+            noise_factor: 7.0,
+        });
+        s.targets.push(ScriptedTarget {
+            id: Some(3),
+            appear_slot: 2000,
+            position_m: [8000.0, 5000.0],
+            velocity_mps: [1.0, -0.2],
+            max_age_slots: None,
+        });
+        let text = s.to_toml_string();
+        assert_eq!(Scenario::from_toml_str(&text).unwrap(), s);
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected() {
+        let err = Scenario::from_toml_str("[time]\nrevisit_intervall_s = 2.0\n").unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::Parse(msg) if msg.contains("revisit_intervall_s")),
+            "{err}"
+        );
+        let err = Scenario::from_toml_str("[tyme]\n").unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::Parse(msg) if msg.contains("tyme")),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn each_bad_field_is_named() {
+        let cases: Vec<(&str, &str)> = vec![
+            (
+                "[time]\nrevisit_interval_s = 0.0",
+                "time.revisit_interval_s",
+            ),
+            (
+                "[time]\nrevisit_interval_s = -2.5",
+                "time.revisit_interval_s",
+            ),
+            (
+                "[time]\nrevisit_interval_s = nan",
+                "time.revisit_interval_s",
+            ),
+            ("[time]\nepisode_slots = 0", "time.episode_slots"),
+            (
+                "[motion]\nfilter_process_noise = -1.0",
+                "motion.filter_process_noise",
+            ),
+            (
+                "[motion]\ntruth_process_noise = inf",
+                "motion.truth_process_noise",
+            ),
+            ("[spawn]\nprobability = 1.5", "spawn.probability"),
+            ("[spawn]\ninterval_slots = 0", "spawn.interval_slots"),
+            ("[spawn]\nrange_min_m = 16000.0", "spawn.range_min_m"),
+            ("[spawn]\nspeed_min_mps = 3.0", "spawn.speed_min_mps"),
+            (
+                "[spawn]\ninitial_targets_min = 2",
+                "spawn.initial_targets_min",
+            ),
+            (
+                "[spawn]\nrange_max_m = 19000.0\nexit_range_m = 18000.0",
+                "spawn.range_max_m",
+            ),
+            ("[measurement]\nsnr0 = 0.0", "measurement.snr0"),
+            (
+                "[measurement]\nazimuth_noise_var_rad2 = -inf",
+                "measurement.azimuth_noise_var_rad2",
+            ),
+            ("[scan]\npfa = 0.0", "scan.pfa"),
+            ("[scan]\nswerling = 5", "scan.swerling"),
+            ("[scan]\nn_pulses = 0", "scan.n_pulses"),
+            ("[scan]\nbeam_spacing_deg = 400.0", "scan.beam_spacing_deg"),
+            (
+                "[scan]\nfalse_alarm_probability = -0.1",
+                "scan.false_alarm_probability",
+            ),
+            ("[initiation]\nm = 5\nn = 4", "initiation.n"),
+            ("[initiation]\nm = 0", "initiation.m"),
+            ("[initiation]\nm = 3\nn = 40", "initiation.n"),
+            ("[initiation]\ngate_m = 0.0", "initiation.gate_m"),
+            ("[tracker]\nmax_tracks = 0", "tracker.max_tracks"),
+            ("[tracker]\nmax_tracks = 65", "tracker.max_tracks"),
+            (
+                "[tracker]\ninitial_position_var_m2 = 0.0",
+                "tracker.initial_position_var_m2",
+            ),
+            ("[weights]\nmax_weight = -1.0", "weights.max_weight"),
+            (
+                "[beam_misalignment]\nexponent = -2.0",
+                "beam_misalignment.exponent",
+            ),
+            ("[reward]\nbudget_limit = 0.0", "reward.budget_limit"),
+            ("[reward]\nbudget_limit = 1.2", "reward.budget_limit"),
+            ("[dual]\nlearning_rate = -5.0", "dual.learning_rate"),
+            ("[action]\ndwell_levels = 1", "action.dwell_levels"),
+            (
+                "[[interference]]\nx_min_m = 5.0\nx_max_m = 0.0\ny_min_m = 0.0\ny_max_m = 1.0\nnoise_factor = 7.0",
+                "interference[0].x_min_m",
+            ),
+            (
+                "[[interference]]\nx_min_m = 0.0\nx_max_m = 1.0\ny_min_m = 1.0\ny_max_m = 1.0\nnoise_factor = 7.0",
+                "interference[0].y_min_m",
+            ),
+            (
+                "[[interference]]\nx_min_m = 0.0\nx_max_m = 1.0\ny_min_m = 0.0\ny_max_m = 1.0\nnoise_factor = 0.0",
+                "interference[0].noise_factor",
+            ),
+            (
+                "[[targets]]\nappear_slot = 0\nposition_m = [nan, 0.0]\nvelocity_mps = [0.0, 0.0]",
+                "targets[0].position_m[0]",
+            ),
+            (
+                "[[arc_targets]]\nappear_slot = 0\nradius_m = 1e4\nazimuth_rad = 3.0\nangular_rate_radps = 0.5\nazimuth_min_rad = 0.0\nazimuth_max_rad = 1.0",
+                "arc_targets[0].azimuth_rad",
+            ),
+            (
+                "[[arc_targets]]\nappear_slot = 0\nradius_m = 0.0\nazimuth_rad = 0.5\nangular_rate_radps = 0.5\nazimuth_min_rad = 0.0\nazimuth_max_rad = 1.0",
+                "arc_targets[0].radius_m",
+            ),
+        ];
+        for (text, field) in cases {
+            let err = Scenario::from_toml_str(text).unwrap_err();
+            assert_eq!(field_of(&err), field, "for {text:?}: {err}");
+            assert!(err.to_string().contains(field));
+        }
+    }
+
+    #[test]
+    fn missing_file_is_an_io_error() {
+        let err = Scenario::from_path("/definitely/not/here.toml").unwrap_err();
+        assert!(matches!(err, ConfigError::Io { .. }));
+    }
+}

@@ -1,0 +1,618 @@
+//! One radar as a reinforcement-learning environment (MODEL.md §6).
+//!
+//! Within slot `t` the order is fixed: execute the dwells (track updates and costs), then the
+//! scan (detections, initiation, new tracks), then utility and reward with `λ_t`, then
+//! `λ_{t+1}`; finally the truth moves to slot `t + 1`, targets that exit are removed (with
+//! their tracks) and new targets appear. The observation returned after slot `t` is
+//! `[w_n c_t^n]_n, [τ_t^n]_n, λ_{t+1}` (the paper's `s_{t+1}`), with zeros for slots that are
+//! empty at the start of slot `t + 1`.
+
+use std::sync::Arc;
+
+use crate::budget::{self, DualVariable};
+use crate::config::{Deletion, DropTracked, Scenario};
+use crate::dynamics::{Target, process_noise};
+use crate::error::{ActionError, Result};
+use crate::initiation::{Buffer, Initiator, MOfN};
+use crate::rng::{RandomSource, StreamRng};
+use crate::scan::{Detection, ScanContext, ScanModel, scan};
+use crate::tracker::{DwellContext, DwellOutcome, Track, Tracker, execute_dwell};
+use crate::types::Covariance;
+use crate::weights::weight;
+
+/// A validated scenario with its precomputed tables, shared by every env that runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    scenario: Scenario,
+    scan: ScanModel,
+    q: Covariance,
+    first_free_id: u32,
+}
+
+impl Model {
+    /// Validates `scenario` and precomputes its Pd table and process noise.
+    pub fn new(scenario: Scenario) -> Result<Arc<Self>> {
+        scenario.validate()?;
+        let scan = ScanModel::new(&scenario.scan)?;
+        let q = process_noise(
+            scenario.time.revisit_interval_s,
+            scenario.motion.filter_process_noise,
+        );
+        let labelled = scenario
+            .targets
+            .iter()
+            .filter_map(|t| t.id)
+            .chain(scenario.arc_targets.iter().filter_map(|t| t.id));
+        let first_free_id = labelled.max().map_or(1, |m| m + 1);
+        Ok(Arc::new(Self {
+            scenario,
+            scan,
+            q,
+            first_free_id,
+        }))
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The scan model (Pd table, radar equation).
+    pub fn scan_model(&self) -> &ScanModel {
+        &self.scan
+    }
+
+    /// The filter's process noise `Q(T0) σ²_w`.
+    pub fn process_noise(&self) -> &Covariance {
+        &self.q
+    }
+}
+
+/// Which observation an env writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Observation {
+    /// The centralized agent's `2N + 1` vector.
+    Ddpg,
+    /// One `2N + 2` row per track slot, `N` rows.
+    PerTarget,
+}
+
+impl Observation {
+    /// Entries written per env.
+    pub fn len(self, scenario: &Scenario) -> usize {
+        match self {
+            Self::Ddpg => scenario.ddpg_observation_len(),
+            Self::PerTarget => scenario.max_tracks() * scenario.per_target_observation_len(),
+        }
+    }
+}
+
+/// Per-step metrics of one radar.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepMetrics {
+    /// Utility `U_t`.
+    pub utility: f64,
+    /// Weighted tracking cost `Σ w_n c_t^n` (m²).
+    pub tracking_cost: f64,
+    /// Targets present without a confirmed track, `N_miss,t`.
+    pub n_miss: u32,
+    /// Executed tracking fraction `Σ τ_n / T0` (after masking and scaling).
+    pub budget_fraction: f64,
+    /// Requested fraction: the raw action's sum over `T0`.
+    pub requested_fraction: f64,
+    /// `λ_t`, the multiplier that priced this step's reward.
+    pub lagrange_multiplier: f64,
+    /// True targets present in slot `t`.
+    pub targets_present: u32,
+    /// Confirmed tracks at the end of slot `t` (false tracks included).
+    pub tracks: u32,
+    /// Tracks confirmed in slot `t`.
+    pub confirmations: u32,
+    /// Scan time `τ_s` (s).
+    pub scan_time_s: f64,
+    /// Measurements the filter rejected as numerically unusable (normally 0).
+    pub rejected_measurements: u32,
+}
+
+/// A track confirmed in the last step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Confirmation {
+    /// Its slot.
+    pub slot: usize,
+    /// Its target (`None`: a false track).
+    pub target_id: Option<u32>,
+    /// Slots from the target's first slot to the confirmation, `T_init`.
+    pub initiation_slots: Option<u32>,
+}
+
+/// The outcome of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    /// Reward `r_t = U_t − λ_t (Σ τ/T0 − Θmax)`.
+    pub reward: f64,
+    /// Always false: the task has no terminal state.
+    pub terminated: bool,
+    /// The episode reached `time.episode_slots`.
+    pub truncated: bool,
+    /// The step's metrics.
+    pub metrics: StepMetrics,
+}
+
+/// One simulated radar.
+#[derive(Debug, Clone)]
+pub struct RadarEnv<R = StreamRng> {
+    model: Arc<Model>,
+    stream: u64,
+    sim: Sim<R>,
+}
+
+/// The simulation state of one radar; the shared [`Model`] is passed in, so that stepping
+/// touches no reference count shared between threads.
+#[derive(Debug, Clone)]
+struct Sim<R> {
+    rng: R,
+    slot: u32,
+    targets: Vec<Target>,
+    next_id: u32,
+    tracker: Tracker,
+    initiator: Initiator,
+    dual: DualVariable,
+    obs_cost: Vec<f64>,
+    obs_dwell: Vec<f64>,
+    dwell: Vec<f64>,
+    detections: Vec<Detection>,
+    confirmations: Vec<Confirmation>,
+    metrics: StepMetrics,
+}
+
+impl RadarEnv<StreamRng> {
+    /// An env on stream `stream` of `seed`, reset.
+    pub fn new(model: Arc<Model>, seed: u64, stream: u64) -> Self {
+        let mut env = Self::with_source(model, StreamRng::new(seed, stream));
+        env.stream = stream;
+        env
+    }
+
+    /// Starts a new episode; `Some(seed)` reseeds this env's stream, `None` continues it.
+    pub fn reset(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            self.sim.rng = StreamRng::new(seed, self.stream);
+        }
+        self.restart();
+    }
+}
+
+impl<R: RandomSource> RadarEnv<R> {
+    /// An env drawing from `rng`, reset.
+    pub fn with_source(model: Arc<Model>, rng: R) -> Self {
+        let s = model.scenario();
+        let n = s.max_tracks();
+        let rule = MOfN {
+            m: s.initiation.m,
+            n: s.initiation.n,
+        };
+        let sim = Sim {
+            tracker: Tracker::new(n),
+            initiator: Initiator::new(rule, s.initiation.gate_m, s.initiation.max_buffers as usize),
+            dual: DualVariable::new(&s.dual),
+            obs_cost: vec![0.0; n],
+            obs_dwell: vec![0.0; n],
+            dwell: vec![0.0; n],
+            detections: Vec::new(),
+            confirmations: Vec::new(),
+            metrics: StepMetrics::default(),
+            targets: Vec::new(),
+            next_id: model.first_free_id,
+            slot: 0,
+            rng,
+        };
+        let mut env = Self {
+            model,
+            stream: 0,
+            sim,
+        };
+        env.restart();
+        env
+    }
+
+    /// Starts a new episode on the current random stream (see [`Sim::restart`] for the draws).
+    pub fn restart(&mut self) {
+        self.sim.restart(&self.model);
+    }
+
+    /// Checks an action without touching the env: `N` finite, non-negative dwell times.
+    pub fn validate_action(&self, action: &[f64], env_index: usize) -> Result<(), ActionError> {
+        validate_action(action, self.model.scenario.max_tracks(), env_index)
+    }
+
+    /// One slot with dwell times `action` (s, by track slot). Entries of empty slots are set
+    /// to 0; if the rest sum to more than `T0` they are scaled to sum to `T0`.
+    pub fn step(&mut self, action: &[f64]) -> Result<StepResult, ActionError> {
+        self.validate_action(action, 0)?;
+        Ok(self.step_unchecked(action))
+    }
+
+    /// [`Self::step`] for an action already validated.
+    pub(crate) fn step_unchecked(&mut self, action: &[f64]) -> StepResult {
+        self.sim.step(&self.model, action)
+    }
+
+    /// Writes the current observation of kind `kind` into `out`.
+    pub fn write_observation(&self, kind: Observation, out: &mut [f64]) {
+        let n = self.sim.obs_cost.len();
+        match kind {
+            Observation::Ddpg => self.write_ddpg(out),
+            Observation::PerTarget => {
+                let row = 2 * n + 2;
+                for (k, chunk) in out.chunks_exact_mut(row).enumerate().take(n) {
+                    chunk[0] = self.sim.obs_cost[k];
+                    self.write_ddpg(&mut chunk[1..]);
+                }
+            }
+        }
+    }
+
+    fn write_ddpg(&self, out: &mut [f64]) {
+        let n = self.sim.obs_cost.len();
+        out[..n].copy_from_slice(&self.sim.obs_cost);
+        out[n..2 * n].copy_from_slice(&self.sim.obs_dwell);
+        out[2 * n] = self.sim.dual.value();
+    }
+
+    /// The model this env runs.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The scenario this env runs.
+    pub fn scenario(&self) -> &Scenario {
+        &self.model.scenario
+    }
+
+    /// The current slot index `t` (the next step simulates slot `t`).
+    pub fn slot(&self) -> u32 {
+        self.sim.slot
+    }
+
+    /// Truth targets present in the current slot.
+    pub fn targets(&self) -> &[Target] {
+        &self.sim.targets
+    }
+
+    /// Track slots (posterior of the last step, or empty).
+    pub fn tracks(&self) -> &[Option<Track>] {
+        self.sim.tracker.slots()
+    }
+
+    /// Initiation buffers.
+    pub fn buffers(&self) -> &[Buffer] {
+        self.sim.initiator.buffers()
+    }
+
+    /// Tracks confirmed in the last step.
+    pub fn confirmations(&self) -> &[Confirmation] {
+        &self.sim.confirmations
+    }
+
+    /// Metrics of the last step.
+    pub fn metrics(&self) -> &StepMetrics {
+        &self.sim.metrics
+    }
+
+    /// The current λ (the one that prices the next action).
+    pub fn lagrange_multiplier(&self) -> f64 {
+        self.sim.dual.value()
+    }
+
+    /// Sets λ, e.g. to continue a training run; negative values clamp to 0.
+    pub fn set_lagrange_multiplier(&mut self, lambda: f64) {
+        self.sim.dual.set_value(lambda);
+    }
+
+    /// Executed dwell times of the last step (s, by slot).
+    pub fn executed_dwells(&self) -> &[f64] {
+        &self.sim.dwell
+    }
+}
+
+impl<R: RandomSource> Sim<R> {
+    /// Starts a new episode.
+    ///
+    /// Draw order: the number of initial targets (one uniform, only if the scenario's range
+    /// of initial targets is not a single value), four uniforms per initial target, then
+    /// slot 0's spawn try (see `Sim::advance`).
+    fn restart(&mut self, model: &Model) {
+        self.slot = 0;
+        self.targets.clear();
+        self.next_id = model.first_free_id;
+        self.tracker.clear();
+        self.initiator.clear();
+        self.dual.reset();
+        self.obs_cost.iter_mut().for_each(|v| *v = 0.0);
+        self.obs_dwell.iter_mut().for_each(|v| *v = 0.0);
+        self.confirmations.clear();
+        let spawn = &model.scenario.spawn;
+        let count = if spawn.initial_targets_max > spawn.initial_targets_min {
+            self.rng
+                .integer_in(spawn.initial_targets_min, spawn.initial_targets_max)
+        } else {
+            spawn.initial_targets_min
+        };
+        for _ in 0..count {
+            let id = self.take_id();
+            let target = Target::spawn(id, 0, spawn, &mut self.rng);
+            self.targets.push(target);
+        }
+        self.appear(model, 0);
+        self.metrics = StepMetrics {
+            lagrange_multiplier: self.dual.value(),
+            targets_present: self.targets.len() as u32,
+            ..StepMetrics::default()
+        };
+    }
+
+    fn take_id(&mut self) -> u32 {
+        let id = self.next_id;
+        self.next_id += 1;
+        id
+    }
+
+    /// Targets that appear in `slot`: scripted and arc targets due then, and a random spawn
+    /// try when `slot` is a multiple of `spawn.interval_slots` (one uniform, and four more if
+    /// a target spawns).
+    fn appear(&mut self, model: &Model, slot: u32) {
+        let s = &model.scenario;
+        for spec in s.targets.iter().filter(|t| t.appear_slot == slot) {
+            let id = spec.id.unwrap_or_else(|| self.take_id());
+            self.targets
+                .push(Target::from_scripted(id, spec, s.spawn.max_age_slots));
+        }
+        for spec in s.arc_targets.iter().filter(|t| t.appear_slot == slot) {
+            let id = spec.id.unwrap_or_else(|| self.take_id());
+            self.targets
+                .push(Target::from_arc(id, spec, s.spawn.max_age_slots));
+        }
+        if s.spawn.enabled
+            && slot % s.spawn.interval_slots == 0
+            && self.rng.uniform() < s.spawn.probability
+        {
+            let id = self.take_id();
+            let target = Target::spawn(id, slot, &s.spawn, &mut self.rng);
+            self.targets.push(target);
+        }
+    }
+
+    /// One slot with a validated action.
+    fn step(&mut self, model: &Model, action: &[f64]) -> StepResult {
+        let s = &model.scenario;
+        let t0 = s.time.revisit_interval_s;
+        let requested = action.iter().sum::<f64>() / t0;
+        let executed = self.mask_and_scale(action, t0);
+        let rejected = self.run_dwells(model);
+        let scan_time = (t0 - executed).max(0.0);
+        self.run_scan(model, scan_time);
+        self.confirm_tracks(model);
+
+        let mut weighted_cost = 0.0;
+        for track in self.tracker.slots_mut().iter_mut().flatten() {
+            track.weight = weight(&s.weights, &track.filter.position());
+            weighted_cost += track.weight * track.cost;
+        }
+        let tracked = self
+            .targets
+            .iter()
+            .filter(|t| self.tracker.tracks_target(t.id))
+            .count();
+        let n_miss = (self.targets.len() - tracked) as u32;
+        let budget_fraction = executed / t0;
+        let utility = budget::utility(weighted_cost, n_miss, s.reward.miss_penalty);
+        let lambda = self.dual.value();
+        let reward = budget::reward(utility, lambda, budget_fraction, s.reward.budget_limit);
+        self.dual
+            .update(budget::violation(budget_fraction, s.reward.budget_limit));
+        self.metrics = StepMetrics {
+            utility,
+            tracking_cost: weighted_cost,
+            n_miss,
+            budget_fraction,
+            requested_fraction: requested,
+            lagrange_multiplier: lambda,
+            targets_present: self.targets.len() as u32,
+            tracks: self.tracker.len() as u32,
+            confirmations: self.confirmations.len() as u32,
+            scan_time_s: scan_time,
+            rejected_measurements: rejected,
+        };
+
+        self.advance(model);
+        self.record_observation();
+        StepResult {
+            reward,
+            terminated: false,
+            truncated: self.slot >= s.time.episode_slots,
+            metrics: self.metrics,
+        }
+    }
+
+    /// Masks empty slots and scales an over-budget action into `self.dwell`; returns the
+    /// executed sum (s).
+    fn mask_and_scale(&mut self, action: &[f64], t0: f64) -> f64 {
+        for ((d, a), slot) in self.dwell.iter_mut().zip(action).zip(self.tracker.slots()) {
+            *d = if slot.is_some() { *a } else { 0.0 };
+        }
+        let sum: f64 = self.dwell.iter().sum();
+        if sum > t0 {
+            let scale = t0 / sum;
+            self.dwell.iter_mut().for_each(|d| *d *= scale);
+            return self.dwell.iter().sum::<f64>().min(t0);
+        }
+        sum
+    }
+
+    fn run_dwells(&mut self, model: &Model) -> u32 {
+        let s = &model.scenario;
+        let ctx = DwellContext {
+            dt: s.time.revisit_interval_s,
+            q: &model.q,
+            measurement: &s.measurement,
+            beam: &s.beam_misalignment,
+            regions: &s.interference,
+        };
+        let mut rejected = 0;
+        for (track, &dwell) in self.tracker.slots_mut().iter_mut().zip(&self.dwell) {
+            let Some(track) = track else { continue };
+            let target = track
+                .target_id
+                .and_then(|id| self.targets.iter().find(|t| t.id == id));
+            if execute_dwell(track, dwell, target, &ctx, &mut self.rng) == DwellOutcome::Rejected {
+                rejected += 1;
+            }
+        }
+        rejected
+    }
+
+    fn run_scan(&mut self, model: &Model, scan_time: f64) {
+        let s = &model.scenario;
+        let ctx = ScanContext {
+            measurement: &s.measurement,
+            scan: &s.scan,
+            regions: &s.interference,
+        };
+        self.detections.clear();
+        let tracker = &self.tracker;
+        let by_truth = s.scan.drop_tracked == DropTracked::Truth;
+        scan(
+            &model.scan,
+            &ctx,
+            scan_time,
+            &self.targets,
+            |t| by_truth && tracker.tracks_target(t.id),
+            &mut self.rng,
+            &mut self.detections,
+        );
+        if !by_truth {
+            let gate = s.scan.drop_gate_m;
+            self.detections.retain(|d| {
+                tracker
+                    .slots()
+                    .iter()
+                    .flatten()
+                    .all(|t| (t.filter.position() - d.position).norm() > gate)
+            });
+        }
+        self.initiator.scan(&self.detections, self.slot);
+    }
+
+    /// Gives free slots to confirmed buffers in FCFS order.
+    fn confirm_tracks(&mut self, model: &Model) {
+        self.confirmations.clear();
+        let s = &model.scenario;
+        while let Some(slot) = self.tracker.free_slot() {
+            let Some(buffer) = self.initiator.pop_confirmed() else {
+                break;
+            };
+            if self.is_duplicate(&buffer, s) {
+                continue;
+            }
+            let track = Track::from_buffer(
+                &buffer,
+                self.slot,
+                s.time.revisit_interval_s,
+                &model.q,
+                &s.tracker,
+            );
+            let initiation_slots = buffer
+                .target_id
+                .and_then(|id| self.targets.iter().find(|t| t.id == id))
+                .map(|t| self.slot - t.first_slot);
+            self.tracker.insert(slot, track);
+            self.confirmations.push(Confirmation {
+                slot,
+                target_id: buffer.target_id,
+                initiation_slots,
+            });
+        }
+    }
+
+    /// Under truth-identity dropping, a second buffer of an already tracked target is
+    /// discarded rather than starting a duplicate track.
+    fn is_duplicate(&self, buffer: &Buffer, s: &Scenario) -> bool {
+        s.scan.drop_tracked == DropTracked::Truth
+            && buffer
+                .target_id
+                .is_some_and(|id| self.tracker.tracks_target(id))
+    }
+
+    /// Moves the truth to the next slot, removes exited targets and their tracks, applies
+    /// the deletion rule, and lets new targets appear.
+    fn advance(&mut self, model: &Model) {
+        let s = &model.scenario;
+        let dt = s.time.revisit_interval_s;
+        for target in &mut self.targets {
+            target.advance(dt, s.motion.truth_process_noise, &mut self.rng);
+        }
+        let exit_range = s.spawn.exit_range_m;
+        let targets = &mut self.targets;
+        let tracker = &mut self.tracker;
+        targets.retain(|t| {
+            let exited = t.has_exited(exit_range);
+            if exited && s.tracker.deletion == Deletion::Truth {
+                for slot in tracker.slots_mut() {
+                    if slot.is_some_and(|tr| tr.target_id == Some(t.id)) {
+                        *slot = None;
+                    }
+                }
+            }
+            !exited
+        });
+        let cfg = &s.tracker;
+        for slot in tracker.slots_mut() {
+            let Some(track) = slot else { continue };
+            let delete = match cfg.deletion {
+                Deletion::Truth => {
+                    track.target_id.is_none() && track.missed >= cfg.max_missed_dwells
+                }
+                Deletion::MissedDwells => {
+                    let x = track.filter.x;
+                    let predicted_range = (x[0] + dt * x[2]).hypot(x[1] + dt * x[3]);
+                    track.missed >= cfg.max_missed_dwells || predicted_range > cfg.deletion_range_m
+                }
+            };
+            if delete {
+                *slot = None;
+            }
+        }
+        self.slot += 1;
+        self.appear(model, self.slot);
+    }
+
+    /// A slot that was empty when the action was taken (a track confirmed this step) has a
+    /// masked dwell of 0, so the executed dwells can be copied as they are.
+    fn record_observation(&mut self) {
+        for (k, slot) in self.tracker.slots().iter().enumerate() {
+            (self.obs_cost[k], self.obs_dwell[k]) = match slot {
+                Some(track) => (track.weight * track.cost, self.dwell[k]),
+                None => (0.0, 0.0),
+            };
+        }
+    }
+}
+
+/// Checks `N` finite, non-negative dwell times.
+pub fn validate_action(action: &[f64], n: usize, env: usize) -> Result<(), ActionError> {
+    if action.len() != n {
+        return Err(ActionError::WrongLength {
+            expected: n,
+            got: action.len(),
+        });
+    }
+    for (slot, &value) in action.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(ActionError::NonFinite { env, slot, value });
+        }
+        if value < 0.0 {
+            return Err(ActionError::Negative { env, slot, value });
+        }
+    }
+    Ok(())
+}

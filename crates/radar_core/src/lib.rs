@@ -1,0 +1,47 @@
+//! # radar_core
+//!
+//! The simulated track-while-scan radar of cdrl, after Lu, Gursoy, Mohan and Varshney,
+//! "Constrained Deep Reinforcement Learning for Cognitive Radar Resource Management", with
+//! every modelling choice the paper leaves open fixed as in the project's `MODEL.md`.
+//!
+//! ## Symbols
+//! Time is slotted: slot `t = 0, 1, …` lasts the revisit interval `T0` (s). A target's state
+//! is `x = [x, y, ẋ, ẏ]ᵀ` (m, m/s) around the radar at the origin; `F(T0)` and `Q(T0)σ²_w`
+//! are the constant-velocity transition and process noise. A tracking dwell of `τ` seconds
+//! gives `z = [r, θ]ᵀ = h(x) + v` with `v ~ N(0, R)`, `R = diag(σ²_r0, σ²_θ0)/SNR(τ, r)`.
+//! Each confirmed track `n` (one of `N` slots) runs an EKF with covariance `P`; its cost is
+//! `c_n = trace(E P Eᵀ)`. The rest of the slot, `τ_s = T0 − Σ τ_n`, scans 360°/φ beams;
+//! detections feed M-of-N initiation buffers. The utility is
+//! `U = −Σ w_n c_n − β N_miss`, the reward `r = U − λ (Σ τ_n/T0 − Θmax)`, and the dual
+//! variable moves as `λ ← max(0, λ + α (Σ τ_n/T0 − Θmax))`.
+//!
+//! ## Layout
+//! One module per concept: [`config`] (the scenario), [`dynamics`] (truth), [`measurement`],
+//! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`scan`],
+//! [`initiation`] (M-of-N buffers), [`tracker`], [`weights`], [`budget`] (utility, reward, λ),
+//! [`env`] (one radar), [`vec_env`] (many, in parallel) and [`baselines`] (EA, DA, OA).
+
+pub mod association;
+pub mod baselines;
+pub mod budget;
+pub mod config;
+pub mod detection;
+pub mod dynamics;
+pub mod ekf;
+pub mod env;
+pub mod error;
+pub mod initiation;
+pub mod measurement;
+pub mod rng;
+pub mod scan;
+pub mod tracker;
+pub mod types;
+pub mod vec_env;
+pub mod weights;
+
+pub use config::Scenario;
+
+pub use error::{ActionError, ConfigError, Error, FilterError, Result};
+
+pub use env::{Model, Observation, RadarEnv, StepMetrics, StepResult};
+pub use vec_env::{OwnedBuffers, StepBuffers, VecEnv};

@@ -1,0 +1,320 @@
+//! Confirmed tracks by slot: creation from a confirmed buffer, tracking dwells, costs and
+//! deletion (paper, "Extended Kalman Filter" and "Tracking Cost Function"; MODEL.md §3, §5).
+//!
+//! A track takes the lowest free slot and keeps it for life; the action and observation
+//! vectors are indexed by slot.
+
+use crate::config::{BeamMisalignmentConfig, InterferenceRegion, MeasurementConfig, TrackerConfig};
+use crate::dynamics::Target;
+use crate::ekf::Ekf;
+use crate::initiation::Buffer;
+use crate::measurement::{
+    beam_misalignment_loss, h, interference_factor, noise_covariance, tracking_snr, wrap_angle,
+};
+use crate::rng::RandomSource;
+use crate::types::{Covariance, Measurement};
+
+/// One confirmed track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    /// Its filter.
+    pub filter: Ekf,
+    /// The target it follows (`None`: a false track from false alarms).
+    pub target_id: Option<u32>,
+    /// Slot in which it was confirmed.
+    pub confirmed_slot: u32,
+    /// Consecutive dwells (for a false track: slots) without a measurement.
+    pub missed: u32,
+    /// Whether the last slot's dwell gave a measurement.
+    pub measured: bool,
+    /// Its cost `trace(E P Eᵀ)` after the last slot (m²).
+    pub cost: f64,
+    /// Its weight `w_n` after the last slot.
+    pub weight: f64,
+}
+
+impl Track {
+    /// A track from a confirmed buffer, predicted from the buffer's last detection to `slot`.
+    pub fn from_buffer(
+        buffer: &Buffer,
+        slot: u32,
+        dt: f64,
+        q: &Covariance,
+        cfg: &TrackerConfig,
+    ) -> Self {
+        let (previous, gap_s) = match buffer.previous {
+            Some((p, s)) => (p, f64::from(buffer.last_slot - s) * dt),
+            None => (buffer.last, 1.0),
+        };
+        let mut filter = Ekf::two_point(
+            buffer.last,
+            previous,
+            gap_s,
+            cfg.initial_position_var_m2,
+            cfg.initial_velocity_var_m2ps2,
+        );
+        for _ in buffer.last_slot..slot {
+            filter.predict(dt, q);
+        }
+        Self {
+            filter,
+            target_id: buffer.target_id,
+            confirmed_slot: slot,
+            missed: 0,
+            measured: false,
+            cost: filter.position_cost(),
+            weight: 1.0,
+        }
+    }
+}
+
+/// The physical context of a tracking dwell.
+#[derive(Debug, Clone, Copy)]
+pub struct DwellContext<'a> {
+    /// Slot length `T0` (s).
+    pub dt: f64,
+    /// The filter's process noise `Q(T0) σ²_w`.
+    pub q: &'a Covariance,
+    /// Measurement model.
+    pub measurement: &'a MeasurementConfig,
+    /// Beam misalignment.
+    pub beam: &'a BeamMisalignmentConfig,
+    /// Interference regions.
+    pub regions: &'a [InterferenceRegion],
+}
+
+/// What a dwell did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DwellOutcome {
+    /// A measurement updated the track.
+    Measured,
+    /// No measurement (no dwell, no target, or a beam loss of 0): predicted only.
+    Coasted,
+    /// A measurement was drawn but the filter rejected it as numerically unusable; the track
+    /// coasts. Counted in the step metrics.
+    Rejected,
+}
+
+/// Executes one slot of a track: predict, and if the dwell illuminates its target, draw the
+/// measurement with the dwell's SNR and update. The cost is the posterior's (the prior's
+/// without a measurement).
+///
+/// Draw order: two normals (range, azimuth) when a measurement is made, none otherwise.
+pub fn execute_dwell<R: RandomSource>(
+    track: &mut Track,
+    dwell_s: f64,
+    target: Option<&Target>,
+    ctx: &DwellContext<'_>,
+    rng: &mut R,
+) -> DwellOutcome {
+    track.filter.predict(ctx.dt, ctx.q);
+    let outcome = match target {
+        Some(target) if dwell_s >= ctx.measurement.min_dwell_s && dwell_s > 0.0 => {
+            let truth = h(&target.state);
+            let loss = if ctx.beam.enabled {
+                beam_misalignment_loss(truth[1], track.filter.azimuth(), ctx.beam.exponent)
+            } else {
+                1.0
+            };
+            if loss > 0.0 {
+                let snr = tracking_snr(ctx.measurement, dwell_s, truth[0], loss);
+                let r = noise_covariance(
+                    ctx.measurement,
+                    snr,
+                    interference_factor(ctx.regions, &target.position()),
+                );
+                let z = Measurement::new(
+                    truth[0] + r[(0, 0)].sqrt() * rng.normal(),
+                    wrap_angle(truth[1] + r[(1, 1)].sqrt() * rng.normal()),
+                );
+                if track.filter.update(&z, &r).is_ok() {
+                    DwellOutcome::Measured
+                } else {
+                    DwellOutcome::Rejected
+                }
+            } else {
+                DwellOutcome::Coasted
+            }
+        }
+        _ => DwellOutcome::Coasted,
+    };
+    track.measured = outcome == DwellOutcome::Measured;
+    let dwelled = dwell_s >= ctx.measurement.min_dwell_s && dwell_s > 0.0;
+    if track.measured {
+        track.missed = 0;
+    } else if dwelled || track.target_id.is_none() {
+        track.missed += 1;
+    }
+    track.cost = track.filter.position_cost();
+    outcome
+}
+
+/// The `N` track slots of one radar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracker {
+    slots: Vec<Option<Track>>,
+}
+
+impl Tracker {
+    /// `n` empty slots.
+    pub fn new(n: usize) -> Self {
+        Self {
+            slots: vec![None; n],
+        }
+    }
+
+    /// Empties every slot.
+    pub fn clear(&mut self) {
+        self.slots.iter_mut().for_each(|s| *s = None);
+    }
+
+    /// The slots.
+    pub fn slots(&self) -> &[Option<Track>] {
+        &self.slots
+    }
+
+    /// The slots, mutable.
+    pub fn slots_mut(&mut self) -> &mut [Option<Track>] {
+        &mut self.slots
+    }
+
+    /// The lowest free slot.
+    pub fn free_slot(&self) -> Option<usize> {
+        self.slots.iter().position(Option::is_none)
+    }
+
+    /// Number of confirmed tracks.
+    pub fn len(&self) -> usize {
+        self.slots.iter().flatten().count()
+    }
+
+    /// Whether no track is confirmed.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether a confirmed track follows target `id`.
+    pub fn tracks_target(&self, id: u32) -> bool {
+        self.slots.iter().flatten().any(|t| t.target_id == Some(id))
+    }
+
+    /// Puts `track` into `slot`.
+    pub fn insert(&mut self, slot: usize, track: Track) {
+        debug_assert!(self.slots[slot].is_none());
+        self.slots[slot] = Some(track);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::process_noise;
+    use crate::initiation::History;
+    use crate::rng::StreamRng;
+    use crate::types::Position;
+
+    fn buffer() -> Buffer {
+        Buffer {
+            history: History::parse("VVV"),
+            last: Position::new(5010.0, 0.0),
+            last_slot: 7,
+            previous: Some((Position::new(5000.0, 0.0), 5)),
+            target_id: Some(3),
+            queue_ticket: Some(0),
+        }
+    }
+
+    #[test]
+    fn new_track_uses_two_point_initialisation() {
+        let q = process_noise(2.5, 16.0);
+        let t = Track::from_buffer(&buffer(), 7, 2.5, &q, &TrackerConfig::default());
+        assert_eq!(t.filter.x, crate::types::State::new(5010.0, 0.0, 2.0, 0.0));
+        assert_eq!(t.cost, 2e4);
+        // Confirmed two slots after its last detection: predicted forward.
+        let later = Track::from_buffer(&buffer(), 9, 2.5, &q, &TrackerConfig::default());
+        assert!((later.filter.x[0] - 5020.0).abs() < 1e-9);
+        assert!(later.cost > 2e4);
+    }
+
+    #[test]
+    fn dwell_lowers_cost_and_zero_dwell_coasts() {
+        let q = process_noise(2.5, 16.0);
+        let measurement = MeasurementConfig::default();
+        let beam = BeamMisalignmentConfig::default();
+        let ctx = DwellContext {
+            dt: 2.5,
+            q: &q,
+            measurement: &measurement,
+            beam: &beam,
+            regions: &[],
+        };
+        let target = Target::constant_velocity(
+            3,
+            0,
+            Position::new(5015.0, 0.0),
+            Position::new(2.0, 0.0),
+            3000,
+        );
+        let mut rng = StreamRng::new(1, 0);
+        let mut a = Track::from_buffer(&buffer(), 7, 2.5, &q, &TrackerConfig::default());
+        let mut b = a;
+        assert_eq!(
+            execute_dwell(&mut a, 1.0, Some(&target), &ctx, &mut rng),
+            DwellOutcome::Measured
+        );
+        assert_eq!(
+            execute_dwell(&mut b, 0.0, Some(&target), &ctx, &mut rng),
+            DwellOutcome::Coasted
+        );
+        assert!(a.cost < 2e4 && b.cost > 2e4);
+        assert_eq!((a.missed, b.missed), (0, 0));
+        // A dwell on a vanished target is a miss.
+        assert_eq!(
+            execute_dwell(&mut a, 1.0, None, &ctx, &mut rng),
+            DwellOutcome::Coasted
+        );
+        assert_eq!(a.missed, 1);
+    }
+
+    #[test]
+    fn beam_loss_of_zero_gives_no_measurement() {
+        let q = process_noise(2.5, 16.0);
+        let measurement = MeasurementConfig::default();
+        let beam = BeamMisalignmentConfig {
+            enabled: true,
+            exponent: 2.0,
+        };
+        let ctx = DwellContext {
+            dt: 2.5,
+            q: &q,
+            measurement: &measurement,
+            beam: &beam,
+            regions: &[],
+        };
+        // The target is behind the radar relative to the track's estimate.
+        let target =
+            Target::constant_velocity(3, 0, Position::new(-5015.0, 0.0), Position::zeros(), 3000);
+        let mut rng = StreamRng::new(1, 0);
+        let mut t = Track::from_buffer(&buffer(), 7, 2.5, &q, &TrackerConfig::default());
+        assert_eq!(
+            execute_dwell(&mut t, 1.0, Some(&target), &ctx, &mut rng),
+            DwellOutcome::Coasted
+        );
+        assert_eq!(t.missed, 1);
+    }
+
+    #[test]
+    fn slots_are_taken_lowest_first() {
+        let q = process_noise(2.5, 16.0);
+        let mut tr = Tracker::new(3);
+        let t = Track::from_buffer(&buffer(), 7, 2.5, &q, &TrackerConfig::default());
+        assert_eq!(tr.free_slot(), Some(0));
+        tr.insert(0, t);
+        tr.insert(2, t);
+        assert_eq!(tr.free_slot(), Some(1));
+        assert_eq!(tr.len(), 2);
+        assert!(tr.tracks_target(3) && !tr.tracks_target(4));
+        tr.slots_mut()[0] = None;
+        assert_eq!(tr.free_slot(), Some(0));
+    }
+}

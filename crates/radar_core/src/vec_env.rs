@@ -1,0 +1,539 @@
+//! Many radars stepped in one call, in parallel, into caller-owned buffers.
+//!
+//! Buffers are a structure of arrays: one flat slice per quantity, env-major (`M` entries,
+//! or `M × k` for observations and per-slot quantities). Env `m` draws only from its own
+//! stream `(seed, m)`, so results are bit-identical whatever the number of threads.
+//!
+//! ## Autoreset: gymnasium's `NEXT_STEP` mode
+//! When env `m` ends an episode (terminated or truncated) in step `k`, step `k` returns its
+//! last observation as usual. The next call to [`VecEnv::step`] ignores env `m`'s action,
+//! resets it on its continuing stream, writes the first observation of the new episode,
+//! reward 0, `terminated = truncated = false`, and sets `resets[m] = true`. Its metrics in
+//! that call describe the fresh episode (zero utility and costs, `λ0`).
+
+use std::sync::Arc;
+
+use rayon::ThreadPool;
+
+use crate::env::{Model, Observation, RadarEnv, StepResult};
+use crate::error::{ActionError, BufferError, Error, Result};
+
+/// The caller-owned output of one [`VecEnv::step`] (each slice env-major).
+#[derive(Debug)]
+pub struct StepBuffers<'a> {
+    /// `M × obs_len` observations.
+    pub observations: &'a mut [f64],
+    /// `M` rewards.
+    pub rewards: &'a mut [f64],
+    /// `M` terminations (always false: the task has no terminal state).
+    pub terminations: &'a mut [bool],
+    /// `M` truncations (episode length reached).
+    pub truncations: &'a mut [bool],
+    /// `M` flags: this call reset the env instead of stepping it.
+    pub resets: &'a mut [bool],
+    /// `M` utilities `U_t`.
+    pub utility: &'a mut [f64],
+    /// `M` weighted tracking costs `Σ w c` (m²).
+    pub tracking_cost: &'a mut [f64],
+    /// `M` missed-target counts.
+    pub n_miss: &'a mut [u32],
+    /// `M` executed budget fractions `Σ τ/T0`.
+    pub budget_fraction: &'a mut [f64],
+    /// `M` requested budget fractions (raw action sum over `T0`).
+    pub requested_fraction: &'a mut [f64],
+    /// `M` multipliers `λ_t` that priced the reward.
+    pub lagrange_multiplier: &'a mut [f64],
+    /// `M` counts of true targets present.
+    pub targets_present: &'a mut [u32],
+    /// `M` counts of confirmed tracks.
+    pub tracks: &'a mut [u32],
+    /// `M` counts of tracks confirmed this step.
+    pub confirmations: &'a mut [u32],
+    /// `M × N`: target of each confirmation this step, in order (−1: false track or none).
+    pub confirmed_target_id: &'a mut [i64],
+    /// `M × N`: `T_init` (slots) of each confirmation this step (−1: unknown or none).
+    pub confirmed_initiation_slots: &'a mut [i64],
+}
+
+macro_rules! split_fields {
+    ($self:ident, $mid:expr, $obs:expr, $n:expr, [$($per_env:ident),*], [$($per_slot:ident),*]) => {{
+        $(let $per_env = $self.$per_env.split_at_mut($mid);)*
+        $(let $per_slot = $self.$per_slot.split_at_mut($mid * $n);)*
+        let observations = $self.observations.split_at_mut($mid * $obs);
+        (
+            StepBuffers { observations: observations.0, $($per_env: $per_env.0,)* $($per_slot: $per_slot.0,)* },
+            StepBuffers { observations: observations.1, $($per_env: $per_env.1,)* $($per_slot: $per_slot.1,)* },
+        )
+    }};
+}
+
+impl<'a> StepBuffers<'a> {
+    /// Checks every length against `m` envs, `obs_len` and `n` slots.
+    pub fn check(&self, m: usize, obs_len: usize, n: usize) -> Result<(), BufferError> {
+        let lens: [(&'static str, usize, usize); 16] = [
+            ("observations", self.observations.len(), m * obs_len),
+            ("rewards", self.rewards.len(), m),
+            ("terminations", self.terminations.len(), m),
+            ("truncations", self.truncations.len(), m),
+            ("resets", self.resets.len(), m),
+            ("utility", self.utility.len(), m),
+            ("tracking_cost", self.tracking_cost.len(), m),
+            ("n_miss", self.n_miss.len(), m),
+            ("budget_fraction", self.budget_fraction.len(), m),
+            ("requested_fraction", self.requested_fraction.len(), m),
+            ("lagrange_multiplier", self.lagrange_multiplier.len(), m),
+            ("targets_present", self.targets_present.len(), m),
+            ("tracks", self.tracks.len(), m),
+            ("confirmations", self.confirmations.len(), m),
+            ("confirmed_target_id", self.confirmed_target_id.len(), m * n),
+            (
+                "confirmed_initiation_slots",
+                self.confirmed_initiation_slots.len(),
+                m * n,
+            ),
+        ];
+        for (name, got, expected) in lens {
+            if got != expected {
+                return Err(BufferError {
+                    name,
+                    expected,
+                    got,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn split_at(self, mid: usize, obs_len: usize, n: usize) -> (StepBuffers<'a>, StepBuffers<'a>) {
+        split_fields!(
+            self,
+            mid,
+            obs_len,
+            n,
+            [
+                rewards,
+                terminations,
+                truncations,
+                resets,
+                utility,
+                tracking_cost,
+                n_miss,
+                budget_fraction,
+                requested_fraction,
+                lagrange_multiplier,
+                targets_present,
+                tracks,
+                confirmations
+            ],
+            [confirmed_target_id, confirmed_initiation_slots]
+        )
+    }
+
+    /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i`.
+    fn write(
+        &mut self,
+        i: usize,
+        env: &RadarEnv,
+        result: Option<&StepResult>,
+        kind: Observation,
+        obs_len: usize,
+        n: usize,
+    ) {
+        env.write_observation(kind, &mut self.observations[i * obs_len..(i + 1) * obs_len]);
+        let m = env.metrics();
+        self.rewards[i] = result.map_or(0.0, |r| r.reward);
+        self.terminations[i] = result.is_some_and(|r| r.terminated);
+        self.truncations[i] = result.is_some_and(|r| r.truncated);
+        self.resets[i] = result.is_none();
+        self.utility[i] = m.utility;
+        self.tracking_cost[i] = m.tracking_cost;
+        self.n_miss[i] = m.n_miss;
+        self.budget_fraction[i] = m.budget_fraction;
+        self.requested_fraction[i] = m.requested_fraction;
+        self.lagrange_multiplier[i] = m.lagrange_multiplier;
+        self.targets_present[i] = m.targets_present;
+        self.tracks[i] = m.tracks;
+        self.confirmations[i] = m.confirmations;
+        let ids = &mut self.confirmed_target_id[i * n..(i + 1) * n];
+        let inits = &mut self.confirmed_initiation_slots[i * n..(i + 1) * n];
+        ids.fill(-1);
+        inits.fill(-1);
+        if result.is_some() {
+            for (k, c) in env.confirmations().iter().enumerate() {
+                ids[k] = c.target_id.map_or(-1, i64::from);
+                inits[k] = c.initiation_slots.map_or(-1, i64::from);
+            }
+        }
+    }
+}
+
+/// `M` radars of one scenario.
+pub struct VecEnv {
+    model: Arc<Model>,
+    envs: Vec<RadarEnv>,
+    needs_reset: Vec<bool>,
+    kind: Observation,
+    pool: Option<ThreadPool>,
+    threads: usize,
+    levels: Vec<f64>,
+}
+
+impl std::fmt::Debug for VecEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VecEnv")
+            .field("num_envs", &self.envs.len())
+            .field("threads", &self.threads)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Envs per parallel task, at least: below this, splitting costs more than it saves.
+const MIN_CHUNK: usize = 32;
+
+impl VecEnv {
+    /// `num_envs` radars of `model`, env `m` on stream `(seed, m)`, stepped by `threads`
+    /// worker threads (`None`: one per core).
+    pub fn new(
+        model: Arc<Model>,
+        num_envs: usize,
+        seed: u64,
+        kind: Observation,
+        threads: Option<usize>,
+    ) -> Result<Self> {
+        if num_envs == 0 {
+            return Err(Error::InvalidArgument {
+                name: "num_envs",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        if threads == Some(0) {
+            return Err(Error::InvalidArgument {
+                name: "num_threads",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        let threads = threads.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+        });
+        let pool = if threads > 1 {
+            let built = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
+            Some(built.map_err(|_| Error::InvalidArgument {
+                name: "num_threads",
+                value: threads as f64,
+                reason: "could not start the worker threads",
+            })?)
+        } else {
+            None
+        };
+        let envs = (0..num_envs)
+            .map(|m| RadarEnv::new(Arc::clone(&model), seed, m as u64))
+            .collect();
+        let s = model.scenario();
+        let levels = (0..s.action.dwell_levels as usize)
+            .map(|l| s.dwell_of_level(l))
+            .collect();
+        Ok(Self {
+            envs,
+            needs_reset: vec![false; num_envs],
+            kind,
+            pool,
+            threads,
+            levels,
+            model,
+        })
+    }
+
+    /// Number of envs `M`.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Worker threads.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Track slots per env `N`.
+    pub fn max_tracks(&self) -> usize {
+        self.model.scenario().max_tracks()
+    }
+
+    /// Observation entries per env.
+    pub fn observation_len(&self) -> usize {
+        self.kind.len(self.model.scenario())
+    }
+
+    /// The observation kind.
+    pub fn observation_kind(&self) -> Observation {
+        self.kind
+    }
+
+    /// The shared model.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The envs, for inspection.
+    pub fn envs(&self) -> &[RadarEnv] {
+        &self.envs
+    }
+
+    /// Dwell times (s) of the discrete levels.
+    pub fn dwell_levels(&self) -> &[f64] {
+        &self.levels
+    }
+
+    /// Resets every env (`Some(seed)`: env `m` restarts stream `(seed, m)`) and writes the
+    /// first observations (`M × obs_len`).
+    pub fn reset(&mut self, seed: Option<u64>, observations: &mut [f64]) -> Result<()> {
+        let obs_len = self.observation_len();
+        if observations.len() != self.envs.len() * obs_len {
+            return Err(BufferError {
+                name: "observations",
+                expected: self.envs.len() * obs_len,
+                got: observations.len(),
+            }
+            .into());
+        }
+        let kind = self.kind;
+        let work = |envs: &mut [RadarEnv], obs: &mut [f64]| {
+            for (env, out) in envs.iter_mut().zip(obs.chunks_exact_mut(obs_len)) {
+                env.reset(seed);
+                env.write_observation(kind, out);
+            }
+        };
+        let chunk = self.chunk_len();
+        let envs = &mut self.envs;
+        match &self.pool {
+            Some(pool) => pool.install(|| {
+                use rayon::prelude::*;
+                envs.par_chunks_mut(chunk)
+                    .zip(observations.par_chunks_mut(chunk * obs_len))
+                    .for_each(|(e, o)| work(e, o));
+            }),
+            None => work(envs, observations),
+        }
+        self.needs_reset.fill(false);
+        Ok(())
+    }
+
+    /// Runs `f(env, row)` for every env and its `row_len`-entry row of `out`, in parallel on
+    /// this batch's threads.
+    pub fn for_each_env_row(
+        &self,
+        out: &mut [f64],
+        row_len: usize,
+        f: impl Fn(&RadarEnv, &mut [f64]) + Sync,
+    ) {
+        match &self.pool {
+            Some(pool) => pool.install(|| {
+                use rayon::prelude::*;
+                self.envs
+                    .par_iter()
+                    .zip(out.par_chunks_mut(row_len))
+                    .with_min_len(MIN_CHUNK)
+                    .for_each(|(e, r)| f(e, r));
+            }),
+            None => self
+                .envs
+                .iter()
+                .zip(out.chunks_mut(row_len))
+                .for_each(|(e, r)| f(e, r)),
+        }
+    }
+
+    fn chunk_len(&self) -> usize {
+        MIN_CHUNK.max(self.envs.len().div_ceil(self.threads * 4))
+    }
+
+    /// Steps every env with continuous dwell times `actions` (`M × N`, s). All actions are
+    /// validated first: on an error no env has moved.
+    pub fn step(&mut self, actions: &[f64], out: StepBuffers<'_>) -> Result<()> {
+        let n = self.max_tracks();
+        let m = self.envs.len();
+        if actions.len() != m * n {
+            return Err(ActionError::WrongLength {
+                expected: m * n,
+                got: actions.len(),
+            }
+            .into());
+        }
+        for (i, row) in actions.chunks_exact(n).enumerate() {
+            crate::env::validate_action(row, n, i)?;
+        }
+        out.check(m, self.observation_len(), n)?;
+        self.step_validated(actions, out);
+        Ok(())
+    }
+
+    /// Steps every env with discrete dwell levels (`M × N`, each in `0..L`).
+    pub fn step_levels(&mut self, levels: &[i64], out: StepBuffers<'_>) -> Result<()> {
+        let n = self.max_tracks();
+        let m = self.envs.len();
+        if levels.len() != m * n {
+            return Err(ActionError::WrongLength {
+                expected: m * n,
+                got: levels.len(),
+            }
+            .into());
+        }
+        let max = self.levels.len() - 1;
+        let mut actions = Vec::with_capacity(levels.len());
+        for (k, &level) in levels.iter().enumerate() {
+            let index = usize::try_from(level).ok().filter(|&l| l <= max);
+            let Some(index) = index else {
+                return Err(ActionError::LevelOutOfRange {
+                    env: k / n,
+                    slot: k % n,
+                    value: level,
+                    max,
+                }
+                .into());
+            };
+            actions.push(self.levels[index]);
+        }
+        out.check(m, self.observation_len(), n)?;
+        self.step_validated(&actions, out);
+        Ok(())
+    }
+
+    fn step_validated(&mut self, actions: &[f64], out: StepBuffers<'_>) {
+        let ctx = Leaf {
+            kind: self.kind,
+            obs_len: self.observation_len(),
+            n: self.max_tracks(),
+        };
+        match &self.pool {
+            Some(pool) => {
+                let chunk = self.chunk_len();
+                let (envs, needs_reset) = (&mut self.envs, &mut self.needs_reset);
+                pool.install(|| split_run(envs, needs_reset, actions, out, &ctx, chunk));
+            }
+            None => ctx.run(&mut self.envs, &mut self.needs_reset, actions, out),
+        }
+    }
+}
+
+struct Leaf {
+    kind: Observation,
+    obs_len: usize,
+    n: usize,
+}
+
+impl Leaf {
+    fn run(
+        &self,
+        envs: &mut [RadarEnv],
+        needs_reset: &mut [bool],
+        actions: &[f64],
+        mut out: StepBuffers<'_>,
+    ) {
+        for (i, (env, pending)) in envs.iter_mut().zip(needs_reset.iter_mut()).enumerate() {
+            if *pending {
+                env.reset(None);
+                *pending = false;
+                out.write(i, env, None, self.kind, self.obs_len, self.n);
+            } else {
+                let result = env.step_unchecked(&actions[i * self.n..(i + 1) * self.n]);
+                *pending = result.terminated || result.truncated;
+                out.write(i, env, Some(&result), self.kind, self.obs_len, self.n);
+            }
+        }
+    }
+}
+
+/// Divide and conquer over envs with `rayon::join`: every leaf owns disjoint rows of every
+/// buffer, so no synchronisation is needed and the result does not depend on the split.
+fn split_run(
+    envs: &mut [RadarEnv],
+    needs_reset: &mut [bool],
+    actions: &[f64],
+    out: StepBuffers<'_>,
+    ctx: &Leaf,
+    chunk: usize,
+) {
+    if envs.len() <= chunk {
+        ctx.run(envs, needs_reset, actions, out);
+        return;
+    }
+    let mid = envs.len() / 2;
+    let (ea, eb) = envs.split_at_mut(mid);
+    let (ra, rb) = needs_reset.split_at_mut(mid);
+    let (aa, ab) = actions.split_at(mid * ctx.n);
+    let (oa, ob) = out.split_at(mid, ctx.obs_len, ctx.n);
+    rayon::join(
+        || split_run(ea, ra, aa, oa, ctx, chunk),
+        || split_run(eb, rb, ab, ob, ctx, chunk),
+    );
+}
+
+/// Owned buffers for a [`VecEnv`], for Rust callers, tests and benches.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OwnedBuffers {
+    /// Each field as in [`StepBuffers`].
+    pub observations: Vec<f64>,
+    pub rewards: Vec<f64>,
+    pub terminations: Vec<bool>,
+    pub truncations: Vec<bool>,
+    pub resets: Vec<bool>,
+    pub utility: Vec<f64>,
+    pub tracking_cost: Vec<f64>,
+    pub n_miss: Vec<u32>,
+    pub budget_fraction: Vec<f64>,
+    pub requested_fraction: Vec<f64>,
+    pub lagrange_multiplier: Vec<f64>,
+    pub targets_present: Vec<u32>,
+    pub tracks: Vec<u32>,
+    pub confirmations: Vec<u32>,
+    pub confirmed_target_id: Vec<i64>,
+    pub confirmed_initiation_slots: Vec<i64>,
+}
+
+impl OwnedBuffers {
+    /// Buffers sized for `env`.
+    pub fn for_env(env: &VecEnv) -> Self {
+        let (m, n, o) = (env.num_envs(), env.max_tracks(), env.observation_len());
+        Self {
+            observations: vec![0.0; m * o],
+            rewards: vec![0.0; m],
+            terminations: vec![false; m],
+            truncations: vec![false; m],
+            resets: vec![false; m],
+            utility: vec![0.0; m],
+            tracking_cost: vec![0.0; m],
+            n_miss: vec![0; m],
+            budget_fraction: vec![0.0; m],
+            requested_fraction: vec![0.0; m],
+            lagrange_multiplier: vec![0.0; m],
+            targets_present: vec![0; m],
+            tracks: vec![0; m],
+            confirmations: vec![0; m],
+            confirmed_target_id: vec![0; m * n],
+            confirmed_initiation_slots: vec![0; m * n],
+        }
+    }
+
+    /// Borrows every buffer for one step.
+    pub fn view(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            observations: &mut self.observations,
+            rewards: &mut self.rewards,
+            terminations: &mut self.terminations,
+            truncations: &mut self.truncations,
+            resets: &mut self.resets,
+            utility: &mut self.utility,
+            tracking_cost: &mut self.tracking_cost,
+            n_miss: &mut self.n_miss,
+            budget_fraction: &mut self.budget_fraction,
+            requested_fraction: &mut self.requested_fraction,
+            lagrange_multiplier: &mut self.lagrange_multiplier,
+            targets_present: &mut self.targets_present,
+            tracks: &mut self.tracks,
+            confirmations: &mut self.confirmations,
+            confirmed_target_id: &mut self.confirmed_target_id,
+            confirmed_initiation_slots: &mut self.confirmed_initiation_slots,
+        }
+    }
+}
