@@ -28,6 +28,9 @@ impl Gnn {
 
     /// Assigns rows to columns. `distance` is row-major `rows × cols`; `out[i]` becomes the
     /// column given to row `i`, or `None`. Pairs farther apart than `gate` are never assigned.
+    ///
+    /// # Panics
+    /// If `distance` does not hold `rows × cols` entries.
     pub fn assign(
         &mut self,
         distance: &[f64],
@@ -156,6 +159,7 @@ mod tests {
 
     /// Exhaustive search: most gated pairs, then least total distance.
     fn brute_force(d: &[f64], rows: usize, cols: usize, gate: f64) -> (usize, f64) {
+        #[allow(clippy::too_many_arguments)] // a test-only recursion, clearer with plain arguments
         fn rec(
             i: usize,
             d: &[f64],

@@ -71,7 +71,7 @@ impl DualVariable {
         match self.cfg.update {
             DualUpdate::Fixed => {}
             DualUpdate::Gradient => {
-                self.lambda = (self.lambda + self.cfg.learning_rate * g).max(0.0)
+                self.lambda = (self.lambda + self.cfg.learning_rate * g).max(0.0);
             }
             DualUpdate::Pid => {
                 self.integral = (self.integral + self.cfg.learning_rate * g).max(0.0);

@@ -388,7 +388,7 @@ pub struct InterferenceRegion {
 pub struct RewardConfig {
     /// Trade-off coefficient `β` on missed targets. Default 3e4.
     pub miss_penalty: f64,
-    /// Budget limit `Θmax` on the tracking fraction Σ τ_n / T0, in (0, 1]. Default 0.9.
+    /// Budget limit `Θmax` on the tracking fraction `Σ τ_n / T0`, in (0, 1]. Default 0.9.
     pub budget_limit: f64,
 }
 
@@ -521,6 +521,9 @@ impl Scenario {
     }
 
     /// Writes the scenario as TOML (every field, defaults included).
+    ///
+    /// # Panics
+    /// Never: every field of a scenario has a TOML form.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).expect("a scenario always serialises")
     }

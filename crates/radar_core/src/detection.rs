@@ -93,7 +93,7 @@ impl DetectionTable {
         );
         let mut boundaries = Vec::with_capacity(TABLE_LEN);
         boundaries.push(from_db(snr_db[0] - (snr_db[1] - snr_db[0]) / 2.0));
-        boundaries.extend(snr_db.windows(2).map(|w| from_db((w[0] + w[1]) / 2.0)));
+        boundaries.extend(snr_db.windows(2).map(|w| from_db(w[0].midpoint(w[1]))));
         Ok(Self {
             pd,
             snr_db,

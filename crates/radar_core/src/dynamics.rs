@@ -138,7 +138,8 @@ impl Target {
         self.age += 1;
         match self.motion {
             Motion::ConstantVelocity => {
-                self.state = transition(dt) * self.state;
+                self.state[0] += dt * self.state[2];
+                self.state[1] += dt * self.state[3];
                 if truth_noise > 0.0 {
                     // Q = σ²_w g gᵀ per axis with g = [T²/2, T]: one acceleration draw per axis.
                     let sigma = truth_noise.sqrt();
@@ -153,7 +154,7 @@ impl Target {
 
     /// Range to the radar (m).
     pub fn range(&self) -> f64 {
-        self.state[0].hypot(self.state[1])
+        (self.state[0] * self.state[0] + self.state[1] * self.state[1]).sqrt()
     }
 
     /// Position (m).

@@ -8,7 +8,7 @@
 //! after every step.
 
 use crate::error::FilterError;
-use crate::measurement::{h, jacobian, wrap_angle};
+use crate::measurement::wrap_angle;
 use crate::types::{Covariance, Measurement, MeasurementCovariance, Position, State};
 
 /// State estimate and covariance of one track.
@@ -44,25 +44,41 @@ impl Ekf {
     /// Constant-velocity prediction over `dt` seconds with process noise `q` (= `Q(dt) σ²_w`).
     ///
     /// `F P Fᵀ` is formed from the block structure of `F = [[I, dt·I], [0, I]]`: add `dt` times
-    /// the velocity rows to the position rows, then the same for the columns.
+    /// the velocity rows to the position rows, then the same for the columns. The kernels
+    /// work on the column-major arrays behind the fixed-size matrices, so that every loop
+    /// unrolls without bounds checks.
     #[inline]
     pub fn predict(&mut self, dt: f64, q: &Covariance) {
         self.x[0] += dt * self.x[2];
         self.x[1] += dt * self.x[3];
-        let p = &mut self.p;
-        for j in 0..4 {
-            p[(0, j)] += dt * p[(2, j)];
-            p[(1, j)] += dt * p[(3, j)];
+        let p = &mut self.p.data.0; // p[column][row]
+        for col in p.iter_mut() {
+            col[0] += dt * col[2];
+            col[1] += dt * col[3];
         }
-        for i in 0..4 {
-            p[(i, 0)] += dt * p[(i, 2)];
-            p[(i, 1)] += dt * p[(i, 3)];
+        let [c0, c1, c2, c3] = p;
+        for row in 0..4 {
+            c0[row] += dt * c2[row];
+            c1[row] += dt * c3[row];
         }
-        *p += q;
+        let q = &q.data.0;
+        // Add Q and mirror the upper triangle: the row and column passes round differently,
+        // and P must stay exactly symmetric.
+        for col in 0..4 {
+            for row in 0..=col {
+                let v = p[col][row] + q[col][row];
+                p[col][row] = v;
+                p[row][col] = v;
+            }
+        }
     }
 
-    /// Measurement update with `z = [r, θ]` and noise `r_cov`, Joseph form, innovation angle
-    /// wrapped to (−π, π].
+    /// Measurement update with `z = [r, θ]` and noise `r_cov` (diagonal), Joseph form,
+    /// innovation angle wrapped to (−π, π].
+    ///
+    /// `H` has non-zero entries only in the position columns, so the Joseph product is formed
+    /// without the 4×4 matrix `I − KH`: with `M = (I − KH) P` and `W = M Hᵀ`,
+    /// `(I − KH) P (I − KH)ᵀ + K R Kᵀ = M + (K R − W) Kᵀ`, the same product term by term.
     #[inline]
     pub fn update(
         &mut self,
@@ -76,30 +92,49 @@ impl Ekf {
                 azimuth_var: av,
             });
         }
-        if self.x[0] == 0.0 && self.x[1] == 0.0 {
+        let (px, py) = (self.x[0], self.x[1]);
+        let r2 = px * px + py * py;
+        if r2 == 0.0 {
             return Err(FilterError::AtOrigin);
         }
-        let hm = jacobian(&self.x);
-        let pht = self.p * hm.transpose();
-        let s = hm * pht + r_cov;
-        let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-        if !(det.is_finite() && det > 0.0 && s[(0, 0)] > 0.0) {
+        let range = r2.sqrt();
+        let (inv_r, inv_r2) = (1.0 / range, 1.0 / r2);
+        // H = [[a, b, 0, 0], [c, d, 0, 0]].
+        let (a, b, c, d) = (px * inv_r, py * inv_r, -py * inv_r2, px * inv_r2);
+        let p = &self.p.data.0; // p[column][row]
+        // P Hᵀ as two columns.
+        let h0: [f64; 4] = std::array::from_fn(|i| a * p[0][i] + b * p[1][i]);
+        let h1: [f64; 4] = std::array::from_fn(|i| c * p[0][i] + d * p[1][i]);
+        let s00 = a * h0[0] + b * h0[1] + rv;
+        let s01 = a * h1[0] + b * h1[1];
+        let s11 = c * h1[0] + d * h1[1] + av;
+        let det = s00 * s11 - s01 * s01;
+        if !(det.is_finite() && det > 0.0 && s00 > 0.0) {
             return Err(FilterError::SingularInnovation { det });
         }
-        let s_inv = MeasurementCovariance::new(s[(1, 1)], -s[(0, 1)], -s[(1, 0)], s[(0, 0)]) / det;
-        let k = pht * s_inv;
-        let predicted = h(&self.x);
-        let innovation = Measurement::new(z[0] - predicted[0], wrap_angle(z[1] - predicted[1]));
-        let x_new = self.x + k * innovation;
-        let i_kh = Covariance::identity() - k * hm;
-        let p_new = i_kh * self.p * i_kh.transpose() + k * r_cov * k.transpose();
-        let p_sym = (p_new + p_new.transpose()) * 0.5;
-        if !(x_new.iter().all(|v| v.is_finite()) && p_sym.iter().all(|v| v.is_finite())) {
+        let inv_det = 1.0 / det;
+        let (i00, i01, i11) = (s11 * inv_det, -s01 * inv_det, s00 * inv_det);
+        let k0: [f64; 4] = std::array::from_fn(|i| h0[i] * i00 + h1[i] * i01);
+        let k1: [f64; 4] = std::array::from_fn(|i| h0[i] * i01 + h1[i] * i11);
+        let (nu0, nu1) = (z[0] - range, wrap_angle(z[1] - py.atan2(px)));
+        let x_new = State::from_fn(|i, _| self.x[i] + k0[i] * nu0 + k1[i] * nu1);
+        // M = P − K (P Hᵀ)ᵀ (column-major m[col][row]).
+        let m: [[f64; 4]; 4] = std::array::from_fn(|col| {
+            std::array::from_fn(|row| p[col][row] - (k0[row] * h0[col] + k1[row] * h1[col]))
+        });
+        // V = K R − M Hᵀ.
+        let v0: [f64; 4] =
+            std::array::from_fn(|row| k0[row] * rv - (a * m[0][row] + b * m[1][row]));
+        let v1: [f64; 4] =
+            std::array::from_fn(|row| k1[row] * av - (c * m[0][row] + d * m[1][row]));
+        // P⁺ = M + V Kᵀ, symmetrised.
+        let joseph = |row: usize, col: usize| m[col][row] + v0[row] * k0[col] + v1[row] * k1[col];
+        let p_new = Covariance::from_fn(|row, col| 0.5 * (joseph(row, col) + joseph(col, row)));
+        if !(x_new.iter().all(|v| v.is_finite()) && p_new.iter().all(|v| v.is_finite())) {
             return Err(FilterError::NonFinite);
         }
         self.x = x_new;
-        self.p = p_sym;
-        debug_assert!(self.p == self.p.transpose());
+        self.p = p_new;
         Ok(())
     }
 
@@ -118,7 +153,7 @@ impl Ekf {
     /// Estimated range (m).
     #[inline]
     pub fn range(&self) -> f64 {
-        self.x[0].hypot(self.x[1])
+        (self.x[0] * self.x[0] + self.x[1] * self.x[1]).sqrt()
     }
 
     /// Estimated azimuth (rad).
@@ -132,6 +167,7 @@ impl Ekf {
 mod tests {
     use super::*;
     use crate::dynamics::{process_noise, transition};
+    use crate::measurement::{h, jacobian};
     use crate::rng::{RandomSource, StreamRng};
     use nalgebra::DMatrix;
 

@@ -1,4 +1,4 @@
-//! # radar_core
+//! # `radar_core`
 //!
 //! The simulated track-while-scan radar of cdrl, after Lu, Gursoy, Mohan and Varshney,
 //! "Constrained Deep Reinforcement Learning for Cognitive Radar Resource Management", with

@@ -11,6 +11,9 @@ use crate::types::{Jacobian, Measurement, MeasurementCovariance, Position, State
 /// Wraps an angle into (−π, π].
 #[inline]
 pub fn wrap_angle(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        return a;
+    }
     let w = (a + PI).rem_euclid(TAU) - PI;
     if w <= -PI { w + TAU } else { w }
 }
@@ -18,7 +21,7 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// `h(x)`: range (m) and azimuth (rad, in (−π, π]) of a state.
 #[inline]
 pub fn h(x: &State) -> Measurement {
-    Measurement::new(x[0].hypot(x[1]), x[1].atan2(x[0]))
+    Measurement::new((x[0] * x[0] + x[1] * x[1]).sqrt(), x[1].atan2(x[0]))
 }
 
 /// `H = ∂h/∂x` at `x`. Undefined at the origin (returns non-finite entries there).

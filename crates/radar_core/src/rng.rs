@@ -1,7 +1,7 @@
 //! Random sources.
 //!
 //! Every env owns one [`RandomSource`]. The default, [`StreamRng`], is a PCG-64 (MCG) stream
-//! whose state is derived from `(seed, stream)` by SplitMix64, so env `m` of a batch seeded
+//! whose state is derived from `(seed, stream)` by `SplitMix64`, so env `m` of a batch seeded
 //! with `s` draws the same numbers whatever the number of threads or the batch size. The
 //! trait lets a test drive an env from an externally supplied noise sequence instead; the env
 //! is generic over it, so the hot path pays no dynamic dispatch.
@@ -29,7 +29,7 @@ pub trait RandomSource {
     }
 }
 
-/// SplitMix64 finaliser: a bijective mix of 64 bits.
+/// The `SplitMix64` finaliser: a bijective mix of 64 bits.
 pub const fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

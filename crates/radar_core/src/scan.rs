@@ -63,7 +63,7 @@ impl ScanModel {
         scan_time_s / self.beams
     }
 
-    /// Scan SNR (linear) of a target at `range_m` for a beam of `beam_time_s` (paper, eq. SNRscan).
+    /// Scan SNR (linear) of a target at `range_m` for a beam of `beam_time_s` (paper, eq. `SNRscan`).
     #[inline]
     pub fn snr(&self, beam_time_s: f64, range_m: f64) -> f64 {
         let r2 = range_m * range_m;

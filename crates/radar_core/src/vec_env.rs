@@ -406,12 +406,12 @@ impl VecEnv {
             n: self.max_tracks(),
         };
         match &self.pool {
-            Some(pool) => {
+            Some(pool) if self.envs.len() > self.chunk_len() => {
                 let chunk = self.chunk_len();
                 let (envs, needs_reset) = (&mut self.envs, &mut self.needs_reset);
                 pool.install(|| split_run(envs, needs_reset, actions, out, &ctx, chunk));
             }
-            None => ctx.run(&mut self.envs, &mut self.needs_reset, actions, out),
+            _ => ctx.run(&mut self.envs, &mut self.needs_reset, actions, out),
         }
     }
 }

@@ -11,7 +11,7 @@
 //! OA minimises `Σ w_n c_n(τ_n)` subject to `Σ τ_n ≤ B` by Lagrangian relaxation. For a
 //! multiplier `μ` each track solves the convex 1-D problem `min w c(τ) + μ τ` on `[0, B]` by
 //! golden-section search; `μ` follows a projected subgradient step on the dual,
-//! `μ ← max(0, μ + s (Σ τ_n(μ) − B))` with the scale-free step `s = μ / B`, and falls back to
+//! `μ ← max(0, μ + s (Σ τ_n(μ) − B))` with the scale-free step `s = κ μ / B`, and falls back to
 //! bisection on the bracket the subgradient steps found when they stall. The dwells are
 //! finally scaled to meet the budget exactly. OA knows the weights and the interference
 //! factors, not the beam misalignment.
@@ -73,9 +73,11 @@ pub struct OaSolution {
 }
 
 const GOLDEN: f64 = 0.618_033_988_749_894_8;
-const GOLDEN_ITERATIONS: u32 = 40;
+/// 2.25 s × 0.618³² ≈ 4e-7 s: far below the budget tolerance.
+const GOLDEN_ITERATIONS: u32 = 32;
 const BUDGET_TOLERANCE: f64 = 1e-4;
 const SUBGRADIENT_ITERATIONS: u32 = 25;
+const STEP_GAIN: f64 = 1.75;
 const BISECTION_ITERATIONS: u32 = 100;
 
 impl OaModel {
@@ -143,6 +145,9 @@ impl OaModel {
     }
 
     /// Allocates `budget` seconds among `tracks` into `out` (same length).
+    ///
+    /// # Panics
+    /// If `out` and `tracks` differ in length.
     pub fn allocate(&self, tracks: &[OaTrack], budget: f64, out: &mut [f64]) -> OaSolution {
         assert_eq!(tracks.len(), out.len(), "one dwell per track");
         let none = OaSolution {
@@ -182,9 +187,9 @@ impl OaModel {
                 break;
             }
             if g > 0.0 {
-                lo = lo.max(mu)
+                lo = lo.max(mu);
             } else {
-                hi = hi.min(mu)
+                hi = hi.min(mu);
             }
             let stalled = iterations >= SUBGRADIENT_ITERATIONS;
             if stalled || bisection {
@@ -198,8 +203,10 @@ impl OaModel {
                     2.0 * mu.max(lo)
                 };
             } else {
-                // Projected subgradient step on the dual, with step μ / B.
-                mu = (mu + mu / budget * g).max(0.0);
+                // Projected subgradient step on the dual with step κ μ / B. With c(τ) ∝ τ^(-3/4)
+                // at low SNR the optimal dwell falls as μ^(-4/7), so κ = 7/4 is the step that
+                // a locally exact linearisation would take.
+                mu = (mu + STEP_GAIN * mu / budget * g).max(0.0);
                 if mu <= lo || mu >= hi {
                     mu = if hi.is_finite() && lo > 0.0 {
                         (lo * hi).sqrt()
@@ -213,7 +220,9 @@ impl OaModel {
         }
         let sum: f64 = out.iter().sum();
         if sum > 0.0 {
-            out.iter_mut().for_each(|t| *t *= budget / sum);
+            for t in out.iter_mut() {
+                *t *= budget / sum;
+            }
         }
         OaSolution {
             multiplier: mu,

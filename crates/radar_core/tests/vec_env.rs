@@ -1,0 +1,163 @@
+//! The vectorized env: determinism across thread counts, equivalence with single envs,
+//! gymnasium's `NEXT_STEP` autoreset, discrete levels and error paths.
+
+mod common;
+
+use radar_core::env::{Observation, RadarEnv};
+use radar_core::error::{ActionError, Error};
+use radar_core::rng::{RandomSource, StreamRng};
+use radar_core::vec_env::{OwnedBuffers, VecEnv};
+
+fn random_actions(rng: &mut StreamRng, len: usize) -> Vec<f64> {
+    (0..len).map(|_| rng.uniform_in(0.0, 1.2)).collect()
+}
+
+fn rollout(threads: usize, kind: Observation, steps: usize) -> Vec<OwnedBuffers> {
+    let model = common::model(common::train());
+    let mut env = VecEnv::new(model, 100, 2024, kind, Some(threads)).unwrap();
+    let mut bufs = OwnedBuffers::for_env(&env);
+    env.reset(Some(2024), &mut bufs.observations).unwrap();
+    let mut rng = StreamRng::new(77, 0);
+    let mut out = vec![bufs.clone()];
+    for _ in 0..steps {
+        let a = random_actions(&mut rng, 100 * 5);
+        env.step(&a, bufs.view()).unwrap();
+        out.push(bufs.clone());
+    }
+    out
+}
+
+#[test]
+fn same_bits_for_1_2_and_8_threads() {
+    for kind in [Observation::Ddpg, Observation::PerTarget] {
+        let one = rollout(1, kind, 300);
+        assert_eq!(rollout(2, kind, 300), one);
+        assert_eq!(rollout(8, kind, 300), one);
+        // Something happened: tracks were confirmed and rewards vary.
+        let last = one.last().unwrap();
+        assert!(last.tracks.iter().any(|&t| t > 0));
+    }
+}
+
+#[test]
+fn env_m_is_a_standalone_env_on_stream_m() {
+    let model = common::model(common::train());
+    let mut vec = VecEnv::new(model.clone(), 5, 9, Observation::Ddpg, Some(2)).unwrap();
+    let mut bufs = OwnedBuffers::for_env(&vec);
+    vec.reset(Some(9), &mut bufs.observations).unwrap();
+    let mut single = RadarEnv::new(model, 9, 3);
+    let mut obs = vec![0.0; 11];
+    let mut rng = StreamRng::new(1, 0);
+    for _ in 0..200 {
+        let a = random_actions(&mut rng, 25);
+        vec.step(&a, bufs.view()).unwrap();
+        let r = single.step(&a[15..20]).unwrap();
+        single.write_observation(Observation::Ddpg, &mut obs);
+        assert_eq!(&bufs.observations[33..44], &obs[..]);
+        assert_eq!(bufs.rewards[3], r.reward);
+        assert_eq!(bufs.utility[3], r.metrics.utility);
+        assert_eq!(bufs.n_miss[3], r.metrics.n_miss);
+    }
+}
+
+#[test]
+fn autoreset_follows_next_step() {
+    let mut s = common::scripted(2);
+    s.time.episode_slots = 4;
+    let model = common::model(s);
+    let mut env = VecEnv::new(model, 3, 1, Observation::Ddpg, Some(1)).unwrap();
+    let mut bufs = OwnedBuffers::for_env(&env);
+    env.reset(Some(1), &mut bufs.observations).unwrap();
+    let first_obs = bufs.observations.clone();
+    let action = vec![0.5; 15];
+    for k in 1..=4 {
+        env.step(&action, bufs.view()).unwrap();
+        assert!(bufs.truncations.iter().all(|&t| t == (k == 4)));
+        assert!(bufs.resets.iter().all(|&r| !r));
+        assert!(bufs.terminations.iter().all(|&t| !t));
+    }
+    assert!(env.envs().iter().all(|e| e.slot() == 4));
+    // The next call ignores the (even absurd) action and resets.
+    env.step(&[100.0; 15], bufs.view()).unwrap();
+    assert!(bufs.resets.iter().all(|&r| r));
+    assert!(bufs.rewards.iter().all(|&r| r == 0.0));
+    assert!(bufs.truncations.iter().all(|&t| !t));
+    assert!(env.envs().iter().all(|e| e.slot() == 0));
+    assert_eq!(
+        bufs.observations, first_obs,
+        "a reset env observes zeros and λ0"
+    );
+    assert!(bufs.lagrange_multiplier.iter().all(|&l| l == 5000.0));
+    // And the episode after that steps normally.
+    env.step(&action, bufs.view()).unwrap();
+    assert!(bufs.resets.iter().all(|&r| !r));
+    assert!(env.envs().iter().all(|e| e.slot() == 1));
+}
+
+#[test]
+fn discrete_levels_are_dwell_times() {
+    let model = common::model(common::scripted(3));
+    let mut a = VecEnv::new(model.clone(), 4, 5, Observation::PerTarget, Some(1)).unwrap();
+    let mut b = VecEnv::new(model, 4, 5, Observation::PerTarget, Some(1)).unwrap();
+    assert_eq!(a.dwell_levels().len(), 11);
+    assert_eq!(a.dwell_levels()[10], 2.5);
+    let (mut ba, mut bb) = (OwnedBuffers::for_env(&a), OwnedBuffers::for_env(&b));
+    let mut rng = StreamRng::new(3, 0);
+    for _ in 0..100 {
+        let levels: Vec<i64> = (0..20).map(|_| i64::from(rng.integer_in(0, 10))).collect();
+        let dwell: Vec<f64> = levels.iter().map(|&l| 0.25 * l as f64).collect();
+        a.step_levels(&levels, ba.view()).unwrap();
+        b.step(&dwell, bb.view()).unwrap();
+        assert_eq!(ba, bb);
+    }
+    let mut bad = vec![0i64; 20];
+    bad[13] = 11;
+    let err = a.step_levels(&bad, ba.view()).unwrap_err();
+    assert_eq!(
+        err,
+        Error::Action(ActionError::LevelOutOfRange {
+            env: 2,
+            slot: 3,
+            value: 11,
+            max: 10
+        })
+    );
+    bad[13] = -1;
+    assert!(a.step_levels(&bad, ba.view()).is_err());
+}
+
+#[test]
+fn a_bad_row_is_an_error_and_no_env_moves() {
+    let model = common::model(common::train());
+    let mut env = VecEnv::new(model, 8, 3, Observation::Ddpg, Some(2)).unwrap();
+    let mut bufs = OwnedBuffers::for_env(&env);
+    env.reset(Some(3), &mut bufs.observations).unwrap();
+    let mut a = vec![0.5; 40];
+    a[3 * 5 + 1] = f64::NAN;
+    let err = env.step(&a, bufs.view()).unwrap_err();
+    assert!(err.to_string().contains("env 3, slot 1"), "{err}");
+    assert!(env.envs().iter().all(|e| e.slot() == 0));
+    a[3 * 5 + 1] = -2.0;
+    assert!(
+        env.step(&a, bufs.view())
+            .unwrap_err()
+            .to_string()
+            .contains("negative")
+    );
+    assert!(env.step(&a[..39], bufs.view()).is_err());
+    let mut short = OwnedBuffers::for_env(&env);
+    short.rewards.pop();
+    a[3 * 5 + 1] = 0.0;
+    let err = env.step(&a, short.view()).unwrap_err();
+    assert!(err.to_string().contains("rewards"), "{err}");
+    assert!(env.envs().iter().all(|e| e.slot() == 0));
+    env.step(&a, bufs.view()).unwrap();
+    assert!(env.envs().iter().all(|e| e.slot() == 1));
+}
+
+#[test]
+fn bad_construction_is_an_error() {
+    let model = common::model(common::train());
+    assert!(VecEnv::new(model.clone(), 0, 0, Observation::Ddpg, None).is_err());
+    assert!(VecEnv::new(model, 4, 0, Observation::Ddpg, Some(0)).is_err());
+}
