@@ -59,7 +59,7 @@ fn gnn(c: &mut Criterion) {
     let mut gnn = Gnn::new();
     let mut out = Vec::new();
     c.bench_function("gnn_assign_5x4", |b| {
-        b.iter(|| gnn.assign(black_box(&d), 5, 4, 100.0, &mut out))
+        b.iter(|| gnn.assign(black_box(&d), 5, 4, 100.0, &mut out));
     });
 }
 
@@ -87,7 +87,7 @@ fn oa(c: &mut Criterion) {
         .collect();
     let mut out = [0.0; 5];
     c.bench_function("oa_allocate_5_tracks", |b| {
-        b.iter(|| model.allocate(black_box(&tracks), 2.25, &mut out))
+        b.iter(|| model.allocate(black_box(&tracks), 2.25, &mut out));
     });
 }
 
