@@ -15,6 +15,22 @@
 //! `U = −Σ w_n c_n − β N_miss`, the reward `r = U − λ (Σ τ_n/T0 − Θmax)`, and the dual
 //! variable moves as `λ ← max(0, λ + α (Σ τ_n/T0 − Θmax))`.
 //!
+//! ## Example
+//! ```
+//! use radar_core::{Model, Observation, OwnedBuffers, Scenario, VecEnv};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let scenario = Scenario::from_toml_str("[spawn]\ninitial_targets_min = 1\ninitial_targets_max = 5\n")?;
+//! let model = Model::new(scenario)?; // validates, builds the Pd table
+//! let mut env = VecEnv::new(model, 64, 7, Observation::Ddpg, None)?;
+//! let mut bufs = OwnedBuffers::for_env(&env); // caller-owned, structure of arrays
+//! env.reset(Some(7), &mut bufs.observations)?;
+//! let dwell = vec![0.4; 64 * env.max_tracks()]; // seconds, by track slot
+//! env.step(&dwell, bufs.view())?;
+//! assert!(bufs.budget_fraction.iter().all(|&f| f <= 1.0));
+//! # Ok(())
+//! # }
+//! ```
+//!
 //! ## Layout
 //! One module per concept: [`config`] (the scenario), [`dynamics`] (truth), [`measurement`],
 //! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`scan`],
