@@ -12,7 +12,7 @@ use std::sync::Arc;
 use crate::budget::{self, DualVariable};
 use crate::config::{Deletion, DropTracked, Scenario};
 use crate::dynamics::{Target, process_noise};
-use crate::error::{ActionError, Result};
+use crate::error::{ActionError, BufferError, Result};
 use crate::initiation::{Buffer, Initiator, MOfN};
 use crate::rng::{RandomSource, StreamRng};
 use crate::scan::{Detection, ScanContext, ScanModel, scan};
@@ -237,8 +237,23 @@ impl<R: RandomSource> RadarEnv<R> {
         self.sim.step(&self.model, action)
     }
 
-    /// Writes the current observation of kind `kind` into `out`.
-    pub fn write_observation(&self, kind: Observation, out: &mut [f64]) {
+    /// Writes the current observation of kind `kind` into `out`, which must hold
+    /// `kind.len(scenario)` entries.
+    pub fn write_observation(&self, kind: Observation, out: &mut [f64]) -> Result<(), BufferError> {
+        let expected = kind.len(self.scenario());
+        if out.len() != expected {
+            return Err(BufferError {
+                name: "observation",
+                expected,
+                got: out.len(),
+            });
+        }
+        self.write_observation_unchecked(kind, out);
+        Ok(())
+    }
+
+    /// [`Self::write_observation`] into a buffer of the right length.
+    pub(crate) fn write_observation_unchecked(&self, kind: Observation, out: &mut [f64]) {
         let n = self.sim.obs_cost.len();
         match kind {
             Observation::Ddpg => self.write_ddpg(out),

@@ -139,7 +139,10 @@ impl<'a> StepBuffers<'a> {
         obs_len: usize,
         n: usize,
     ) {
-        env.write_observation(kind, &mut self.observations[i * obs_len..(i + 1) * obs_len]);
+        env.write_observation_unchecked(
+            kind,
+            &mut self.observations[i * obs_len..(i + 1) * obs_len],
+        );
         let m = env.metrics();
         self.rewards[i] = result.map_or(0.0, |r| r.reward);
         self.terminations[i] = result.is_some_and(|r| r.terminated);
@@ -301,7 +304,7 @@ impl VecEnv {
         let work = |envs: &mut [RadarEnv], obs: &mut [f64]| {
             for (env, out) in envs.iter_mut().zip(obs.chunks_exact_mut(obs_len)) {
                 env.reset(seed);
-                env.write_observation(kind, out);
+                env.write_observation_unchecked(kind, out);
             }
         };
         let chunk = self.chunk_len();

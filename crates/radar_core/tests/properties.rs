@@ -87,7 +87,7 @@ proptest! {
             prop_assert!(r.metrics.utility.is_finite() && r.metrics.tracking_cost.is_finite());
             prop_assert!(r.metrics.budget_fraction <= 1.0 + 1e-12);
             prop_assert!(env.executed_dwells().iter().all(|d| d.is_finite() && *d >= 0.0 && *d <= t0 * (1.0 + 1e-12)));
-            env.write_observation(Observation::PerTarget, &mut obs);
+            env.write_observation(Observation::PerTarget, &mut obs).unwrap();
             prop_assert!(obs.iter().all(|v| v.is_finite()));
             for t in env.tracks().iter().flatten() {
                 prop_assert!(t.filter.p.iter().all(|v| v.is_finite()));

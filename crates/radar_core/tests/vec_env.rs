@@ -52,7 +52,9 @@ fn env_m_is_a_standalone_env_on_stream_m() {
         let a = random_actions(&mut rng, 25);
         vec.step(&a, bufs.view()).unwrap();
         let r = single.step(&a[15..20]).unwrap();
-        single.write_observation(Observation::Ddpg, &mut obs);
+        single
+            .write_observation(Observation::Ddpg, &mut obs)
+            .unwrap();
         assert_eq!(&bufs.observations[33..44], &obs[..]);
         assert_eq!(bufs.rewards[3], r.reward);
         assert_eq!(bufs.utility[3], r.metrics.utility);
