@@ -510,6 +510,33 @@ impl Scenario {
         Ok(scenario)
     }
 
+    /// Parses `text`, applies `overrides` and validates. Each override is a dotted key
+    /// (`time.episode_slots`) and a TOML literal (`500`, `"asset"`, `[1.0, 2.0]`); it replaces
+    /// or adds that field. Unknown keys are rejected like any other.
+    pub fn from_toml_with_overrides(
+        text: &str,
+        overrides: &[(String, String)],
+    ) -> Result<Self, ConfigError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        for (key, literal) in overrides {
+            let parsed: toml::Table =
+                format!("value = {literal}")
+                    .parse()
+                    .map_err(|e: toml::de::Error| {
+                        ConfigError::Parse(format!("override `{key}` = {literal}: {e}"))
+                    })?;
+            let value = parsed
+                .get("value")
+                .cloned()
+                .ok_or_else(|| ConfigError::Parse(format!("override `{key}` has no value")))?;
+            set_dotted(&mut table, key, value)?;
+        }
+        let text = toml::to_string(&table).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        Self::from_toml_str(&text)
+    }
+
     /// Reads, parses and validates a scenario file.
     pub fn from_path(path: impl AsRef<std::path::Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
@@ -801,6 +828,26 @@ impl Scenario {
     }
 }
 
+fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), ConfigError> {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts
+        .pop()
+        .filter(|k| !k.is_empty())
+        .ok_or_else(|| ConfigError::Parse(format!("override key `{key}` is empty")))?;
+    let mut current = table;
+    for section in parts {
+        current = current
+            .entry(section)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| {
+                ConfigError::Parse(format!("override `{key}`: `{section}` is not a section"))
+            })?;
+    }
+    current.insert(last.to_owned(), value);
+    Ok(())
+}
+
 fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() {
         Ok(())
@@ -1004,6 +1051,48 @@ mod tests {
             assert_eq!(field_of(&err), field, "for {text:?}: {err}");
             assert!(err.to_string().contains(field));
         }
+    }
+
+    #[test]
+    fn overrides_replace_fields_and_are_validated() {
+        let base = "[time]\nepisode_slots = 100\n";
+        let s = Scenario::from_toml_with_overrides(
+            base,
+            &[
+                ("time.episode_slots".into(), "7".into()),
+                ("weights.kind".into(), "\"asset\"".into()),
+                ("name".into(), "\"x\"".into()),
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            (s.time.episode_slots, s.weights.kind, s.name.as_str()),
+            (7, WeightKind::Asset, "x")
+        );
+        let err =
+            Scenario::from_toml_with_overrides(base, &[("time.episode_slot".into(), "7".into())])
+                .unwrap_err();
+        assert!(err.to_string().contains("episode_slot"), "{err}");
+        let err = Scenario::from_toml_with_overrides(
+            base,
+            &[("reward.budget_limit".into(), "2.0".into())],
+        )
+        .unwrap_err();
+        assert_eq!(field_of(&err), "reward.budget_limit");
+        assert!(
+            Scenario::from_toml_with_overrides(
+                base,
+                &[("time.episode_slots.x".into(), "1".into())]
+            )
+            .is_err()
+        );
+        assert!(
+            Scenario::from_toml_with_overrides(
+                base,
+                &[("time.episode_slots".into(), "not toml".into())]
+            )
+            .is_err()
+        );
     }
 
     #[test]

@@ -347,6 +347,38 @@ impl VecEnv {
         }
     }
 
+    /// Resets the envs where `mask` is true on their continuing streams and rewrites their
+    /// observation rows; the others are untouched. For adapters with same-step autoreset
+    /// (stable-baselines3), which reset an env in the step that ends its episode.
+    pub fn reset_some(&mut self, mask: &[bool], observations: &mut [f64]) -> Result<()> {
+        let (m, obs_len) = (self.envs.len(), self.observation_len());
+        if mask.len() != m {
+            return Err(BufferError {
+                name: "mask",
+                expected: m,
+                got: mask.len(),
+            }
+            .into());
+        }
+        if observations.len() != m * obs_len {
+            return Err(BufferError {
+                name: "observations",
+                expected: m * obs_len,
+                got: observations.len(),
+            }
+            .into());
+        }
+        for (i, env) in self.envs.iter_mut().enumerate().filter(|(i, _)| mask[*i]) {
+            env.reset(None);
+            self.needs_reset[i] = false;
+            env.write_observation_unchecked(
+                self.kind,
+                &mut observations[i * obs_len..(i + 1) * obs_len],
+            );
+        }
+        Ok(())
+    }
+
     fn chunk_len(&self) -> usize {
         MIN_CHUNK.max(self.envs.len().div_ceil(self.threads * 4))
     }

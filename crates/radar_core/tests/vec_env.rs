@@ -163,3 +163,26 @@ fn bad_construction_is_an_error() {
     assert!(VecEnv::new(model.clone(), 0, 0, Observation::Ddpg, None).is_err());
     assert!(VecEnv::new(model, 4, 0, Observation::Ddpg, Some(0)).is_err());
 }
+
+#[test]
+fn reset_some_resets_only_the_masked_envs() {
+    let mut s = common::scripted(1);
+    s.time.episode_slots = 3;
+    let mut env = VecEnv::new(common::model(s), 3, 2, Observation::Ddpg, Some(1)).unwrap();
+    let mut bufs = OwnedBuffers::for_env(&env);
+    env.reset(Some(2), &mut bufs.observations).unwrap();
+    for _ in 0..3 {
+        env.step(&[0.0; 15], bufs.view()).unwrap();
+    }
+    env.reset_some(&[true, false, false], &mut bufs.observations)
+        .unwrap();
+    assert_eq!(env.envs()[0].slot(), 0);
+    env.step(&[0.0; 15], bufs.view()).unwrap();
+    assert_eq!(
+        bufs.resets,
+        vec![false, true, true],
+        "env 0 was reset already and steps; 1 and 2 autoreset now"
+    );
+    assert_eq!(env.envs()[0].slot(), 1);
+    assert!(env.reset_some(&[true], &mut bufs.observations).is_err());
+}
