@@ -1,15 +1,43 @@
-# The README's two commands: `make run` (the main job) and `make test` (the whole suite).
-.PHONY: run test lint bench
+# The README's two commands: `make run` (set up, then the main job) and `make test` (the whole
+# suite, Rust and Python, lint included). Both create the virtual environment in .venv on
+# first use; pip's cache makes later set-ups quick.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+DEPS := $(VENV)/.deps-installed
+export VIRTUAL_ENV := $(abspath $(VENV))
 
-run:
-	cargo run --release -p radar_core --example simulate
+.PHONY: run test lint rust-test py-test build bench venv
 
-test: lint
-	cargo test --workspace
+run: build
+	$(PY) -m cdrl --scenario case1 --policy ea
 
-lint:
+test: lint rust-test py-test
+
+$(DEPS): pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --progress-bar off -q -e ".[dev]"
+	touch $(DEPS)
+
+venv: $(DEPS)
+
+# Rebuilds the extension in place after any Rust change (a no-op for cargo otherwise).
+build: $(DEPS)
+	$(VENV)/bin/maturin develop --release -q
+
+lint: $(DEPS)
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets -- -D warnings
+	$(VENV)/bin/ruff check python tests benches
+	$(VENV)/bin/ruff format --check python tests benches
+	$(PY) -m mypy
 
-bench:
+rust-test:
+	cargo test --workspace
+
+py-test: build
+	$(PY) -m mypy.stubtest cdrl._core
+	$(PY) -m pytest
+
+bench: build
 	cargo bench -p radar_core --bench radar
+	$(PY) benches/bench_vec_env.py

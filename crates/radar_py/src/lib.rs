@@ -1,0 +1,26 @@
+//! `cdrl._core`: the Python face of `radar_core`. Every class is a thin wrapper, one file each;
+//! all logic lives in `radar_core`, and errors cross the boundary through [`errors`].
+
+// PyO3 extracts arguments (numpy borrows, vectors) by value.
+#![allow(clippy::needless_pass_by_value)]
+
+mod detection;
+mod errors;
+mod scenario;
+mod tracking;
+mod vec_env;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ConfigError", m.py().get_type::<errors::ConfigError>())?;
+    m.add("ActionError", m.py().get_type::<errors::ActionError>())?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<vec_env::PyVecEnv>()?;
+    m.add_class::<detection::PyDetectionTable>()?;
+    m.add_class::<tracking::PyExtendedKalmanFilter>()?;
+    m.add_function(wrap_pyfunction!(detection::shnidman_snr_db, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,80 @@
+//! `Scenario`: a validated scenario, read from TOML with optional overrides.
+
+use pyo3::prelude::*;
+use radar_core::Scenario;
+
+use crate::errors::to_py;
+
+/// A validated radar scenario (see the TOML files in `cdrl/scenarios/`).
+#[pyclass(module = "cdrl._core", name = "Scenario", frozen)]
+#[derive(Clone)]
+pub struct PyScenario {
+    pub inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Parses and validates TOML text; `overrides` are (dotted key, TOML literal) pairs.
+    #[staticmethod]
+    #[pyo3(signature = (text, overrides = Vec::new()))]
+    fn from_toml(text: &str, overrides: Vec<(String, String)>) -> PyResult<Self> {
+        Scenario::from_toml_with_overrides(text, &overrides)
+            .map(|inner| Self { inner })
+            .map_err(to_py)
+    }
+
+    /// Every field as TOML, defaults included.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml_string()
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// Number of track slots `N`.
+    #[getter]
+    fn max_tracks(&self) -> usize {
+        self.inner.max_tracks()
+    }
+
+    /// Revisit interval `T0` (s).
+    #[getter]
+    fn revisit_interval_s(&self) -> f64 {
+        self.inner.time.revisit_interval_s
+    }
+
+    /// Slots per episode.
+    #[getter]
+    fn episode_slots(&self) -> u32 {
+        self.inner.time.episode_slots
+    }
+
+    /// Number of discrete dwell levels `L`.
+    #[getter]
+    fn dwell_levels(&self) -> u32 {
+        self.inner.action.dwell_levels
+    }
+
+    /// Budget limit `Θmax`.
+    #[getter]
+    fn budget_limit(&self) -> f64 {
+        self.inner.reward.budget_limit
+    }
+
+    /// Initial dual variable `λ0`.
+    #[getter]
+    fn initial_lagrange_multiplier(&self) -> f64 {
+        self.inner.dual.initial
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario(name={:?}, max_tracks={}, episode_slots={})",
+            self.inner.name,
+            self.inner.max_tracks(),
+            self.inner.time.episode_slots
+        )
+    }
+}

@@ -1,0 +1,68 @@
+"""Scenario files and their loader.
+
+The TOML files beside this module are the paper's scenarios (MODEL.md §7): ``train`` (the
+spawn model), ``case1`` (the frozen test episode), ``case2`` (asset weights), ``case3_slow`` and
+``case3_fast`` (arc target, beam misalignment) and ``case4`` (interference regions). They are
+read by the Rust loader, which validates every field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from cdrl._core import ConfigError, Scenario
+
+__all__ = ["NAMES", "Scenario", "load", "path_of"]
+
+_HERE = Path(__file__).parent
+NAMES: tuple[str, ...] = ("train", "case1", "case2", "case3_slow", "case3_fast", "case4")
+
+
+def path_of(name: str) -> Path:
+    """The file of a named scenario."""
+    if name not in NAMES:
+        raise ConfigError(f"unknown scenario {name!r}; expected one of {', '.join(NAMES)} or a path to a .toml file")
+    return _HERE / f"{name}.toml"
+
+
+def _literal(value: Any) -> str:
+    """A TOML literal for an override value."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, (int, float, str)):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_literal(v) for v in value) + "]"
+    raise ConfigError(f"cannot use {type(value).__name__} {value!r} as a scenario value")
+
+
+def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
+    if isinstance(value, dict):
+        return [pair for k, v in value.items() for pair in _flatten(f"{prefix}.{k}" if prefix else k, v)]
+    return [(prefix, _literal(value))]
+
+
+def load(name_or_path: str | Path | Scenario = "train", **overrides: Any) -> Scenario:
+    """A validated scenario by name (see ``NAMES``) or path, with optional overrides.
+
+    Overrides address fields by section: ``load("case1", time={"episode_slots": 500})`` or,
+    with dotted keys, ``load("case1", **{"time.episode_slots": 500})``. An unknown key or an
+    out-of-range value raises :class:`cdrl.ConfigError` naming the field.
+    """
+    if isinstance(name_or_path, Scenario):
+        if not overrides:
+            return name_or_path
+        text = name_or_path.to_toml()
+    else:
+        path = Path(name_or_path) if str(name_or_path).endswith(".toml") else path_of(str(name_or_path))
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise ConfigError(f"cannot read scenario file {str(path)!r}: {e.strerror}") from e
+    pairs = [pair for key, value in overrides.items() for pair in _flatten(key, value)]
+    return Scenario.from_toml(text, pairs)

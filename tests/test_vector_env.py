@@ -1,0 +1,147 @@
+"""The native gymnasium VectorEnv: spaces, NEXT_STEP autoreset, seeding, threads, errors."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import cdrl
+
+
+def rollout(env: cdrl.RadarVectorEnv, steps: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, rew, _, _, info = env.step(rng.uniform(0.0, 1.0, size=(env.num_envs, 5)))
+        out += [obs, rew, info["utility"], info["n_miss"]]
+    return out
+
+
+def test_spaces_dtypes_and_shapes(short_train: cdrl.Scenario) -> None:
+    env = cdrl.RadarVectorEnv(3, short_train, seed=0)
+    assert env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert env.single_observation_space.shape == (11,) and env.observation_space.shape == (3, 11)
+    assert env.single_action_space.shape == (5,) and env.action_space.shape == (3, 5)
+    assert env.single_action_space.high.max() == 2.5
+    obs, info = env.reset(seed=1)
+    assert obs.dtype == np.float64 and obs.shape == (3, 11)
+    assert obs in env.observation_space
+    assert (obs[:, -1] == 5000.0).all()
+    obs, rew, term, trunc, info = env.step(env.action_space.sample())
+    assert obs in env.observation_space
+    assert rew.dtype == np.float64 and rew.shape == (3,)
+    assert term.dtype == np.bool_ and trunc.dtype == np.bool_
+    for key in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier", "cost"):
+        assert info[key].shape == (3,), key
+    np.testing.assert_allclose(info["cost"], info["budget_fraction"] - 0.9)
+    np.testing.assert_allclose(rew, info["utility"] - info["lagrange_multiplier"] * info["cost"])
+
+
+def test_per_target_observation_and_levels(short_train: cdrl.Scenario) -> None:
+    env = cdrl.RadarVectorEnv(2, short_train, seed=0, observation="per_target")
+    assert env.single_observation_space.shape == (5, 12)
+    assert isinstance(env.single_action_space, gym.spaces.MultiDiscrete)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        obs, *_ = env.step(env.action_space.sample())
+    assert obs.shape == (2, 5, 12) and obs in env.observation_space
+    np.testing.assert_array_equal(obs[:, :, 1:], np.repeat(obs[:, :1, 1:], 5, axis=1))
+    with pytest.raises(cdrl.ActionError, match="integers"):
+        env.step(np.full((2, 5), 0.5))
+    with pytest.raises(cdrl.ActionError, match="levels run from 0 to 10"):
+        env.step(np.full((2, 5), 11))
+
+
+def test_next_step_autoreset_step_by_step() -> None:
+    env = cdrl.RadarVectorEnv(2, "case1", seed=3, time={"episode_slots": 3})
+    first, _ = env.reset(seed=3)
+    a = np.full((2, 5), 0.5)
+    for k in range(1, 4):
+        obs, rew, term, trunc, info = env.step(a)
+        assert (trunc == (k == 3)).all() and not term.any() and not info["resets"].any()
+    assert (env.slots() == 3).all()
+    obs, rew, term, trunc, info = env.step(np.full((2, 5), 100.0))  # ignored
+    assert info["resets"].all() and (rew == 0).all() and not trunc.any()
+    np.testing.assert_array_equal(obs, first)
+    assert (env.slots() == 0).all()
+    obs, rew, term, trunc, info = env.step(a)
+    assert not info["resets"].any() and (env.slots() == 1).all()
+
+
+def test_reset_seed_reproducibility_and_threads(short_train: cdrl.Scenario) -> None:
+    one = cdrl.RadarVectorEnv(40, short_train, seed=5, num_threads=1)
+    two = cdrl.RadarVectorEnv(40, short_train, seed=5, num_threads=2)
+    assert two.num_threads == 2
+    a = rollout(one, 120, seed=9)
+    b = rollout(two, 120, seed=9)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    again = rollout(one, 120, seed=9)
+    for x, y in zip(a, again, strict=True):
+        np.testing.assert_array_equal(x, y)
+    other = rollout(one, 120, seed=10)
+    assert not all(np.array_equal(x, y) for x, y in zip(a, other, strict=True))
+
+
+def test_bad_actions_raise_and_leave_the_env_usable(short_train: cdrl.Scenario) -> None:
+    env = cdrl.RadarVectorEnv(3, short_train, seed=0)
+    env.reset(seed=0)
+    good = np.full((3, 5), 0.3)
+    with pytest.raises(cdrl.ActionError, match=r"shape \(3, 5\)"):
+        env.step(np.zeros((3, 4)))
+    with pytest.raises(cdrl.ActionError, match="numeric"):
+        env.step(np.full((3, 5), "a"))
+    bad = good.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(cdrl.ActionError, match="env 1, slot 2 is not finite"):
+        env.step(bad)
+    bad[1, 2] = -0.5
+    with pytest.raises(cdrl.ActionError, match="negative"):
+        env.step(bad)
+    bad[1, 2] = np.inf
+    with pytest.raises(ValueError):
+        env.step(bad)
+    assert (env.slots() == 0).all(), "no env moved"
+    env.step(good)
+    assert (env.slots() == 1).all()
+    env.step(good.astype(np.float32))
+    env.close()
+    assert env.closed
+
+
+def test_bad_construction() -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        cdrl.RadarVectorEnv(0)
+    with pytest.raises(ValueError, match="observation"):
+        cdrl.RadarVectorEnv(1, observation="pixels")
+    with pytest.raises(cdrl.ConfigError):
+        cdrl.RadarVectorEnv(1, "nope")
+
+
+def test_inspection(short_train: cdrl.Scenario) -> None:
+    env = cdrl.RadarVectorEnv(2, "case1", seed=0)
+    env.reset(seed=0)
+    for _ in range(150):
+        env.step(env.baseline_actions("ea"))
+    tracks = env.tracks()
+    assert tracks["active"].shape == (2, 5) and tracks["state"].shape == (2, 5, 4)
+    assert tracks["covariance"].shape == (2, 5, 4, 4)
+    assert tracks["active"][:, 0].all() and (tracks["target_id"][:, 0] == 1).all()
+    assert (tracks["target_id"][~tracks["active"]] == -1).all()
+    cov = tracks["covariance"][0, 0]
+    np.testing.assert_array_equal(cov, cov.T)
+    assert np.linalg.eigvalsh(cov).min() > 0
+    truth = env.targets()[0]
+    assert list(truth["id"]) == [1] and truth["state"].shape == (1, 4) and truth["age"][0] == 150 - 100
+    assert np.linalg.norm(truth["state"][0, :2] - tracks["state"][0, 0, :2]) < 200.0
+
+
+def test_registration_returns_the_native_envs() -> None:
+    single = gym.make("cdrl/Radar-v0", scenario="case1")
+    assert isinstance(single.unwrapped, cdrl.RadarEnv)
+    single.close()
+    vec = gym.make_vec("cdrl/Radar-v0", num_envs=8, vectorization_mode="vector_entry_point", scenario="case2")
+    assert isinstance(vec, cdrl.RadarVectorEnv) and vec.num_envs == 8
+    assert vec.scenario.name == "case2"
+    vec.close()
