@@ -9,7 +9,7 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 .PHONY: run test lint rust-test py-test build bench venv
 
 run: build
-	$(PY) -m cdrl --scenario case1 --policy ea
+	$(PY) -m cdrl compare --out results
 
 test: lint rust-test py-test
 
@@ -24,20 +24,21 @@ venv: $(DEPS)
 build: $(DEPS)
 	$(VENV)/bin/maturin develop --release -q
 
-lint: $(DEPS)
+lint: build
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests benches
 	$(VENV)/bin/ruff format --check python tests benches
 	$(PY) -m mypy
+	$(PY) -m mypy.stubtest cdrl._core
 
 rust-test:
 	cargo test --workspace
 
 py-test: build
-	$(PY) -m mypy.stubtest cdrl._core
 	$(PY) -m pytest
 
 bench: build
 	cargo bench -p radar_core --bench radar
 	$(PY) benches/bench_vec_env.py
+	$(PY) benches/bench_latency.py

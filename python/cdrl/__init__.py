@@ -9,8 +9,9 @@ import gymnasium as gym
 from cdrl._core import ActionError, ConfigError, Scenario
 from cdrl._core import __version__ as __version__
 from cdrl.envs import RadarEnv, RadarVectorEnv
+from cdrl.evaluation import EvaluationResult, evaluate
 
-__all__ = ["ActionError", "ConfigError", "RadarEnv", "RadarVectorEnv", "Scenario", "__version__"]
+__all__ = ["ActionError", "ConfigError", "EvaluationResult", "RadarEnv", "RadarVectorEnv", "Scenario", "__version__", "evaluate"]
 
 if "cdrl/Radar-v0" not in gym.registry:
     gym.register(

@@ -1,6 +1,6 @@
-"""``python -m cdrl``: see :mod:`cdrl.simulate`."""
+"""``python -m cdrl``: the command line, see :mod:`cdrl.cli`."""
 
-from cdrl.simulate import main
+from cdrl.cli import main
 
 if __name__ == "__main__":
     main()

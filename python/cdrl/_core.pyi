@@ -13,6 +13,8 @@ __all__ = [
     "Scenario",
     "VecEnv",
     "__version__",
+    "oa_dwell_times",
+    "oa_track_cost",
     "shnidman_snr_db",
 ]
 
@@ -99,3 +101,11 @@ class ExtendedKalmanFilter:
 def shnidman_snr_db(
     pd: npt.NDArray[np.float64], pfa: float = 1e-3, n_pulses: int = 1, swerling: int = 1
 ) -> npt.NDArray[np.float64]: ...
+def oa_dwell_times(
+    predicted_ranges_m: npt.NDArray[np.float64],
+    weights: npt.NDArray[np.float64],
+    budget_s: float,
+    scenario: Scenario,
+    noise_multipliers: npt.NDArray[np.float64] | None = None,
+) -> npt.NDArray[np.float64]: ...
+def oa_track_cost(dwell_s: float, predicted_range_m: float, scenario: Scenario, noise_multiplier: float = 1.0) -> float: ...

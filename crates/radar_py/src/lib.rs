@@ -4,6 +4,7 @@
 // PyO3 extracts arguments (numpy borrows, vectors) by value.
 #![allow(clippy::needless_pass_by_value)]
 
+mod baselines;
 mod detection;
 mod errors;
 mod scenario;
@@ -21,6 +22,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<detection::PyDetectionTable>()?;
     m.add_class::<tracking::PyExtendedKalmanFilter>()?;
     m.add_function(wrap_pyfunction!(detection::shnidman_snr_db, m)?)?;
+    m.add_function(wrap_pyfunction!(baselines::oa_dwell_times, m)?)?;
+    m.add_function(wrap_pyfunction!(baselines::oa_track_cost, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

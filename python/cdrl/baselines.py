@@ -1,0 +1,96 @@
+"""The paper's baselines (MODEL.md §8) as policies: thin wrappers over the Rust functions,
+batched over envs.
+
+* :class:`EqualAllocation` (EA): ``track_fraction · T0`` split equally among the tracks.
+* :class:`DistanceAllocation` (DA): the same budget in proportion to the predicted ranges.
+* :class:`OptimizationAllocation` (OA): Schöpe et al.'s Lagrangian-relaxation optimum of the
+  steady-state tracking costs, with the weights and interference factors known.
+
+With no track, every rule leaves the whole slot to the scan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from cdrl import scenarios
+from cdrl._core import Scenario
+from cdrl._core import oa_dwell_times as _oa_dwell_times
+
+if TYPE_CHECKING:
+    from cdrl.envs.vector import RadarVectorEnv
+
+__all__ = ["BASELINES", "DistanceAllocation", "EqualAllocation", "OptimizationAllocation", "baseline", "oa_dwell_times"]
+
+
+@dataclass(frozen=True)
+class _Baseline:
+    track_fraction: float = 0.9
+    """Tracking budget δ as a fraction of the revisit interval T0, in [0, 1]."""
+
+    name: ClassVar[str]
+    rule: ClassVar[str]
+    observation: ClassVar[str] = "ddpg"
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.track_fraction, (int, float)) and 0.0 <= self.track_fraction <= 1.0):
+            raise ValueError(f"track_fraction must lie in [0, 1], got {self.track_fraction!r}")
+
+    def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
+        """Dwell times (s), shape ``(num_envs, N)``, for every env's next slot."""
+        return env.baseline_actions(self.rule, self.track_fraction)
+
+
+@dataclass(frozen=True)
+class EqualAllocation(_Baseline):
+    """EA: the tracking budget split equally among the confirmed tracks."""
+
+    name: ClassVar[str] = "EA"
+    rule: ClassVar[str] = "ea"
+
+
+@dataclass(frozen=True)
+class DistanceAllocation(_Baseline):
+    """DA: the tracking budget split in proportion to the tracks' predicted ranges."""
+
+    name: ClassVar[str] = "DA"
+    rule: ClassVar[str] = "da"
+
+
+@dataclass(frozen=True)
+class OptimizationAllocation(_Baseline):
+    """OA: the budget that minimises the weighted steady-state tracking cost."""
+
+    name: ClassVar[str] = "OA"
+    rule: ClassVar[str] = "oa"
+
+
+BASELINES: dict[str, type[_Baseline]] = {"ea": EqualAllocation, "da": DistanceAllocation, "oa": OptimizationAllocation}
+
+
+def baseline(rule: str, track_fraction: float = 0.9) -> _Baseline:
+    """The baseline named ``"ea"``, ``"da"`` or ``"oa"``."""
+    if rule.lower() not in BASELINES:
+        raise ValueError(f"unknown baseline {rule!r}; expected one of {', '.join(BASELINES)}")
+    return BASELINES[rule.lower()](track_fraction)
+
+
+def oa_dwell_times(
+    predicted_ranges_m: npt.ArrayLike,
+    weights: npt.ArrayLike,
+    budget_s: float,
+    scenario: str | Scenario = "train",
+    noise_multipliers: npt.ArrayLike | None = None,
+) -> np.ndarray:
+    """OA's dwell times (s) for one radar: tracks at ``predicted_ranges_m`` (m) with priorities
+    ``weights`` share ``budget_s`` seconds; ``noise_multipliers`` are the interference factors
+    on the measurement-noise variances (1 by default). The noise model is the scenario's."""
+    scen = scenarios.load(scenario)
+    ranges = np.ascontiguousarray(predicted_ranges_m, dtype=np.float64).ravel()
+    w = np.ascontiguousarray(weights, dtype=np.float64).ravel()
+    factors = None if noise_multipliers is None else np.ascontiguousarray(noise_multipliers, dtype=np.float64).ravel()
+    return _oa_dwell_times(ranges, w, float(budget_s), scen, factors)

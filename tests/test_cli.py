@@ -1,0 +1,46 @@
+"""The command line end to end on short scenarios."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cdrl.cli import main
+
+
+def test_help(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    for command in ("evaluate", "sweep", "compare", "plot"):
+        assert command in out
+
+
+def test_evaluate_then_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    main(["evaluate", "--policy", "da", "--scenario", "case1", "--episodes", "2", "--slots", "120", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "utility per slot" in out and "DA on case1" in out
+    result_dir = tmp_path / "case1_DA"
+    assert (result_dir / "result.json").exists()
+    main(["plot", str(result_dir)])
+    assert (result_dir / "case1_DA_dwell.png").exists()
+
+
+def test_compare_writes_tables_and_figures(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["compare", "--cases", "case1", "case3_fast", "--episodes", "2", "--slots", "100", "--sweep-episodes", "1"]
+    main([*args, "--out", str(tmp_path)])
+    table = (tmp_path / "comparison.md").read_text()
+    assert "| EA |" in table and "Case III (fast)" in table
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert {(r["method"], r["case"]) for r in summary} == {(m, c) for m in ("EA", "DA", "OA") for c in ("case1", "case3_fast")}
+    assert (tmp_path / "figures" / "case1_comparison.png").exists()
+    assert (tmp_path / "figures" / "case1_sweep.png").exists()
+    main(["plot", str(tmp_path)])
+
+
+def test_bad_policy_and_scenario(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="unknown policy"):
+        main(["evaluate", "--policy", "xx", "--out", str(tmp_path)])
+    with pytest.raises(ValueError, match="unknown scenario"):
+        main(["evaluate", "--policy", "ea", "--scenario", "nope", "--out", str(tmp_path)])

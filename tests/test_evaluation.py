@@ -1,0 +1,97 @@
+"""The evaluation harness: metrics recomputed by hand, T_init on a scripted scenario,
+confidence intervals, and the saved format."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cdrl
+from cdrl import scenarios
+from cdrl.baselines import EqualAllocation, OptimizationAllocation
+from cdrl.evaluation import EvaluationResult, SweepResult, confidence_interval, evaluate, sweep
+
+
+def test_metrics_agree_with_a_hand_rolled_loop() -> None:
+    scen = scenarios.load("case1", time={"episode_slots": 400})
+    result = evaluate(OptimizationAllocation(), scen, episodes=3, seed=11, progress=False)
+    env = cdrl.RadarVectorEnv(3, scen, seed=11)
+    env.reset(seed=11)
+    utility, cost, miss, budget, lam = (np.zeros(3) for _ in range(5))
+    lam_max = np.zeros(3)
+    for _ in range(400):
+        _, _, _, _, info = env.step(env.baseline_actions("oa", 0.9))
+        utility += info["utility"]
+        cost += info["tracking_cost"]
+        miss += info["n_miss"]
+        budget += info["budget_fraction"]
+        lam += info["lagrange_multiplier"]
+        lam_max = np.maximum(lam_max, info["lagrange_multiplier"])
+    np.testing.assert_allclose(result.per_episode["utility"], utility / 400)
+    np.testing.assert_allclose(result.per_episode["tracking_cost"], cost / 400)
+    np.testing.assert_allclose(result.per_episode["n_miss"], miss / 400)
+    np.testing.assert_allclose(result.per_episode["budget_fraction"], budget / 400)
+    np.testing.assert_allclose(result.per_episode["lambda_mean"], lam / 400)
+    np.testing.assert_allclose(result.per_episode["lambda_max"], lam_max)
+    # The recorded series is episode 0's.
+    assert result.series["utility"].mean() == pytest.approx(result.per_episode["utility"][0])
+    assert result.series["dwell_s"].shape == (400, 5)
+    np.testing.assert_allclose(result.series["scan_time_s"], 2.5 - result.series["dwell_s"].sum(axis=1), atol=1e-5)
+
+
+def test_t_init_on_a_scripted_scenario(tmp_path: Path) -> None:
+    # Two targets 2 km out (Pd 0.99 even on a short scan), 1-of-1 initiation: each is
+    # confirmed in the slot it appears, so T_init = 0; the third appears too late to confirm.
+    path = tmp_path / "t.toml"
+    path.write_text(
+        "[time]\nepisode_slots = 60\n[spawn]\nenabled = false\n[scan]\nfalse_alarm_probability = 0.0\n"
+        "[initiation]\nm = 1\nn = 1\n"
+        "[[targets]]\nappear_slot = 0\nposition_m = [2000.0, 0.0]\nvelocity_mps = [0.0, 0.0]\n"
+        "[[targets]]\nappear_slot = 30\nposition_m = [0.0, 2000.0]\nvelocity_mps = [0.0, 0.0]\n"
+    )
+    r = evaluate(EqualAllocation(), scenarios.load(path), episodes=4, seed=0, progress=False)
+    np.testing.assert_array_equal(r.per_episode["t_init_slots"], 0.0)
+    np.testing.assert_array_equal(r.per_episode["confirmed_targets"], 2.0)
+    np.testing.assert_array_equal(r.per_episode["never_confirmed"], 0.0)
+    # 3-of-4 needs three scans: VVV confirms two slots after the first detection.
+    r = evaluate(EqualAllocation(), scenarios.load(path, initiation={"m": 3, "n": 4}), episodes=4, seed=0, progress=False)
+    np.testing.assert_array_equal(r.per_episode["t_init_slots"], 2.0)
+    np.testing.assert_array_equal(r.per_episode["t_init_s"], 5.0)
+
+
+def test_confidence_interval() -> None:
+    i = confidence_interval(np.array([1.0, 2.0, 3.0, 4.0]))
+    half = 3.182 * np.std([1, 2, 3, 4], ddof=1) / 2
+    assert (i.mean, i.n) == (2.5, 4) and i.high - i.mean == pytest.approx(half)
+    assert np.isnan(confidence_interval(np.array([np.nan])).mean)
+    assert confidence_interval(np.array([5.0])).mean == 5.0
+    assert i.overlaps(confidence_interval(np.array([4.0, 5.0, 6.0])))
+
+
+def test_result_round_trips(tmp_path: Path) -> None:
+    r = evaluate(EqualAllocation(0.5), "case3_fast", episodes=2, seed=3, progress=False, time={"episode_slots": 120})
+    loaded = EvaluationResult.load(r.save(tmp_path / "r"))
+    assert (loaded.policy, loaded.scenario, loaded.episodes, loaded.track_fraction) == ("EA", "case3_fast", 2, 0.5)
+    for k, v in r.per_episode.items():
+        np.testing.assert_array_equal(loaded.per_episode[k], v)
+    for k, v in r.series.items():
+        np.testing.assert_array_equal(loaded.series[k], v)
+    assert loaded.scenario_config["beam_misalignment"]["enabled"] is True
+    (tmp_path / "r" / "result.json").write_text('{"format_version": 99}')
+    with pytest.raises(ValueError, match="format"):
+        EvaluationResult.load(tmp_path / "r")
+
+
+def test_sweep_round_trips(tmp_path: Path) -> None:
+    s = sweep("case1", fractions=(0.3, 0.9), rules=("ea", "oa"), episodes=2, progress=False, time={"episode_slots": 150})
+    assert set(s.metrics) == {"EA", "OA"} and len(s.metrics["EA"]["utility"]) == 2
+    loaded = SweepResult.load(s.save(tmp_path / "s.json"))
+    assert loaded.metrics == s.metrics
+    np.testing.assert_array_equal(loaded.fractions, [0.3, 0.9])
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="episodes"):
+        evaluate(EqualAllocation(), "case1", episodes=0)
+    with pytest.raises(cdrl.ConfigError):
+        evaluate(EqualAllocation(), "case7")
