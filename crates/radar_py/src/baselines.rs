@@ -8,11 +8,16 @@ use radar_core::baselines::{OaModel, OaTrack};
 use crate::scenario::PyScenario;
 
 fn values(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Vec<f64>> {
-    let v = a.as_slice().map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 vector")))?.to_vec();
+    let v = a
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 vector")))?
+        .to_vec();
     if v.iter().all(|x| x.is_finite() && *x > 0.0) {
         Ok(v)
     } else {
-        Err(PyValueError::new_err(format!("{name} must be finite and positive")))
+        Err(PyValueError::new_err(format!(
+            "{name} must be finite and positive"
+        )))
     }
 }
 
@@ -34,16 +39,24 @@ pub fn oa_dwell_times<'py>(
         None => vec![1.0; ranges.len()],
     };
     if weights.len() != ranges.len() || factors.len() != ranges.len() {
-        return Err(PyValueError::new_err("predicted_ranges_m, weights and noise_multipliers must have the same length"));
+        return Err(PyValueError::new_err(
+            "predicted_ranges_m, weights and noise_multipliers must have the same length",
+        ));
     }
     if !(budget_s.is_finite() && budget_s >= 0.0) {
-        return Err(PyValueError::new_err(format!("budget_s must be finite and non-negative, got {budget_s}")));
+        return Err(PyValueError::new_err(format!(
+            "budget_s must be finite and non-negative, got {budget_s}"
+        )));
     }
     let tracks: Vec<OaTrack> = ranges
         .iter()
         .zip(&weights)
         .zip(&factors)
-        .map(|((&range_m, &weight), &noise_factor)| OaTrack { range_m, weight, noise_factor })
+        .map(|((&range_m, &weight), &noise_factor)| OaTrack {
+            range_m,
+            weight,
+            noise_factor,
+        })
         .collect();
     let mut out = vec![0.0; tracks.len()];
     OaModel::from_scenario(&scenario.inner).allocate(&tracks, budget_s, &mut out);
@@ -53,10 +66,25 @@ pub fn oa_dwell_times<'py>(
 /// OA's steady-state position cost `c(τ)` (m²) of one track, the function OA minimises.
 #[pyfunction]
 #[pyo3(signature = (dwell_s, predicted_range_m, scenario, noise_multiplier = 1.0))]
-pub fn oa_track_cost(dwell_s: f64, predicted_range_m: f64, scenario: &PyScenario, noise_multiplier: f64) -> PyResult<f64> {
-    if !(predicted_range_m.is_finite() && predicted_range_m > 0.0 && noise_multiplier.is_finite() && noise_multiplier > 0.0) {
-        return Err(PyValueError::new_err("predicted_range_m and noise_multiplier must be finite and positive"));
+pub fn oa_track_cost(
+    dwell_s: f64,
+    predicted_range_m: f64,
+    scenario: &PyScenario,
+    noise_multiplier: f64,
+) -> PyResult<f64> {
+    if !(predicted_range_m.is_finite()
+        && predicted_range_m > 0.0
+        && noise_multiplier.is_finite()
+        && noise_multiplier > 0.0)
+    {
+        return Err(PyValueError::new_err(
+            "predicted_range_m and noise_multiplier must be finite and positive",
+        ));
     }
-    let track = OaTrack { range_m: predicted_range_m, weight: 1.0, noise_factor: noise_multiplier };
+    let track = OaTrack {
+        range_m: predicted_range_m,
+        weight: 1.0,
+        noise_factor: noise_multiplier,
+    };
     Ok(OaModel::from_scenario(&scenario.inner).cost(&track, dwell_s))
 }
