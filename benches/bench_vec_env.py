@@ -5,7 +5,8 @@
 Prints, for num_envs = 1, 64, 1024 and 4096: ``RadarVectorEnv.step`` (binding and gymnasium
 layer included), ``gymnasium.vector.SyncVectorEnv`` over ``RadarEnv`` (one Python call per
 env), and the Rust figure of ``cargo bench`` (read from criterion's results in ``target/``,
-if that bench has been run), so the binding overhead is visible. Medians of 5 repeats.
+if that bench has been run), so the binding overhead is visible; then the pure-numpy reference
+(one env) and the native env's speed-up over it at 1 and 1024 envs. Medians of 5 repeats.
 """
 
 from __future__ import annotations
@@ -49,11 +50,13 @@ def main() -> None:
     print("env-steps/s, train scenario, random dwell actions")
     print("| " + " | ".join(header) + " |")
     print("|---|---|---|---|---|")
+    native_rates: dict[int, float] = {}
     for m in SIZES:
         actions = [rng.uniform(0.0, 0.5, size=(m, 5)) for _ in range(16)]
         env = cdrl.RadarVectorEnv(m, "train", seed=1)
         env.reset(seed=1)
         native = steps_per_second(env.step, actions, m)
+        native_rates[m] = native
         sync_envs = min(m, 64)  # a Python loop over 4096 envs is too slow to be worth timing
         sync = gym.vector.SyncVectorEnv([lambda: cdrl.RadarEnv("train") for _ in range(sync_envs)])
         sync.reset(seed=1)
@@ -63,6 +66,26 @@ def main() -> None:
         rust_text = f"{rust:,.0f}" if rust else "run `cargo bench` first"
         sync_note = "" if sync_envs == m else f" ({sync_envs} envs)"
         print(f"| {m} | {native:,.0f} | {sync_rate:,.0f}{sync_note} | {rust_text} | {ratio} |")
+    reference_comparison(native_rates)
+
+
+def reference_comparison(native: dict[int, float]) -> None:
+    """The numpy reference (one env) against the native env at 1 and 1024 envs, same run."""
+    from cdrl.reference import ReferenceRadarEnv
+
+    rng = np.random.default_rng(0)
+    ref = ReferenceRadarEnv("train", seed=1)
+    ref.reset(seed=1)
+    actions = [rng.uniform(0.0, 0.5, size=5) for _ in range(16)]
+
+    def step(a: np.ndarray) -> None:
+        if ref.step(a)[3]:
+            ref.reset()
+
+    rate = steps_per_second(step, actions, 1, 0.5)
+    print(f"\nnumpy reference (cdrl.reference, one env): {rate:,.0f} env-steps/s")
+    for m in (1, 1024):
+        print(f"RadarVectorEnv at num_envs = {m}: {native[m] / rate:,.0f}× the reference")
 
 
 if __name__ == "__main__":

@@ -324,6 +324,11 @@ impl<R: RandomSource> RadarEnv<R> {
         self.sim.dual.set_value(lambda);
     }
 
+    /// The random source (e.g. to ask a replayed noise sequence whether it ran out).
+    pub fn source(&self) -> &R {
+        &self.sim.rng
+    }
+
     /// Executed dwell times of the last step (s, by slot).
     pub fn executed_dwells(&self) -> &[f64] {
         &self.sim.dwell

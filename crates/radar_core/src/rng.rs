@@ -75,6 +75,60 @@ impl RandomSource for StreamRng {
     }
 }
 
+/// A random source that replays externally supplied draws: uniforms and normals from two
+/// separate sequences, each consumed in order. Used to drive two implementations of the model
+/// with the same noise; when a sequence runs out it keeps returning 0.5 (or 0) and
+/// [`ReplaySource::exhausted`] turns true, so the caller can report it instead of going on.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReplaySource {
+    uniforms: Vec<f64>,
+    normals: Vec<f64>,
+    next_uniform: usize,
+    next_normal: usize,
+    exhausted: bool,
+}
+
+impl ReplaySource {
+    /// Replays `uniforms` (each in [0, 1)) and `normals`.
+    pub fn new(uniforms: Vec<f64>, normals: Vec<f64>) -> Self {
+        Self {
+            uniforms,
+            normals,
+            ..Self::default()
+        }
+    }
+
+    /// Whether a draw was asked for beyond the end of a sequence.
+    pub fn exhausted(&self) -> bool {
+        self.exhausted
+    }
+
+    /// Draws consumed so far: (uniforms, normals).
+    pub fn consumed(&self) -> (usize, usize) {
+        (self.next_uniform, self.next_normal)
+    }
+}
+
+impl RandomSource for ReplaySource {
+    fn uniform(&mut self) -> f64 {
+        let v = self.uniforms.get(self.next_uniform).copied();
+        self.next_uniform += 1;
+        v.unwrap_or_else(|| {
+            self.exhausted = true;
+            0.5
+        })
+    }
+
+    fn normal(&mut self) -> f64 {
+        let v = self.normals.get(self.next_normal).copied();
+        self.next_normal += 1;
+        v.unwrap_or_else(|| {
+            self.exhausted = true;
+            0.0
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,6 +162,16 @@ mod tests {
         assert!((su / n - 0.5).abs() < 0.005);
         assert!((sn / n).abs() < 0.01);
         assert!((sn2 / n - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn replay_returns_the_sequences_and_flags_their_end() {
+        let mut r = ReplaySource::new(vec![0.25, 0.75], vec![-1.0]);
+        assert_eq!((r.uniform(), r.normal(), r.uniform()), (0.25, -1.0, 0.75));
+        assert!(!r.exhausted());
+        assert_eq!(r.normal(), 0.0);
+        assert!(r.exhausted());
+        assert_eq!(r.consumed(), (2, 2));
     }
 
     #[test]

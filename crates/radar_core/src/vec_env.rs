@@ -17,6 +17,7 @@ use rayon::ThreadPool;
 
 use crate::env::{Model, Observation, RadarEnv, StepResult};
 use crate::error::{ActionError, BufferError, Error, Result};
+use crate::rng::RandomSource;
 
 /// The caller-owned output of one [`VecEnv::step`] (each slice env-major).
 #[derive(Debug)]
@@ -129,11 +130,15 @@ impl<'a> StepBuffers<'a> {
         )
     }
 
-    /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i`.
-    fn write(
+    /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i`; `obs_len` and
+    /// `n` are the observation length and the number of track slots.
+    ///
+    /// # Panics
+    /// If a buffer is shorter than row `i` needs.
+    pub fn write<R: RandomSource>(
         &mut self,
         i: usize,
-        env: &RadarEnv,
+        env: &RadarEnv<R>,
         result: Option<&StepResult>,
         kind: Observation,
         obs_len: usize,
@@ -529,7 +534,11 @@ pub struct OwnedBuffers {
 impl OwnedBuffers {
     /// Buffers sized for `env`.
     pub fn for_env(env: &VecEnv) -> Self {
-        let (m, n, o) = (env.num_envs(), env.max_tracks(), env.observation_len());
+        Self::new(env.num_envs(), env.max_tracks(), env.observation_len())
+    }
+
+    /// Buffers for `m` envs with `n` track slots and `o` observation entries each.
+    pub fn new(m: usize, n: usize, o: usize) -> Self {
         Self {
             observations: vec![0.0; m * o],
             rewards: vec![0.0; m],

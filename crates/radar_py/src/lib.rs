@@ -7,6 +7,8 @@
 mod baselines;
 mod detection;
 mod errors;
+mod outputs;
+mod replay_env;
 mod scenario;
 mod tracking;
 mod vec_env;
@@ -19,6 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ActionError", m.py().get_type::<errors::ActionError>())?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
+    m.add_class::<replay_env::PyReplayEnv>()?;
     m.add_class::<detection::PyDetectionTable>()?;
     m.add_class::<tracking::PyExtendedKalmanFilter>()?;
     m.add_function(wrap_pyfunction!(detection::shnidman_snr_db, m)?)?;

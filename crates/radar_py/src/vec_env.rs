@@ -4,8 +4,7 @@
 //! back as one fresh numpy array (a copy of the batch, never one object per env), so arrays
 //! a caller keeps are never overwritten by a later step.
 
-use numpy::ndarray::{ArrayViewD, IxDyn};
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods, ToPyArray};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -14,6 +13,7 @@ use radar_core::env::{Model, Observation};
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
 use crate::errors::{self, to_py};
+use crate::outputs::{self, array};
 use crate::scenario::PyScenario;
 
 /// A batch of `num_envs` radars of one scenario (see `radar_core::vec_env`).
@@ -45,20 +45,6 @@ fn baseline_kind(name: &str) -> PyResult<Baseline> {
     }
 }
 
-/// A fresh numpy array of `shape` holding a copy of `data` (one allocation, no reshape).
-fn array<'py, T: numpy::Element + Copy>(
-    py: Python<'py>,
-    data: &[T],
-    shape: &[usize],
-) -> PyResult<Bound<'py, PyAny>> {
-    if let [_] = shape {
-        return Ok(PyArray1::from_slice(py, data).into_any());
-    }
-    let view = ArrayViewD::from_shape(IxDyn(shape), data)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok(view.to_pyarray(py).into_any())
-}
-
 impl PyVecEnv {
     fn obs_shape(&self) -> Vec<usize> {
         let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
@@ -80,41 +66,7 @@ impl PyVecEnv {
     }
 
     fn outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let b = &self.bufs;
-        let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
-        let d = PyDict::new(py);
-        d.set_item(
-            "observations",
-            array(py, &b.observations, &self.obs_shape())?,
-        )?;
-        d.set_item("rewards", array(py, &b.rewards, &[m])?)?;
-        d.set_item("terminations", array(py, &b.terminations, &[m])?)?;
-        d.set_item("truncations", array(py, &b.truncations, &[m])?)?;
-        d.set_item("resets", array(py, &b.resets, &[m])?)?;
-        d.set_item("utility", array(py, &b.utility, &[m])?)?;
-        d.set_item("tracking_cost", array(py, &b.tracking_cost, &[m])?)?;
-        d.set_item("n_miss", array(py, &b.n_miss, &[m])?)?;
-        d.set_item("budget_fraction", array(py, &b.budget_fraction, &[m])?)?;
-        d.set_item(
-            "requested_fraction",
-            array(py, &b.requested_fraction, &[m])?,
-        )?;
-        d.set_item(
-            "lagrange_multiplier",
-            array(py, &b.lagrange_multiplier, &[m])?,
-        )?;
-        d.set_item("targets_present", array(py, &b.targets_present, &[m])?)?;
-        d.set_item("tracks", array(py, &b.tracks, &[m])?)?;
-        d.set_item("confirmations", array(py, &b.confirmations, &[m])?)?;
-        d.set_item(
-            "confirmed_target_id",
-            array(py, &b.confirmed_target_id, &[m, n])?,
-        )?;
-        d.set_item(
-            "confirmed_initiation_slots",
-            array(py, &b.confirmed_initiation_slots, &[m, n])?,
-        )?;
-        Ok(d)
+        outputs::step_dict(py, &self.bufs, &self.obs_shape(), self.inner.max_tracks())
     }
 }
 
@@ -252,54 +204,13 @@ impl PyVecEnv {
     /// Confirmed tracks: `active` (M, N), `state` (M, N, 4), `covariance` (M, N, 4, 4),
     /// `target_id` (M, N; −1 for a false track or an empty slot), `cost` and `weight` (M, N).
     fn tracks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
-        let mut active = vec![false; m * n];
-        let mut state = vec![0.0; m * n * 4];
-        let mut cov = vec![0.0; m * n * 16];
-        let mut ids = vec![-1i64; m * n];
-        let mut cost = vec![0.0; m * n];
-        let mut weight = vec![0.0; m * n];
-        for (e, env) in self.inner.envs().iter().enumerate() {
-            for (k, slot) in env.tracks().iter().enumerate() {
-                let Some(t) = slot else { continue };
-                let i = e * n + k;
-                active[i] = true;
-                state[i * 4..(i + 1) * 4].copy_from_slice(t.filter.x.as_slice());
-                // nalgebra stores column-major; numpy wants rows: P is symmetric, but transpose anyway.
-                cov[i * 16..(i + 1) * 16].copy_from_slice(t.filter.p.transpose().as_slice());
-                ids[i] = t.target_id.map_or(-1, i64::from);
-                cost[i] = t.cost;
-                weight[i] = t.weight;
-            }
-        }
-        let d = PyDict::new(py);
-        d.set_item("active", array(py, &active, &[m, n])?)?;
-        d.set_item("state", array(py, &state, &[m, n, 4])?)?;
-        d.set_item("covariance", array(py, &cov, &[m, n, 4, 4])?)?;
-        d.set_item("target_id", array(py, &ids, &[m, n])?)?;
-        d.set_item("cost", array(py, &cost, &[m, n])?)?;
-        d.set_item("weight", array(py, &weight, &[m, n])?)?;
-        Ok(d)
+        outputs::tracks_dict(py, self.inner.envs(), self.inner.max_tracks())
     }
 
     /// Truth targets per env: a list of dicts with `id` (K,), `state` (K, 4), `age` (K,)
     /// and `first_slot` (K,).
     fn targets<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let list = PyList::empty(py);
-        for env in self.inner.envs() {
-            let ts = env.targets();
-            let ids: Vec<i64> = ts.iter().map(|t| i64::from(t.id)).collect();
-            let ages: Vec<i64> = ts.iter().map(|t| i64::from(t.age)).collect();
-            let first: Vec<i64> = ts.iter().map(|t| i64::from(t.first_slot)).collect();
-            let states: Vec<f64> = ts.iter().flat_map(|t| t.state.iter().copied()).collect();
-            let d = PyDict::new(py);
-            d.set_item("id", PyArray1::from_vec(py, ids))?;
-            d.set_item("state", array(py, &states, &[ts.len(), 4])?)?;
-            d.set_item("age", PyArray1::from_vec(py, ages))?;
-            d.set_item("first_slot", PyArray1::from_vec(py, first))?;
-            list.append(d)?;
-        }
-        Ok(list)
+        outputs::targets_list(py, self.inner.envs())
     }
 
     /// The slot index of every env (the next step simulates this slot).

@@ -6,45 +6,87 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import numpy.typing as npt
 
-from cdrl._core import Scenario
-from cdrl.envs.vector import RadarVectorEnv
+from cdrl import scenarios
+from cdrl._core import ActionError, ReplayEnv, Scenario
+from cdrl._core import VecEnv as _CoreVecEnv
+from cdrl.envs.spaces import action_space, check_observation, observation_space
+from cdrl.envs.vector import check_actions, fresh_seed, infos_of
 
 
 class RadarEnv(gym.Env):
-    """One radar of a scenario (``"train"``, ``"case1"``, ... or a path), the same Rust code
-    as :class:`RadarVectorEnv` with one env on one thread. Observations, actions and info
-    keys are those of the vector env for a single radar."""
+    """One radar of a scenario (``"train"``, ``"case1"``, ... or a path): the Rust core with
+    one env on one thread. Observations, actions and info keys are those of
+    :class:`cdrl.RadarVectorEnv` for a single radar.
+
+    ``noise=(uniforms, normals)`` replays those draws instead of a seeded random stream (in
+    the order documented in :mod:`cdrl.reference`), so that another implementation driven by
+    the same sequence can be compared step by step.
+    """
 
     # gymnasium declares metadata per instance, so it cannot be a ClassVar here.
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
 
     def __init__(
-        self, scenario: str | Scenario = "train", seed: int | None = None, observation: str = "ddpg", **overrides: Any
+        self,
+        scenario: str | Scenario = "train",
+        seed: int | None = None,
+        observation: str = "ddpg",
+        noise: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+        **overrides: Any,
     ) -> None:
-        self._vec = RadarVectorEnv(1, scenario, seed=seed, observation=observation, num_threads=1, **overrides)
-        self.scenario = self._vec.scenario
-        self.observation_space = self._vec.single_observation_space
-        self.action_space = self._vec.single_action_space
+        check_observation(observation)
+        self.scenario = scenarios.load(scenario, **overrides)
+        self.observation = observation
+        self.observation_space = observation_space(self.scenario, observation)
+        self.action_space = action_space(self.scenario, observation)
+        self._replay = noise is not None
+        if noise is not None:
+            uniforms, normals = (np.ascontiguousarray(x, dtype=np.float64).ravel() for x in noise)
+            self._core: _CoreVecEnv | ReplayEnv = ReplayEnv(self.scenario, uniforms, normals, observation)
+        else:
+            self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else int(seed), observation, 1)
+        self._initial_seed = seed
+        self._seeded = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        obs, info = self._vec.reset(seed=seed)
-        return obs[0], {k: v[0] for k, v in info.items()}
+        if self._replay:
+            if seed is not None:
+                raise ValueError("a replayed noise sequence takes no seed")
+            obs = self._core.reset(None)
+        else:
+            if seed is None and not self._seeded:
+                seed = self._initial_seed
+            obs = self._core.reset(seed)
+        self._seeded = True
+        return obs[0], {"lagrange_multiplier": float(self._core.lagrange_multipliers()[0])}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, infos = self._vec.step(np.asarray(action)[None])
-        info = {k: v[0] for k, v in infos.items()}
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+        discrete = self.observation == "per_target"
+        a = check_actions(np.asarray(action)[None], 1, self.scenario.max_tracks, discrete)
+        if discrete and isinstance(self._core, ReplayEnv):
+            levels = self.scenario.dwell_levels
+            if ((a < 0) | (a >= levels)).any():
+                raise ActionError(f"dwell levels run from 0 to {levels - 1}, got {a[0].tolist()}")
+            a = a * (self.scenario.revisit_interval_s / (levels - 1))
+            out = self._core.step(np.ascontiguousarray(a, dtype=np.float64))
+        elif discrete and isinstance(self._core, _CoreVecEnv):
+            out = self._core.step_levels(a)
+        else:
+            out = self._core.step(a)
+        info = {k: v[0] for k, v in infos_of(out, self.scenario).items()}
+        return out["observations"][0], float(out["rewards"][0]), bool(out["terminations"][0]), bool(out["truncations"][0]), info
 
     def baseline_action(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
         """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for the next slot."""
-        return self._vec.baseline_actions(baseline, track_fraction)[0]
+        return self._core.baseline_actions(baseline, track_fraction)[0]
 
     def tracks(self) -> dict[str, np.ndarray]:
-        """Confirmed tracks, as :meth:`RadarVectorEnv.tracks` without the env axis."""
-        return {k: v[0] for k, v in self._vec.tracks().items()}
+        """Confirmed tracks, as :meth:`cdrl.RadarVectorEnv.tracks` without the env axis."""
+        return {k: v[0] for k, v in self._core.tracks().items()}
 
     def targets(self) -> dict[str, np.ndarray]:
-        """Truth targets: ``id``, ``state``, ``age``, ``first_slot``."""
-        return self._vec.targets()[0]
+        """Truth targets: ``id``, ``state`` (K, 4; m, m/s), ``age``, ``first_slot``."""
+        return self._core.targets()[0]

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -30,7 +29,30 @@ INFO_KEYS = (
 )
 
 
-def _fresh_seed() -> int:
+def check_actions(actions: Any, num_envs: int, max_tracks: int, discrete: bool) -> np.ndarray:
+    """Actions as a C-contiguous (num_envs, max_tracks) array: float64 dwell times (s), or
+    int64 dwell levels when ``discrete``; raises :class:`cdrl.ActionError` otherwise."""
+    a = np.asarray(actions)
+    expected = (num_envs, max_tracks)
+    if a.shape != expected:
+        raise ActionError(f"actions must have shape {expected} (num_envs, max_tracks), got {a.shape}")
+    if discrete:
+        if a.dtype.kind not in "iu":
+            raise ActionError(f"per_target actions are dwell levels and must be integers, got dtype {a.dtype}")
+        return np.ascontiguousarray(a, dtype=np.int64)
+    if a.dtype.kind not in "fiu":
+        raise ActionError(f"actions must be numeric dwell times in seconds, got dtype {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def infos_of(out: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.ndarray]:
+    """The ``infos`` dict of a core step: the info keys plus ``cost`` = Σ τ/T0 − Θmax."""
+    infos = {key: out[key] for key in INFO_KEYS}
+    infos["cost"] = out["budget_fraction"] - scenario.budget_limit
+    return infos
+
+
+def fresh_seed() -> int:
     return int(np.random.default_rng().integers(0, 2**63 - 1))
 
 
@@ -69,7 +91,7 @@ class RadarVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._initial_seed = _fresh_seed() if seed is None else int(seed)
+        self._initial_seed = fresh_seed() if seed is None else int(seed)
         self._core = _CoreVecEnv(self.scenario, self.num_envs, self._initial_seed, observation, num_threads)
         self._seeded = False
         self.closed = False
@@ -95,17 +117,7 @@ class RadarVectorEnv(VectorEnv):
         return obs, {"lagrange_multiplier": lam}
 
     def _actions(self, actions: Any) -> np.ndarray:
-        a = np.asarray(actions)
-        expected = (self.num_envs, self.scenario.max_tracks)
-        if a.shape != expected:
-            raise ActionError(f"actions must have shape {expected} (num_envs, max_tracks), got {a.shape}")
-        if isinstance(self.single_action_space, spaces.MultiDiscrete):
-            if a.dtype.kind not in "iu":
-                raise ActionError(f"per_target actions are dwell levels and must be integers, got dtype {a.dtype}")
-            return np.ascontiguousarray(a, dtype=np.int64)
-        if a.dtype.kind not in "fiu":
-            raise ActionError(f"actions must be numeric dwell times in seconds, got dtype {a.dtype}")
-        return np.ascontiguousarray(a, dtype=np.float64)
+        return check_actions(actions, self.num_envs, self.scenario.max_tracks, discrete=self.observation == "per_target")
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env with dwell times (s) or, for ``per_target``, dwell levels."""
@@ -113,9 +125,7 @@ class RadarVectorEnv(VectorEnv):
         if not self._seeded:
             self.reset()
         out = self._core.step_levels(a) if a.dtype == np.int64 else self._core.step(a)
-        infos = {key: out[key] for key in INFO_KEYS}
-        infos["cost"] = out["budget_fraction"] - self.scenario.budget_limit
-        return out["observations"], out["rewards"], out["terminations"], out["truncations"], infos
+        return out["observations"], out["rewards"], out["terminations"], out["truncations"], infos_of(out, self.scenario)
 
     def baseline_actions(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
         """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for every env's next slot."""
