@@ -9,7 +9,7 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 .PHONY: run test lint rust-test py-test build bench venv
 
 run: build
-	$(PY) -m cdrl compare --out results
+	$(PY) -m cdrl reproduce --out results
 
 test: lint rust-test py-test
 

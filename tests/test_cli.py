@@ -44,3 +44,27 @@ def test_bad_policy_and_scenario(tmp_path: Path) -> None:
         main(["evaluate", "--policy", "xx", "--out", str(tmp_path)])
     with pytest.raises(ValueError, match="unknown scenario"):
         main(["evaluate", "--policy", "ea", "--scenario", "nope", "--out", str(tmp_path)])
+
+
+def test_train_plot_and_evaluate_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    main(["train", "--algo", "dqn", "--steps", "960", "--num-envs", "8", "--out", str(run)])
+    assert (run / "checkpoint.pt").exists() and (run / "log.csv").exists()
+    main(["plot", str(run)])
+    assert (run / "learning_curves.png").stat().st_size > 1000
+    main(
+        [
+            "evaluate",
+            "--policy",
+            str(run / "checkpoint.pt"),
+            "--scenario",
+            "case1",
+            "--episodes",
+            "2",
+            "--slots",
+            "150",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert "CDRL-DQL on case1" in capsys.readouterr().out

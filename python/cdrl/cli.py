@@ -41,13 +41,17 @@ SUMMARY_ROWS = (
 
 
 def load_policy(spec: str, track_fraction: float) -> Policy:
-    """A policy from its command-line name: a baseline (``ea``, ``da``, ``oa``)."""
+    """A policy from its command-line name: a baseline (``ea``, ``da``, ``oa``), ``ddpg`` or
+    ``dqn`` (the shipped agents), or a checkpoint path."""
+    from cdrl import agents, pretrained
+
     if spec.lower() in BASELINES:
         return baseline(spec, track_fraction)
-    raise SystemExit(
-        f"error: unknown policy {spec!r}: expected one of {', '.join(BASELINES)} "
-        "(trained checkpoints become policies with the trainers, see `cdrl --help`)"
-    )
+    if spec.lower() in pretrained.AGENTS:
+        return agents.load(pretrained.path_of(spec.lower()))
+    if Path(spec).exists():
+        return agents.load(spec)
+    raise SystemExit(f"error: unknown policy {spec!r}: expected one of {', '.join(BASELINES)}, ddpg, dqn or a checkpoint path")
 
 
 def summary_table(results: Sequence[EvaluationResult]) -> str:
@@ -152,10 +156,34 @@ def comparison_table_latency(latency: dict[tuple[str, str], float]) -> str:
     return "\n".join(lines)
 
 
+def cmd_train(args: argparse.Namespace) -> None:
+    from cdrl.agents import ddpg, dqn, sb3
+
+    if args.algo in sb3.ALGOS:
+        path = sb3.train(args.algo, args.scenario, args.steps or 100_000, args.seed, args.out, progress=True)
+    else:
+        module = {"ddpg": ddpg, "dqn": dqn}[args.algo]
+        config = module.DDPGConfig() if args.algo == "ddpg" else module.DQNConfig()
+        config.scenario, config.seed, config.tensorboard = args.scenario, args.seed, args.tensorboard
+        if args.steps:
+            config.total_steps = args.steps
+        if args.num_envs:
+            config.num_envs = args.num_envs
+        path = module.train(config, args.out, resume=args.resume)
+    print(f"checkpoint: {path}\nevaluate it with `cdrl evaluate --policy {path}`; learning curves: `cdrl plot {args.out}`")
+
+
 def cmd_plot(args: argparse.Namespace) -> None:
     root: Path = args.result_dir
     written: list[Path] = []
-    if (root / "result.json").exists():
+    if (root / "log.csv").exists():
+        from cdrl.agents.logging import read_log
+        from cdrl.plots import plot_learning_curves
+
+        written.append(
+            plot_learning_curves(read_log(root / "log.csv"), root / "learning_curves.png", f"{root.name}: learning curves")
+        )
+    elif (root / "result.json").exists():
         written += plot_result(EvaluationResult.load(root), root)
     elif root.suffix == ".json" and root.exists():
         written.append(plot_sweep(SweepResult.load(root), root.with_suffix(".png")))
@@ -172,6 +200,14 @@ def cmd_plot(args: argparse.Namespace) -> None:
             if len(rs) > 1:
                 written.append(plot_comparison(rs, root / "figures" / f"{case}_comparison.png"))
     print("\n".join(str(p) for p in written))
+
+
+def cmd_reproduce(args: argparse.Namespace) -> None:
+    from cdrl.reproduce import reproduce
+
+    reproduce(
+        args.out, episodes=args.episodes, seed=args.seed, train=args.train, sweep_episodes=args.sweep_episodes, slots=args.slots
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -204,7 +240,24 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, 10)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("plot", help="draw the figures of a saved result, sweep or results folder")
+    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL or an SB3 algorithm")
+    p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "sb3-td3", "sb3-sac", "sb3-ddpg"])
+    p.add_argument("--scenario", default="train")
+    p.add_argument("--steps", type=int, default=None, help="env steps (default: the algorithm's config)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--num-envs", type=int, default=None)
+    p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/ddpg")
+    p.add_argument("--resume", type=Path, default=None, help="checkpoint to continue from")
+    p.add_argument("--tensorboard", action="store_true", help="also write TensorBoard scalars")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA on Cases I-IV")
+    p.add_argument("--train", action="store_true", help="retrain both agents first (runs/ddpg, runs/dqn)")
+    p.add_argument("--sweep-episodes", type=int, default=3)
+    common(p, 10)
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("plot", help="draw the figures of a saved result, sweep, results folder or training run")
     p.add_argument("result_dir", type=Path)
     p.set_defaults(func=cmd_plot)
     return parser

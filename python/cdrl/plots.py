@@ -179,3 +179,31 @@ def plot_result(result: EvaluationResult, directory: str | Path) -> list[Path]:
     if result.scenario_config.get("weights", {}).get("kind") == "asset":
         paths.append(plot_weights(result, d / f"{stem}_weights.png"))
     return paths
+
+
+_CURVES = (
+    ("utility", "utility per slot"),
+    ("tracking_cost", "Σ w·c per slot (m²)"),
+    ("n_miss", "N_miss per slot"),
+    ("budget_fraction", "budget fraction Σ τ/T0"),
+    ("lagrange_multiplier", "λ"),
+)
+
+
+def plot_learning_curves(log: dict[str, list[float]], path: str | Path, title: str, budget_limit: float = 0.9) -> Path:
+    """Training (running mean over the last 200 vector steps) and held-out evaluation metrics
+    against env steps, from a run's ``log.csv``."""
+    steps = np.asarray(log["env_steps"])
+    fig, axes = plt.subplots(1, 5, figsize=(20, 3.8))
+    for ax, (key, label) in zip(axes, _CURVES, strict=True):
+        ax.plot(steps, log[f"train_{key}"], label="training")
+        eval_key = "eval_lambda_mean" if key == "lagrange_multiplier" else f"eval_{key}"
+        if eval_key in log:
+            ax.plot(steps, log[eval_key], "o--", label="held-out evaluation")
+        if key == "budget_fraction":
+            ax.axhline(budget_limit, color="gray", linestyle=":", label="Θmax")
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(label)
+        _legend(ax, fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)

@@ -352,6 +352,30 @@ impl VecEnv {
         }
     }
 
+    /// Sets every env's λ (e.g. to resume a training run); `values` has one entry per env,
+    /// each finite and non-negative.
+    pub fn set_lagrange_multipliers(&mut self, values: &[f64]) -> Result<()> {
+        if values.len() != self.envs.len() {
+            return Err(BufferError {
+                name: "lagrange_multipliers",
+                expected: self.envs.len(),
+                got: values.len(),
+            }
+            .into());
+        }
+        if let Some(&bad) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(Error::InvalidArgument {
+                name: "lagrange_multiplier",
+                value: bad,
+                reason: "must be finite and non-negative",
+            });
+        }
+        for (env, &v) in self.envs.iter_mut().zip(values) {
+            env.set_lagrange_multiplier(v);
+        }
+        Ok(())
+    }
+
     /// Resets the envs where `mask` is true on their continuing streams and rewrites their
     /// observation rows; the others are untouched. For adapters with same-step autoreset
     /// (stable-baselines3), which reset an env in the step that ends its episode.

@@ -201,6 +201,14 @@ impl PyVecEnv {
         PyArray1::from_vec(py, values)
     }
 
+    /// Sets every env's λ (one finite, non-negative value per env), e.g. to resume training.
+    fn set_lagrange_multipliers(&mut self, values: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let v = values
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("values must be a contiguous float64 vector"))?;
+        self.inner.set_lagrange_multipliers(v).map_err(to_py)
+    }
+
     /// Confirmed tracks: `active` (M, N), `state` (M, N, 4), `covariance` (M, N, 4, 4),
     /// `target_id` (M, N; −1 for a false track or an empty slot), `cost` and `weight` (M, N).
     fn tracks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

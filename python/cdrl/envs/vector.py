@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -130,6 +131,16 @@ class RadarVectorEnv(VectorEnv):
     def baseline_actions(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
         """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for every env's next slot."""
         return self._core.baseline_actions(baseline, track_fraction)
+
+    @property
+    def lagrange_multipliers(self) -> np.ndarray:
+        """Each env's current λ (the multiplier that prices its next action)."""
+        return self._core.lagrange_multipliers()
+
+    def set_lagrange_multipliers(self, values: npt.ArrayLike) -> None:
+        """Sets each env's λ, e.g. to resume training where a checkpoint stopped."""
+        v = np.broadcast_to(np.asarray(values, dtype=np.float64), (self.num_envs,))
+        self._core.set_lagrange_multipliers(np.ascontiguousarray(v))
 
     def tracks(self) -> dict[str, np.ndarray]:
         """Confirmed tracks: ``active`` (num_envs, N), ``state`` (num_envs, N, 4; m, m/s),

@@ -1,0 +1,201 @@
+"""CDRL-DDPG: one centralized DDPG agent whose reward carries the env's dual variable λ
+(paper, "Constrained Deep Reinforcement Learning Framework with DDPG").
+
+The loop, top to bottom: act with the actor plus Gaussian exploration noise, step every env,
+store the valid transitions, and every vector step make ``updates_per_step`` gradient updates
+of the critic (TD target with the target networks) and the actor (deterministic policy
+gradient), each followed by a Polyak update of the target networks. λ is updated inside every
+env from the executed dwells (MODEL.md §6), so the networks and λ learn together.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from cdrl import scenarios
+from cdrl.agents import checkpoint
+from cdrl.agents.buffers import ReplayBuffer
+from cdrl.agents.logging import RunLogger
+from cdrl.agents.networks import Actor, Critic, soft_update
+from cdrl.agents.scaling import Scaling
+from cdrl.agents.training import RunningStats, held_out_evaluation, seed_everything
+from cdrl.envs.vector import RadarVectorEnv
+
+
+@dataclass
+class DDPGConfig:
+    """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them."""
+
+    scenario: str = "train"
+    """Training scenario (name or .toml path)."""
+    seed: int = 0
+    """Seed of the envs, the networks and the exploration noise."""
+    total_steps: int = 800_000
+    """Env steps (transitions) to collect, over all envs."""
+    num_envs: int = 16
+    """Envs stepped together; each vector step gives this many transitions."""
+    updates_per_step: int = 2
+    """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
+    learning_starts: int = 5_000
+    """Env steps of uniformly random actions before learning starts."""
+    batch_size: int = 128
+    """Minibatch size (paper: 128)."""
+    gamma: float = 0.9
+    """Discount factor (paper: 0.9)."""
+    actor_lr: float = 2e-4
+    """Actor learning rate, Adam (paper: 0.0002)."""
+    critic_lr: float = 2e-4
+    """Critic learning rate, Adam (paper: 0.0002)."""
+    tau: float = 0.01
+    """Soft update rate of the target networks (paper: 0.01)."""
+    buffer_size: int = 1_000_000
+    """Replay buffer capacity (paper: 1e6)."""
+    exploration_noise: float = 0.1
+    """Std of the Gaussian noise added to the actor's dwell fractions (fraction of T0), clipped to [0, 1]."""
+    eval_every: int = 50_000
+    """Env steps between held-out evaluations."""
+    eval_episodes: int = 4
+    """Episodes of each held-out evaluation."""
+    eval_slots: int = 500
+    """Slots per held-out evaluation episode."""
+    eval_seed: int = 10_000
+    """Seed of the held-out evaluation (never used for training)."""
+    tensorboard: bool = False
+    """Also write TensorBoard scalars."""
+
+
+class DDPGPolicy:
+    """The trained actor as a policy: dwell = actor(scaled observation) · T0."""
+
+    name = "CDRL-DDPG"
+    observation = "ddpg"
+
+    def __init__(self, actor: Actor, scaling: Scaling) -> None:
+        self.actor = actor.eval()
+        self.scaling = scaling
+
+    @torch.inference_mode()
+    def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
+        s = torch.as_tensor(self.scaling.ddpg(np.asarray(observations)))
+        return self.actor(s).numpy().astype(np.float64) * self.scaling.revisit_interval_s
+
+
+def build(obs_dim: int, n: int) -> dict[str, torch.nn.Module]:
+    actor, critic = Actor(obs_dim, n), Critic(obs_dim, n)
+    actor_target, critic_target = Actor(obs_dim, n), Critic(obs_dim, n)
+    actor_target.load_state_dict(actor.state_dict())
+    critic_target.load_state_dict(critic.state_dict())
+    return {"actor": actor, "critic": critic, "actor_target": actor_target, "critic_target": critic_target}
+
+
+def train(config: DDPGConfig, out: str | Path, resume: str | Path | None = None, progress: bool = True) -> Path:
+    """Trains CDRL-DDPG; writes ``out/checkpoint.pt`` and ``out/log.csv``; returns the checkpoint."""
+    out = Path(out)
+    rng = seed_everything(config.seed)
+    torch.set_num_threads(1)  # small networks: one thread beats contention with the env's workers
+    scenario = scenarios.load(config.scenario)
+    n, t0 = scenario.max_tracks, scenario.revisit_interval_s
+    obs_dim = 2 * n + 1
+    scaling = Scaling(n, t0)
+    nets = build(obs_dim, n)
+    actor_opt = torch.optim.Adam(nets["actor"].parameters(), lr=config.actor_lr)
+    critic_opt = torch.optim.Adam(nets["critic"].parameters(), lr=config.critic_lr)
+    env_steps, updates, wall = 0, 0, 0.0
+    env = RadarVectorEnv(config.num_envs, scenario, seed=config.seed)
+    obs, _ = env.reset(seed=config.seed)
+    if resume is not None:
+        state = checkpoint.load(resume)
+        for name, net in nets.items():
+            net.load_state_dict(state["networks"][name])
+        actor_opt.load_state_dict(state["optimizers"]["actor"])
+        critic_opt.load_state_dict(state["optimizers"]["critic"])
+        env_steps, updates, wall = state["env_steps"], state["updates"], state["wall_s"]
+        env.set_lagrange_multipliers(np.resize(state["lagrange_multipliers"], config.num_envs))
+        obs[:, -1] = env.lagrange_multipliers
+    buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), (obs_dim,), (n,))
+    logger = RunLogger(out, config.tensorboard)
+    stats = RunningStats()
+    started = time.perf_counter() - wall
+    next_eval = (env_steps // config.eval_every + 1) * config.eval_every
+    path = out / "checkpoint.pt"
+    bar = tqdm(total=config.total_steps, initial=env_steps, unit="step", desc="CDRL-DDPG", disable=not progress)
+    while env_steps < config.total_steps:
+        # 1. Act: random at first, then the actor plus Gaussian exploration noise.
+        s = scaling.ddpg(obs)
+        if env_steps < config.learning_starts:
+            fraction = rng.random((config.num_envs, n), dtype=np.float32)
+        else:
+            with torch.inference_mode():
+                fraction = nets["actor"](torch.as_tensor(s)).numpy()
+            fraction = np.clip(fraction + rng.normal(0.0, config.exploration_noise, fraction.shape), 0.0, 1.0).astype(np.float32)
+        # 2. Step every env; λ moves inside each env.
+        next_obs, rewards, terminations, _truncations, infos = env.step(fraction.astype(np.float64) * t0)
+        # 3. Store the transitions; a NEXT_STEP reset step (its action ignored) is not one.
+        valid = ~infos["resets"]
+        buffer.add(s[valid], fraction[valid], scaling.reward(rewards)[valid], scaling.ddpg(next_obs)[valid], terminations[valid])
+        obs = next_obs
+        env_steps += config.num_envs
+        stats.add(infos)
+        bar.update(config.num_envs)
+        # 4. Learn: critic to the TD target, actor up the critic's gradient, targets by Polyak.
+        if env_steps >= config.learning_starts:
+            for _ in range(config.updates_per_step):
+                b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in buffer.sample(config.batch_size, rng))
+                with torch.no_grad():
+                    target_q = b_rew + config.gamma * (1.0 - b_done) * nets["critic_target"](b_next, nets["actor_target"](b_next))
+                critic_loss = torch.nn.functional.mse_loss(nets["critic"](b_obs, b_act), target_q)
+                critic_opt.zero_grad()
+                critic_loss.backward()
+                critic_opt.step()
+                actor_loss = -nets["critic"](b_obs, nets["actor"](b_obs)).mean()
+                actor_opt.zero_grad()
+                actor_loss.backward()
+                actor_opt.step()
+                soft_update(nets["critic_target"], nets["critic"], config.tau)
+                soft_update(nets["actor_target"], nets["actor"], config.tau)
+                updates += 1
+        # 5. Log, evaluate on held-out seeds, checkpoint.
+        if env_steps >= next_eval or env_steps >= config.total_steps:
+            next_eval += config.eval_every
+            row = {"env_steps": env_steps, "updates": updates, "wall_s": time.perf_counter() - started, **stats.means()}
+            actor: Actor = nets["actor"]  # type: ignore[assignment]
+            row |= held_out_evaluation(
+                DDPGPolicy(actor, scaling), config.scenario, config.eval_episodes, config.eval_slots, config.eval_seed
+            )
+            nets["actor"].train()
+            logger.log(row)
+            bar.set_postfix(
+                utility=f"{row['train_utility']:.3g}",
+                lam=f"{row['train_lagrange_multiplier']:.3g}",
+                budget=f"{row['train_budget_fraction']:.3f}",
+            )
+            checkpoint.save(
+                path,
+                {
+                    "algo": "ddpg",
+                    "config": asdict(config),
+                    "scaling": scaling.to_dict(),
+                    "networks": {k: v.state_dict() for k, v in nets.items()},
+                    "optimizers": {"actor": actor_opt.state_dict(), "critic": critic_opt.state_dict()},
+                    "env_steps": env_steps,
+                    "updates": updates,
+                    "wall_s": time.perf_counter() - started,
+                    "lagrange_multipliers": env.lagrange_multipliers.tolist(),
+                },
+            )
+    bar.close()
+    logger.close()
+    return path
+
+
+def policy_from_checkpoint(state: dict) -> DDPGPolicy:
+    scaling = Scaling(**state["scaling"])
+    actor = Actor(2 * scaling.n + 1, scaling.n)
+    actor.load_state_dict(state["networks"]["actor"])
+    return DDPGPolicy(actor, scaling)

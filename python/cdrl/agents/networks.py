@@ -1,0 +1,57 @@
+"""The paper's networks: the shared per-target DQN, the DDPG actor and critic."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def mlp(sizes: list[int]) -> nn.Sequential:
+    """Linear layers with ReLU between them (none after the last)."""
+    layers: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class QNetwork(nn.Module):
+    """One DQN shared by every per-target agent: (2N+2) → 64 → 64 → L Q-values."""
+
+    def __init__(self, obs_dim: int, levels: int, hidden: tuple[int, ...] = (64, 64)) -> None:
+        super().__init__()
+        self.net = mlp([obs_dim, *hidden, levels])
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs)
+
+
+class Actor(nn.Module):
+    """The centralized actor: (2N+1) → 256 → 128 → N dwell fractions in [0, 1] (sigmoid);
+    the dwell time is the fraction times T0."""
+
+    def __init__(self, obs_dim: int, n: int, hidden: tuple[int, ...] = (256, 128)) -> None:
+        super().__init__()
+        self.net = mlp([obs_dim, *hidden, n])
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.sigmoid(self.net(obs))
+
+
+class Critic(nn.Module):
+    """Q(s, a): (2N+1 + N) → 100 → 100 → 1."""
+
+    def __init__(self, obs_dim: int, n: int, hidden: tuple[int, ...] = (100, 100)) -> None:
+        super().__init__()
+        self.net = mlp([obs_dim + n, *hidden, 1])
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([obs, action], dim=-1)).squeeze(-1)
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """Polyak averaging ``θ' ← (1 − τ) θ' + τ θ``; ``tau = 1`` copies."""
+    for t, s in zip(target.parameters(), source.parameters(), strict=True):
+        t.mul_(1.0 - tau).add_(s, alpha=tau)

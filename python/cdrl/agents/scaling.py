@@ -1,0 +1,52 @@
+"""Fixed, documented observation and reward scaling, saved with every checkpoint.
+
+The raw quantities span orders of magnitude: weighted tracking costs ~1e2–1e6 m², dwell
+times 0–2.5 s, λ ~1e3–1e5, rewards ~−1e4…−1e5. Networks see
+
+* cost entries ``w·c`` → ``log1p(w·c) / cost_log_scale`` (≈ 0–1.2),
+* dwell entries ``τ`` → ``τ / T0`` (0–1),
+* λ → ``λ / lambda_scale``,
+
+and learn from ``reward / reward_scale``. The transforms are fixed (no running statistics), so
+a checkpoint behaves the same in any env.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """The constants of the transforms; ``n`` track slots, ``revisit_interval_s`` = T0."""
+
+    n: int
+    revisit_interval_s: float
+    cost_log_scale: float = 12.0
+    lambda_scale: float = 1e4
+    reward_scale: float = 1e4
+
+    def ddpg(self, obs: np.ndarray) -> np.ndarray:
+        """Scales DDPG observations ``(..., 2N+1)`` → float32."""
+        n = self.n
+        out = np.empty(obs.shape, dtype=np.float32)
+        out[..., :n] = np.log1p(obs[..., :n]) / self.cost_log_scale
+        out[..., n : 2 * n] = obs[..., n : 2 * n] / self.revisit_interval_s
+        out[..., 2 * n] = obs[..., 2 * n] / self.lambda_scale
+        return out
+
+    def per_target(self, obs: np.ndarray) -> np.ndarray:
+        """Scales per-target observations ``(..., N, 2N+2)`` → float32."""
+        out = np.empty(obs.shape, dtype=np.float32)
+        out[..., 0] = np.log1p(obs[..., 0]) / self.cost_log_scale
+        out[..., 1:] = self.ddpg(obs[..., 1:])
+        return out
+
+    def reward(self, reward: np.ndarray) -> np.ndarray:
+        """Scales rewards → float32."""
+        return (np.asarray(reward) / self.reward_scale).astype(np.float32)
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)

@@ -1,0 +1,124 @@
+"""The trainers and their shared pieces: buffers, target updates, action bounds, λ, checkpoints,
+resuming, tiny smoke runs of every algorithm."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import cdrl
+from cdrl import agents
+from cdrl.agents import checkpoint, ddpg, dqn
+from cdrl.agents.buffers import ReplayBuffer
+from cdrl.agents.networks import Actor, soft_update
+from cdrl.agents.scaling import Scaling
+
+TINY = {"total_steps": 640, "num_envs": 8, "learning_starts": 160, "eval_every": 320, "eval_episodes": 2, "eval_slots": 40}
+
+
+def test_replay_buffer_wraps_and_samples() -> None:
+    buf = ReplayBuffer(5, (2,), (3,))
+    for k in range(3):
+        obs = np.full((3, 2), k, np.float32)
+        buf.add(obs, np.full((3, 3), k), np.full(3, k), obs + 1, np.zeros(3))
+    assert len(buf) == 5 and buf.position == 4
+    assert sorted(buf.rewards.tolist()) == [1, 1, 2, 2, 2]
+    o, a, r, n, _d = buf.sample(64, np.random.default_rng(0))
+    assert o.shape == (64, 2) and a.shape == (64, 3) and set(r.tolist()) <= {1.0, 2.0}
+    np.testing.assert_array_equal(n, o + 1)
+    with pytest.raises(ValueError):
+        ReplayBuffer(4, (1,), ()).sample(1, np.random.default_rng(0))
+
+
+def test_soft_and_hard_target_updates() -> None:
+    a, b = Actor(11, 5), Actor(11, 5)
+    before = [p.clone() for p in b.parameters()]
+    soft_update(b, a, 0.25)
+    for t, s, old in zip(b.parameters(), a.parameters(), before, strict=True):
+        torch.testing.assert_close(t, 0.75 * old + 0.25 * s)
+    soft_update(b, a, 1.0)
+    for t, s in zip(b.parameters(), a.parameters(), strict=True):
+        torch.testing.assert_close(t, s)
+
+
+def test_scaling() -> None:
+    s = Scaling(5, 2.5)
+    obs = np.array([[np.e - 1, 0, 0, 0, 0, 2.5, 0, 0, 0, 1.25, 5000.0]])
+    out = s.ddpg(obs)
+    assert out.dtype == np.float32
+    np.testing.assert_allclose(out[0, [0, 5, 9, 10]], [1 / 12, 1.0, 0.5, 0.5], rtol=1e-6)
+    assert s.reward(np.array([-2e4]))[0] == pytest.approx(-2.0)
+
+
+def test_ddpg_actions_lie_in_the_box() -> None:
+    policy = ddpg.DDPGPolicy(Actor(11, 5), Scaling(5, 2.5))
+    obs = np.abs(np.random.default_rng(0).normal(0, 1e5, (256, 11)))
+    a = policy.act(obs)
+    assert a.shape == (256, 5) and (a >= 0).all() and (a <= 2.5).all()
+
+
+def test_lambda_rises_over_budget_and_falls_under() -> None:
+    env = cdrl.RadarVectorEnv(4, "case3_slow", seed=0)
+    env.reset(seed=0)
+    while not env.tracks()["active"].any(axis=1).all():
+        env.step(np.zeros((4, 5)))
+    lam = env.lagrange_multipliers.copy()
+    env.step(np.full((4, 5), 2.5))
+    assert (env.lagrange_multipliers > lam).all()
+    lam = env.lagrange_multipliers.copy()
+    env.step(np.zeros((4, 5)))
+    assert (env.lagrange_multipliers < lam).all()
+
+
+@pytest.mark.parametrize("module", [ddpg, dqn])
+def test_smoke_checkpoint_and_resume(module, tmp_path: Path) -> None:
+    config = module.DDPGConfig(**TINY) if module is ddpg else module.DQNConfig(**TINY)
+    path = module.train(config, tmp_path / "run", progress=False)
+    state = checkpoint.load(path)
+    assert state["env_steps"] == 640 and state["updates"] > 0 and len(state["lagrange_multipliers"]) == 8
+    # save → load → identical actions
+    policy, again = agents.load(path), agents.load(tmp_path / "run")
+    env = cdrl.RadarVectorEnv(3, "case1", seed=1, observation=policy.observation)
+    obs, _ = env.reset(seed=1)
+    for _ in range(120):
+        a = policy.act(obs, env)
+        np.testing.assert_array_equal(a, again.act(obs, env))
+        obs, *_ = env.step(a)
+    # a resumed run continues the step count and λ
+    config.total_steps = 960
+    module.train(config, tmp_path / "run", resume=path, progress=False)
+    resumed = checkpoint.load(path)
+    assert resumed["env_steps"] == 960 and resumed["updates"] > state["updates"]
+    log = (tmp_path / "run" / "log.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in log[1:]] == ["320", "640", "960"]
+
+
+def test_resume_restores_lambda(tmp_path: Path) -> None:
+    path = ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "run", progress=False)
+    state = checkpoint.load(path)
+    state["lagrange_multipliers"] = [123.0] * 8
+    checkpoint.save(path, state)
+    config = ddpg.DDPGConfig(**{**TINY, "total_steps": 648, "learning_starts": 10_000})
+    ddpg.train(config, tmp_path / "run", resume=path, progress=False)
+    lam = checkpoint.load(path)["lagrange_multipliers"]
+    # One slot on from λ = 123: λ + α g with g ≤ 1 − Θmax = 0.1, so at most 623 (λ0 is 5000).
+    assert all(0.0 <= v <= 123.0 + 5000.0 * 0.1 + 1e-9 for v in lam), lam
+
+
+@pytest.mark.parametrize("algo", ["sb3-td3", "sb3-sac", "sb3-ddpg"])
+def test_sb3_smoke(algo: str, tmp_path: Path) -> None:
+    from cdrl.agents import sb3
+
+    path = sb3.train(algo, "train", 1200, 0, tmp_path / algo, num_envs=4, progress=False)
+    policy = agents.load(path)
+    r = cdrl.evaluate(policy, "case1", episodes=1, progress=False, time={"episode_slots": 50})
+    assert np.isfinite(r.per_episode["utility"]).all()
+
+
+def test_bad_checkpoint(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError):
+        agents.load(tmp_path / "missing.pt")
+    torch.save({"format_version": 99}, tmp_path / "x.pt")
+    with pytest.raises(ValueError, match="not a cdrl checkpoint"):
+        agents.load(tmp_path / "x.pt")
