@@ -6,7 +6,7 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods}
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use radar_core::baselines::{Baseline, allocate};
+use radar_core::baselines::allocate;
 use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rng::ReplaySource;
 use radar_core::vec_env::OwnedBuffers;
@@ -14,6 +14,7 @@ use radar_core::vec_env::OwnedBuffers;
 use crate::errors::{self, to_py};
 use crate::outputs::{self, array};
 use crate::scenario::PyScenario;
+use crate::vec_env::{baseline_kind, observation_kind};
 
 /// One radar replaying given uniforms (each in [0, 1)) and standard normals, in the draw order
 /// documented in `radar_core` (scan, dwell, spawn and reset draw sites).
@@ -77,15 +78,7 @@ impl PyReplayEnv {
         normals: PyReadonlyArray1<'_, f64>,
         observation: &str,
     ) -> PyResult<Self> {
-        let kind = match observation {
-            "ddpg" => Observation::Ddpg,
-            "per_target" => Observation::PerTarget,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "unknown observation {other:?}; expected \"ddpg\" or \"per_target\""
-                )));
-            }
-        };
+        let kind = observation_kind(observation)?;
         let u = finite_vec(&uniforms, "uniforms")?;
         if u.iter().any(|x| !(0.0..1.0).contains(x)) {
             return Err(PyValueError::new_err("uniforms must lie in [0, 1)"));
@@ -184,16 +177,7 @@ impl PyReplayEnv {
         baseline: &str,
         track_fraction: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let kind = match baseline {
-            "ea" => Baseline::Equal,
-            "da" => Baseline::Distance,
-            "oa" => Baseline::Optimization,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "unknown baseline {other:?}; expected \"ea\", \"da\" or \"oa\""
-                )));
-            }
-        };
+        let kind = baseline_kind(baseline)?;
         let n = self.env.scenario().max_tracks();
         let mut out = vec![0.0; n];
         allocate(&self.env, kind, track_fraction, &mut out).map_err(to_py)?;

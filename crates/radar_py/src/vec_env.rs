@@ -24,7 +24,7 @@ pub struct PyVecEnv {
     scratch: Vec<f64>,
 }
 
-fn observation_kind(name: &str) -> PyResult<Observation> {
+pub(crate) fn observation_kind(name: &str) -> PyResult<Observation> {
     match name {
         "ddpg" => Ok(Observation::Ddpg),
         "per_target" => Ok(Observation::PerTarget),
@@ -34,7 +34,7 @@ fn observation_kind(name: &str) -> PyResult<Observation> {
     }
 }
 
-fn baseline_kind(name: &str) -> PyResult<Baseline> {
+pub(crate) fn baseline_kind(name: &str) -> PyResult<Baseline> {
     match name {
         "ea" => Ok(Baseline::Equal),
         "da" => Ok(Baseline::Distance),

@@ -24,50 +24,25 @@ from cdrl.agents.buffers import ReplayBuffer
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.networks import Actor, Critic, soft_update
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import RunningStats, held_out_evaluation, seed_everything
+from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, seed_everything
 from cdrl.envs.vector import RadarVectorEnv
 
 
 @dataclass
-class DDPGConfig:
-    """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them."""
+class DDPGConfig(TrainConfig):
+    """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them. The first
+    ``learning_starts`` env steps act uniformly at random."""
 
-    scenario: str = "train"
-    """Training scenario (name or .toml path)."""
-    seed: int = 0
-    """Seed of the envs, the networks and the exploration noise."""
-    total_steps: int = 800_000
-    """Env steps (transitions) to collect, over all envs."""
-    num_envs: int = 16
-    """Envs stepped together; each vector step gives this many transitions."""
-    updates_per_step: int = 2
-    """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
-    learning_starts: int = 5_000
-    """Env steps of uniformly random actions before learning starts."""
     batch_size: int = 128
     """Minibatch size (paper: 128)."""
-    gamma: float = 0.9
-    """Discount factor (paper: 0.9)."""
     actor_lr: float = 2e-4
     """Actor learning rate, Adam (paper: 0.0002)."""
     critic_lr: float = 2e-4
     """Critic learning rate, Adam (paper: 0.0002)."""
     tau: float = 0.01
     """Soft update rate of the target networks (paper: 0.01)."""
-    buffer_size: int = 1_000_000
-    """Replay buffer capacity (paper: 1e6)."""
     exploration_noise: float = 0.1
     """Std of the Gaussian noise added to the actor's dwell fractions (fraction of T0), clipped to [0, 1]."""
-    eval_every: int = 50_000
-    """Env steps between held-out evaluations."""
-    eval_episodes: int = 4
-    """Episodes of each held-out evaluation."""
-    eval_slots: int = 500
-    """Slots per held-out evaluation episode."""
-    eval_seed: int = 10_000
-    """Seed of the held-out evaluation (never used for training)."""
-    tensorboard: bool = False
-    """Also write TensorBoard scalars."""
 
 
 class DDPGPolicy:

@@ -25,34 +25,20 @@ from cdrl.agents.buffers import ReplayBuffer
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.networks import QNetwork, soft_update
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import RunningStats, held_out_evaluation, linear_schedule, seed_everything
+from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, linear_schedule, seed_everything
 from cdrl.envs.vector import RadarVectorEnv
 
 
 @dataclass
-class DQNConfig:
+class DQNConfig(TrainConfig):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
 
-    scenario: str = "train"
-    """Training scenario (name or .toml path)."""
-    seed: int = 0
-    """Seed of the envs, the network and the exploration."""
-    total_steps: int = 800_000
-    """Env steps (slots of one radar) to collect, over all envs."""
-    num_envs: int = 16
-    """Envs stepped together."""
     updates_per_step: int = 4
     """Gradient updates per vector step."""
-    learning_starts: int = 5_000
-    """Env steps before learning starts."""
     batch_size: int = 32
     """Minibatch size (paper: 32)."""
-    gamma: float = 0.9
-    """Discount factor (paper: 0.9)."""
     lr: float = 1e-4
     """Learning rate, Adam (paper: 0.0001)."""
-    buffer_size: int = 1_000_000
-    """Replay buffer capacity in per-agent transitions (paper: 1e6)."""
     epsilon: float = 0.1
     """Final exploration rate (paper: 0.1)."""
     epsilon_start: float = 1.0
@@ -61,16 +47,6 @@ class DQNConfig:
     """Fraction of training over which ε decays."""
     target_update_every: int = 500
     """Gradient updates between copies of the DQN into the target network."""
-    eval_every: int = 50_000
-    """Env steps between held-out evaluations."""
-    eval_episodes: int = 4
-    """Episodes of each held-out evaluation."""
-    eval_slots: int = 500
-    """Slots per held-out evaluation episode."""
-    eval_seed: int = 10_000
-    """Seed of the held-out evaluation (never used for training)."""
-    tensorboard: bool = False
-    """Also write TensorBoard scalars."""
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:

@@ -21,6 +21,38 @@ def seed_everything(seed: int) -> np.random.Generator:
 
 
 @dataclass
+class TrainConfig:
+    """What both trainers share: scenario, seeds, collection, replay and evaluation."""
+
+    scenario: str = "train"
+    """Training scenario (name or .toml path)."""
+    seed: int = 0
+    """Seed of the envs, the networks and the exploration."""
+    total_steps: int = 800_000
+    """Env steps (slots of one radar) to collect, over all envs."""
+    num_envs: int = 16
+    """Envs stepped together; each vector step gives this many env steps."""
+    updates_per_step: int = 2
+    """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
+    learning_starts: int = 5_000
+    """Env steps before learning starts."""
+    gamma: float = 0.9
+    """Discount factor (paper: 0.9)."""
+    buffer_size: int = 1_000_000
+    """Replay buffer capacity (paper: 1e6)."""
+    eval_every: int = 50_000
+    """Env steps between held-out evaluations."""
+    eval_episodes: int = 4
+    """Episodes of each held-out evaluation."""
+    eval_slots: int = 500
+    """Slots per held-out evaluation episode."""
+    eval_seed: int = 10_000
+    """Seed of the held-out evaluation (never used for training)."""
+    tensorboard: bool = False
+    """Also write TensorBoard scalars."""
+
+
+@dataclass
 class RunningStats:
     """Means over the last ``window`` vector steps of the env's per-step metrics."""
 
