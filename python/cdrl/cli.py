@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from cdrl import scenarios
 from cdrl.baselines import BASELINES, baseline
-from cdrl.evaluation import EvaluationResult, Interval, SweepResult, evaluate, sweep
+from cdrl.evaluation import EvaluationResult, SweepResult, evaluate, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
 from cdrl.policies import Policy
 
@@ -64,22 +63,20 @@ def summary_table(results: Sequence[EvaluationResult]) -> str:
     return "\n".join(lines)
 
 
-def comparison_table(results: dict[tuple[str, str], EvaluationResult], key: str, fmt: str) -> str:
-    """Methods × cases table of one metric, mean ± 95 % half-width."""
+def metric_cell(key: str, fmt: str) -> Callable[[EvaluationResult], str]:
+    """A table cell showing aggregate ``key`` as mean ± 95 % half-width."""
+    return lambda r: format(r.aggregate[key], fmt)
+
+
+def comparison_table(results: dict[tuple[str, str], EvaluationResult], cell: Callable[[EvaluationResult], str]) -> str:
+    """Methods × cases table, one ``cell(result)`` per method and case."""
     cases = [c for c in CASES if any(k[1] == c for k in results)]
     methods = sorted({k[0] for k in results}, key=lambda m: ["EA", "DA", "OA"].index(m) if m in ("EA", "DA", "OA") else 9)
     lines = ["| method | " + " | ".join(CASE_TITLES[c] for c in cases) + " |", "|---" * (len(cases) + 1) + "|"]
     for m in methods:
-        cells = [format(results[(m, c)].aggregate[key], fmt) if (m, c) in results else "–" for c in cases]
+        cells = [cell(results[(m, c)]) if (m, c) in results else "–" for c in cases]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def _record(i: Interval) -> dict[str, float | None]:
-    def num(x: float) -> float | None:
-        return x if math.isfinite(x) else None
-
-    return {"mean": num(i.mean), "low": num(i.low), "high": num(i.high)}
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
@@ -122,10 +119,12 @@ def cmd_compare(args: argparse.Namespace) -> None:
     )
     sections = [f"# Baselines on the scenario files\n\n{intro}\n"]
     for key, label, fmt in SUMMARY_ROWS:
-        sections.append(f"## {label}\n\n{comparison_table(results, key, fmt)}\n")
-    latency = {k: r.decision_latency_us for k, r in results.items()}
+        table = comparison_table(results, metric_cell(key, fmt))
+        sections.append(f"## {label}\n\n{table}\n")
     sections.append(
-        "## decision latency (µs per radar per slot, batched over episodes)\n\n" + comparison_table_latency(latency) + "\n"
+        "## decision latency (µs per radar per slot, batched over episodes)\n\n"
+        + comparison_table(results, lambda r: f"{r.decision_latency_us:.3g}")
+        + "\n"
     )
     if args.sweep_episodes > 0:
         sw = sweep("case1", episodes=args.sweep_episodes, seed=args.seed, **_overrides(args))
@@ -138,7 +137,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
         {
             "method": m,
             "case": c,
-            **{k: _record(r.aggregate[k]) for k, _, _ in SUMMARY_ROWS},
+            **{k: r.aggregate[k].as_dict() for k, _, _ in SUMMARY_ROWS},
             "decision_latency_us": r.decision_latency_us,
         }
         for (m, c), r in results.items()
@@ -146,14 +145,6 @@ def cmd_compare(args: argparse.Namespace) -> None:
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(table)
     print(f"written to {args.out}/comparison.md, {args.out}/summary.json and {args.out}/figures/")
-
-
-def comparison_table_latency(latency: dict[tuple[str, str], float]) -> str:
-    cases = [c for c in CASES if any(k[1] == c for k in latency)]
-    lines = ["| method | " + " | ".join(CASE_TITLES[c] for c in cases) + " |", "|---" * (len(cases) + 1) + "|"]
-    for m in ("EA", "DA", "OA"):
-        lines.append(f"| {m} | " + " | ".join(f"{latency[(m, c)]:.3g}" if (m, c) in latency else "–" for c in cases) + " |")
-    return "\n".join(lines)
 
 
 def cmd_train(args: argparse.Namespace) -> None:

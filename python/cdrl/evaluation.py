@@ -52,6 +52,10 @@ class Interval:
     high: float
     n: int
 
+    def as_dict(self) -> dict[str, float | None]:
+        """``{mean, low, high}`` for JSON (``None`` where not finite)."""
+        return {"mean": _json_float(self.mean), "low": _json_float(self.low), "high": _json_float(self.high)}
+
     def overlaps(self, other: Interval) -> bool:
         """Whether the two intervals share any value."""
         return self.low <= other.high and other.low <= self.high
@@ -140,10 +144,7 @@ class EvaluationResult:
             "track_fraction": self.track_fraction,
             "decision_latency_us": self.decision_latency_us,
             "per_episode": {k: [_json_float(x) for x in v] for k, v in self.per_episode.items()},
-            "aggregate": {
-                k: {"mean": _json_float(i.mean), "low": _json_float(i.low), "high": _json_float(i.high)}
-                for k, i in self.aggregate.items()
-            },
+            "aggregate": {k: i.as_dict() for k, i in self.aggregate.items()},
             "scenario_toml": self.scenario_toml,
         }
         (out / "result.json").write_text(json.dumps(meta, indent=1))

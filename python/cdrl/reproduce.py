@@ -11,7 +11,6 @@ the δ sweep with the learned methods as references, the learning curves) and th
 from __future__ import annotations
 
 import json
-import math
 import shutil
 from pathlib import Path
 from typing import Any
@@ -75,10 +74,6 @@ def metric_table(results: dict[tuple[str, str], EvaluationResult], key: str, fmt
     for m in METHODS:
         lines.append(f"| {m} | " + " | ".join(format(results[(m, c)].aggregate[key], fmt) for c in CASES) + " |")
     return "\n".join(lines)
-
-
-def _record(i: Interval) -> dict[str, float | None]:
-    return {k: (v if math.isfinite(v) else None) for k, v in (("mean", i.mean), ("low", i.low), ("high", i.high))}
 
 
 def reproduce(
@@ -158,7 +153,7 @@ def reproduce(
         {
             "method": m,
             "case": c,
-            **{k: _record(r.aggregate[k]) for k in ("utility", "tracking_cost", "n_miss", "t_init_s", "budget_fraction")},
+            **{k: r.aggregate[k].as_dict() for k in ("utility", "tracking_cost", "n_miss", "t_init_s", "budget_fraction")},
             "decision_latency_us": r.decision_latency_us,
         }
         for (m, c), r in results.items()

@@ -6,6 +6,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use radar_core::RadarEnv;
+use radar_core::env::Observation;
 use radar_core::rng::RandomSource;
 use radar_core::vec_env::OwnedBuffers;
 
@@ -21,6 +22,14 @@ pub fn array<'py, T: numpy::Element + Copy>(
     let view = ArrayViewD::from_shape(IxDyn(shape), data)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(view.to_pyarray(py).into_any())
+}
+
+/// Shape of the observations of `m` envs with `n` track slots (env axis first).
+pub fn obs_shape(kind: Observation, m: usize, n: usize) -> Vec<usize> {
+    match kind {
+        Observation::Ddpg => vec![m, 2 * n + 1],
+        Observation::PerTarget => vec![m, n, 2 * n + 2],
+    }
 }
 
 /// Every step buffer as a fresh array; observations of `obs_shape` (env axis first).

@@ -29,11 +29,7 @@ pub struct PyReplayEnv {
 
 impl PyReplayEnv {
     fn obs_shape(&self) -> Vec<usize> {
-        let n = self.env.scenario().max_tracks();
-        match self.kind {
-            Observation::Ddpg => vec![1, 2 * n + 1],
-            Observation::PerTarget => vec![1, n, 2 * n + 2],
-        }
+        outputs::obs_shape(self.kind, 1, self.env.scenario().max_tracks())
     }
 
     fn check_source(&self) -> PyResult<()> {

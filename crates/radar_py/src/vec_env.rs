@@ -47,11 +47,11 @@ pub(crate) fn baseline_kind(name: &str) -> PyResult<Baseline> {
 
 impl PyVecEnv {
     fn obs_shape(&self) -> Vec<usize> {
-        let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
-        match self.inner.observation_kind() {
-            Observation::Ddpg => vec![m, 2 * n + 1],
-            Observation::PerTarget => vec![m, n, 2 * n + 2],
-        }
+        outputs::obs_shape(
+            self.inner.observation_kind(),
+            self.inner.num_envs(),
+            self.inner.max_tracks(),
+        )
     }
 
     fn check_shape(&self, shape: &[usize], what: &str) -> PyResult<()> {
