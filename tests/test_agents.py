@@ -47,8 +47,35 @@ def test_scaling() -> None:
     obs = np.array([[np.e - 1, 0, 0, 0, 0, 2.5, 0, 0, 0, 1.25, 5000.0]])
     out = s.ddpg(obs)
     assert out.dtype == np.float32
-    np.testing.assert_allclose(out[0, [0, 5, 9, 10]], [1 / 12, 1.0, 0.5, 0.5], rtol=1e-6)
+    np.testing.assert_allclose(out[0, [0, 5, 9, 10]], [1 / 12, 1.0, 0.5, np.log1p(0.5)], rtol=1e-6)
     assert s.reward(np.array([-2e4]))[0] == pytest.approx(-2.0)
+
+
+def test_ddpg_warmup_and_executed_fractions() -> None:
+    occupied = np.array([[True, False, True, False, False], [False] * 5, [True] * 5])
+    f = ddpg.random_splits(np.random.default_rng(0), np.repeat(occupied, 200, axis=0))
+    assert (f[200:400] == 0).all() and (f[:200, [1, 3, 4]] == 0).all()
+    assert (f >= 0).all() and (f.sum(axis=1) <= 1 + 1e-6).all()
+    # uniform on the simplex of (2 slots, scan): each share has mean 1/3
+    np.testing.assert_allclose(f[:200, [0, 2]].mean(axis=0), 1 / 3, atol=0.05)
+    raw = np.array([[0.9, 0.7, 0.6, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0, 0.0]], np.float32)
+    executed = ddpg.executed_fractions(raw, np.array([[True, False, True, False, False], [True, True, False, False, False]]))
+    np.testing.assert_allclose(executed, [[0.6, 0, 0.4, 0, 0], [0.2, 0.3, 0, 0, 0]], rtol=1e-6)
+
+
+def test_slot_relabelling() -> None:
+    from cdrl.agents.symmetry import permute_slot_blocks, random_permutations
+
+    perm = random_permutations(np.random.default_rng(0), 20_000, 3)
+    assert sorted(map(tuple, np.unique(perm, axis=0).tolist())) == sorted(
+        [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)]
+    )
+    np.testing.assert_allclose((perm == 0).mean(axis=0), 1 / 3, atol=0.02)  # uniform over positions
+    # DDPG row [costs | dwells | λ] with N = 3: both blocks move together, λ stays put.
+    x = np.array([[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]])
+    out = permute_slot_blocks(x, np.array([[2, 0, 1]]), (0, 3))
+    np.testing.assert_array_equal(out, [[30.0, 10.0, 20.0, 3.0, 1.0, 2.0, 99.0]])
+    np.testing.assert_array_equal(x, [[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]])  # input untouched
 
 
 def test_ddpg_actions_lie_in_the_box() -> None:

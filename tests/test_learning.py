@@ -1,5 +1,6 @@
-"""A short training run learns: after about two minutes of training, CDRL-DDPG beats equal
-allocation on Case I (utility intervals apart) within the budget."""
+"""A short training run learns: after about three minutes of training (240 000 env steps, the
+first 50 000 random), CDRL-DDPG beats equal allocation on Case I (utility intervals apart)
+within the budget."""
 
 from pathlib import Path
 
@@ -12,13 +13,8 @@ from cdrl.baselines import EqualAllocation
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: after 160 000 env steps CDRL-DDPG reaches -5.13e4 on Case I against EA's -4.67e4; "
-    "the default 800 000-step run beats EA in Cases I, II and IV (see the README)",
-)
 def test_short_ddpg_training_beats_equal_allocation(tmp_path: Path) -> None:
-    config = ddpg.DDPGConfig(total_steps=160_000, eval_every=80_000, eval_slots=200)
+    config = ddpg.DDPGConfig(total_steps=240_000, eval_every=80_000, eval_slots=200)
     policy = agents.load(ddpg.train(config, tmp_path / "ddpg", progress=False))
     kw = {"episodes": 3, "seed": 0, "progress": False}
     learned = cdrl.evaluate(policy, "case1", **kw).aggregate

@@ -51,7 +51,7 @@ def xfail_for(*methods: str) -> list:
     return [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=reason)) if m in methods else m for m in SHIPPED]
 
 
-@pytest.mark.parametrize("method", xfail_for("CDRL-DDPG"))
+@pytest.mark.parametrize("method", SHIPPED)
 def test_case_iii_more_dwell_to_the_fast_arc_target(method: str) -> None:
     assert dwell_on(run(method, "case3_fast"), 4) > dwell_on(run(method, "case3_slow"), 4)
 

@@ -25,6 +25,7 @@ from cdrl.agents.buffers import ReplayBuffer
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.networks import QNetwork, soft_update
 from cdrl.agents.scaling import Scaling
+from cdrl.agents.symmetry import permute_slot_blocks, random_permutations
 from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, linear_schedule, seed_everything
 from cdrl.envs.vector import RadarVectorEnv
 
@@ -47,6 +48,12 @@ class DQNConfig(TrainConfig):
     """Fraction of training over which ε decays."""
     target_update_every: int = 500
     """Gradient updates between copies of the DQN into the target network."""
+    relabel_slots: bool = False
+    """Train on minibatches whose track slots are randomly relabelled (``agents.symmetry``);
+    a row's own entries stay first. Off: the shared network already learns from every slot's
+    row (docs/training.md)."""
+    double_q: bool = True
+    """Double DQN target: the online network picks the next level, the target network values it."""
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:
@@ -129,9 +136,17 @@ def train(config: DQNConfig, out: str | Path, resume: str | Path | None = None, 
         # 4. Learn: TD target from the target network; copy it every target_update_every updates.
         if env_steps >= config.learning_starts and len(buffer) >= config.batch_size:
             for _ in range(config.updates_per_step):
-                b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in buffer.sample(config.batch_size, rng))
+                o, a, r, o2, d = buffer.sample(config.batch_size, rng)
+                if config.relabel_slots:
+                    perm = random_permutations(rng, config.batch_size, n)
+                    o, o2 = permute_slot_blocks(o, perm, (1, n + 1)), permute_slot_blocks(o2, perm, (1, n + 1))
+                b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in (o, a, r, o2, d))
                 with torch.no_grad():
-                    target = b_rew + config.gamma * (1.0 - b_done) * q_target(b_next).max(-1).values
+                    if config.double_q:
+                        next_q = q_target(b_next).gather(1, q(b_next).argmax(-1, keepdim=True)).squeeze(1)
+                    else:
+                        next_q = q_target(b_next).max(-1).values
+                    target = b_rew + config.gamma * (1.0 - b_done) * next_q
                 q_taken = q(b_obs).gather(1, b_act.unsqueeze(1)).squeeze(1)
                 loss = torch.nn.functional.smooth_l1_loss(q_taken, target)
                 optimizer.zero_grad()

@@ -38,6 +38,10 @@ class Actor(nn.Module):
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.net(obs))
 
+    def preactivations(self, obs: torch.Tensor) -> torch.Tensor:
+        """The sigmoid's inputs (for the trainer's saturation penalty)."""
+        return self.net(obs)
+
 
 class Critic(nn.Module):
     """Q(s, a): (2N+1 + N) → 100 → 100 → 1."""

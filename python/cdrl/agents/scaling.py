@@ -5,7 +5,8 @@ times 0–2.5 s, λ ~1e3–1e5, rewards ~−1e4…−1e5. Networks see
 
 * cost entries ``w·c`` → ``log1p(w·c) / cost_log_scale`` (≈ 0–1.2),
 * dwell entries ``τ`` → ``τ / T0`` (0–1),
-* λ → ``λ / lambda_scale``,
+* λ → ``log1p(λ / lambda_scale)`` (λ can run to 1e5 and more while the policy is poor;
+  the log keeps those states in range without losing the order),
 
 and learn from ``reward / reward_scale``. The transforms are fixed (no running statistics), so
 a checkpoint behaves the same in any env.
@@ -34,7 +35,7 @@ class Scaling:
         out = np.empty(obs.shape, dtype=np.float32)
         out[..., :n] = np.log1p(obs[..., :n]) / self.cost_log_scale
         out[..., n : 2 * n] = obs[..., n : 2 * n] / self.revisit_interval_s
-        out[..., 2 * n] = obs[..., 2 * n] / self.lambda_scale
+        out[..., 2 * n] = np.log1p(obs[..., 2 * n] / self.lambda_scale)
         return out
 
     def per_target(self, obs: np.ndarray) -> np.ndarray:
