@@ -45,6 +45,10 @@ def _save(fig: plt.Figure, path: str | Path) -> Path:
     return p
 
 
+def _slot_xlabel(ax: plt.Axes, revisit_interval_s: float) -> None:
+    ax.set_xlabel(f"slot index t (one slot = {revisit_interval_s:g} s)")
+
+
 def _truth_by_target(result: EvaluationResult) -> dict[int, np.ndarray]:
     rows = result.series.get("truth_slot_id_x_y", np.zeros((0, 4)))
     return {int(i): rows[rows[:, 1] == i] for i in np.unique(rows[:, 1])}
@@ -91,7 +95,7 @@ def plot_distances(result: EvaluationResult, path: str | Path) -> Path:
     for target, rows in _truth_by_target(result).items():
         ax.plot(rows[:, 0], np.hypot(rows[:, 2], rows[:, 3]) / 1e3, label=f"target {target}")
     ax.set_xlim(0, result.slots)
-    ax.set_xlabel(f"slot index t (one slot = {result.revisit_interval_s:g} s)")
+    _slot_xlabel(ax, result.revisit_interval_s)
     ax.set_ylabel("distance to the radar (km)")
     ax.set_title(f"{result.scenario}: targets' distances to the radar")
     _legend(ax, fontsize=8)
@@ -108,7 +112,7 @@ def plot_dwell(result: EvaluationResult, path: str | Path, window: int = WINDOW)
     ax.stackplot(np.arange(len(scan)), *dwell.T, scan, labels=labels, alpha=0.85)
     ax.set_xlim(0, len(scan))
     ax.set_ylim(0, t0)
-    ax.set_xlabel(f"slot index t (one slot = {t0:g} s)")
+    _slot_xlabel(ax, t0)
     ax.set_ylabel(f"time in slot (s), {window}-slot moving average")
     ax.set_title(f"{result.scenario}: dwell-time allocation of {result.policy}")
     _legend(ax, loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, ncol=len(labels), frameon=False)
@@ -123,7 +127,7 @@ def plot_comparison(results: Sequence[EvaluationResult], path: str | Path, windo
         bottom.plot(moving_average(r.series["tracking_cost"], window), label=r.policy)
     top.set_ylabel(f"utility U_t, {window}-slot average")
     bottom.set_ylabel(f"Σ w·c (m²), {window}-slot average")
-    bottom.set_xlabel(f"slot index t (one slot = {results[0].revisit_interval_s:g} s)")
+    _slot_xlabel(bottom, results[0].revisit_interval_s)
     top.set_title(f"{results[0].scenario}: utility and tracking cost by method")
     _legend(top, fontsize=8)
     _legend(bottom, fontsize=8)
@@ -140,7 +144,7 @@ def plot_weights(result: EvaluationResult, path: str | Path) -> Path:
         w[~mask.any(axis=1)] = np.nan
         ax.plot(w, label=f"target {target}")
     ax.set_xlim(0, result.slots)
-    ax.set_xlabel(f"slot index t (one slot = {result.revisit_interval_s:g} s)")
+    _slot_xlabel(ax, result.revisit_interval_s)
     ax.set_ylabel("tracking weight w (gaps: untracked)")
     ax.set_title(f"{result.scenario}: weights assigned to tracked targets")
     _legend(ax, fontsize=8)

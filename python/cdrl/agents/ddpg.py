@@ -25,7 +25,7 @@ from cdrl.agents.buffers import ReplayBuffer
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.networks import Actor, Critic, soft_update
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.symmetry import permute_slot_blocks, random_permutations
+from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, seed_everything
 from cdrl.envs.vector import RadarVectorEnv
 
@@ -88,16 +88,17 @@ def random_splits(rng: np.random.Generator, occupied: np.ndarray) -> np.ndarray:
     return (e[:, :-1] / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
 
-def executed_fractions(fraction: np.ndarray, occupied: np.ndarray) -> np.ndarray:
-    """What the env executes (MODEL.md §6): empty slots 0, scaled down to sum 1 when above."""
-    f = np.where(occupied, fraction, 0.0)
-    return (f / np.maximum(1.0, f.sum(axis=1, keepdims=True))).astype(np.float32)
-
-
 def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
-    """:func:`executed_fractions` in torch, for the target actor's proposals."""
+    """What the env executes (MODEL.md §6): empty slots 0, scaled down to sum 1 when above.
+    In torch, for the target actor's proposals; :func:`executed_fractions` for numpy."""
     f = fraction * occupied
     return f / torch.clamp(f.sum(-1, keepdim=True), min=1.0)
+
+
+def executed_fractions(fraction: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    """:func:`executed_fractions_t` on numpy arrays, as float32 for the replay buffer."""
+    f = executed_fractions_t(torch.from_numpy(np.asarray(fraction)), torch.from_numpy(np.asarray(occupied)))
+    return f.numpy().astype(np.float32)
 
 
 def build(obs_dim: int, n: int) -> dict[str, torch.nn.Module]:
@@ -134,6 +135,7 @@ def train(config: DDPGConfig, out: str | Path, resume: str | Path | None = None,
         env.set_lagrange_multipliers(np.resize(state["lagrange_multipliers"], config.num_envs))
         obs[:, -1] = env.lagrange_multipliers
     buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), (obs_dim,), (n,))
+    td_loss = torch.nn.functional.smooth_l1_loss if config.huber_loss else torch.nn.functional.mse_loss
     logger = RunLogger(out, config.tensorboard)
     stats = RunningStats()
     started = time.perf_counter() - wall
@@ -166,13 +168,11 @@ def train(config: DDPGConfig, out: str | Path, resume: str | Path | None = None,
             for _ in range(config.updates_per_step):
                 o, a, r, o2, d = buffer.sample(config.batch_size, rng)
                 if config.relabel_slots:
-                    perm = random_permutations(rng, config.batch_size, n)
-                    o, a, o2 = (permute_slot_blocks(x, perm, starts) for x, starts in ((o, (0, n)), (a, (0,)), (o2, (0, n))))
+                    o, a, o2 = relabel_slots(rng, n, (o, (0, n)), (a, (0,)), (o2, (0, n)))
                 b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in (o, a, r, o2, d))
                 with torch.no_grad():
                     next_action = executed_fractions_t(nets["actor_target"](b_next), b_next[:, :n] > 0)
                     target_q = b_rew + config.gamma * (1.0 - b_done) * nets["critic_target"](b_next, next_action)
-                td_loss = torch.nn.functional.smooth_l1_loss if config.huber_loss else torch.nn.functional.mse_loss
                 critic_loss = td_loss(nets["critic"](b_obs, b_act), target_q)
                 critic_opt.zero_grad()
                 critic_loss.backward()

@@ -25,7 +25,7 @@ from cdrl.agents.buffers import ReplayBuffer
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.networks import QNetwork, soft_update
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.symmetry import permute_slot_blocks, random_permutations
+from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, linear_schedule, seed_everything
 from cdrl.envs.vector import RadarVectorEnv
 
@@ -138,8 +138,7 @@ def train(config: DQNConfig, out: str | Path, resume: str | Path | None = None, 
             for _ in range(config.updates_per_step):
                 o, a, r, o2, d = buffer.sample(config.batch_size, rng)
                 if config.relabel_slots:
-                    perm = random_permutations(rng, config.batch_size, n)
-                    o, o2 = permute_slot_blocks(o, perm, (1, n + 1)), permute_slot_blocks(o2, perm, (1, n + 1))
+                    o, o2 = relabel_slots(rng, n, (o, (1, n + 1)), (o2, (1, n + 1)))
                 b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in (o, a, r, o2, d))
                 with torch.no_grad():
                     if config.double_q:

@@ -24,3 +24,10 @@ def permute_slot_blocks(x: np.ndarray, perm: np.ndarray, starts: tuple[int, ...]
     for s in starts:
         out[:, s : s + n] = np.take_along_axis(x[:, s : s + n], perm, axis=1)
     return out
+
+
+def relabel_slots(rng: np.random.Generator, n: int, *blocks: tuple[np.ndarray, tuple[int, ...]]) -> tuple[np.ndarray, ...]:
+    """One random relabelling per transition, applied alike to every ``(array, starts)`` given
+    (a transition's observation, action and next observation must move together)."""
+    perm = random_permutations(rng, len(blocks[0][0]), n)
+    return tuple(permute_slot_blocks(x, perm, starts) for x, starts in blocks)
