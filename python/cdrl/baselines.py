@@ -1,4 +1,4 @@
-"""The paper's baselines (MODEL.md §8) as policies: thin wrappers over the Rust functions,
+"""The paper's baselines (docs/model.md §8) as policies: thin wrappers over the Rust functions,
 batched over envs.
 
 * :class:`EqualAllocation` (EA): ``track_fraction · T0`` split equally among the tracks.

@@ -1,4 +1,4 @@
-"""A readable pure-numpy implementation of one radar, written from MODEL.md and the paper.
+"""A readable pure-numpy implementation of one radar, written from docs/model.md and the paper.
 
 It is the independent cross-check of the Rust core and the honest speed baseline: what a
 researcher would write without cdrl. It is optimised for clarity, not speed. It reads the
@@ -355,7 +355,7 @@ class ReferenceRadarEnv:
         return min(w["max_weight"], w["base_weight"] + w["distance_scale_m"] / d) if d <= w["near_radius_m"] else w["far_weight"]
 
     def _pd(self, snr: float) -> float:
-        """Nearest neighbour in dB in the Pd table, with the MODEL.md boundary rules."""
+        """Nearest neighbour in dB in the Pd table, with the docs/model.md boundary rules."""
         if snr <= 0:
             return 0.0
         db = 10 * math.log10(snr)
@@ -421,7 +421,7 @@ class ReferenceRadarEnv:
         return best[2]
 
     def _judge(self, b: _Buffer) -> str:
-        """The M-of-N rule on the symbol string (MODEL.md §5)."""
+        """The M-of-N rule on the symbol string (docs/model.md §5)."""
         m, n = self.c["initiation"]["m"], self.c["initiation"]["n"]
         if b.symbols[-n:].count("V") >= m:
             b.symbols = b.symbols[-n:].lstrip("X")

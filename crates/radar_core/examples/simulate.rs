@@ -2,7 +2,7 @@
 //!
 //! `cargo run --release -p radar_core --example simulate -- [SCENARIO.toml] [EPISODES] [SLOTS]`
 //!
-//! Without a file it runs the train scenario of MODEL.md (spawn model, 1–5 initial targets).
+//! Without a file it runs the train scenario of docs/model.md (spawn model, 1–5 initial targets).
 #![allow(clippy::print_stdout)] // a command-line program: printing is its job
 
 use radar_core::baselines::{Baseline, allocate_batch};

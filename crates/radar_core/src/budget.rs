@@ -1,5 +1,5 @@
 //! Utility, reward and the dual variable (paper, "Problem Formulation" and the dual update of
-//! the DQL-based framework; MODEL.md §6).
+//! the DQL-based framework; docs/model.md §6).
 
 use crate::config::{DualConfig, DualUpdate};
 

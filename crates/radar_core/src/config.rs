@@ -1,4 +1,4 @@
-//! The scenario: every parameter of the simulated radar, with `MODEL.md`'s defaults.
+//! The scenario: every parameter of the simulated radar, with `docs/model.md`'s defaults.
 //!
 //! A scenario is read from TOML (the format Python and Rust share). Every section and every
 //! field is optional and falls back to the default documented on it; unknown keys are
@@ -134,7 +134,8 @@ impl Default for SpawnConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeasurementConfig {
-    /// Reference SNR `SNR0` (linear). Default 1 (0 dB).
+    /// Reference SNR `SNR0` (linear). Default 2.66 (4.25 dB), calibrated on the paper's Case I
+    /// table (`docs/snr0-calibration.md`); 1 (0 dB) is the uncalibrated override.
     pub snr0: f64,
     /// Reference range `r0` (m). Default 3000.
     pub reference_range_m: f64,
@@ -151,7 +152,7 @@ pub struct MeasurementConfig {
 impl Default for MeasurementConfig {
     fn default() -> Self {
         Self {
-            snr0: 1.0,
+            snr0: 2.66,
             reference_range_m: 3000.0,
             reference_dwell_s: 1.0,
             range_noise_var_m2: 16.0,

@@ -1,5 +1,5 @@
 //! Detection probability: Shnidman's equation and the paper's Pd lookup table
-//! (paper, "Measurement Acquisition Model During Scanning"; MODEL.md §4).
+//! (paper, "Measurement Acquisition Model During Scanning"; docs/model.md §4).
 //!
 //! Shnidman (2002), "Determination of required SNR values", IEEE T-AES 38(3): the SNR per
 //! pulse needed for detection probability `Pd` at false-alarm probability `Pfa` with `N`

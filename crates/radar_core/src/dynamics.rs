@@ -1,5 +1,5 @@
 //! Target dynamics: the constant-velocity model, arc targets, spawning and exit rules
-//! (paper, "Target Motion Model" and "Target Spawning Model"; MODEL.md §1–2).
+//! (paper, "Target Motion Model" and "Target Spawning Model"; docs/model.md §1–2).
 
 use std::f64::consts::TAU;
 

@@ -1,4 +1,4 @@
-//! One radar as a reinforcement-learning environment (MODEL.md §6).
+//! One radar as a reinforcement-learning environment (docs/model.md §6).
 //!
 //! Within slot `t` the order is fixed: execute the dwells (track updates and costs), then the
 //! scan (detections, initiation, new tracks), then utility and reward with `λ_t`, then
@@ -179,6 +179,13 @@ impl RadarEnv<StreamRng> {
             self.sim.rng = StreamRng::new(seed, self.stream);
         }
         self.restart();
+    }
+
+    /// Starts a new episode on stream `stream` of `seed`, which this env keeps from now on
+    /// (a later `reset(Some(s))` restarts stream `stream` of `s`).
+    pub fn reset_on_stream(&mut self, seed: u64, stream: u64) {
+        self.stream = stream;
+        self.reset(Some(seed));
     }
 }
 

@@ -1,4 +1,4 @@
-//! M-of-N track initiation (paper, "M-of-N Track Initiation Model"; MODEL.md §5).
+//! M-of-N track initiation (paper, "M-of-N Track Initiation Model"; docs/model.md §5).
 //!
 //! A tentative buffer holds a symbol string that starts with V (a detection) and gains V or X
 //! (no associated detection) each scan. It is confirmed when its last `N` symbols hold at

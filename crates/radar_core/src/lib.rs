@@ -2,7 +2,7 @@
 //!
 //! The simulated track-while-scan radar of cdrl, after Lu, Gursoy, Mohan and Varshney,
 //! "Constrained Deep Reinforcement Learning for Cognitive Radar Resource Management", with
-//! every modelling choice the paper leaves open fixed as in the project's `MODEL.md`.
+//! every modelling choice the paper leaves open fixed as in the project's `docs/model.md`.
 //!
 //! ## Symbols
 //! Time is slotted: slot `t = 0, 1, …` lasts the revisit interval `T0` (s). A target's state

@@ -1,4 +1,4 @@
-//! The measurement model (paper, "Measurement Model"; MODEL.md §3).
+//! The measurement model (paper, "Measurement Model"; docs/model.md §3).
 //!
 //! `z = h(x) + v`, `h(x) = [√(x² + y²), atan2(y, x)]ᵀ`, `v ~ N(0, R)`,
 //! `R = diag(σ²_r0, σ²_θ0) · f / SNR` with `f` the interference factor.
@@ -131,7 +131,12 @@ mod tests {
 
     #[test]
     fn snr_scales_as_the_paper_says() {
-        let cfg = MeasurementConfig::default();
+        // The default SNR0 is the calibrated 4.25 dB; the closed forms below use 0 dB.
+        assert_eq!(MeasurementConfig::default().snr0, 2.66);
+        let cfg = MeasurementConfig {
+            snr0: 1.0,
+            ..MeasurementConfig::default()
+        };
         assert!((tracking_snr(&cfg, 1.0, 3000.0, 1.0) - 1.0).abs() < 1e-15);
         assert!((tracking_snr(&cfg, 2.0, 6000.0, 1.0) - 2.0 / 16.0).abs() < 1e-15);
         let r = noise_covariance(&cfg, 0.5, 7.0);

@@ -1,5 +1,5 @@
 //! The surveillance scan of a uniform circular array (paper, "Radar Scanning Model";
-//! MODEL.md §4): beam timing, the radar equation, detection draws with SNR-dependent noise,
+//! docs/model.md §4): beam timing, the radar equation, detection draws with SNR-dependent noise,
 //! and false alarms.
 
 use std::f64::consts::{PI, TAU};
@@ -156,7 +156,7 @@ mod tests {
 
     #[test]
     fn radar_equation_check_value() {
-        // MODEL.md: 7.56 dB at 20 km with τ_s = 2.5 s over 180 beams.
+        // docs/model.md: 7.56 dB at 20 km with τ_s = 2.5 s over 180 beams.
         let model = ScanModel::new(&ScanConfig::default()).unwrap();
         let snr = model.snr(model.beam_time(2.5), 20_000.0);
         assert!((to_db(snr) - 7.56).abs() < 0.01, "{} dB", to_db(snr));

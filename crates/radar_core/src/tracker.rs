@@ -1,5 +1,5 @@
 //! Confirmed tracks by slot: creation from a confirmed buffer, tracking dwells, costs and
-//! deletion (paper, "Extended Kalman Filter" and "Tracking Cost Function"; MODEL.md §3, §5).
+//! deletion (paper, "Extended Kalman Filter" and "Tracking Cost Function"; docs/model.md §3, §5).
 //!
 //! A track takes the lowest free slot and keeps it for life; the action and observation
 //! vectors are indexed by slot.

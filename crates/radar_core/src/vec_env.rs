@@ -296,6 +296,37 @@ impl VecEnv {
     /// Resets every env (`Some(seed)`: env `m` restarts stream `(seed, m)`) and writes the
     /// first observations (`M × obs_len`).
     pub fn reset(&mut self, seed: Option<u64>, observations: &mut [f64]) -> Result<()> {
+        self.reset_each(observations, |_, env| env.reset(seed))
+    }
+
+    /// Resets every env with one base seed per group of envs and writes the first
+    /// observations: the `M` envs split into `G = seeds.len()` consecutive groups of `M / G`,
+    /// and env `j` of group `g` restarts stream `(seeds[g], j)`, as env `j` of a batch of
+    /// `M / G` seeded with `seeds[g]` would. This is how independent experiments (the members
+    /// of a training population) share one batch: each group draws exactly what it would draw
+    /// alone. `G = 1` is [`VecEnv::reset`] with `Some(seeds[0])`.
+    pub fn reset_groups(&mut self, seeds: &[u64], observations: &mut [f64]) -> Result<()> {
+        let m = self.envs.len();
+        if seeds.is_empty() || m % seeds.len() != 0 {
+            return Err(Error::InvalidArgument {
+                name: "seeds",
+                value: seeds.len() as f64,
+                reason: "the number of group seeds must divide num_envs",
+            });
+        }
+        let group = m / seeds.len();
+        self.reset_each(observations, |i, env| {
+            env.reset_on_stream(seeds[i / group], (i % group) as u64);
+        })
+    }
+
+    /// Runs `reset(index, env)` on every env in parallel, writes the observations and clears
+    /// the pending autoresets.
+    fn reset_each(
+        &mut self,
+        observations: &mut [f64],
+        reset: impl Fn(usize, &mut RadarEnv) + Sync,
+    ) -> Result<()> {
         let obs_len = self.observation_len();
         if observations.len() != self.envs.len() * obs_len {
             return Err(BufferError {
@@ -306,22 +337,27 @@ impl VecEnv {
             .into());
         }
         let kind = self.kind;
-        let work = |envs: &mut [RadarEnv], obs: &mut [f64]| {
-            for (env, out) in envs.iter_mut().zip(obs.chunks_exact_mut(obs_len)) {
-                env.reset(seed);
+        let chunk = self.chunk_len();
+        let work = |first: usize, envs: &mut [RadarEnv], obs: &mut [f64]| {
+            for (k, (env, out)) in envs
+                .iter_mut()
+                .zip(obs.chunks_exact_mut(obs_len))
+                .enumerate()
+            {
+                reset(first + k, env);
                 env.write_observation_unchecked(kind, out);
             }
         };
-        let chunk = self.chunk_len();
         let envs = &mut self.envs;
         match &self.pool {
             Some(pool) => pool.install(|| {
                 use rayon::prelude::*;
                 envs.par_chunks_mut(chunk)
                     .zip(observations.par_chunks_mut(chunk * obs_len))
-                    .for_each(|(e, o)| work(e, o));
+                    .enumerate()
+                    .for_each(|(c, (e, o))| work(c * chunk, e, o));
             }),
-            None => work(envs, observations),
+            None => work(0, envs, observations),
         }
         self.needs_reset.fill(false);
         Ok(())

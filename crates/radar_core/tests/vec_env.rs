@@ -40,6 +40,47 @@ fn same_bits_for_1_2_and_8_threads() {
 }
 
 #[test]
+fn group_g_of_a_grouped_reset_is_a_batch_seeded_with_seeds_g() {
+    // Three groups of four envs stepped as one batch of 12 for 600 slots, against three
+    // standalone batches of four seeded with the groups' seeds.
+    let model = common::model(common::train());
+    let seeds = [11_u64, 12, 977];
+    let mut grouped = VecEnv::new(model.clone(), 12, 0, Observation::Ddpg, Some(2)).unwrap();
+    let mut gbufs = OwnedBuffers::for_env(&grouped);
+    grouped
+        .reset_groups(&seeds, &mut gbufs.observations)
+        .unwrap();
+    let mut alone: Vec<(VecEnv, OwnedBuffers)> = seeds
+        .iter()
+        .map(|&s| {
+            let mut env = VecEnv::new(model.clone(), 4, s, Observation::Ddpg, Some(1)).unwrap();
+            let mut bufs = OwnedBuffers::for_env(&env);
+            env.reset(Some(s), &mut bufs.observations).unwrap();
+            (env, bufs)
+        })
+        .collect();
+    let mut rng = StreamRng::new(5, 0);
+    for _ in 0..600 {
+        let a = random_actions(&mut rng, 12 * 5);
+        grouped.step(&a, gbufs.view()).unwrap();
+        for (g, (env, bufs)) in alone.iter_mut().enumerate() {
+            env.step(&a[g * 20..(g + 1) * 20], bufs.view()).unwrap();
+            assert_eq!(
+                &gbufs.observations[g * 44..(g + 1) * 44],
+                &bufs.observations[..]
+            );
+            assert_eq!(&gbufs.rewards[g * 4..(g + 1) * 4], &bufs.rewards[..]);
+        }
+    }
+    assert!(gbufs.tracks.iter().any(|&t| t > 0));
+    // A group count that does not divide the batch is an error, and nothing moved.
+    assert!(matches!(
+        grouped.reset_groups(&[1, 2, 3, 4, 5], &mut gbufs.observations),
+        Err(Error::InvalidArgument { name: "seeds", .. })
+    ));
+}
+
+#[test]
 fn env_m_is_a_standalone_env_on_stream_m() {
     let model = common::model(common::train());
     let mut vec = VecEnv::new(model.clone(), 5, 9, Observation::Ddpg, Some(2)).unwrap();

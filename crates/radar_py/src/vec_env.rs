@@ -126,6 +126,19 @@ impl PyVecEnv {
         array(py, &self.bufs.observations, &self.obs_shape())
     }
 
+    /// Resets every env with one base seed per group of `num_envs / len(seeds)` consecutive
+    /// envs (env `j` of group `g` restarts stream `(seeds[g], j)`); returns the observations.
+    fn reset_groups<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<u64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (inner, obs) = (&mut self.inner, &mut self.bufs.observations);
+        py.detach(|| inner.reset_groups(&seeds, obs))
+            .map_err(to_py)?;
+        array(py, &self.bufs.observations, &self.obs_shape())
+    }
+
     /// Resets the envs where `mask` is true; returns all observations.
     fn reset_some<'py>(
         &mut self,

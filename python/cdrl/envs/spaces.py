@@ -1,4 +1,4 @@
-"""Observation and action spaces of the radar envs (MODEL.md §6)."""
+"""Observation and action spaces of the radar envs (docs/model.md §6)."""
 
 from __future__ import annotations
 

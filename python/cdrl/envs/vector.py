@@ -53,6 +53,13 @@ def infos_of(out: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.nda
     return infos
 
 
+def _seed_value(seed: Any) -> int:
+    """A seed as the core's unsigned 64-bit integer; a clear error for anything else."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"a seed must be an integer in [0, 2**64), got {seed!r}")
+    return int(seed)
+
+
 def fresh_seed() -> int:
     return int(np.random.default_rng().integers(0, 2**63 - 1))
 
@@ -106,14 +113,23 @@ class RadarVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Resets every env; ``seed`` re-seeds env ``m`` with stream ``(seed, m)``, ``None``
-        continues the streams (the first reset uses the constructor's seed)."""
-        if isinstance(seed, list):
-            raise ValueError("RadarVectorEnv takes one base seed; env m uses stream (seed, m)")
-        if seed is None and not self._seeded:
-            seed = self._initial_seed
-        self._seeded = True
-        obs = self._core.reset(seed)
+        """Resets every env. ``seed`` an int: env ``m`` restarts stream ``(seed, m)``. ``seed`` a
+        list of ``G`` ints (``G`` dividing ``num_envs``): the envs split into ``G`` consecutive
+        groups, and env ``j`` of group ``g`` restarts stream ``(seed[g], j)``, exactly as env ``j``
+        of a ``RadarVectorEnv(num_envs // G, seed=seed[g])`` would (with ``G = num_envs`` this is
+        gymnasium's one seed per env). ``None`` continues the streams (the first reset uses the
+        constructor's seed)."""
+        if isinstance(seed, (list, tuple)):
+            groups = [_seed_value(s) for s in seed]
+            if not groups or self.num_envs % len(groups):
+                raise ValueError(f"a list of seeds needs a length dividing num_envs = {self.num_envs}, got {len(groups)}")
+            self._seeded = True
+            obs = self._core.reset_groups(groups)
+        else:
+            if seed is None and not self._seeded:
+                seed = self._initial_seed
+            self._seeded = True
+            obs = self._core.reset(None if seed is None else _seed_value(seed))
         lam = self._core.lagrange_multipliers()
         return obs, {"lagrange_multiplier": lam}
 

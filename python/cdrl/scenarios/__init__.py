@@ -1,6 +1,6 @@
 """Scenario files and their loader.
 
-The TOML files beside this module are the paper's scenarios (MODEL.md §7): ``train`` (the
+The TOML files beside this module are the paper's scenarios (docs/model.md §7): ``train`` (the
 spawn model), ``case1`` (the frozen test episode), ``case2`` (asset weights), ``case3_slow`` and
 ``case3_fast`` (arc target, beam misalignment) and ``case4`` (interference regions). They are
 read by the Rust loader, which validates every field.

@@ -1,5 +1,5 @@
 //! The paper's baselines as pure functions of a radar's confirmed tracks (paper, "Numerical
-//! Results"; MODEL.md §8): equal allocation (EA), distance-based allocation (DA) and
+//! Results"; docs/model.md §8): equal allocation (EA), distance-based allocation (DA) and
 //! optimization-based allocation (OA). Each splits the tracking budget `δ T0`
 //! (`track_fraction` δ) among the tracks; with no track everything goes to scanning.
 //!

@@ -1,5 +1,5 @@
 //! Optimization-based allocation (Schöpe, Driessen and Yarovoy, 2019, as the paper describes
-//! it; MODEL.md §8).
+//! it; docs/model.md §8).
 //!
 //! Per track, the cost of dwell `τ` is the steady-state posterior position variance of the
 //! constant-velocity Kalman filter at the track's predicted range `r̂`. The polar noise
@@ -236,8 +236,11 @@ impl OaModel {
 mod tests {
     use super::*;
 
+    /// OA at SNR0 = 1 (0 dB), the value the check allocation below was computed for.
     fn model() -> OaModel {
-        OaModel::from_scenario(&Scenario::default())
+        let mut s = Scenario::default();
+        s.measurement.snr0 = 1.0;
+        OaModel::from_scenario(&s)
     }
 
     fn track(range_m: f64) -> OaTrack {

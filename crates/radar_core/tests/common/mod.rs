@@ -6,7 +6,7 @@ use std::sync::Arc;
 use radar_core::config::{Scenario, ScriptedTarget};
 use radar_core::env::Model;
 
-/// The train scenario of MODEL.md: spawn model, 2000-slot episodes, 1–5 initial targets.
+/// The train scenario of docs/model.md: spawn model, 2000-slot episodes, 1–5 initial targets.
 pub fn train() -> Scenario {
     let mut s = Scenario::default();
     s.spawn.initial_targets_min = 1;
