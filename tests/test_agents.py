@@ -10,25 +10,10 @@ import torch
 import cdrl
 from cdrl import agents
 from cdrl.agents import checkpoint, ddpg, dqn
-from cdrl.agents.buffers import ReplayBuffer
 from cdrl.agents.networks import Actor, soft_update
 from cdrl.agents.scaling import Scaling
 
 TINY = {"total_steps": 640, "num_envs": 8, "learning_starts": 160, "eval_every": 320, "eval_episodes": 2, "eval_slots": 40}
-
-
-def test_replay_buffer_wraps_and_samples() -> None:
-    buf = ReplayBuffer(5, (2,), (3,))
-    for k in range(3):
-        obs = np.full((3, 2), k, np.float32)
-        buf.add(obs, np.full((3, 3), k), np.full(3, k), obs + 1, np.zeros(3))
-    assert len(buf) == 5 and buf.position == 4
-    assert sorted(buf.rewards.tolist()) == [1, 1, 2, 2, 2]
-    o, a, r, n, _d = buf.sample(64, np.random.default_rng(0))
-    assert o.shape == (64, 2) and a.shape == (64, 3) and set(r.tolist()) <= {1.0, 2.0}
-    np.testing.assert_array_equal(n, o + 1)
-    with pytest.raises(ValueError):
-        ReplayBuffer(4, (1,), ()).sample(1, np.random.default_rng(0))
 
 
 def test_soft_and_hard_target_updates() -> None:
@@ -52,30 +37,31 @@ def test_scaling() -> None:
 
 
 def test_ddpg_warmup_and_executed_fractions() -> None:
-    occupied = np.array([[True, False, True, False, False], [False] * 5, [True] * 5])
-    f = ddpg.random_splits(np.random.default_rng(0), np.repeat(occupied, 200, axis=0))
+    occupied = torch.tensor([[True, False, True, False, False], [False] * 5, [True] * 5]).repeat_interleave(200, dim=0)
+    f = ddpg.simplex_splits(torch.empty(600, 6).exponential_(generator=torch.Generator().manual_seed(0)), occupied)
     assert (f[200:400] == 0).all() and (f[:200, [1, 3, 4]] == 0).all()
-    assert (f >= 0).all() and (f.sum(axis=1) <= 1 + 1e-6).all()
+    assert (f >= 0).all() and (f.sum(dim=1) <= 1 + 1e-6).all()
     # uniform on the simplex of (2 slots, scan): each share has mean 1/3
-    np.testing.assert_allclose(f[:200, [0, 2]].mean(axis=0), 1 / 3, atol=0.05)
+    np.testing.assert_allclose(f[:200, [0, 2]].mean(dim=0).numpy(), 1 / 3, atol=0.05)
     raw = np.array([[0.9, 0.7, 0.6, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0, 0.0]], np.float32)
     executed = ddpg.executed_fractions(raw, np.array([[True, False, True, False, False], [True, True, False, False, False]]))
     np.testing.assert_allclose(executed, [[0.6, 0, 0.4, 0, 0], [0.2, 0.3, 0, 0, 0]], rtol=1e-6)
 
 
 def test_slot_relabelling() -> None:
-    from cdrl.agents.symmetry import permute_slot_blocks, random_permutations
+    from cdrl.agents.population import MemberGenerators, member_seeds
+    from cdrl.agents.symmetry import permute_slot_blocks
 
-    perm = random_permutations(np.random.default_rng(0), 20_000, 3)
-    assert sorted(map(tuple, np.unique(perm, axis=0).tolist())) == sorted(
+    perm = MemberGenerators([member_seeds(0)]).permutations(20_000, 3)[0]
+    assert sorted(map(tuple, torch.unique(perm, dim=0).tolist())) == sorted(
         [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)]
     )
-    np.testing.assert_allclose((perm == 0).mean(axis=0), 1 / 3, atol=0.02)  # uniform over positions
+    np.testing.assert_allclose((perm == 0).float().mean(dim=0).numpy(), 1 / 3, atol=0.02)  # uniform over positions
     # DDPG row [costs | dwells | λ] with N = 3: both blocks move together, λ stays put.
-    x = np.array([[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]])
-    out = permute_slot_blocks(x, np.array([[2, 0, 1]]), (0, 3))
-    np.testing.assert_array_equal(out, [[30.0, 10.0, 20.0, 3.0, 1.0, 2.0, 99.0]])
-    np.testing.assert_array_equal(x, [[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]])  # input untouched
+    x = torch.tensor([[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]])
+    out = permute_slot_blocks(x, torch.tensor([[2, 0, 1]]), (0, 3))
+    assert out.tolist() == [[30.0, 10.0, 20.0, 3.0, 1.0, 2.0, 99.0]]
+    assert x.tolist() == [[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]]  # input untouched
 
 
 def test_ddpg_actions_lie_in_the_box() -> None:
@@ -101,7 +87,7 @@ def test_lambda_rises_over_budget_and_falls_under() -> None:
 @pytest.mark.parametrize("module", [ddpg, dqn])
 def test_smoke_checkpoint_and_resume(module, tmp_path: Path) -> None:
     config = module.DDPGConfig(**TINY) if module is ddpg else module.DQNConfig(**TINY)
-    path = module.train(config, tmp_path / "run", progress=False)
+    [path] = module.train(config, tmp_path / "run", progress=False)
     state = checkpoint.load(path)
     assert state["env_steps"] == 640 and state["updates"] > 0 and len(state["lagrange_multipliers"]) == 8
     # save → load → identical actions
@@ -114,20 +100,29 @@ def test_smoke_checkpoint_and_resume(module, tmp_path: Path) -> None:
         obs, *_ = env.step(a)
     # a resumed run continues the step count and λ
     config.total_steps = 960
-    module.train(config, tmp_path / "run", resume=path, progress=False)
+    module.train(config, tmp_path / "run", resume=True, progress=False)
     resumed = checkpoint.load(path)
     assert resumed["env_steps"] == 960 and resumed["updates"] > state["updates"]
     log = (tmp_path / "run" / "log.csv").read_text().splitlines()
     assert [line.split(",")[0] for line in log[1:]] == ["320", "640", "960"]
+    # the wrong algorithm, or a policy-only export, does not resume
+    other = dqn if module is ddpg else ddpg
+    other_config = other.DDPGConfig(**TINY) if other is ddpg else other.DQNConfig(**TINY)
+    with pytest.raises(ValueError, match="checkpoint, not"):
+        other.train(other_config, tmp_path / "run", resume=True, progress=False)
+    checkpoint.export_policy(path, tmp_path / "policy" / "checkpoint.pt")
+    np.testing.assert_array_equal(agents.load(tmp_path / "policy").act(obs, env), agents.load(path).act(obs, env))
+    with pytest.raises(ValueError, match="policy only"):
+        module.train(config, tmp_path / "policy", resume=True, progress=False)
 
 
 def test_resume_restores_lambda(tmp_path: Path) -> None:
-    path = ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "run", progress=False)
+    [path] = ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "run", progress=False)
     state = checkpoint.load(path)
     state["lagrange_multipliers"] = [123.0] * 8
     checkpoint.save(path, state)
     config = ddpg.DDPGConfig(**{**TINY, "total_steps": 648, "learning_starts": 10_000})
-    ddpg.train(config, tmp_path / "run", resume=path, progress=False)
+    ddpg.train(config, tmp_path / "run", resume=True, progress=False)
     lam = checkpoint.load(path)["lagrange_multipliers"]
     # One slot on from λ = 123: λ + α g with g ≤ 1 − Θmax = 0.1, so at most 623 (λ0 is 5000).
     assert all(0.0 <= v <= 123.0 + 5000.0 * 0.1 + 1e-9 for v in lam), lam
@@ -143,9 +138,52 @@ def test_sb3_smoke(algo: str, tmp_path: Path) -> None:
     assert np.isfinite(r.per_episode["utility"]).all()
 
 
-def test_bad_checkpoint(tmp_path: Path) -> None:
+def test_bad_checkpoints_fail_clearly_and_never_run_code(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError):
         agents.load(tmp_path / "missing.pt")
-    torch.save({"format_version": 99}, tmp_path / "x.pt")
-    with pytest.raises(ValueError, match="not a cdrl checkpoint"):
-        agents.load(tmp_path / "x.pt")
+    [path] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "run", progress=False)
+    raw = path.read_bytes()
+    cases = {
+        "empty": b"",
+        "zeros": bytes(len(raw)),
+        "truncated": raw[: len(raw) // 2],
+        "flipped": raw[:-100] + bytes([raw[-100] ^ 1]) + raw[-99:],
+        "torch.save, no header": raw[raw.index(b"\n") + 1 :],
+    }
+    for name, data in cases.items():
+        (tmp_path / f"{name}.pt").write_bytes(data)
+        with pytest.raises(checkpoint.CheckpointError):
+            agents.load(tmp_path / f"{name}.pt")
+    # A payload that would run code when unpickled, with a valid header and checksum: refused.
+    import hashlib
+    import io
+    import pickle
+
+    class Exploit:
+        def __reduce__(self):
+            return (Path(tmp_path / "pwned").write_text, ("ran",))
+
+    body = io.BytesIO()
+    torch.save({"algo": "dqn", "x": Exploit()}, body)
+    payload = body.getvalue()
+    header = b"cdrl-checkpoint %d %s\n" % (checkpoint.FORMAT_VERSION, hashlib.sha256(payload).hexdigest().encode())
+    (tmp_path / "evil.pt").write_bytes(header + payload)
+    with pytest.raises(checkpoint.CheckpointError):
+        checkpoint.load(tmp_path / "evil.pt")
+    assert not (tmp_path / "pwned").exists()
+    assert pickle  # (imported for the reducer protocol above)
+
+
+def test_a_failed_save_keeps_the_previous_checkpoint(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = checkpoint.save(tmp_path / "c.pt", {"algo": "ddpg", "value": torch.ones(3)})
+    import os
+
+    def full_disk(fd: int) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full_disk)
+    with pytest.raises(OSError, match="No space"):
+        checkpoint.save(path, {"algo": "ddpg", "value": torch.zeros(3)})
+    monkeypatch.undo()
+    assert torch.equal(checkpoint.load(path)["value"], torch.ones(3))
+    assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]  # no temporary file left behind

@@ -39,11 +39,18 @@ def test_compare_writes_tables_and_figures(tmp_path: Path, capsys: pytest.Captur
     main(["plot", str(tmp_path)])
 
 
-def test_bad_policy_and_scenario(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit, match="unknown policy"):
-        main(["evaluate", "--policy", "xx", "--out", str(tmp_path)])
-    with pytest.raises(ValueError, match="unknown scenario"):
-        main(["evaluate", "--policy", "ea", "--scenario", "nope", "--out", str(tmp_path)])
+def test_bad_policy_and_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for argv, message in (
+        (["evaluate", "--policy", "xx", "--out", str(tmp_path)], "unknown policy"),
+        (["evaluate", "--policy", "ea", "--scenario", "nope", "--out", str(tmp_path)], "unknown scenario"),
+        (["train", "--algo", "ddpg", "--seeds", "3-1", "--out", str(tmp_path)], "bad seed range"),
+        (["train", "--algo", "ddpg", "--steps", "0", "--out", str(tmp_path)], "total_steps must be a positive integer"),
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err and err.count("\n") == 1, err
 
 
 def test_train_plot_and_evaluate_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -68,3 +75,20 @@ def test_train_plot_and_evaluate_a_checkpoint(tmp_path: Path, capsys: pytest.Cap
         ]
     )
     assert "CDRL-DQL on case1" in capsys.readouterr().out
+
+
+def test_train_a_population_then_evaluate_and_plot_its_seeds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "pop"
+    main(["train", "--algo", "dqn", "--seeds", "0-1", "--steps", "960", "--num-envs", "8", "--out", str(run)])
+    assert all((run / f"seed_{s}" / "checkpoint.pt").exists() for s in (0, 1))
+    main(["plot", str(run)])
+    assert (run / "learning_curves.png").stat().st_size > 1000
+    capsys.readouterr()
+    main(["evaluate", "--policy", str(run), "--scenario", "case1", "--episodes", "2", "--slots", "150", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "seeds 0, 1 × 2 episodes" in out and "IQM" in out
+    # resuming the population without naming its seeds continues both
+    main(["train", "--algo", "dqn", "--steps", "1280", "--num-envs", "8", "--resume", str(run)])
+    from cdrl.agents import checkpoint
+
+    assert [checkpoint.load(run / f"seed_{s}" / "checkpoint.pt")["env_steps"] for s in (0, 1)] == [1280, 1280]

@@ -15,7 +15,8 @@ from cdrl.baselines import EqualAllocation
 @pytest.mark.slow
 def test_short_ddpg_training_beats_equal_allocation(tmp_path: Path) -> None:
     config = ddpg.DDPGConfig(total_steps=240_000, eval_every=80_000, eval_slots=200)
-    policy = agents.load(ddpg.train(config, tmp_path / "ddpg", progress=False))
+    [path] = ddpg.train(config, tmp_path / "ddpg", progress=False)
+    policy = agents.load(path)
     kw = {"episodes": 3, "seed": 0, "progress": False}
     learned = cdrl.evaluate(policy, "case1", **kw).aggregate
     equal = cdrl.evaluate(EqualAllocation(), "case1", **kw).aggregate

@@ -1,38 +1,86 @@
-"""The paper's qualitative findings, checked on the shipped agents from recorded time series,
-with equal allocation (EA) as the control. Findings the shipped agents do not show are strict
-expected failures: they document the gap, and turn into errors if a retrained agent shows them.
+"""The paper's findings, checked on every shipped seed of both agents with across-seed
+statistics (``cdrl.statistics``), against the baselines on the same episodes.
+
+Findings the shipped seeds do not show are strict expected failures whose reason records the
+measured gap: they document it, and turn into errors the day a retrained population shows it.
+Each (method, case) is evaluated once for ``EPISODES`` episodes per seed (episode 0 recorded
+for the behaviour findings) and cached for the module.
 """
+
+from __future__ import annotations
 
 import numpy as np
 import pytest
 
 import cdrl
-from cdrl import agents, pretrained
-from cdrl.baselines import EqualAllocation
-from cdrl.evaluation import EvaluationResult
+from cdrl import agents, pretrained, statistics
+from cdrl.baselines import baseline
+from cdrl.reporting import CASES, MethodResults, prob_improvement
 
+EPISODES = 4
 SHIPPED = {"CDRL-DDPG": "ddpg", "CDRL-DQL": "dqn"}
-_cache: dict[tuple[str, str], EvaluationResult] = {}
+BUDGET_LIMIT = 0.9
+_cache: dict[tuple[str, str], MethodResults] = {}
+
+# Findings not reached by the shipped seeds: (test, method, case) → the measured gap.
+NOT_REACHED: dict[tuple[str, str, str], str] = {}
 
 
-def run(method: str, case: str) -> EvaluationResult:
+def results(method: str, case: str) -> MethodResults:
     if (method, case) not in _cache:
-        policy = EqualAllocation() if method == "EA" else agents.load(pretrained.path_of(SHIPPED[method]))
-        _cache[(method, case)] = cdrl.evaluate(policy, case, episodes=1, seed=0, progress=False)
+        if method in SHIPPED:
+            members = [(s, agents.load(pretrained.path_of(SHIPPED[method], s))) for s in pretrained.seeds_of(SHIPPED[method])]
+        else:
+            members = [(None, baseline(method.lower()))]
+        runs = [cdrl.evaluate(p, case, episodes=EPISODES, seed=0, progress=False) for _, p in members]
+        seeds = None if method not in SHIPPED else [s for s, _ in members]
+        _cache[(method, case)] = MethodResults(method, case, runs, seeds)
     return _cache[(method, case)]
 
 
-def dwell_on(r: EvaluationResult, target: int) -> float:
+def params(test: str, cases: tuple[str, ...] = CASES) -> list:
+    out = []
+    for method in SHIPPED:
+        for case in cases:
+            gap = NOT_REACHED.get((test, method, case))
+            marks = [pytest.mark.xfail(strict=True, reason=gap)] if gap else []
+            out.append(pytest.param(method, case, marks=marks, id=f"{method}-{case}"))
+    return out
+
+
+# Finding 1: both agents beat EA in every case (P(improvement) ≥ 0.9), and DA in Cases II and IV.
+@pytest.mark.parametrize(("method", "case"), params("beats_ea"))
+def test_beats_equal_allocation(method: str, case: str) -> None:
+    p = prob_improvement(results(method, case), results("EA", case))
+    assert p >= 0.9, f"P({method} > EA) = {p:.2f} on {case}"
+
+
+@pytest.mark.parametrize(("method", "case"), params("beats_da", ("case2", "case4")))
+def test_beats_distance_allocation_intervals_apart(method: str, case: str) -> None:
+    ours, da = results(method, case).utility_iqm(), results("DA", case).utility_iqm()
+    assert ours.low > da.high, f"{method} IQM {ours} against DA {da} on {case}"
+
+
+# Finding 2: Case I track initiation faster than every baseline's.
+@pytest.mark.parametrize(("method", "case"), params("t_init", ("case1",)))
+def test_case_i_initiation_faster_than_every_baseline(method: str, case: str) -> None:
+    ours = results(method, case).side("t_init_s").mean
+    fastest = min(results(b, case).side("t_init_s").mean for b in ("EA", "DA", "OA"))
+    assert ours < fastest, f"{method} T_init {ours:.3g} s against the fastest baseline's {fastest:.3g} s"
+
+
+# Finding 3: behaviour, from each seed's recorded episode, against EA (majority of seeds and IQM).
+def dwell_on(r: cdrl.EvaluationResult, target: int) -> float:
     ids = r.series["track_target_id"]
     return float(r.series["dwell_s"][ids == target].mean())
 
 
-def weight_dwell_correlation(r: EvaluationResult) -> float:
+def weight_dwell_correlation(r: cdrl.EvaluationResult) -> float:
     ids, w, d = r.series["track_target_id"], r.series["track_weight"], r.series["dwell_s"]
     return float(np.corrcoef(w[ids >= 0], d[ids >= 0])[0, 1])
 
 
-def interference_preference(r: EvaluationResult) -> float:
+def interference_preference(r: cdrl.EvaluationResult) -> float:
     """Mean dwell share of a tracked target inside an interference region minus outside."""
     truth, ids, d = r.series["truth_slot_id_x_y"], r.series["track_target_id"], r.series["dwell_s"]
     regions = r.scenario_config["interference"]
@@ -46,32 +94,56 @@ def interference_preference(r: EvaluationResult) -> float:
     return float(np.mean(inside) - np.mean(outside))
 
 
-def xfail_for(*methods: str) -> list:
-    reason = "the shipped agent does not show this finding (see the README's reproduction section)"
-    return [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=reason)) if m in methods else m for m in SHIPPED]
+def assert_majority_and_iqm(per_seed: list[float], reference: float, what: str) -> None:
+    wins = sum(v > reference for v in per_seed)
+    iqm = statistics.iqm(np.array([per_seed]).T).mean
+    assert wins > len(per_seed) / 2 and iqm > reference, f"{what}: seeds {np.round(per_seed, 4)}, IQM {iqm:.4g}, EA {reference:.4g}"
 
 
-@pytest.mark.parametrize("method", SHIPPED)
-def test_case_iii_more_dwell_to_the_fast_arc_target(method: str) -> None:
-    assert dwell_on(run(method, "case3_fast"), 4) > dwell_on(run(method, "case3_slow"), 4)
+@pytest.mark.parametrize(("method", "case"), params("weights", ("case2",)))
+def test_case_ii_dwell_follows_the_weights_more_than_equal_allocation(method: str, case: str) -> None:
+    per_seed = [weight_dwell_correlation(r) for r in results(method, case).results]
+    assert_majority_and_iqm(per_seed, weight_dwell_correlation(results("EA", case).results[0]), "corr(w, τ)")
 
 
-@pytest.mark.parametrize("method", xfail_for("CDRL-DDPG", "CDRL-DQL"))
-def test_case_ii_dwell_follows_the_weights_more_than_equal_allocation(method: str) -> None:
-    assert weight_dwell_correlation(run(method, "case2")) > weight_dwell_correlation(run("EA", "case2"))
+@pytest.mark.parametrize(("method", "case"), params("arc", ("case3_fast",)))
+def test_case_iii_more_dwell_to_the_fast_arc_target(method: str, case: str) -> None:
+    fast, slow = results(method, "case3_fast").results, results(method, "case3_slow").results
+    per_seed = [dwell_on(f, 4) - dwell_on(s, 4) for f, s in zip(fast, slow, strict=True)]
+    assert_majority_and_iqm(per_seed, 0.0, "dwell on the arc target, fast minus slow (s)")
 
 
-@pytest.mark.parametrize("method", xfail_for("CDRL-DDPG", "CDRL-DQL"))
-def test_case_iv_more_dwell_inside_interference_than_equal_allocation(method: str) -> None:
-    assert interference_preference(run(method, "case4")) > interference_preference(run("EA", "case4"))
+@pytest.mark.parametrize(("method", "case"), params("interference", ("case4",)))
+def test_case_iv_more_dwell_inside_interference_than_equal_allocation(method: str, case: str) -> None:
+    per_seed = [interference_preference(r) for r in results(method, case).results]
+    assert_majority_and_iqm(per_seed, interference_preference(results("EA", case).results[0]), "share inside − outside")
+
+
+# Finding 4: within the budget on average in every case.
+@pytest.mark.parametrize(("method", "case"), params("budget"))
+def test_mean_budget_within_the_limit(method: str, case: str) -> None:
+    budget = results(method, case).side("budget_fraction").mean
+    assert budget <= BUDGET_LIMIT + 0.01, f"{method} spends {budget:.4f} of T0 on {case}"
+
+
+# Finding 5: without the shortcut: no more missed or never-confirmed targets than OA.
+@pytest.mark.parametrize(("method", "case"), params("no_shortcut"))
+def test_no_more_missed_targets_than_optimization_allocation(method: str, case: str) -> None:
+    ours, oa = results(method, case), results("OA", case)
+    n_miss, oa_miss = ours.side("n_miss").mean, oa.side("n_miss")
+    never, oa_never = ours.side("never_confirmed").mean, oa.side("never_confirmed").mean
+    # OA's own episode-to-episode spread is the tolerance (its interval's upper end).
+    limit = oa_miss.high if np.isfinite(oa_miss.high) else oa_miss.mean
+    assert n_miss <= limit and never <= oa_never, f"{method} N_miss {n_miss:.4f} (OA {oa_miss}), never confirmed {never:.2f} (OA {oa_never:.2f})"
 
 
 def test_the_shipped_agents_load_and_act_in_bounds() -> None:
     for name in SHIPPED.values():
-        policy = agents.load(pretrained.path_of(name))
-        env = cdrl.RadarVectorEnv(2, "case1", seed=0, observation=policy.observation)
-        obs, _ = env.reset(seed=0)
-        for _ in range(300):
-            a = policy.act(obs, env)
-            obs, *_ = env.step(a)
-        assert np.isfinite(obs).all()
+        assert len(pretrained.seeds_of(name)) >= 5
+        for seed in pretrained.seeds_of(name):
+            policy = agents.load(pretrained.path_of(name, seed))
+            env = cdrl.RadarVectorEnv(2, "case1", seed=0, observation=policy.observation)
+            obs, _ = env.reset(seed=0)
+            for _ in range(100):
+                obs, *_ = env.step(policy.act(obs, env))
+            assert np.isfinite(obs).all()

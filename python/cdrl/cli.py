@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -39,18 +40,23 @@ SUMMARY_ROWS = (
 )
 
 
-def load_policy(spec: str, track_fraction: float) -> Policy:
-    """A policy from its command-line name: a baseline (``ea``, ``da``, ``oa``), ``ddpg`` or
-    ``dqn`` (the shipped agents), or a checkpoint path."""
+def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
+    """The policies a command-line name stands for, with their training seeds: a baseline
+    (``ea``, ``da``, ``oa``; no seed), a shipped agent (``ddpg``, ``dqn``: every shipped seed),
+    a population run folder (every ``seed_*/``) or a checkpoint path."""
     from cdrl import agents, pretrained
 
     if spec.lower() in BASELINES:
-        return baseline(spec, track_fraction)
+        return [(None, baseline(spec, track_fraction))]
     if spec.lower() in pretrained.AGENTS:
-        return agents.load(pretrained.path_of(spec.lower()))
+        return list(agents.load_seeds(spec.lower()))
     if Path(spec).exists():
-        return agents.load(spec)
-    raise SystemExit(f"error: unknown policy {spec!r}: expected one of {', '.join(BASELINES)}, ddpg, dqn or a checkpoint path")
+        if Path(spec).suffix == ".zip":
+            return [(None, agents.load(spec))]
+        return list(agents.load_seeds(Path(spec)))
+    raise ValueError(
+        f"unknown policy {spec!r}: expected one of {', '.join(BASELINES)}, ddpg, dqn, a run folder or a checkpoint path"
+    )
 
 
 def summary_table(results: Sequence[EvaluationResult]) -> str:
@@ -84,11 +90,26 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
-    policy = load_policy(args.policy, args.track_fraction)
-    result = evaluate(policy, args.scenario, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs, **_overrides(args))
-    out = result.save(args.out / f"{result.scenario}_{result.policy}")
-    print(summary_table([result]))
-    print(f"\nsaved to {out} (plot it with `cdrl plot {out}`)")
+    from cdrl.reporting import MethodResults, report_sections
+
+    members = load_policies(args.policy, args.track_fraction)
+    results = []
+    for seed, policy in members:
+        result = evaluate(
+            policy, args.scenario, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs, **_overrides(args)
+        )
+        suffix = "" if seed is None else f"_seed{seed}"
+        out = result.save(args.out / f"{result.scenario}_{result.policy}{suffix}")
+        results.append(result)
+    if len(results) == 1:
+        print(summary_table(results))
+        print(f"\nsaved to {out} (plot it with `cdrl plot {out}`)")
+        return
+    seeds = [s for s, _ in members if s is not None]
+    table = {(results[0].policy, results[0].scenario): MethodResults(results[0].policy, results[0].scenario, results, seeds)}
+    print(f"{results[0].policy} on {results[0].scenario}: seeds {', '.join(map(str, seeds))} × {args.episodes} episodes\n")
+    print("\n\n".join(s for s in report_sections(table, (results[0].scenario,)) if "Probability" not in s))
+    print(f"\nsaved to {args.out}/{results[0].scenario}_{results[0].policy}_seed*/")
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
@@ -149,25 +170,55 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 def cmd_train(args: argparse.Namespace) -> None:
     from cdrl.agents import ddpg, dqn, sb3
+    from cdrl.agents.population import parse_seeds
 
+    out = args.resume or args.out
+    if out is None:
+        raise ValueError("train needs --out DIR (or --resume DIR to continue a run)")
     if args.algo in sb3.ALGOS:
-        path = sb3.train(args.algo, args.scenario, args.steps or 100_000, args.seed, args.out, progress=True)
+        if args.seeds or args.resume or args.ray:
+            raise ValueError("--seeds, --resume and --ray are for the cdrl trainers (ddpg, dqn), not SB3")
+        path = sb3.train(args.algo, args.scenario, args.steps or 100_000, args.seed, out, progress=True)
+        print(f"checkpoint: {path}\nevaluate it with `cdrl evaluate --policy {path}`")
+        return
+    module = {"ddpg": ddpg, "dqn": dqn}[args.algo]
+    config = module.DDPGConfig() if args.algo == "ddpg" else module.DQNConfig()
+    config.scenario, config.seed, config.tensorboard = args.scenario, args.seed, args.tensorboard
+    if args.steps is not None:
+        config.total_steps = args.steps
+    if args.num_envs is not None:
+        config.num_envs = args.num_envs
+    if args.eval_every is not None:
+        config.eval_every = args.eval_every
+    seeds = parse_seeds(args.seeds) if args.seeds else None
+    if args.resume and seeds is None:
+        from cdrl.agents import seed_folders
+
+        seeds = [s for s, _ in seed_folders(args.resume)] or None  # a population run resumes every seed
+    if args.ray:
+        from cdrl.agents.sweeps import train_seeds_on_ray
+
+        paths = train_seeds_on_ray(args.algo, config, seeds or [args.seed], out, resume=bool(args.resume), address=args.address)
     else:
-        module = {"ddpg": ddpg, "dqn": dqn}[args.algo]
-        config = module.DDPGConfig() if args.algo == "ddpg" else module.DQNConfig()
-        config.scenario, config.seed, config.tensorboard = args.scenario, args.seed, args.tensorboard
-        if args.steps:
-            config.total_steps = args.steps
-        if args.num_envs:
-            config.num_envs = args.num_envs
-        path = module.train(config, args.out, resume=args.resume)
-    print(f"checkpoint: {path}\nevaluate it with `cdrl evaluate --policy {path}`; learning curves: `cdrl plot {args.out}`")
+        paths = module.train(config, out, seeds=seeds, resume=bool(args.resume))
+    where = out if seeds else paths[0]
+    print(f"checkpoints: {', '.join(str(p) for p in paths)}")
+    print(f"evaluate with `cdrl evaluate --policy {where}`; learning curves: `cdrl plot {paths[0].parent}`")
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
     root: Path = args.result_dir
     written: list[Path] = []
-    if (root / "log.csv").exists():
+    from cdrl.agents import seed_folders
+
+    population = [d / "log.csv" for _, d in seed_folders(root) if (d / "log.csv").exists()]
+    if population:
+        from cdrl.agents.logging import read_log
+        from cdrl.plots import plot_learning_curves
+
+        title = f"{root.name}: learning curves of {len(population)} seeds"
+        written.append(plot_learning_curves([read_log(p) for p in population], root / "learning_curves.png", title))
+    elif (root / "log.csv").exists():
         from cdrl.agents.logging import read_log
         from cdrl.plots import plot_learning_curves
 
@@ -196,9 +247,35 @@ def cmd_plot(args: argparse.Namespace) -> None:
 def cmd_reproduce(args: argparse.Namespace) -> None:
     from cdrl.reproduce import reproduce
 
-    reproduce(
-        args.out, episodes=args.episodes, seed=args.seed, train=args.train, sweep_episodes=args.sweep_episodes, slots=args.slots
+    path = reproduce(
+        args.out,
+        episodes=args.episodes,
+        seed=args.seed,
+        seeds=args.seeds,
+        train=args.train,
+        sweep_episodes=args.sweep_episodes,
+        slots=args.slots,
     )
+    print(path.read_text())
+    print(f"written to {path}, {args.out}/summary.json and {args.out}/figures/")
+
+
+def cmd_tune(args: argparse.Namespace) -> None:
+    from cdrl.agents import ddpg, dqn
+    from cdrl.agents.sweeps import tune_hyperparameters
+
+    config = ddpg.DDPGConfig() if args.algo == "ddpg" else dqn.DQNConfig()
+    config.scenario = args.scenario
+    if args.steps is not None:
+        config.total_steps = args.steps
+    best = tune_hyperparameters(args.algo, config, args.space, args.out, address=args.address)
+    print(f"best: {best['config']} (held-out utility IQM {best['utility_iqm']:.4g}); trial in {best['path']}")
+
+
+def cmd_ship(args: argparse.Namespace) -> None:
+    from cdrl.reproduce import ship
+
+    print(f"shipped; provenance in {ship(args.runs)}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -212,7 +289,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--slots", type=int, default=None, help="episode length override (default: the scenario's)")
 
     p = sub.add_parser("evaluate", help="evaluate one policy on one scenario and save the result")
-    p.add_argument("--policy", required=True, help="ea, da or oa")
+    p.add_argument(
+        "--policy",
+        required=True,
+        help="ea, da, oa, ddpg or dqn (every shipped seed), a run folder (every seed_*/ in it) or a checkpoint path",
+    )
     p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--track-fraction", type=float, default=0.9, help="baselines' tracking budget δ (fraction of T0)")
     p.add_argument("--num-envs", type=int, default=None, help="episodes run in parallel (default: all, up to 64)")
@@ -231,22 +312,47 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, 10)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL or an SB3 algorithm")
+    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL (one seed or a population) or an SB3 algorithm")
     p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "sb3-td3", "sb3-sac", "sb3-ddpg"])
     p.add_argument("--scenario", default="train")
-    p.add_argument("--steps", type=int, default=None, help="env steps (default: the algorithm's config)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--num-envs", type=int, default=None)
-    p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/ddpg")
-    p.add_argument("--resume", type=Path, default=None, help="checkpoint to continue from")
+    p.add_argument("--steps", type=int, default=None, help="env steps per seed (default: the algorithm's config)")
+    p.add_argument("--seed", type=int, default=0, help="the seed of a single run (written to --out)")
+    p.add_argument(
+        "--seeds",
+        default=None,
+        help="several seeds, e.g. 0-9 or 0,3,5-7: trained as one population "
+        "(or as Ray Tune trials with --ray), seed s written to OUT/seed_s/",
+    )
+    p.add_argument("--num-envs", type=int, default=None, help="envs per seed (default: the algorithm's config)")
+    p.add_argument("--eval-every", type=int, default=None, help="env steps between log rows and checkpoints (default 50 000)")
+    p.add_argument("--out", type=Path, default=None, help="run folder, e.g. runs/ddpg")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run in DIR (its checkpoints)")
+    p.add_argument("--ray", action="store_true", help="run the seeds as Ray Tune trials (pip install 'cdrl[ray]')")
+    p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
     p.add_argument("--tensorboard", action="store_true", help="also write TensorBoard scalars")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA on Cases I-IV")
-    p.add_argument("--train", action="store_true", help="retrain both agents first (runs/ddpg, runs/dqn)")
+    p.add_argument("--train", action="store_true", help="retrain both agents first (runs/ddpg, runs/dqn), --seeds seeds each")
+    p.add_argument(
+        "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"
+    )
     p.add_argument("--sweep-episodes", type=int, default=3)
     common(p, 10)
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("tune", help="hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)")
+    p.add_argument("--algo", required=True, choices=["ddpg", "dqn"])
+    p.add_argument("--space", type=Path, required=True, help="search-space TOML ([search] and [space.FIELD] tables)")
+    p.add_argument("--scenario", default="train", help="training scenario (never a case file)")
+    p.add_argument("--steps", type=int, default=None, help="env steps per seed and trial")
+    p.add_argument("--out", type=Path, required=True, help="experiment folder (Tune's state in OUT/tune/)")
+    p.add_argument("--address", default=None, help="an existing Ray cluster (default: a local instance)")
+    p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("ship", help="maintainers: export runs/{ddpg,dqn}/seed_*/ as the shipped agents (source tree)")
+    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding ddpg/ and dqn/ population runs")
+    p.set_defaults(func=cmd_ship)
 
     p = sub.add_parser("plot", help="draw the figures of a saved result, sweep, results folder or training run")
     p.add_argument("result_dir", type=Path)
@@ -255,8 +361,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    """Runs the command line; a user error is one line on stderr and exit status 2."""
+    from cdrl.agents.training import TrainingInterrupted
+
     args = build_parser().parse_args(argv)
-    args.func(args)
+    try:
+        args.func(args)
+    except (ValueError, FileNotFoundError, TrainingInterrupted) as e:
+        print(f"cdrl {args.command}: error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except KeyboardInterrupt:
+        print(f"cdrl {args.command}: interrupted", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 if __name__ == "__main__":

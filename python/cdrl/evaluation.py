@@ -7,8 +7,9 @@ Episode 0 is the *recorded* episode: its per-slot time series are kept for plots
 case files (scripted targets) the episodes differ only in their detection and measurement
 noise, so episode 0 is the frozen case episode and the others give confidence intervals.
 
-Metrics per episode (MODEL.md §6, §8): mean utility per slot, mean weighted tracking cost (m²),
-mean N_miss, mean executed budget fraction and its violation of Θmax, λ mean/min/max, and the
+Metrics per episode (docs/model.md §6, §8): mean utility per slot, mean weighted tracking cost
+(m²), mean N_miss, mean executed budget fraction, its violation of Θmax and the fraction of
+slots whose executed budget exceeds Θmax, λ mean/min/max, and the
 track initiation time T_init (slots and seconds, averaged over confirmed true targets) with
 the count of targets never confirmed. Aggregates carry 95 % Student-t confidence intervals.
 
@@ -87,6 +88,7 @@ PER_EPISODE_KEYS = (
     "n_miss",
     "budget_fraction",
     "budget_violation",
+    "over_budget_rate",
     "lambda_mean",
     "lambda_min",
     "lambda_max",
@@ -289,6 +291,7 @@ def _run_batch(
     slots, n, t0 = scen.episode_slots, scen.max_tracks, scen.revisit_interval_s
     sums = {k: np.zeros(m) for k in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}
     lam_min, lam_max = np.full(m, np.inf), np.full(m, -np.inf)
+    over_budget = np.zeros(m)
     init_slots: list[list[int]] = [[] for _ in range(m)]
     confirmed: list[set[int]] = [set() for _ in range(m)]
     seen: list[set[int]] = [set() for _ in range(m)]
@@ -307,6 +310,7 @@ def _run_batch(
         obs, _, _, _, info = env.step(actions)
         for k, total in sums.items():
             total += info[k]
+        over_budget += info["budget_fraction"] > scen.budget_limit + 1e-9
         lam_min = np.minimum(lam_min, info["lagrange_multiplier"])
         lam_max = np.maximum(lam_max, info["lagrange_multiplier"])
         if info["confirmations"].any():
@@ -326,6 +330,7 @@ def _run_batch(
         "n_miss": list(means["n_miss"]),
         "budget_fraction": list(means["budget_fraction"]),
         "budget_violation": list(np.maximum(0.0, means["budget_fraction"] - scen.budget_limit)),
+        "over_budget_rate": list(over_budget / slots),
         "lambda_mean": list(means["lagrange_multiplier"]),
         "lambda_min": list(lam_min),
         "lambda_max": list(lam_max),

@@ -194,20 +194,56 @@ _CURVES = (
 )
 
 
-def plot_learning_curves(log: dict[str, list[float]], path: str | Path, title: str, budget_limit: float = 0.9) -> Path:
-    """Training (running mean over the last 200 vector steps) and held-out evaluation metrics
-    against env steps, from a run's ``log.csv``."""
-    steps = np.asarray(log["env_steps"])
+def plot_learning_curves(
+    logs: dict[str, list[float]] | Sequence[dict[str, list[float]]], path: str | Path, title: str, budget_limit: float = 0.9
+) -> Path:
+    """Training (mean since the previous log row) and held-out evaluation metrics against env
+    steps, from one run's ``log.csv`` or several seeds' (one thin line per seed, the median
+    across seeds bold)."""
+    runs = [logs] if isinstance(logs, dict) else list(logs)
     fig, axes = plt.subplots(1, 5, figsize=(20, 3.8))
     for ax, (key, label) in zip(axes, _CURVES, strict=True):
-        ax.plot(steps, log[f"train_{key}"], label="training")
         eval_key = "eval_lambda_mean" if key == "lagrange_multiplier" else f"eval_{key}"
-        if eval_key in log:
-            ax.plot(steps, log[eval_key], "o--", label="held-out evaluation")
+        for column, style, name in ((f"train_{key}", "-", "training"), (eval_key, "--", "held-out evaluation")):
+            curves = [(np.asarray(r["env_steps"]), np.asarray(r[column])) for r in runs if column in r]
+            if not curves:
+                continue
+            if len(curves) == 1:
+                ax.plot(*curves[0], style, marker="o" if style == "--" else None, label=name)
+                continue
+            length = min(len(c[1]) for c in curves)
+            for steps, values in curves:
+                ax.plot(steps[:length], values[:length], style, linewidth=0.6, alpha=0.4, color="C0" if style == "-" else "C1")
+            median = np.median(np.stack([v[:length] for _, v in curves]), axis=0)
+            ax.plot(
+                curves[0][0][:length],
+                median,
+                style,
+                linewidth=2,
+                color="C0" if style == "-" else "C1",
+                label=f"{name} (median of {len(curves)} seeds)",
+            )
         if key == "budget_fraction":
             ax.axhline(budget_limit, color="gray", linestyle=":", label="Θmax")
-        ax.set_xlabel("env steps")
+        ax.set_xlabel("env steps (per seed)")
         ax.set_ylabel(label)
         _legend(ax, fontsize=8)
     fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_performance_profiles(
+    profiles: dict[str, tuple[np.ndarray, np.ndarray]], thresholds: np.ndarray, path: str | Path, title: str
+) -> Path:
+    """Score-distribution performance profiles (rliable): the fraction of a method's seed ×
+    episode utilities above each threshold, with 95 % bootstrap bands; higher and further right
+    is better."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for k, (name, (points, band)) in enumerate(profiles.items()):
+        ax.plot(thresholds, points, color=f"C{k}", label=name)
+        ax.fill_between(thresholds, band[0], band[1], color=f"C{k}", alpha=0.2)
+    ax.set_xlabel("utility per slot τ")
+    ax.set_ylabel("fraction of runs with utility > τ")
+    ax.set_title(title)
+    _legend(ax, fontsize=8)
     return _save(fig, path)

@@ -1,36 +1,39 @@
-"""``cdrl reproduce``: the paper's comparison of CDRL-DDPG, CDRL-DQL, EA, DA and OA.
+"""``cdrl reproduce``: the paper's comparison of CDRL-DDPG, CDRL-DQL, EA, DA and OA, with every
+learned number an across-seed statistic.
 
-Every method runs on every case file for ``episodes`` seeded episodes (episode 0 is the
-frozen case episode); the outputs go to ``results/``: ``reproduction.md`` (the utility table in
-the paper's layout with its values beside ours, the T_init table, budget fractions and
-decision latencies), ``summary.json`` (one record per method and case), the figures (dwell
-allocation of every method in every case, utility over time, trajectories, Case II weights,
-the δ sweep with the learned methods as references, the learning curves) and the saved runs.
+Every shipped seed of each learned agent (or the first ``seeds`` of them) and every baseline
+runs on every case file for ``episodes`` seeded episodes (episode 0 is the frozen case
+episode; episode k is the same episode for every method and seed). ``results/`` receives
+``reproduction.md`` (utility IQMs with 95 % stratified-bootstrap intervals beside the paper's
+values, probabilities of improvement over EA, DA and OA, T_init, N_miss, tracking cost, budget
+and every seed's utility), ``summary.json`` (one record per method and case,
+``docs/results-format.md``), the figures (performance profiles per case, learning curves of all
+seeds, the dwell allocation of the first seed and of every baseline, utility over time,
+trajectories, Case II weights, the δ sweep) and the saved runs.
 """
 
 from __future__ import annotations
 
-import json
+import logging
 import shutil
 from pathlib import Path
 from typing import Any
 
-from cdrl import agents, pretrained
+import numpy as np
+from tqdm import tqdm
+
+from cdrl import agents, pretrained, statistics
 from cdrl.agents.logging import read_log
 from cdrl.baselines import baseline
-from cdrl.evaluation import EvaluationResult, Interval, evaluate, sweep
-from cdrl.plots import plot_comparison, plot_learning_curves, plot_result, plot_sweep
+from cdrl.evaluation import evaluate, sweep
+from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
+from cdrl.reporting import CASES, TITLES, MethodResults, grid, report_sections, write_summary
 
-CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4")
-TITLES = {
-    "case1": "Case I",
-    "case2": "Case II",
-    "case3_slow": "Case III (slow)",
-    "case3_fast": "Case III (fast)",
-    "case4": "Case IV",
-}
-METHODS = ("CDRL-DDPG", "CDRL-DQL", "EA", "DA", "OA")
+log = logging.getLogger(__name__)
+
+LEARNED = {"ddpg": "CDRL-DDPG", "dqn": "CDRL-DQL"}
+DEFAULT_TRAIN_SEEDS = 5
 # The paper's Table "Comparison of Achieved Utility Function Values" (one Case III column) and
 # Table "Case I: Comparison of Track Initiation Time" (seconds).
 PAPER_UTILITY = {
@@ -43,43 +46,55 @@ PAPER_UTILITY = {
 PAPER_T_INIT_S = {"CDRL-DDPG": 6.0, "CDRL-DQL": 7.83, "EA": 10.50, "DA": 14.67, "OA": 20.33}
 
 
-def _agent(name: str, train: bool, runs: Path) -> tuple[Policy, Path]:
-    """A learned policy and its training log: shipped, or trained now into ``runs/``."""
-    if not train:
-        return agents.load(pretrained.path_of(name)), pretrained.log_of(name)
-    from cdrl.agents import ddpg, dqn
+def learned_agents(train: bool, seeds: int | None, runs: Path) -> dict[str, list[tuple[int, Policy, Path]]]:
+    """Each learned agent's ``(seed, policy, training log)``: the shipped seeds (the first
+    ``seeds`` of them), or ``seeds`` (default 5) seeds trained now as one population each."""
+    out: dict[str, list[tuple[int, Policy, Path]]] = {}
+    for name in LEARNED:
+        if train:
+            from cdrl.agents import ddpg, dqn
 
-    if name == "ddpg":
-        path = ddpg.train(ddpg.DDPGConfig(), runs / "ddpg")
-    else:
-        path = dqn.train(dqn.DQNConfig(), runs / "dqn")
-    return agents.load(path), path.parent / "log.csv"
-
-
-def _cell(i: Interval, paper: float | None = None) -> str:
-    ours = format(i, ".3g")
-    return ours if paper is None else f"{ours} ({paper:.3g})"
-
-
-def utility_table(results: dict[tuple[str, str], EvaluationResult]) -> str:
-    lines = ["| method | " + " | ".join(TITLES[c] for c in CASES) + " |", "|---" * (len(CASES) + 1) + "|"]
-    for m in METHODS:
-        cells = [_cell(results[(m, c)].aggregate["utility"], PAPER_UTILITY[m].get(c.split("_")[0])) for c in CASES]
-        lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+            count = seeds or DEFAULT_TRAIN_SEEDS
+            if name == "ddpg":
+                paths = ddpg.train(ddpg.DDPGConfig(), runs / name, seeds=list(range(count)))
+            else:
+                paths = dqn.train(dqn.DQNConfig(), runs / name, seeds=list(range(count)))
+            out[name] = [(s, agents.load(p), p.parent / "log.csv") for s, p in enumerate(paths)]
+        else:
+            shipped = pretrained.seeds_of(name)
+            if seeds is not None and seeds > len(shipped):
+                raise ValueError(f"--seeds {seeds}: only {len(shipped)} seeds of {name} are shipped")
+            chosen = shipped[: seeds or len(shipped)]
+            out[name] = [(s, agents.load(pretrained.path_of(name, s)), pretrained.log_of(name, s)) for s in chosen]
+    return out
 
 
-def metric_table(results: dict[tuple[str, str], EvaluationResult], key: str, fmt: str) -> str:
-    lines = ["| method | " + " | ".join(TITLES[c] for c in CASES) + " |", "|---" * (len(CASES) + 1) + "|"]
-    for m in METHODS:
-        lines.append(f"| {m} | " + " | ".join(format(results[(m, c)].aggregate[key], fmt) for c in CASES) + " |")
-    return "\n".join(lines)
+def evaluate_methods(
+    methods: dict[str, list[tuple[int | None, Policy]]],
+    cases: tuple[str, ...],
+    episodes: int,
+    seed: int,
+    out: Path,
+    **overrides: Any,
+) -> dict[tuple[str, str], MethodResults]:
+    """Every method (every seed of it) on every case; saves each run under ``out/runs``."""
+    table: dict[tuple[str, str], MethodResults] = {}
+    jobs = [(case, name, s, p) for case in cases for name, members in methods.items() for s, p in members]
+    for case, name, s, policy in tqdm(jobs, desc="reproduce", unit="run"):
+        r = evaluate(policy, case, episodes=episodes, seed=seed, progress=False, **overrides)
+        r.save(out / "runs" / (f"{case}_{name}" if s is None else f"{case}_{name}_seed{s}"))
+        mr = table.setdefault((name, case), MethodResults(name, case, [], None if s is None else []))
+        mr.results.append(r)
+        if s is not None and mr.seeds is not None:
+            mr.seeds.append(s)
+    return table
 
 
 def reproduce(
     out: str | Path = "results",
     episodes: int = 10,
     seed: int = 0,
+    seeds: int | None = None,
     train: bool = False,
     sweep_episodes: int = 3,
     slots: int | None = None,
@@ -88,112 +103,115 @@ def reproduce(
     out = Path(out)
     figures = out / "figures"
     overrides: dict[str, Any] = {"time": {"episode_slots": slots}} if slots else {}
-    learned: dict[str, Policy] = {}
-    for name in ("ddpg", "dqn"):
-        policy, log = _agent(name, train, Path("runs"))
-        learned[policy.name] = policy
-        if log.exists():
-            plot_learning_curves(read_log(log), figures / f"learning_curves_{name}.png", f"{policy.name}: learning curves")
-    methods: dict[str, Policy] = {**learned, "EA": baseline("ea"), "DA": baseline("da"), "OA": baseline("oa")}
-    results: dict[tuple[str, str], EvaluationResult] = {}
+    learned = learned_agents(train, seeds, Path("runs"))
+    for name, members in learned.items():
+        logs = [read_log(lg) for _, _, lg in members if lg.exists()]
+        if logs:
+            title = f"{LEARNED[name]}: learning curves, seeds {', '.join(str(s) for s, _, _ in members)}"
+            plot_learning_curves(logs, figures / f"learning_curves_{name}.png", title)
+    methods: dict[str, list[tuple[int | None, Policy]]] = {
+        LEARNED[name]: [(s, p) for s, p, _ in members] for name, members in learned.items()
+    }
+    methods |= {b.upper(): [(None, baseline(b))] for b in ("ea", "da", "oa")}
+    table = evaluate_methods(methods, CASES, episodes, seed, out, **overrides)
     for case in CASES:
-        for name, policy in methods.items():
-            r = evaluate(policy, case, episodes=episodes, seed=seed, **overrides)
-            r.save(out / "runs" / f"{case}_{name}")
-            results[(name, case)] = r
+        firsts = [table[(m, case)].results[0] for m in methods]
+        for r in firsts:
             plot_result(r, figures)
-        plot_comparison([results[(m, case)] for m in methods], figures / f"{case}_comparison.png")
+        plot_comparison(firsts, figures / f"{case}_comparison.png")
+        plot_profiles(table, case, figures / f"{case}_profiles.png")
     sw = sweep("case1", episodes=sweep_episodes, seed=seed, **overrides)
     sw.save(out / "sweep_case1.json")
-    plot_sweep(sw, figures / "case1_sweep.png", references={m: results[(m, "case1")] for m in learned})
-
-    t_init = ["| method | T_init, ours (s) | never confirmed | T_init, paper (s) |", "|---|---|---|---|"]
-    for m in METHODS:
-        agg = results[(m, "case1")].aggregate
-        t_init.append(f"| {m} | {agg['t_init_s']:.3g} | {agg['never_confirmed']:.2g} | {PAPER_T_INIT_S[m]:.2f} |")
-    latency = ["| method | µs per decision per radar (batched over episodes) | paper |", "|---|---|---|"]
-    for m in METHODS:
-        paper = {"CDRL-DDPG": "1.9 ms", "CDRL-DQL": "1.9 ms", "OA": "5.4 ms"}.get(m, "–")
-        latency.append(f"| {m} | {results[(m, 'case1')].decision_latency_us:.3g} | {paper} |")
-    text = "\n".join(
-        [
-            "# Reproduction: CDRL-DDPG, CDRL-DQL, EA, DA and OA",
-            "",
-            f"{episodes} episodes per cell (episode 0 is the frozen case episode), seed {seed}; mean ± 95 % half-width;",
-            "the paper's value in parentheses (its Case III column is shown beside both arc speeds).",
-            "",
-            "## Utility per slot",
-            "",
-            utility_table(results),
-            "",
-            "## Case I: track initiation time",
-            "",
-            "\n".join(t_init),
-            "",
-            "## Mean budget fraction Σ τ / T0 (Θmax = 0.9)",
-            "",
-            metric_table(results, "budget_fraction", ".4f"),
-            "",
-            "## Weighted tracking cost per slot (m²)",
-            "",
-            metric_table(results, "tracking_cost", ".3g"),
-            "",
-            "## Missed targets per slot",
-            "",
-            metric_table(results, "n_miss", ".3f"),
-            "",
-            "## Decision latency (Case I)",
-            "",
-            "\n".join(latency),
-            "",
-        ]
-    )
+    plot_sweep(sw, figures / "case1_sweep.png", references={m: table[(m, "case1")].results[0] for m in LEARNED.values()})
+    text = report(table, episodes, seed)
     (out / "reproduction.md").write_text(text)
-    summary = [
-        {
-            "method": m,
-            "case": c,
-            **{k: r.aggregate[k].as_dict() for k in ("utility", "tracking_cost", "n_miss", "t_init_s", "budget_fraction")},
-            "decision_latency_us": r.decision_latency_us,
-        }
-        for (m, c), r in results.items()
-    ]
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(text)
+    write_summary(out / "summary.json", table)
+    log.info("wrote %s, %s and %s", out / "reproduction.md", out / "summary.json", figures)
     return out / "reproduction.md"
 
 
-def ship(runs: Path = Path("runs")) -> Path:
-    """Copies ``runs/{ddpg,dqn}`` checkpoints and logs into the package's ``pretrained/`` and
-    writes ``TRAINING.md`` there: command, seed, wall time, machine."""
+def plot_profiles(table: dict[tuple[str, str], MethodResults], case: str, path: Path) -> Path:
+    scores = {m: mr.scores() for (m, c), mr in table.items() if c == case}
+    every = np.concatenate([s.ravel() for s in scores.values()])
+    thresholds = np.linspace(np.quantile(every, 0.01), np.quantile(every, 0.99), 60)
+    profiles = statistics.performance_profile(scores, thresholds)
+    return plot_performance_profiles(profiles, thresholds, path, f"{TITLES[case]}: performance profiles (utility)")
+
+
+def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int) -> str:
+    """``reproduction.md``: the paper's tables with across-seed statistics."""
+    seeds_line = "; ".join(
+        f"{m}: seeds {', '.join(str(s) for s in mr.seeds)}" for (m, c), mr in table.items() if c == "case1" and mr.seeds
+    )
+
+    def utility_cell(mr: MethodResults) -> str:
+        paper = PAPER_UTILITY.get(mr.method, {}).get(mr.case.split("_")[0])
+        ours = format(mr.utility_iqm(), ".3g")
+        return ours if paper is None else f"{ours} ({paper:.3g})"
+
+    case1 = {k: v for k, v in table.items() if k[1] == "case1"}
+    t_init = grid(
+        case1, lambda mr: f"{mr.side('t_init_s'):.3g} (paper {PAPER_T_INIT_S.get(mr.method, float('nan')):.3g})", ("case1",)
+    )
+    latency = grid(case1, lambda mr: f"{np.mean([r.decision_latency_us for r in mr.results]):.3g}", ("case1",))
+    sections = [
+        "# Reproduction: CDRL-DDPG, CDRL-DQL, EA, DA and OA",
+        f"{episodes} episodes per seed and case (episode 0 is the frozen case episode), evaluation seed {seed}. "
+        f"Learned agents: {seeds_line}. Baselines are deterministic: their intervals are over episodes. "
+        "Statistics: rliable's IQM and stratified bootstrap (`cdrl.statistics`).",
+        "## Utility per slot: IQM [95 % interval] (the paper's value)\n\nThe paper's Case III column is shown "
+        "beside both arc speeds.\n\n" + grid(table, utility_cell),
+        *report_sections(table)[1:],
+        "## Case I: track initiation time T_init (s), mean [95 % interval]\n\n" + t_init,
+        "## Decision latency, Case I (µs per radar per slot, batched over episodes; the paper: 1.9 ms for the "
+        "learned agents, 5.4 ms for OA)\n\n" + latency,
+    ]
+    return "\n\n".join(sections) + "\n"
+
+
+def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
+    """Maintainer command (``cdrl ship``): exports the policies of ``runs/{ddpg,dqn}/seed_*/``
+    into ``target`` (the source tree's ``python/cdrl/pretrained/`` in an editable install) with
+    their logs, replacing what was shipped, and writes ``TRAINING.md`` there."""
     import datetime
     import os
     import platform
 
+    import torch
+
     from cdrl.agents import checkpoint
 
-    target = Path(pretrained.__file__).parent
     lines = [
         "# The shipped agents",
         "",
-        "Each was trained with the default command below, from a clean checkout, on the machine named.",
+        "Each agent was trained with the default command below (all its seeds as one population in one",
+        "process), from a clean checkout, on the machine named; the files hold the policies only.",
         "",
     ]
-    for name, title in (("ddpg", "CDRL-DDPG"), ("dqn", "CDRL-DQL")):
-        shutil.copy(runs / name / "checkpoint.pt", target / f"{name}.pt")
-        shutil.copy(runs / name / "log.csv", target / f"{name}_log.csv")
-        state = checkpoint.load(target / f"{name}.pt")
+    for name, title in LEARNED.items():
+        folders = agents.seed_folders(runs / name)
+        if not folders:
+            raise FileNotFoundError(f"no seed_*/checkpoint.pt under {runs / name}")
+        shutil.rmtree(target / name, ignore_errors=True)
+        (target / name).mkdir(parents=True)
+        for s, folder in folders:
+            checkpoint.export_policy(folder / "checkpoint.pt", target / name / f"seed_{s}.pt")
+            shutil.copy(folder / "log.csv", target / name / f"seed_{s}_log.csv")
+        state = checkpoint.load(folders[0][1] / "checkpoint.pt")
         cfg = state["config"]
+        seeds = [s for s, _ in folders]
+        listed = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
         lines += [
-            f"## {title} (`{name}.pt`)",
+            f"## {title} (`{name}/seed_<s>.pt`)",
             "",
-            f"- command: `cdrl train --algo {name} --scenario {cfg['scenario']} --seed {cfg['seed']} --out runs/{name}`",
-            f"- env steps {state['env_steps']:,} over {cfg['num_envs']} envs, {state['updates']:,} gradient updates",
-            f"- wall time {state['wall_s'] / 60:.1f} min, while the other agent trained on the other core",
+            f"- command: `cdrl train --algo {name} --scenario {cfg['scenario']} --seeds {listed} --out runs/{name}`",
+            f"- seeds {', '.join(map(str, seeds))}; per seed {state['env_steps']:,} env steps over {cfg['num_envs']} envs, "
+            f"{state['updates']:,} gradient updates",
+            f"- wall time {state['wall_s'] / 60:.1f} min for the whole population",
             f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
-            f"Python {platform.python_version()}, torch {__import__('torch').__version__}",
+            f"Python {platform.python_version()}, torch {torch.__version__}",
             f"- date: {datetime.date.today().isoformat()}",
-            f"- training log: `{name}_log.csv` (learning curves: `cdrl plot` on a folder holding it as `log.csv`)",
+            f"- training logs: `{name}/seed_<s>_log.csv`",
             "",
         ]
     path = target / "TRAINING.md"

@@ -1,19 +1,24 @@
 """The constrained deep-RL agents: CDRL-DQL (shared per-target DQN) and CDRL-DDPG (one
-centralized agent), their shared pieces (replay buffer, networks, scaling, checkpoints, logs),
-and stable-baselines3 training on the same env.
+centralized agent), trained one seed at a time or as a population of seeds in one process
+(``agents.training``), their shared pieces (batched networks, replay, seeds, checkpoints,
+logs), and stable-baselines3 training on the same env.
 
-``cdrl.agents.load(path)`` turns any checkpoint into a policy for :func:`cdrl.evaluate`.
+``cdrl.agents.load(path)`` turns any checkpoint into a policy for :func:`cdrl.evaluate`;
+``cdrl.agents.load_seeds(path)`` loads every seed of a population run (``path/seed_*/``) or of a
+shipped agent (``"ddpg"``, ``"dqn"``).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from cdrl.policies import Policy
 
 
 def load(path: str | Path) -> Policy:
-    """The policy of a checkpoint written by a cdrl trainer (``.pt``) or an SB3 run (``.zip``)."""
+    """The policy of a checkpoint written by a cdrl trainer (``.pt``, or a run folder holding
+    ``checkpoint.pt``) or an SB3 run (``.zip``)."""
     p = Path(path)
     if p.is_dir():
         candidates = [p / "checkpoint.pt", p / "model.zip"]
@@ -29,4 +34,30 @@ def load(path: str | Path) -> Policy:
         return ddpg.policy_from_checkpoint(state)
     if state["algo"] == "dqn":
         return dqn.policy_from_checkpoint(state)
-    raise ValueError(f"{p}: unknown algorithm {state['algo']!r}")
+    raise checkpoint.CheckpointError(f"{p}: unknown algorithm {state['algo']!r}")
+
+
+def seed_folders(path: str | Path) -> list[tuple[int, Path]]:
+    """``(seed, folder)`` of every ``path/seed_<s>/`` holding a checkpoint, by seed."""
+    found = []
+    for d in Path(path).glob("seed_*"):
+        m = re.fullmatch(r"seed_(\d+)", d.name)
+        if m and (d / "checkpoint.pt").exists():
+            found.append((int(m.group(1)), d))
+    return sorted(found)
+
+
+def load_seeds(spec: str | Path) -> list[tuple[int, Policy]]:
+    """Every seed's policy: a shipped agent's name (``"ddpg"``, ``"dqn"``), a population run
+    folder (``seed_*/checkpoint.pt``), or a single checkpoint (its own seed)."""
+    from cdrl import pretrained
+    from cdrl.agents import checkpoint
+
+    if isinstance(spec, str) and spec in pretrained.AGENTS:
+        return [(s, load(pretrained.path_of(spec, s))) for s in pretrained.seeds_of(spec)]
+    folders = seed_folders(spec)
+    if folders:
+        return [(s, load(d)) for s, d in folders]
+    p = Path(spec)
+    state = checkpoint.load(p / "checkpoint.pt" if p.is_dir() else p)
+    return [(int(state["seed"]), load(p))]

@@ -1,29 +1,101 @@
-"""Checkpoint files: networks, optimizers, scaling, counters and each env's λ, in one file."""
+"""Checkpoint files, safe to load and to lose.
+
+A file is a header line ``cdrl-checkpoint <format> <sha256>`` followed by a ``torch.save``
+payload of plain data and tensors (state dicts, numbers, strings, lists): no pickled objects.
+
+* **Loading runs no code**: the payload is read with ``torch.load(weights_only=True)``, which
+  refuses anything but tensors and plain containers.
+* **Corruption is an error**: the SHA-256 of the payload must match the header, so a truncated,
+  zeroed or edited file fails with :class:`CheckpointError` instead of loading silently.
+* **Saving is atomic**: the file is written to a temporary file in the same folder, flushed and
+  fsynced, then renamed over the old one, so a crash or a full disk during a save leaves the
+  previous checkpoint intact.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import io
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+MAGIC = b"cdrl-checkpoint"
+
+
+class CheckpointError(ValueError):
+    """A file that is not a readable cdrl checkpoint (wrong format, corrupted, unsafe content)."""
 
 
 def save(path: str | Path, payload: dict[str, Any]) -> Path:
-    """Writes ``payload`` (plain data and state dicts) with the format version."""
+    """Writes ``payload`` (plain data and tensors) atomically to ``path``."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"format_version": FORMAT_VERSION, **payload}, p)
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    body = buffer.getvalue()
+    header = b"%s %d %s\n" % (MAGIC, FORMAT_VERSION, hashlib.sha256(body).hexdigest().encode())
+    write_atomic(p, header + body)
     return p
 
 
+def write_atomic(path: Path, data: bytes) -> None:
+    """Replaces ``path`` by ``data`` all at once (temporary file, fsync, rename)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def load(path: str | Path) -> dict[str, Any]:
-    """Reads a checkpoint written by :func:`save`; refuses other formats."""
+    """Reads a checkpoint written by :func:`save`; raises :class:`CheckpointError` for any other
+    file (older formats included: retrain or re-export them)."""
     p = Path(path)
-    if not p.exists():
+    if not p.is_file():
         raise FileNotFoundError(f"no checkpoint at {p}")
-    data = torch.load(p, map_location="cpu", weights_only=False)
-    if not isinstance(data, dict) or data.get("format_version") != FORMAT_VERSION:
-        raise ValueError(f"{p} is not a cdrl checkpoint of format {FORMAT_VERSION}")
+    raw = p.read_bytes()
+    header, newline, body = raw.partition(b"\n")
+    fields = header.split(b" ")
+    if not newline or len(fields) != 3 or fields[0] != MAGIC:
+        raise CheckpointError(f"{p} is not a cdrl checkpoint (format {FORMAT_VERSION})")
+    if fields[1] != str(FORMAT_VERSION).encode():
+        raise CheckpointError(
+            f"{p} is a cdrl checkpoint of format {fields[1].decode(errors='replace')}, this cdrl reads {FORMAT_VERSION}"
+        )
+    if hashlib.sha256(body).hexdigest().encode() != fields[2]:
+        raise CheckpointError(f"{p} is corrupted (its checksum does not match its contents)")
+    try:
+        data = torch.load(io.BytesIO(body), map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises UnpicklingError, RuntimeError, ... for unsafe or bad payloads
+        raise CheckpointError(f"{p}: unreadable checkpoint payload ({type(e).__name__})") from e
+    if not isinstance(data, dict) or "algo" not in data:
+        raise CheckpointError(f"{p} holds no cdrl training state")
     return data
+
+
+POLICY_KEYS = {"ddpg": ("actor",), "dqn": ("q",)}
+
+
+def export_policy(source: str | Path, target: str | Path) -> Path:
+    """Writes the policy part of training checkpoint ``source`` to ``target``: the acting
+    network, scaling and provenance (config, seed, counters), without critics, target networks,
+    optimizer moments or generator state. A policy file evaluates like its training checkpoint
+    but cannot resume training."""
+    state = load(source)
+    keep = POLICY_KEYS.get(state["algo"])
+    if keep is None:
+        raise CheckpointError(f"{source}: unknown algorithm {state['algo']!r}")
+    policy = {k: v for k, v in state.items() if k not in ("networks", "optimizers", "generator")}
+    policy["networks"] = {k: state["networks"][k] for k in keep}
+    policy["policy_only"] = True
+    return save(target, policy)

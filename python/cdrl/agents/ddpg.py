@@ -1,33 +1,34 @@
 """CDRL-DDPG: one centralized DDPG agent whose reward carries the env's dual variable λ
-(paper, "Constrained Deep Reinforcement Learning Framework with DDPG").
+(paper, "Constrained Deep Reinforcement Learning Framework with DDPG"), for a population of K
+independent agents at once (``agents.training`` runs the loop; a single run is K = 1).
 
-The loop, top to bottom: act with the actor plus Gaussian exploration noise, step every env,
-store the valid transitions, and every vector step make ``updates_per_step`` gradient updates
-of the critic (TD target with the target networks) and the actor (deterministic policy
-gradient), each followed by a Polyak update of the target networks. λ is updated inside every
-env from the executed dwells (MODEL.md §6), so the networks and λ learn together.
+Per vector step: act with the actor plus Gaussian exploration noise (random splits of T0
+during the first ``learning_starts`` env steps), store the transitions with the *executed*
+dwell fractions; per update: the critic to the TD target of the target networks, the actor up
+the critic's gradient (with the budget and saturation terms below), then a Polyak update of
+both target networks. λ is updated inside every env from the executed dwells (docs/model.md
+§6), so the networks and λ learn together.
 """
 
 from __future__ import annotations
 
-import time
-from dataclasses import asdict, dataclass
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import Any
 
 import numpy as np
 import torch
-from tqdm import tqdm
+import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents import checkpoint
-from cdrl.agents.buffers import ReplayBuffer
-from cdrl.agents.logging import RunLogger
+from cdrl.agents.batched import BatchedMLP, adam, adam_member_state, load_adam_member_state
 from cdrl.agents.networks import Actor, Critic, soft_update
+from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, seed_everything
-from cdrl.envs.vector import RadarVectorEnv
+from cdrl.agents.training import TrainConfig, run_members
 
 
 @dataclass
@@ -37,7 +38,7 @@ class DDPGConfig(TrainConfig):
     occupied slots and the scan."""
 
     batch_size: int = 128
-    """Minibatch size (paper: 128)."""
+    """Minibatch size per member (paper: 128)."""
     actor_lr: float = 2e-4
     """Actor learning rate, Adam (paper: 0.0002)."""
     critic_lr: float = 2e-4
@@ -80,149 +81,179 @@ class DDPGPolicy:
         return self.actor(s).numpy().astype(np.float64) * self.scaling.revisit_interval_s
 
 
-def random_splits(rng: np.random.Generator, occupied: np.ndarray) -> np.ndarray:
-    """Dwell fractions uniform on the simplex of (occupied slots, scan): empty slots get 0 and
-    every radar spends at most T0, so the warm-up does not drive λ up for nothing."""
-    e = rng.exponential(size=(occupied.shape[0], occupied.shape[1] + 1))
-    e[:, :-1] *= occupied
-    return (e[:, :-1] / e.sum(axis=1, keepdims=True)).astype(np.float32)
+def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
+    """Dwell fractions uniform on the simplex of (occupied slots, scan), from i.i.d. standard
+    exponential draws ``(..., N + 1)`` (normalised exponentials are Dirichlet(1, …, 1)): empty
+    slots get 0 and every radar spends at most T0, so the warm-up does not drive λ up for nothing."""
+    e = torch.cat([exponentials[..., :-1] * occupied, exponentials[..., -1:]], dim=-1)
+    return e[..., :-1] / e.sum(dim=-1, keepdim=True)
 
 
 def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
-    """What the env executes (MODEL.md §6): empty slots 0, scaled down to sum 1 when above.
-    In torch, for the target actor's proposals; :func:`executed_fractions` for numpy."""
+    """What the env executes (docs/model.md §6): empty slots 0, scaled down to sum 1 when above."""
     f = fraction * occupied
     return f / torch.clamp(f.sum(-1, keepdim=True), min=1.0)
 
 
 def executed_fractions(fraction: np.ndarray, occupied: np.ndarray) -> np.ndarray:
-    """:func:`executed_fractions_t` on numpy arrays, as float32 for the replay buffer."""
+    """:func:`executed_fractions_t` on numpy arrays, as float32."""
     f = executed_fractions_t(torch.from_numpy(np.asarray(fraction)), torch.from_numpy(np.asarray(occupied)))
     return f.numpy().astype(np.float32)
 
 
-def build(obs_dim: int, n: int) -> dict[str, torch.nn.Module]:
-    actor, critic = Actor(obs_dim, n), Critic(obs_dim, n)
-    actor_target, critic_target = Actor(obs_dim, n), Critic(obs_dim, n)
-    actor_target.load_state_dict(actor.state_dict())
-    critic_target.load_state_dict(critic.state_dict())
-    return {"actor": actor, "critic": critic, "actor_target": actor_target, "critic_target": critic_target}
+class DDPG:
+    """CDRL-DDPG for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
+    the training loop drives)."""
 
+    algo, name, observation = "ddpg", "CDRL-DDPG", "ddpg"
 
-def train(config: DDPGConfig, out: str | Path, resume: str | Path | None = None, progress: bool = True) -> Path:
-    """Trains CDRL-DDPG; writes ``out/checkpoint.pt`` and ``out/log.csv``; returns the checkpoint."""
-    out = Path(out)
-    rng = seed_everything(config.seed)
-    torch.set_num_threads(1)  # small networks: one thread beats contention with the env's workers
-    scenario = scenarios.load(config.scenario)
-    n, t0 = scenario.max_tracks, scenario.revisit_interval_s
-    obs_dim = 2 * n + 1
-    scaling = Scaling(n, t0)
-    nets = build(obs_dim, n)
-    actor = cast(Actor, nets["actor"])
-    actor_opt = torch.optim.Adam(nets["actor"].parameters(), lr=config.actor_lr)
-    critic_opt = torch.optim.Adam(nets["critic"].parameters(), lr=config.critic_lr)
-    env_steps, updates, wall = 0, 0, 0.0
-    env = RadarVectorEnv(config.num_envs, scenario, seed=config.seed)
-    obs, _ = env.reset(seed=config.seed)
-    if resume is not None:
-        state = checkpoint.load(resume)
-        for name, net in nets.items():
-            net.load_state_dict(state["networks"][name])
-        actor_opt.load_state_dict(state["optimizers"]["actor"])
-        critic_opt.load_state_dict(state["optimizers"]["critic"])
-        env_steps, updates, wall = state["env_steps"], state["updates"], state["wall_s"]
-        env.set_lagrange_multipliers(np.resize(state["lagrange_multipliers"], config.num_envs))
-        obs[:, -1] = env.lagrange_multipliers
-    buffer = ReplayBuffer(min(config.buffer_size, config.total_steps), (obs_dim,), (n,))
-    td_loss = torch.nn.functional.smooth_l1_loss if config.huber_loss else torch.nn.functional.mse_loss
-    logger = RunLogger(out, config.tensorboard)
-    stats = RunningStats()
-    started = time.perf_counter() - wall
-    next_eval = (env_steps // config.eval_every + 1) * config.eval_every
-    path = out / "checkpoint.pt"
-    bar = tqdm(total=config.total_steps, initial=env_steps, unit="step", desc="CDRL-DDPG", disable=not progress)
-    while env_steps < config.total_steps:
-        # 1. Act: random splits at first, then the actor plus Gaussian exploration noise.
-        s = scaling.ddpg(obs)
-        occupied = obs[:, :n] > 0
-        if env_steps < config.learning_starts:
-            fraction = random_splits(rng, occupied)
+    def __init__(self, config: DDPGConfig, members: Sequence[MemberSeeds]) -> None:
+        scenario = scenarios.load(config.scenario)
+        self.config, self.k = config, len(members)
+        self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
+        self.scaling = Scaling(self.n, self.t0)
+        d, n = 2 * self.n + 1, self.n
+        plain = build_members(members, lambda: _PlainPair(d, n))
+        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
+        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.actor_opt, self.critic_opt = adam([self.actor], config.actor_lr), adam([self.critic], config.critic_lr)
+        self.generators = MemberGenerators(members)
+        capacity = min(config.buffer_size, config.total_steps)
+        f32 = torch.float32
+        self.replay = PopulationReplay(
+            self.k, capacity, {"obs": ((d,), f32), "action": ((n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)}
+        )
+        self.td_loss = F.smooth_l1_loss if config.huber_loss else F.mse_loss
+        self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+
+    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(self.scaling.ddpg(obs)).view(self.k, -1, 2 * self.n + 1)
+
+    def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
+        s = self._scaled(obs)
+        occupied = torch.from_numpy(obs[:, : self.n] > 0).view(self.k, -1, self.n)
+        e = s.shape[1]
+        if env_steps < self.config.learning_starts:
+            fraction = simplex_splits(self.generators.exponential(e, self.n + 1), occupied)
         else:
-            with torch.inference_mode():
-                fraction = nets["actor"](torch.as_tensor(s)).numpy()
-            fraction = np.clip(fraction + rng.normal(0.0, config.exploration_noise, fraction.shape), 0.0, 1.0)
-        # 2. Step every env; λ moves inside each env.
-        next_obs, rewards, terminations, _truncations, infos = env.step(fraction.astype(np.float64) * t0)
-        # 3. Store the transitions with the executed fractions; a NEXT_STEP reset step (its
-        #    action ignored) is not one.
-        valid = ~infos["resets"]
-        executed = executed_fractions(fraction, occupied)
-        buffer.add(s[valid], executed[valid], scaling.reward(rewards)[valid], scaling.ddpg(next_obs)[valid], terminations[valid])
-        obs = next_obs
-        env_steps += config.num_envs
-        stats.add(infos)
-        bar.update(config.num_envs)
-        # 4. Learn: critic to the TD target, actor up the critic's gradient, targets by Polyak.
-        if env_steps >= config.learning_starts:
-            for _ in range(config.updates_per_step):
-                o, a, r, o2, d = buffer.sample(config.batch_size, rng)
-                if config.relabel_slots:
-                    o, a, o2 = relabel_slots(rng, n, (o, (0, n)), (a, (0,)), (o2, (0, n)))
-                b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in (o, a, r, o2, d))
-                with torch.no_grad():
-                    next_action = executed_fractions_t(nets["actor_target"](b_next), b_next[:, :n] > 0)
-                    target_q = b_rew + config.gamma * (1.0 - b_done) * nets["critic_target"](b_next, next_action)
-                critic_loss = td_loss(nets["critic"](b_obs, b_act), target_q)
-                critic_opt.zero_grad()
-                critic_loss.backward()
-                critic_opt.step()
-                z = actor.preactivations(b_obs)
-                proposed = torch.sigmoid(z) * (b_obs[:, :n] > 0)
-                overshoot = torch.relu(proposed.sum(-1) - 1.0)
-                saturation = torch.relu(z.abs() - config.saturation_limit)
-                actor_loss = (
-                    -nets["critic"](b_obs, proposed).mean()
-                    + config.budget_penalty * (overshoot**2).mean()
-                    + config.saturation_penalty * (saturation**2).mean()
-                )
-                actor_opt.zero_grad()
-                actor_loss.backward()
-                actor_opt.step()
-                soft_update(nets["critic_target"], nets["critic"], config.tau)
-                soft_update(nets["actor_target"], nets["actor"], config.tau)
-                updates += 1
-        # 5. Log, evaluate on held-out seeds, checkpoint.
-        if env_steps >= next_eval or env_steps >= config.total_steps:
-            next_eval += config.eval_every
-            row = {"env_steps": env_steps, "updates": updates, "wall_s": time.perf_counter() - started, **stats.means()}
-            row |= held_out_evaluation(
-                DDPGPolicy(actor, scaling), config.scenario, config.eval_episodes, config.eval_slots, config.eval_seed
-            )
-            nets["actor"].train()
-            logger.log(row)
-            bar.set_postfix(
-                utility=f"{row['train_utility']:.3g}",
-                lam=f"{row['train_lagrange_multiplier']:.3g}",
-                budget=f"{row['train_budget_fraction']:.3f}",
-            )
-            checkpoint.save(
-                path,
-                {
-                    "algo": "ddpg",
-                    "config": asdict(config),
-                    "scaling": scaling.to_dict(),
-                    "networks": {k: v.state_dict() for k, v in nets.items()},
-                    "optimizers": {"actor": actor_opt.state_dict(), "critic": critic_opt.state_dict()},
-                    "env_steps": env_steps,
-                    "updates": updates,
-                    "wall_s": time.perf_counter() - started,
-                    "lagrange_multipliers": env.lagrange_multipliers.tolist(),
-                },
-            )
-    bar.close()
-    logger.close()
-    return path
+            with torch.no_grad():
+                fraction = torch.sigmoid(self.actor(s))
+            noise = self.config.exploration_noise * self.generators.normal(e, self.n)
+            fraction = torch.clamp(fraction + noise, 0.0, 1.0)
+        self._acted = (s, occupied, fraction)
+        return fraction.reshape(-1, self.n).double().numpy() * self.t0
+
+    def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
+        # Only after act(): the scaled observation, occupancy and fractions are the ones it used.
+        assert self._acted is not None, "store() follows act()"
+        s, occupied, fraction = self._acted
+        # A NEXT_STEP reset step (its action ignored) is not a transition.
+        keep = torch.from_numpy(~resets).view(self.k, -1)
+        reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
+        executed = executed_fractions_t(fraction, occupied).float()
+        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs))
+
+    def update(self) -> dict[str, torch.Tensor]:
+        cfg, n, gens = self.config, self.n, self.generators
+        b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
+        obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
+        if cfg.relabel_slots:
+            perm = gens.permutations(cfg.batch_size, n)
+            obs, action, next_obs = relabel_slots(perm, (obs, (0, n)), (action, (0,)), (next_obs, (0, n)))
+        # Critic: TD target from the target actor's executed proposal (transitions never end).
+        with torch.no_grad():
+            next_action = executed_fractions_t(torch.sigmoid(self.actor_target(next_obs)), next_obs[..., :n] > 0)
+            target = reward + cfg.gamma * self.critic_target(torch.cat([next_obs, next_action], -1)).squeeze(-1)
+        q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
+        # Per-member mean, summed over members: each member's gradient is its own loss's.
+        critic_loss = self.td_loss(q, target, reduction="none").mean(dim=1)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.sum().backward()
+        self.critic_opt.step()
+        # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
+        z = self.actor(obs)
+        proposed = torch.sigmoid(z) * (obs[..., :n] > 0)
+        overshoot = torch.relu(proposed.sum(-1) - 1.0)
+        saturation = torch.relu(z.abs() - cfg.saturation_limit)
+        actor_loss = (
+            -self.critic(torch.cat([obs, proposed], -1)).squeeze(-1).mean(dim=1)
+            + cfg.budget_penalty * (overshoot**2).mean(dim=1)
+            + cfg.saturation_penalty * (saturation**2).mean(dim=(1, 2))
+        )
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.sum().backward()
+        self.actor_opt.step()
+        soft_update(self.critic_target, self.critic, cfg.tau)
+        soft_update(self.actor_target, self.actor, cfg.tau)
+        return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach()}
+
+    def log_extras(self, env_steps: int) -> dict[str, float]:
+        return {}
+
+    def member_state(self, k: int) -> dict[str, Any]:
+        nets = {
+            "actor": self.actor,
+            "critic": self.critic,
+            "actor_target": self.actor_target,
+            "critic_target": self.critic_target,
+        }
+        return {
+            "scaling": self.scaling.to_dict(),
+            "networks": {name: _prefixed(net.member_state_dict(k)) for name, net in nets.items()},
+            "optimizers": {
+                "actor": adam_member_state(self.actor_opt, self.actor, k),
+                "critic": adam_member_state(self.critic_opt, self.critic, k),
+            },
+            "generator": self.generators.get_state(k),
+        }
+
+    def load_member_state(self, k: int, state: dict[str, Any]) -> None:
+        nets = {
+            "actor": self.actor,
+            "critic": self.critic,
+            "actor_target": self.actor_target,
+            "critic_target": self.critic_target,
+        }
+        for name, net in nets.items():
+            net.load_member(k, _unprefixed(state["networks"][name]))
+        load_adam_member_state(self.actor_opt, self.actor, k, state["optimizers"]["actor"])
+        load_adam_member_state(self.critic_opt, self.critic, k, state["optimizers"]["critic"])
+        self.generators.set_state(k, state["generator"])
+
+    def policy(self, k: int) -> DDPGPolicy:
+        actor = Actor(2 * self.n + 1, self.n)
+        actor.net.load_state_dict(self.actor.member_state_dict(k))
+        return DDPGPolicy(actor, self.scaling)
+
+
+class _PlainPair(torch.nn.Module):
+    """One member's freshly initialised actor and critic (initialised in this order)."""
+
+    def __init__(self, d: int, n: int) -> None:
+        super().__init__()
+        self.actor, self.critic = Actor(d, n), Critic(d, n)
+
+
+def _prefixed(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """A plain ``mlp`` state dict as the state dict of the module holding it as ``net``."""
+    return {f"net.{k}": v for k, v in state.items()}
+
+
+def _unprefixed(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    return {k.removeprefix("net."): v for k, v in state.items()}
+
+
+def train(
+    config: DDPGConfig,
+    out: str | Path,
+    seeds: Sequence[int] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> list[Path]:
+    """Trains CDRL-DDPG for ``seeds`` (default: ``[config.seed]``, written to ``out/``; several
+    seeds train as one population, seed s written to ``out/seed_s/``); returns the checkpoints."""
+    return run_members(lambda members: DDPG(config, members), config, out, seeds, resume, progress)
 
 
 def policy_from_checkpoint(state: dict) -> DDPGPolicy:

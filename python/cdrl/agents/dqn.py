@@ -1,33 +1,34 @@
 """CDRL-DQL: one DQN shared by all per-target agents, with the env's dual variable λ in the
 shared reward (paper, "Constrained Deep Reinforcement Learning Framework with Deep
-Q-learning").
+Q-learning"), for a population of K independent DQNs at once (``agents.training`` runs the
+loop; a single run is K = 1).
 
-The loop, top to bottom: each active track slot's agent picks a dwell level ε-greedily from
-the shared network's Q-values for its own observation row; every env steps with all levels;
-one transition per active agent per slot (its row, its level, the shared reward, its next row)
-goes to the replay buffer; ``updates_per_step`` gradient updates of the DQN on the TD target of
-the target network follow, which is copied from the DQN every ``target_update_every`` updates.
+Per vector step: each active track slot's agent picks a dwell level ε-greedily from the shared
+network's Q-values for its own observation row; one transition per active agent (its row, its
+level, the shared reward, its next row) goes to the replay buffer. Per update: the DQN to the
+(Double-DQN) TD target of the target network, which is copied from the DQN every
+``target_update_every`` updates.
 """
 
 from __future__ import annotations
 
-import time
-from dataclasses import asdict, dataclass
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
-from tqdm import tqdm
+import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents import checkpoint
-from cdrl.agents.buffers import ReplayBuffer
-from cdrl.agents.logging import RunLogger
+from cdrl.agents.batched import BatchedMLP, adam, adam_member_state, load_adam_member_state
 from cdrl.agents.networks import QNetwork, soft_update
+from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import RunningStats, TrainConfig, held_out_evaluation, linear_schedule, seed_everything
-from cdrl.envs.vector import RadarVectorEnv
+from cdrl.agents.training import TrainConfig, linear_schedule, run_members
 
 
 @dataclass
@@ -37,7 +38,7 @@ class DQNConfig(TrainConfig):
     updates_per_step: int = 4
     """Gradient updates per vector step."""
     batch_size: int = 32
-    """Minibatch size (paper: 32)."""
+    """Minibatch size per member (paper: 32)."""
     lr: float = 1e-4
     """Learning rate, Adam (paper: 0.0001)."""
     epsilon: float = 0.1
@@ -78,120 +79,123 @@ class DQNPolicy:
         return np.where(active_rows(obs), levels, 0).astype(np.int64)
 
 
-def train(config: DQNConfig, out: str | Path, resume: str | Path | None = None, progress: bool = True) -> Path:
-    """Trains CDRL-DQL; writes ``out/checkpoint.pt`` and ``out/log.csv``; returns the checkpoint."""
-    out = Path(out)
-    rng = seed_everything(config.seed)
-    torch.set_num_threads(1)
-    scenario = scenarios.load(config.scenario)
-    n, levels = scenario.max_tracks, scenario.dwell_levels
-    row = 2 * n + 2
-    scaling = Scaling(n, scenario.revisit_interval_s)
-    q, q_target = QNetwork(row, levels), QNetwork(row, levels)
-    q_target.load_state_dict(q.state_dict())
-    optimizer = torch.optim.Adam(q.parameters(), lr=config.lr)
-    env_steps, updates, wall = 0, 0, 0.0
-    env = RadarVectorEnv(config.num_envs, scenario, seed=config.seed, observation="per_target")
-    obs, _ = env.reset(seed=config.seed)
-    if resume is not None:
-        state = checkpoint.load(resume)
-        q.load_state_dict(state["networks"]["q"])
-        q_target.load_state_dict(state["networks"]["q_target"])
-        optimizer.load_state_dict(state["optimizers"]["q"])
-        env_steps, updates, wall = state["env_steps"], state["updates"], state["wall_s"]
-        env.set_lagrange_multipliers(np.resize(state["lagrange_multipliers"], config.num_envs))
-        obs[:, :, -1] = env.lagrange_multipliers[:, None]
-    buffer = ReplayBuffer(min(config.buffer_size, config.total_steps * n), (row,), (), np.int64)
-    logger = RunLogger(out, config.tensorboard)
-    stats = RunningStats()
-    started = time.perf_counter() - wall
-    next_eval = (env_steps // config.eval_every + 1) * config.eval_every
-    path = out / "checkpoint.pt"
-    bar = tqdm(total=config.total_steps, initial=env_steps, unit="step", desc="CDRL-DQL", disable=not progress)
-    while env_steps < config.total_steps:
-        # 1. Act: every agent (track slot) ε-greedily on the shared DQN; empty slots dwell 0.
-        s = scaling.per_target(obs)
-        active = active_rows(obs)
-        epsilon = linear_schedule(
-            config.epsilon_start, config.epsilon, config.exploration_fraction, env_steps / config.total_steps
-        )
-        with torch.inference_mode():
-            greedy = q(torch.as_tensor(s)).argmax(-1).numpy()
-        explore = rng.random(greedy.shape) < epsilon
-        action = np.where(explore, rng.integers(0, levels, greedy.shape), greedy)
-        action = np.where(active, action, 0).astype(np.int64)
-        # 2. Step every env with all agents' levels; λ moves inside each env.
-        next_obs, rewards, terminations, _truncations, infos = env.step(action)
-        # 3. One transition per active agent, with the shared reward (not across a reset step).
-        keep = active & ~infos["resets"][:, None]
-        e_idx, k_idx = np.nonzero(keep)
-        r = scaling.reward(rewards)
-        buffer.add(
-            s[e_idx, k_idx], action[e_idx, k_idx], r[e_idx], scaling.per_target(next_obs)[e_idx, k_idx], terminations[e_idx]
-        )
-        obs = next_obs
-        env_steps += config.num_envs
-        stats.add(infos)
-        bar.update(config.num_envs)
-        # 4. Learn: TD target from the target network; copy it every target_update_every updates.
-        if env_steps >= config.learning_starts and len(buffer) >= config.batch_size:
-            for _ in range(config.updates_per_step):
-                o, a, r, o2, d = buffer.sample(config.batch_size, rng)
-                if config.relabel_slots:
-                    o, o2 = relabel_slots(rng, n, (o, (1, n + 1)), (o2, (1, n + 1)))
-                b_obs, b_act, b_rew, b_next, b_done = (torch.as_tensor(x) for x in (o, a, r, o2, d))
-                with torch.no_grad():
-                    if config.double_q:
-                        next_q = q_target(b_next).gather(1, q(b_next).argmax(-1, keepdim=True)).squeeze(1)
-                    else:
-                        next_q = q_target(b_next).max(-1).values
-                    target = b_rew + config.gamma * (1.0 - b_done) * next_q
-                q_taken = q(b_obs).gather(1, b_act.unsqueeze(1)).squeeze(1)
-                loss = torch.nn.functional.smooth_l1_loss(q_taken, target)
-                optimizer.zero_grad()
-                loss.backward()
-                optimizer.step()
-                updates += 1
-                if updates % config.target_update_every == 0:
-                    soft_update(q_target, q, 1.0)
-        # 5. Log, evaluate on held-out seeds, checkpoint.
-        if env_steps >= next_eval or env_steps >= config.total_steps:
-            next_eval += config.eval_every
-            log_row = {
-                "env_steps": env_steps,
-                "updates": updates,
-                "wall_s": time.perf_counter() - started,
-                "epsilon": epsilon,
-                **stats.means(),
-            }
-            log_row |= held_out_evaluation(
-                DQNPolicy(q, scaling), config.scenario, config.eval_episodes, config.eval_slots, config.eval_seed
-            )
-            q.train()
-            logger.log(log_row)
-            bar.set_postfix(
-                utility=f"{log_row['train_utility']:.3g}",
-                lam=f"{log_row['train_lagrange_multiplier']:.3g}",
-                budget=f"{log_row['train_budget_fraction']:.3f}",
-            )
-            checkpoint.save(
-                path,
-                {
-                    "algo": "dqn",
-                    "config": asdict(config),
-                    "scaling": scaling.to_dict(),
-                    "networks": {"q": q.state_dict(), "q_target": q_target.state_dict()},
-                    "optimizers": {"q": optimizer.state_dict()},
-                    "env_steps": env_steps,
-                    "updates": updates,
-                    "wall_s": time.perf_counter() - started,
-                    "lagrange_multipliers": env.lagrange_multipliers.tolist(),
-                    "levels": levels,
-                },
-            )
-    bar.close()
-    logger.close()
-    return path
+class DQN:
+    """CDRL-DQL for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
+    the training loop drives)."""
+
+    algo, name, observation = "dqn", "CDRL-DQL", "per_target"
+
+    def __init__(self, config: DQNConfig, members: Sequence[MemberSeeds]) -> None:
+        scenario = scenarios.load(config.scenario)
+        self.config, self.k = config, len(members)
+        self.n, self.levels = scenario.max_tracks, scenario.dwell_levels
+        self.row = 2 * self.n + 2
+        self.scaling = Scaling(self.n, scenario.revisit_interval_s)
+        plain = build_members(members, lambda: QNetwork(self.row, self.levels))
+        self.q = BatchedMLP((self.row, *QNetwork.HIDDEN, self.levels), [p.net for p in plain])
+        self.q_target = copy.deepcopy(self.q)
+        self.optimizer = adam([self.q], config.lr)
+        self.generators = MemberGenerators(members)
+        capacity = min(config.buffer_size, config.total_steps * self.n)
+        f32 = torch.float32
+        fields = {"obs": ((self.row,), f32), "action": ((), torch.long), "reward": ((), f32), "next_obs": ((self.row,), f32)}
+        self.replay = PopulationReplay(self.k, capacity, fields)
+        self.updates = 0
+        self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+
+    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
+        """``(K·E, N, 2N+2)`` observations → ``(K, E·N, 2N+2)`` network inputs (one row per agent)."""
+        return torch.from_numpy(self.scaling.per_target(obs)).view(self.k, -1, self.row)
+
+    def epsilon(self, env_steps: int) -> float:
+        cfg = self.config
+        return linear_schedule(cfg.epsilon_start, cfg.epsilon, cfg.exploration_fraction, env_steps / cfg.total_steps)
+
+    def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
+        s = self._scaled(obs)
+        active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
+        rows = s.shape[1]
+        with torch.no_grad():
+            greedy = self.q(s).argmax(-1)
+        explore = self.generators.uniform(rows) < self.epsilon(env_steps)
+        random_level = (self.generators.uniform(rows, dtype=torch.float64) * self.levels).long()
+        level = torch.where(active, torch.where(explore, random_level, greedy), 0)
+        self._acted = (s, active, level)
+        return level.view(-1, self.n).numpy()
+
+    def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
+        assert self._acted is not None, "store() follows act()"
+        s, active, level = self._acted
+        # One transition per active agent with the shared reward, not across a reset step.
+        keep = active & torch.from_numpy(~resets).repeat_interleave(self.n).view(self.k, -1)
+        reward = torch.from_numpy(self.scaling.reward(rewards)).repeat_interleave(self.n).view(self.k, -1)
+        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(next_obs))
+
+    def update(self) -> dict[str, torch.Tensor]:
+        cfg, gens = self.config, self.generators
+        if len(self.replay) < cfg.batch_size:  # some member has not a batch's worth yet
+            return {}
+        b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
+        obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
+        if cfg.relabel_slots:
+            perm = gens.permutations(cfg.batch_size, self.n)
+            obs, next_obs = relabel_slots(perm, (obs, (1, self.n + 1)), (next_obs, (1, self.n + 1)))
+        with torch.no_grad():
+            target_values = self.q_target(next_obs)
+            if cfg.double_q:
+                next_q = target_values.gather(-1, self.q(next_obs).argmax(-1, keepdim=True)).squeeze(-1)
+            else:
+                next_q = target_values.max(-1).values
+            target = reward + cfg.gamma * next_q  # transitions never end (the task has no terminal state)
+        q_taken = self.q(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
+        loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.sum().backward()  # each member's gradient is its own loss's
+        self.optimizer.step()
+        self.updates += 1
+        if self.updates % cfg.target_update_every == 0:
+            soft_update(self.q_target, self.q, 1.0)
+        return {"losses/q": loss.detach()}
+
+    def log_extras(self, env_steps: int) -> dict[str, float]:
+        return {"epsilon": self.epsilon(env_steps)}
+
+    def member_state(self, k: int) -> dict[str, Any]:
+        return {
+            "scaling": self.scaling.to_dict(),
+            "levels": self.levels,
+            "networks": {
+                "q": {f"net.{n}": v for n, v in self.q.member_state_dict(k).items()},
+                "q_target": {f"net.{n}": v for n, v in self.q_target.member_state_dict(k).items()},
+            },
+            "optimizers": {"q": adam_member_state(self.optimizer, self.q, k)},
+            "generator": self.generators.get_state(k),
+            "algorithm_updates": self.updates,
+        }
+
+    def load_member_state(self, k: int, state: dict[str, Any]) -> None:
+        for name, net in (("q", self.q), ("q_target", self.q_target)):
+            net.load_member(k, {n.removeprefix("net."): v for n, v in state["networks"][name].items()})
+        load_adam_member_state(self.optimizer, self.q, k, state["optimizers"]["q"])
+        self.generators.set_state(k, state["generator"])
+        self.updates = int(state["algorithm_updates"])
+
+    def policy(self, k: int) -> DQNPolicy:
+        q = QNetwork(self.row, self.levels)
+        q.net.load_state_dict(self.q.member_state_dict(k))
+        return DQNPolicy(q, self.scaling)
+
+
+def train(
+    config: DQNConfig,
+    out: str | Path,
+    seeds: Sequence[int] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> list[Path]:
+    """Trains CDRL-DQL for ``seeds`` (default: ``[config.seed]``, written to ``out/``; several
+    seeds train as one population, seed s written to ``out/seed_s/``); returns the checkpoints."""
+    return run_members(lambda members: DQN(config, members), config, out, seeds, resume, progress)
 
 
 def policy_from_checkpoint(state: dict) -> DQNPolicy:

@@ -1,73 +1,141 @@
-"""Pieces both trainers share: seeding, running training statistics, held-out evaluation."""
+"""What both trainers share: the config base, the training loop of a population, its counters,
+evaluation schedule, logs, progress bar, checkpoints and resume.
+
+A trainer is an :class:`Algorithm` (``ddpg.py``, ``dqn.py``): how to act, what to store and how
+to make one gradient update — for K members at once. :class:`TrainingRun` drives it:
+
+1. one :class:`~cdrl.envs.vector.RadarVectorEnv` of ``K × num_envs`` radars, member k's group
+   of envs seeded from member k's seed (``RadarVectorEnv.reset(seed=[...])``);
+2. every vector step: act, step every env (λ moves inside each env), store;
+3. from ``learning_starts`` on: ``updates_per_step`` batched updates per vector step; the losses
+   stay on the tensor side (summed, no per-update ``.item()``) until the next log row;
+4. every ``eval_every`` env steps (of one member) and at the end: one log row per member
+   (losses, λ, budget fraction, utility since the last row, and a short held-out evaluation),
+   and one checkpoint per member.
+
+Member k writes ``dirs[k]/checkpoint.pt`` and ``dirs[k]/log.csv``; each checkpoint is a complete
+single-agent checkpoint (a population of one writes the same file a single run would).
+"""
 
 from __future__ import annotations
 
-import random
-from collections import deque
-from dataclasses import dataclass, field
-from typing import Any
+import dataclasses
+import logging
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
+from cdrl import scenarios
+from cdrl._core import Scenario
+from cdrl.agents import checkpoint
+from cdrl.agents.logging import RunLogger
+from cdrl.agents.population import MemberSeeds, member_seeds
+from cdrl.envs.vector import RadarVectorEnv
 from cdrl.policies import Policy
 
+log = logging.getLogger(__name__)
 
-def seed_everything(seed: int) -> np.random.Generator:
-    """Seeds Python, numpy and torch; returns the trainer's numpy generator."""
-    random.seed(seed)
-    torch.manual_seed(seed)
-    return np.random.default_rng(seed)
+TRAIN_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
 
 
 @dataclass
 class TrainConfig:
-    """What both trainers share: scenario, seeds, collection, replay and evaluation."""
+    """What both trainers share: scenario, seed, collection, replay and evaluation."""
 
     scenario: str = "train"
     """Training scenario (name or .toml path)."""
     seed: int = 0
-    """Seed of the envs, the networks and the exploration."""
+    """Base seed of a single run (a population names its members' seeds instead)."""
     total_steps: int = 800_000
-    """Env steps (slots of one radar) to collect, over all envs."""
+    """Env steps (slots of one radar) to collect per member, over its envs."""
     num_envs: int = 16
-    """Envs stepped together; each vector step gives this many env steps."""
+    """Envs per member; each vector step gives this many env steps per member."""
     updates_per_step: int = 2
     """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
     learning_starts: int = 5_000
-    """Env steps before learning starts."""
+    """Env steps (per member) before learning starts."""
     gamma: float = 0.9
     """Discount factor (paper: 0.9)."""
     buffer_size: int = 1_000_000
-    """Replay buffer capacity (paper: 1e6)."""
+    """Replay capacity per member (paper: 1e6), capped at what training can fill."""
     eval_every: int = 50_000
-    """Env steps between held-out evaluations."""
+    """Env steps between log rows, held-out evaluations and checkpoints."""
     eval_episodes: int = 4
     """Episodes of each held-out evaluation."""
     eval_slots: int = 500
     """Slots per held-out evaluation episode."""
     eval_seed: int = 10_000
-    """Seed of the held-out evaluation (never used for training)."""
+    """Base seed of the held-out evaluation (the same episodes for every member and every
+    evaluation, so rows compare; training streams are ``SeedSequence``-derived, never this)."""
     tensorboard: bool = False
     """Also write TensorBoard scalars."""
+    torch_threads: int = 0
+    """Threads of torch's CPU kernels; 0: one for populations of fewer than 4 members (their
+    updates are bound by per-op overhead, which threads only add to), every core otherwise."""
+
+    def validate(self) -> None:
+        """Raises ``ValueError`` naming the first field out of range."""
+        positive = ("total_steps", "num_envs", "eval_every", "eval_episodes", "eval_slots", "buffer_size")
+        for name in positive:
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.updates_per_step < 0 or self.learning_starts < 0:
+            raise ValueError("updates_per_step and learning_starts must be non-negative")
+        if not 0.0 <= self.gamma < 1.0:
+            raise ValueError(f"gamma must lie in [0, 1), got {self.gamma}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
 
 
-@dataclass
-class RunningStats:
-    """Means over the last ``window`` vector steps of the env's per-step metrics."""
+class Algorithm(Protocol):
+    """One learning algorithm for a population of K members (see the module docs)."""
 
-    window: int = 200
-    _values: dict[str, deque[float]] = field(default_factory=dict)
+    algo: str
+    """Short name stored in checkpoints (``"ddpg"``, ``"dqn"``)."""
+    name: str
+    """Display name (``"CDRL-DDPG"``)."""
+    observation: str
+    """The env observation it reads."""
 
-    def add(self, infos: dict[str, np.ndarray]) -> None:
-        for key in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier"):
-            self._values.setdefault(key, deque(maxlen=self.window)).append(float(np.mean(infos[key])))
+    def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
+        """Actions for all ``K × num_envs`` envs (member-major), exploring."""
+        ...
 
-    def means(self) -> dict[str, float]:
-        return {f"train_{k}": float(np.mean(v)) for k, v in self._values.items()}
+    def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
+        """Stores the vector step's transitions (``resets`` marks NEXT_STEP reset steps)."""
+        ...
+
+    def update(self) -> dict[str, torch.Tensor]:
+        """One gradient update of every member; its losses, each ``(K,)``."""
+        ...
+
+    def log_extras(self, env_steps: int) -> dict[str, float]:
+        """Schedule values to log (ε, ...)."""
+        ...
+
+    def member_state(self, k: int) -> dict[str, Any]:
+        """Member ``k``'s networks, optimizer moments and generator, as plain data."""
+        ...
+
+    def load_member_state(self, k: int, state: dict[str, Any]) -> None:
+        """Restores what :meth:`member_state` returned."""
+        ...
+
+    def policy(self, k: int) -> Policy:
+        """Member ``k``'s greedy policy (a snapshot: later updates do not change it)."""
+        ...
 
 
-def held_out_evaluation(policy: Policy, scenario: Any, episodes: int, slots: int, seed: int) -> dict[str, float]:
+def held_out_evaluation(policy: Policy, scenario: str | Scenario, episodes: int, slots: int, seed: int) -> dict[str, float]:
     """Means of a short evaluation on seeds the training never used."""
     from cdrl.evaluation import evaluate
 
@@ -84,3 +152,168 @@ def linear_schedule(start: float, end: float, fraction: float, progress: float) 
     if fraction <= 0:
         return end
     return start + (end - start) * min(1.0, progress / fraction)
+
+
+class TrainingInterrupted(RuntimeError):
+    """Training stopped by Ctrl-C; ``checkpoints`` lists the last checkpoint of each member."""
+
+    def __init__(self, checkpoints: Sequence[Path], env_steps: int) -> None:
+        self.checkpoints = list(checkpoints)
+        where = ", ".join(str(p) for p in self.checkpoints) or "none written yet"
+        super().__init__(f"training interrupted; last checkpoints (at {env_steps:,} env steps): {where}")
+
+
+def member_dirs(out: str | Path, seeds: Sequence[int] | None) -> list[Path]:
+    """Where each member writes: ``out`` itself for a single run (``seeds`` None), else
+    ``out/seed_<s>`` for every seed."""
+    return [Path(out)] if seeds is None else [Path(out) / f"seed_{s}" for s in seeds]
+
+
+def run_members(
+    make: Callable[[list[MemberSeeds]], Algorithm],
+    config: TrainConfig,
+    out: str | Path,
+    seeds: Sequence[int] | None,
+    resume: bool,
+    progress: bool,
+) -> list[Path]:
+    """Builds the algorithm for ``seeds`` (``None``: the single run ``[config.seed]``) and trains
+    it (:class:`TrainingRun`); returns the members' checkpoints."""
+    config.validate()
+    members = [member_seeds(s) for s in ([config.seed] if seeds is None else seeds)]
+    torch.set_num_threads(config.torch_threads or (1 if len(members) < 4 else os.cpu_count() or 1))
+    if len({m.base for m in members}) != len(members):
+        raise ValueError(f"seeds must be distinct, got {list(seeds or [])}")
+    return TrainingRun(config, make(members), members, member_dirs(out, seeds), resume, progress).run()
+
+
+class TrainingRun:
+    """Trains ``algorithm`` for ``members``, member k writing into ``dirs[k]``. With
+    ``resume``, every member continues from ``dirs[k]/checkpoint.pt``."""
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        algorithm: Algorithm,
+        members: Sequence[MemberSeeds],
+        dirs: Sequence[str | Path],
+        resume: bool = False,
+        progress: bool = True,
+    ) -> None:
+        if len(members) != len(dirs) or not members:
+            raise ValueError(f"need one output folder per member, got {len(members)} members and {len(dirs)} folders")
+        self.config, self.algorithm = config, algorithm
+        self.members = list(members)
+        self.dirs = [Path(d) for d in dirs]
+        self.scenario = scenarios.load(config.scenario)
+        k, e = len(self.members), config.num_envs
+        self.env = RadarVectorEnv(k * e, self.scenario, observation=algorithm.observation)
+        self.obs, _ = self.env.reset(seed=[m.env for m in self.members])
+        self.env_steps, self.updates, self.wall_s = 0, 0, 0.0
+        if resume:
+            self._resume()
+        self.progress = progress
+        self._written: list[Path] = []
+
+    @property
+    def checkpoint_paths(self) -> list[Path]:
+        return [d / "checkpoint.pt" for d in self.dirs]
+
+    def _resume(self) -> None:
+        states = [checkpoint.load(p) for p in self.checkpoint_paths]
+        steps = {s["env_steps"] for s in states}
+        if len(steps) != 1:
+            raise ValueError(f"cannot resume a population whose members stopped at different steps: {sorted(steps)}")
+        for k, (state, member) in enumerate(zip(states, self.members, strict=True)):
+            if state.get("policy_only"):
+                raise ValueError(
+                    f"{self.checkpoint_paths[k]} holds a policy only (no optimizer state); it cannot resume training"
+                )
+            if state["algo"] != self.algorithm.algo:
+                raise ValueError(f"{self.checkpoint_paths[k]} is a {state['algo']} checkpoint, not {self.algorithm.algo}")
+            if state["seed"] != member.base:
+                raise ValueError(f"{self.checkpoint_paths[k]} was trained with seed {state['seed']}, not {member.base}")
+            self.algorithm.load_member_state(k, state)
+        self.env_steps, self.updates, self.wall_s = states[0]["env_steps"], states[0]["updates"], states[0]["wall_s"]
+        lam = np.concatenate([np.resize(np.asarray(s["lagrange_multipliers"], np.float64), self.config.num_envs) for s in states])
+        self.env.set_lagrange_multipliers(lam)
+        self.obs = self.obs.copy()
+        self.obs[..., -1] = lam.reshape(-1, *([1] * (self.obs.ndim - 2)))  # λ ends every observation row
+
+    def run(self) -> list[Path]:
+        """Trains to ``total_steps``; returns the members' checkpoint paths."""
+        cfg, algo = self.config, self.algorithm
+        k, e = len(self.members), cfg.num_envs
+        loggers = [RunLogger(d, cfg.tensorboard) for d in self.dirs]
+        started = time.perf_counter() - self.wall_s
+        next_log = (self.env_steps // cfg.eval_every + 1) * cfg.eval_every
+        sums = {m: np.zeros(k) for m in TRAIN_METRICS}
+        loss_sums: dict[str, torch.Tensor] = {}
+        steps_since, updates_since = 0, 0
+        title = algo.name if k == 1 else f"{algo.name} ×{k}"
+        bar = tqdm(total=cfg.total_steps, initial=self.env_steps, unit="step", desc=title, disable=not self.progress)
+        try:
+            while self.env_steps < cfg.total_steps:
+                # Act, step every env, store the transitions.
+                actions = algo.act(self.obs, self.env_steps)
+                next_obs, rewards, _terminations, _truncations, infos = self.env.step(actions)
+                algo.store(self.obs, actions, rewards, next_obs, infos["resets"])
+                self.obs = next_obs
+                self.env_steps += e
+                steps_since += 1
+                for m in TRAIN_METRICS:
+                    sums[m] += infos[m].reshape(k, e).mean(axis=1)
+                bar.update(e)
+                # Learn.
+                if self.env_steps >= cfg.learning_starts:
+                    for _ in range(cfg.updates_per_step):
+                        losses_now = algo.update()
+                        if not losses_now:
+                            continue
+                        for name, value in losses_now.items():
+                            loss_sums[name] = loss_sums[name] + value if name in loss_sums else value
+                        self.updates += 1
+                        updates_since += 1
+                # Log, evaluate, checkpoint.
+                if self.env_steps >= next_log or self.env_steps >= cfg.total_steps:
+                    next_log += cfg.eval_every
+                    self.wall_s = time.perf_counter() - started
+                    train = {f"train_{m}": v / steps_since for m, v in sums.items()}
+                    losses = {n: (v / max(updates_since, 1)).tolist() for n, v in loss_sums.items()}
+                    extras = algo.log_extras(self.env_steps)
+                    for j in range(k):
+                        row: dict[str, float] = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": self.wall_s}
+                        row |= extras | {n: float(v[j]) for n, v in train.items()} | {n: v[j] for n, v in losses.items()}
+                        row |= held_out_evaluation(algo.policy(j), cfg.scenario, cfg.eval_episodes, cfg.eval_slots, cfg.eval_seed)
+                        loggers[j].log(row)
+                    bar.set_postfix(
+                        utility=f"{np.mean(train['train_utility']):.3g}",
+                        lam=f"{np.mean(train['train_lagrange_multiplier']):.3g}",
+                        budget=f"{np.mean(train['train_budget_fraction']):.3f}",
+                    )
+                    self._save_all()
+                    sums = {m: np.zeros(k) for m in TRAIN_METRICS}
+                    loss_sums, steps_since, updates_since = {}, 0, 0
+        except KeyboardInterrupt:
+            raise TrainingInterrupted(self._written, self.env_steps) from None
+        finally:
+            bar.close()
+            for lg in loggers:
+                lg.close()
+        return self.checkpoint_paths
+
+    def _save_all(self) -> None:
+        lam = self.env.lagrange_multipliers.reshape(len(self.members), self.config.num_envs)
+        for j, (member, path) in enumerate(zip(self.members, self.checkpoint_paths, strict=True)):
+            payload = {
+                "algo": self.algorithm.algo,
+                "config": self.config.to_dict(),
+                "seed": member.base,
+                "env_steps": self.env_steps,
+                "updates": self.updates,
+                "wall_s": self.wall_s,
+                "lagrange_multipliers": lam[j].tolist(),
+                **self.algorithm.member_state(j),
+            }
+            checkpoint.save(path, payload)
+        self._written = self.checkpoint_paths

@@ -1,0 +1,130 @@
+"""Networks of a training population: K independent MLPs evaluated as one batched matmul.
+
+A population trains K agents in lockstep. Stacking their weights as ``(K, in, out)`` tensors
+turns K small forward/backward passes into one ``baddbmm`` per layer, so the per-op overhead
+that dominates a small network's update on a CPU is paid once for all K. Nothing mixes members:
+every op is either elementwise or a reduction inside one member's slice, the population's loss
+is the *sum* of the members' losses (so each member's gradient is its own), and Adam is
+elementwise — so member k learns exactly what it would learn alone, up to the rounding of the
+batched kernels.
+
+Each member converts to and from the layout of :func:`cdrl.agents.networks.mlp` (``nn.Linear``
+stores ``weight`` as ``(out, in)``), so a member's checkpoint loads into the plain networks that
+the policies and evaluation use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+class BatchedMLP(nn.Module):
+    """K MLPs with layer sizes ``sizes`` and ReLU between layers: ``(K, B, in) → (K, B, out)``.
+
+    Built from K plain ``mlp(sizes)`` modules (their initialisation, so a member starts where the
+    plain network seeded alike would), or empty with ``members`` for loading.
+    """
+
+    def __init__(self, sizes: Sequence[int], members: Sequence[nn.Sequential] | int) -> None:
+        super().__init__()
+        self.sizes = tuple(int(s) for s in sizes)
+        count = members if isinstance(members, int) else len(members)
+        if count < 1:
+            raise ValueError(f"a population needs at least one member, got {count}")
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for i in range(len(self.sizes) - 1):
+            self.weights.append(nn.Parameter(torch.zeros(count, self.sizes[i], self.sizes[i + 1])))
+            self.biases.append(nn.Parameter(torch.zeros(count, 1, self.sizes[i + 1])))
+        if not isinstance(members, int):
+            for k, m in enumerate(members):
+                self.load_member(k, m.state_dict())
+
+    @property
+    def members(self) -> int:
+        """K, the population size."""
+        return int(self.weights[0].shape[0])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = torch.baddbmm(b, x, w)
+            if i < last:
+                x = torch.relu(x)
+        return x
+
+    def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
+        """Member ``k``'s parameters as the state dict of a plain ``mlp(sizes)``."""
+        return member_view(self, k, [p.detach() for p in self.parameters()])
+
+    @torch.no_grad()
+    def load_member(self, k: int, state: dict[str, torch.Tensor]) -> None:
+        """Sets member ``k`` from the state dict of a plain ``mlp(sizes)``."""
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            w[k].copy_(state[f"{2 * i}.weight"].T)
+            b[k, 0].copy_(state[f"{2 * i}.bias"])
+
+
+def member_view(net: BatchedMLP, k: int, tensors: Sequence[torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Member ``k``'s slice of per-parameter ``tensors`` (the parameters themselves, or an
+    optimizer's moment estimates, in ``net.parameters()`` order) in the plain layout."""
+    out: dict[str, torch.Tensor] = {}
+    layers = len(net.weights)
+    for i in range(layers):
+        w, b = tensors[i], tensors[layers + i]
+        out[f"{2 * i}.weight"] = w[k].T.contiguous().clone()
+        out[f"{2 * i}.bias"] = b[k, 0].clone()
+    return out
+
+
+def load_member_view(net: BatchedMLP, k: int, tensors: Sequence[torch.Tensor], state: dict[str, torch.Tensor]) -> None:
+    """The inverse of :func:`member_view`: writes ``state`` into member ``k``'s slice of ``tensors``."""
+    layers = len(net.weights)
+    with torch.no_grad():
+        for i in range(layers):
+            tensors[i][k].copy_(state[f"{2 * i}.weight"].T)
+            tensors[layers + i][k, 0].copy_(state[f"{2 * i}.bias"])
+
+
+def parameters_in_order(net: BatchedMLP) -> list[nn.Parameter]:
+    """``net``'s parameters in the order :func:`member_view` expects (weights, then biases)."""
+    return [*net.weights, *net.biases]
+
+
+def adam(nets: Sequence[BatchedMLP], lr: float) -> torch.optim.Adam:
+    """Adam over the population's parameters (fused: one kernel per step for all tensors)."""
+    return torch.optim.Adam([p for n in nets for p in parameters_in_order(n)], lr=lr, fused=True)
+
+
+def adam_member_state(opt: torch.optim.Adam, net: BatchedMLP, k: int) -> dict[str, object]:
+    """Member ``k``'s Adam moments for ``net`` (plain layout) and the shared step count."""
+    params = parameters_in_order(net)
+    if not all(p in opt.state and opt.state[p] for p in params):
+        return {}
+    state = [opt.state[p] for p in params]
+    return {
+        "step": float(state[0]["step"]),
+        "exp_avg": member_view(net, k, [s["exp_avg"] for s in state]),
+        "exp_avg_sq": member_view(net, k, [s["exp_avg_sq"] for s in state]),
+    }
+
+
+def load_adam_member_state(opt: torch.optim.Adam, net: BatchedMLP, k: int, saved: dict) -> None:
+    """Restores what :func:`adam_member_state` saved into member ``k``'s slice (the population
+    resumes in lockstep, so every member carries the same step count)."""
+    if not saved:
+        return
+    for p in parameters_in_order(net):
+        if not opt.state[p]:
+            opt.state[p] = {
+                "step": torch.tensor(0.0),
+                "exp_avg": torch.zeros_like(p),
+                "exp_avg_sq": torch.zeros_like(p),
+            }
+        opt.state[p]["step"] = torch.tensor(float(saved["step"]))
+    params = parameters_in_order(net)
+    load_member_view(net, k, [opt.state[p]["exp_avg"] for p in params], saved["exp_avg"])
+    load_member_view(net, k, [opt.state[p]["exp_avg_sq"] for p in params], saved["exp_avg_sq"])

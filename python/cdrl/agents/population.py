@@ -1,0 +1,151 @@
+"""What makes K agents trained in one process independent: their seeds, their random
+generators and their replay buffers.
+
+* **Seeds.** A member's base seed ``s`` (what ``--seeds 0-9`` lists) is expanded by
+  ``numpy.random.SeedSequence(s)`` into the seed of its envs and the seed of its torch
+  generator, so adjacent base seeds share no stream (``SeedSequence`` hashes its entropy; plain
+  ``s`` and ``s + 1`` would give correlated PCG states).
+* **Generators.** Every random draw of member k (warm-up splits, exploration noise, ε-greedy,
+  replay indices, slot relabelling) comes from member k's own ``torch.Generator``, drawn in the
+  same order whatever the other members do. Changing one member's seed therefore changes
+  nothing for the others.
+* **Replay.** One preallocated ``(K, capacity, ...)`` tensor per field; each member has its own
+  write position and size, and a batch holds ``batch_size`` transitions of each member.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
+import torch
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class MemberSeeds:
+    """The seeds one base seed expands to (all derived by ``SeedSequence``)."""
+
+    base: int
+    """The seed the user named."""
+    env: int
+    """Base seed of the member's envs (env j draws from stream ``(env, j)``)."""
+    init: int
+    """Seed of torch's global generator while the member's networks are initialised."""
+    torch: int
+    """Seed of the member's own torch generator (every draw of its training loop)."""
+
+
+def member_seeds(base: int) -> MemberSeeds:
+    """Expands a non-negative base seed (see the module docs)."""
+    if not isinstance(base, (int, np.integer)) or isinstance(base, bool) or base < 0:
+        raise ValueError(f"a seed must be a non-negative integer, got {base!r}")
+    env, init, gen = np.random.SeedSequence(int(base)).generate_state(3, np.uint64).tolist()
+    # Halved: torch's manual_seed wants a value below 2**63.
+    return MemberSeeds(int(base), int(env), int(init) >> 1, int(gen) >> 1)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-9"``, ``"3"`` or ``"0,2,5-7"`` → the listed non-negative seeds, in order, no repeats."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        try:
+            first, last = (int(lo), int(hi)) if sep else (int(part), int(part))
+        except ValueError:
+            raise ValueError(f"seeds must look like 0-9 or 0,2,5-7, got {text!r}") from None
+        if first < 0 or last < first:
+            raise ValueError(f"bad seed range {part!r} in {text!r}: need 0 <= first <= last")
+        seeds.extend(s for s in range(first, last + 1) if s not in seeds)
+    return seeds
+
+
+class MemberGenerators:
+    """One ``torch.Generator`` per member; every method returns a ``(K, *shape)`` draw whose
+    slice k comes from member k's generator alone."""
+
+    def __init__(self, members: Sequence[MemberSeeds]) -> None:
+        self.generators = [torch.Generator().manual_seed(m.torch) for m in members]
+
+    def __len__(self) -> int:
+        return len(self.generators)
+
+    def uniform(self, *shape: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        return torch.stack([torch.rand(shape, generator=g, dtype=dtype) for g in self.generators])
+
+    def normal(self, *shape: int) -> torch.Tensor:
+        return torch.stack([torch.randn(shape, generator=g) for g in self.generators])
+
+    def exponential(self, *shape: int) -> torch.Tensor:
+        return torch.stack([torch.empty(shape).exponential_(generator=g) for g in self.generators])
+
+    def permutations(self, count: int, n: int) -> torch.Tensor:
+        """``(K, count, n)`` independent uniform permutations of ``range(n)``."""
+        return torch.argsort(self.uniform(count, n), dim=-1)
+
+    def get_state(self, k: int) -> torch.Tensor:
+        return self.generators[k].get_state()
+
+    def set_state(self, k: int, state: torch.Tensor) -> None:
+        self.generators[k].set_state(state)
+
+
+class PopulationReplay:
+    """K uniform replay ring buffers in one set of tensors.
+
+    ``fields`` maps a name to its per-transition shape and dtype. :meth:`add` takes, per field,
+    a ``(K, C, ...)`` tensor and a ``(K, C)`` mask of the entries to keep (members may keep
+    different counts); :meth:`sample` draws ``batch_size`` stored transitions per member.
+    """
+
+    def __init__(self, members: int, capacity: int, fields: dict[str, tuple[tuple[int, ...], torch.dtype]]) -> None:
+        if capacity < 1:
+            raise ValueError(f"replay capacity must be positive, got {capacity}")
+        self.members, self.capacity = int(members), int(capacity)
+        self.data = {name: torch.zeros((members, capacity, *shape), dtype=dtype) for name, (shape, dtype) in fields.items()}
+        self.position = torch.zeros(members, dtype=torch.long)
+        self.size = torch.zeros(members, dtype=torch.long)
+        self._rows = torch.arange(members)
+
+    def add(self, keep: torch.Tensor, **values: torch.Tensor) -> None:
+        """Appends the entries where ``keep`` (``(K, C)`` bool) is true, in order, per member."""
+        count = keep.sum(dim=1)
+        offset = torch.cumsum(keep, dim=1) - 1
+        slot = (self.position[:, None] + offset) % self.capacity
+        member = self._rows[:, None].expand_as(keep)
+        k_idx, s_idx = member[keep], slot[keep]
+        for name, v in values.items():
+            self.data[name][k_idx, s_idx] = v[keep]
+        self.position = (self.position + count) % self.capacity
+        self.size = torch.clamp(self.size + count, max=self.capacity)
+
+    def sample(self, uniform: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The stored transitions at ``floor(uniform · size)`` (``uniform``: ``(K, B)`` float64
+        draws on [0, 1) from the members' generators), as ``(K, B, ...)`` tensors."""
+        if bool((self.size == 0).any()):
+            raise ValueError("cannot sample from an empty replay buffer")
+        size = self.size[:, None]
+        idx = torch.minimum((uniform * size).long(), size - 1)
+        rows = self._rows[:, None]
+        return {name: d[rows, idx] for name, d in self.data.items()}
+
+    def __len__(self) -> int:
+        return int(self.size.min())
+
+
+def build_members(members: Sequence[MemberSeeds], make: Callable[[], T]) -> list[T]:
+    """``make()`` once per member under torch's global seed ``member.init`` (layers initialise
+    from the global generator), restoring the global generator's state afterwards."""
+    saved = torch.get_rng_state()
+    try:
+        out = []
+        for m in members:
+            torch.manual_seed(m.init)
+            out.append(make())
+        return out
+    finally:
+        torch.set_rng_state(saved)

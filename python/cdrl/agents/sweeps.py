@@ -1,0 +1,179 @@
+"""Seeds and hyperparameter searches as Ray Tune trials (the optional ``cdrl[ray]`` extra).
+
+* :func:`train_seeds_on_ray` — ``cdrl train --seeds 0-9 --ray``: one trial per seed (a
+  population of one, ``tune.with_resources`` one CPU each), seed s writing
+  ``OUT/seed_s/{checkpoint.pt,log.csv}`` exactly as the in-process population does, Tune's own
+  state in ``OUT/tune/``. Interrupted, ``--resume OUT`` restores the Tune experiment and every
+  unfinished trial continues from its seed's last checkpoint.
+* :func:`tune_hyperparameters` — ``cdrl tune --space space.toml``: Tune samples configs from a
+  search space; each trial trains a population of training seeds and reports the IQM of the
+  members' held-out utility on the *train* scenario (held-out evaluation seeds, never a case
+  file) as the objective.
+
+Ray starts a local instance by default (nothing to set up); ``address`` joins an existing
+cluster. Every trial runs in a Ray worker process, so the trainers must be importable there
+(``pip install cdrl`` on every node).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cdrl.agents.training import TrainConfig, member_dirs
+
+
+def _ray() -> Any:
+    try:
+        import ray
+    except ImportError as e:
+        raise ValueError("--ray needs Ray Tune: pip install 'cdrl[ray]'") from e
+    return ray
+
+
+def _init(address: str | None) -> None:
+    ray = _ray()
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
+
+
+def _module(algo: str) -> Any:
+    from cdrl.agents import ddpg, dqn
+
+    if algo not in ("ddpg", "dqn"):
+        raise ValueError(f"unknown algorithm {algo!r}; expected ddpg or dqn")
+    return {"ddpg": ddpg, "dqn": dqn}[algo]
+
+
+def _seed_trial(algo: str, config: TrainConfig, out: str) -> Any:
+    """The function trainable of one seed (a closure Tune ships to its workers)."""
+
+    def trainable(params: dict[str, Any]) -> None:
+        from ray import tune
+
+        seed = int(params["seed"])
+        folder = Path(out) / f"seed_{seed}"
+        resume = (folder / "checkpoint.pt").exists()
+        cfg = dataclasses.replace(config, torch_threads=1)
+        [path] = _module(algo).train(cfg, out, seeds=[seed], resume=resume, progress=False)
+        tune.report({"seed": seed, "checkpoint": str(path)})
+
+    return trainable
+
+
+def train_seeds_on_ray(
+    algo: str, config: TrainConfig, seeds: Sequence[int], out: str | Path, resume: bool = False, address: str | None = None
+) -> list[Path]:
+    """Trains ``seeds`` of ``algo`` as Ray Tune trials (see the module docs); returns the
+    members' checkpoints in seed order."""
+    config.validate()
+    _init(address)
+    from ray import tune
+
+    root = Path(out).resolve()
+    root.mkdir(parents=True, exist_ok=True)
+    trainable = tune.with_resources(_seed_trial(algo, config, str(root)), {"cpu": 1})
+    state = root / "tune"
+    if resume and tune.Tuner.can_restore(str(state)):
+        tuner = tune.Tuner.restore(str(state), trainable, resume_unfinished=True, resume_errored=True)
+    else:
+        tuner = tune.Tuner(
+            trainable,
+            param_space={"seed": tune.grid_search([int(s) for s in seeds])},
+            run_config=tune.RunConfig(name="tune", storage_path=str(root), verbose=0),
+        )
+    results = tuner.fit()
+    errors = results.errors
+    if errors:
+        raise RuntimeError(f"{len(errors)} Ray trial(s) failed; the first: {errors[0]}")
+    return [d / "checkpoint.pt" for d in member_dirs(root, seeds)]
+
+
+SEARCH_KINDS = ("uniform", "loguniform", "choice", "randint")
+
+
+def load_space(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A search-space file: ``[search]`` (``num_samples``, ``seeds``, ``episodes``,
+    ``algorithm`` = ``random`` | ``optuna``) and ``[space.FIELD]`` tables, each with one of
+    ``uniform = [lo, hi]``, ``loguniform = [lo, hi]``, ``randint = [lo, hi]``, ``choice = [...]``
+    over a field of the algorithm's config. Returns ``(search options, space)`` as plain data."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"{path}: not a readable TOML search space ({e})") from None
+    search = {"num_samples": 8, "seeds": "0-2", "episodes": 4, "algorithm": "random"} | data.get("search", {})
+    space = data.get("space", {})
+    if not space:
+        raise ValueError(f"{path}: no [space.FIELD] tables")
+    for name, spec in space.items():
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in SEARCH_KINDS:
+            raise ValueError(f"{path}: [space.{name}] needs exactly one of {', '.join(SEARCH_KINDS)}")
+    return search, space
+
+
+def _tune_domain(spec: dict[str, Any]) -> Any:
+    from ray import tune
+
+    kind, args = next(iter(spec.items()))
+    if kind == "choice":
+        return tune.choice(list(args))
+    lo, hi = args
+    return {"uniform": tune.uniform, "loguniform": tune.loguniform, "randint": tune.randint}[kind](lo, hi)
+
+
+def tune_hyperparameters(
+    algo: str, config: TrainConfig, space_file: str | Path, out: str | Path, address: str | None = None
+) -> dict:
+    """Searches the space in ``space_file`` (see :func:`load_space`); returns the best trial's
+    config overrides and objective. Each trial writes its population under ``out/tune/``."""
+    from cdrl.agents.population import parse_seeds
+
+    search, space = load_space(space_file)
+    fields = {f.name for f in dataclasses.fields(config)}
+    unknown = sorted(set(space) - fields)
+    if unknown:
+        raise ValueError(f"{space_file}: {', '.join(unknown)} not fields of the {algo} config")
+    seeds = parse_seeds(str(search["seeds"]))
+    _init(address)
+    from ray import tune
+
+    root = Path(out).resolve()
+    episodes = int(search["episodes"])
+
+    def trainable(params: dict[str, Any]) -> None:
+        from cdrl import agents, statistics
+        from cdrl.evaluation import evaluate
+
+        cfg = dataclasses.replace(config, torch_threads=1, **params)
+        trial_dir = Path(tune.get_context().get_trial_dir())
+        paths = _module(algo).train(cfg, trial_dir, seeds=seeds, progress=False)
+        scores = []
+        for p in paths:
+            r = evaluate(agents.load(p), cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False)
+            scores.append(r.per_episode["utility"])
+        import numpy as np
+
+        tune.report({"utility_iqm": statistics.iqm(np.stack(scores)).mean})
+
+    search_alg = None
+    if search["algorithm"] == "optuna":
+        try:
+            from ray.tune.search.optuna import OptunaSearch
+        except ImportError as e:
+            raise ValueError("algorithm = 'optuna' needs optuna: pip install optuna") from e
+        search_alg = OptunaSearch()
+    tuner = tune.Tuner(
+        tune.with_resources(trainable, {"cpu": 1}),
+        param_space={k: _tune_domain(v) for k, v in space.items()},
+        tune_config=tune.TuneConfig(
+            metric="utility_iqm", mode="max", num_samples=int(search["num_samples"]), search_alg=search_alg
+        ),
+        run_config=tune.RunConfig(name="tune", storage_path=str(root), verbose=0),
+    )
+    best = tuner.fit().get_best_result()
+    return {"config": best.config, "utility_iqm": (best.metrics or {}).get("utility_iqm"), "path": best.path}

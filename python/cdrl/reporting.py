@@ -1,0 +1,159 @@
+"""Across-seed reports: the methods × cases tables and ``summary.json`` of ``cdrl reproduce`` and
+``cdrl evaluate`` on a folder of seeds.
+
+A :class:`MethodResults` holds one method's evaluations on one case, one
+:class:`~cdrl.evaluation.EvaluationResult` per training seed (a baseline has one). Every number
+in a report is an across-seed statistic from :mod:`cdrl.statistics`: the utility's IQM with its
+stratified-bootstrap interval and the probability of improvement over each baseline, beside
+the means of tracking cost, N_miss, T_init, never-confirmed targets and the budget.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdrl import statistics
+from cdrl.evaluation import EvaluationResult
+
+CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4")
+TITLES = {
+    "case1": "Case I",
+    "case2": "Case II",
+    "case3_slow": "Case III (slow)",
+    "case3_fast": "Case III (fast)",
+    "case4": "Case IV",
+    "train": "train",
+}
+BASELINES = ("EA", "DA", "OA")
+SUMMARY_FORMAT_VERSION = 2
+# Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).
+SIDE_METRICS = ("tracking_cost", "n_miss", "t_init_s", "never_confirmed", "budget_fraction", "over_budget_rate")
+
+
+@dataclass
+class MethodResults:
+    """One method on one case: one evaluation per seed (``seeds[i]`` trained ``results[i]``;
+    ``None`` for a baseline)."""
+
+    method: str
+    case: str
+    results: list[EvaluationResult]
+    seeds: list[int] | None = None
+
+    def scores(self, key: str = "utility") -> np.ndarray:
+        """``(runs, episodes)`` per-episode values of ``key``."""
+        return np.stack([r.per_episode[key] for r in self.results])
+
+    @property
+    def episodes(self) -> int:
+        return self.results[0].episodes
+
+    def utility_iqm(self) -> statistics.Estimate:
+        return statistics.iqm(self.scores())
+
+    def side(self, key: str) -> statistics.Estimate:
+        return statistics.mean(self.scores(key))
+
+
+def prob_improvement(x: MethodResults, y: MethodResults) -> float:
+    return statistics.probability_of_improvement(x.scores(), y.scores())
+
+
+def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[str, Any]]:
+    """One ``summary.json`` record per method and case (``docs/results-format.md``)."""
+    records = []
+    for (method, case), mr in table.items():
+        rec: dict[str, Any] = {
+            "method": method,
+            "case": case,
+            "seeds": mr.seeds,
+            "episodes": mr.episodes,
+            "utility_iqm": mr.utility_iqm().as_dict(),
+            "utility_mean": mr.side("utility").as_dict(),
+            "prob_improvement": {b: prob_improvement(mr, table[(b, case)]) for b in BASELINES if (b, case) in table},
+        }
+        rec |= {key: mr.side(key).as_dict() for key in SIDE_METRICS}
+        rec["decision_latency_us"] = float(np.mean([r.decision_latency_us for r in mr.results]))
+        records.append(rec)
+    return records
+
+
+def write_summary(path: str | Path, table: dict[tuple[str, str], MethodResults]) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps({"format_version": SUMMARY_FORMAT_VERSION, "records": summary_records(table)}, indent=1))
+    return p
+
+
+def methods_of(table: dict[tuple[str, str], MethodResults]) -> list[str]:
+    """The methods in report order: learned ones first (as found), then EA, DA, OA."""
+    found = list(dict.fromkeys(m for m, _ in table))
+    return [m for m in found if m not in BASELINES] + [m for m in BASELINES if m in found]
+
+
+def grid(table: dict[tuple[str, str], MethodResults], cell: Callable[[MethodResults], str], cases: Sequence[str] = CASES) -> str:
+    """A markdown methods × cases table of ``cell(results)``."""
+    cases = [c for c in cases if any(k[1] == c for k in table)]
+    lines = ["| method | " + " | ".join(TITLES.get(c, c) for c in cases) + " |", "|---" * (len(cases) + 1) + "|"]
+    for m in methods_of(table):
+        lines.append(f"| {m} | " + " | ".join(cell(table[(m, c)]) if (m, c) in table else "–" for c in cases) + " |")
+    return "\n".join(lines)
+
+
+def improvement_table(table: dict[tuple[str, str], MethodResults], cases: Sequence[str] = CASES) -> str:
+    """P(method > EA / DA / OA) for every learned method and case."""
+    learned = [m for m in methods_of(table) if m not in BASELINES]
+    cases = [c for c in cases if any(k[1] == c for k in table)]
+    lines = ["| method | vs | " + " | ".join(TITLES.get(c, c) for c in cases) + " |", "|---" * (len(cases) + 2) + "|"]
+    for m in learned:
+        for b in BASELINES:
+            cells = [f"{prob_improvement(table[(m, c)], table[(b, c)]):.2f}" if (b, c) in table else "–" for c in cases]
+            lines.append(f"| {m} | {b} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def seed_spread_table(table: dict[tuple[str, str], MethodResults], cases: Sequence[str] = CASES) -> str:
+    """Every seed's mean utility per case, one row per (learned method, seed)."""
+    cases = [c for c in cases if any(k[1] == c for k in table)]
+    lines = ["| method | seed | " + " | ".join(TITLES.get(c, c) for c in cases) + " |", "|---" * (len(cases) + 2) + "|"]
+    for m in methods_of(table):
+        first = table[(m, cases[0])]
+        if first.seeds is None:
+            continue
+        for i, s in enumerate(first.seeds):
+            cells = [f"{float(np.mean(table[(m, c)].results[i].per_episode['utility'])):.4g}" for c in cases]
+            lines.append(f"| {m} | {s} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence[str] = CASES) -> list[str]:
+    """The markdown sections every across-seed report has (utility, improvement, side metrics)."""
+    sections = [
+        "## Utility per slot: IQM [95 % interval]\n\n" + grid(table, lambda r: format(r.utility_iqm(), ".4g"), cases),
+        "## Probability of improvement in utility\n\nP(X > Y): per episode, the chance that a seed of X scores above "
+        "a seed of Y, averaged over episodes (0.5 = tie).\n\n" + improvement_table(table, cases),
+    ]
+    labels = {
+        "tracking_cost": ("Weighted tracking cost Σ w·c per slot (m²), mean", ".4g"),
+        "n_miss": ("Missed targets N_miss per slot, mean", ".4f"),
+        "never_confirmed": ("Targets never confirmed per episode, mean", ".3g"),
+        "t_init_s": ("Track initiation time T_init (s), mean", ".3g"),
+        "budget_fraction": ("Executed budget fraction Σ τ / T0 (Θmax = 0.9), mean", ".4f"),
+        "over_budget_rate": ("Fraction of slots over Θmax, mean", ".3f"),
+    }
+    for key, (label, fmt) in labels.items():
+
+        def cell(r: MethodResults, key: str = key, fmt: str = fmt) -> str:
+            return format(r.side(key), fmt)
+
+        sections.append(f"## {label}\n\n" + grid(table, cell, cases))
+    spread = seed_spread_table(table, cases)
+    if spread.count("\n") > 1:
+        sections.append("## Every seed's mean utility per slot\n\n" + spread)
+    return sections

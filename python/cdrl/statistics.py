@@ -1,0 +1,130 @@
+"""Across-seed statistics of learned agents (and of the baselines beside them), with rliable.
+
+A method's scores on a case form a matrix ``(runs, episodes)``: one row per training seed, one
+column per evaluation episode. Episode k is the same episode for every method and seed (the
+same case file and noise stream ``(seed, k)``), so the episodes are rliable's *tasks* (strata)
+and the seeds its *runs*:
+
+* **IQM** — the interquartile mean over all ``runs × episodes`` scores (rliable's
+  ``aggregate_iqm``): robust to the one seed that diverged, less noisy than the median.
+* **95 % intervals** — rliable's stratified percentile bootstrap: seeds resampled with
+  replacement within every episode. For a method with one run (a baseline, a single seed)
+  there is nothing to resample across seeds; its episodes become the runs (one task), so its
+  interval is the bootstrap over episodes.
+* **Probability of improvement** P(X > Y) — rliable's ``probability_of_improvement``: for every
+  episode the Mann–Whitney probability that a run of X scores above a run of Y, averaged over
+  episodes. 0.5 is a tie; 1 means X beats Y with every seed on every episode.
+
+Means of the side metrics (T_init, N_miss, budget, tracking cost) get the same bootstrap.
+Bootstraps are seeded (``BOOTSTRAP_SEED``), so a table regenerates identically.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+BOOTSTRAP_REPS = 2000
+BOOTSTRAP_SEED = 0
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A point estimate with its 95 % bootstrap interval."""
+
+    mean: float
+    low: float
+    high: float
+
+    def as_dict(self) -> dict[str, float | None]:
+        return {
+            k: (float(v) if math.isfinite(v) else None) for k, v in (("mean", self.mean), ("low", self.low), ("high", self.high))
+        }
+
+    def overlaps(self, other: Estimate) -> bool:
+        return self.low <= other.high and other.low <= self.high
+
+    def __format__(self, spec: str) -> str:
+        spec = spec or ".4g"
+        if not math.isfinite(self.mean):
+            return "–"
+        if not (math.isfinite(self.low) and math.isfinite(self.high)):
+            return f"{self.mean:{spec}}"
+        return f"{self.mean:{spec}} [{self.low:{spec}}, {self.high:{spec}}]"
+
+
+def as_matrix(scores: np.ndarray) -> np.ndarray:
+    """``(runs, episodes)`` as rliable wants it: a single run's episodes become the runs."""
+    m = np.atleast_2d(np.asarray(scores, dtype=np.float64))
+    if m.ndim != 2:
+        raise ValueError(f"scores must be (runs, episodes), got shape {m.shape}")
+    return m.T if m.shape[0] == 1 else m
+
+
+def iqm(scores: np.ndarray) -> Estimate:
+    """Interquartile mean of ``scores`` ``(runs, episodes)`` with its stratified-bootstrap
+    95 % interval (see the module docs)."""
+    from rliable import metrics
+
+    return _bootstrap(scores, metrics.aggregate_iqm)
+
+
+def mean(scores: np.ndarray) -> Estimate:
+    """Mean (ignoring NaNs: T_init of an episode without confirmations) with the same bootstrap."""
+
+    def nanmean(x: np.ndarray) -> float:
+        return float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
+
+    return _bootstrap(scores, nanmean)
+
+
+def _bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], float]) -> Estimate:
+    from rliable import library
+
+    m = as_matrix(scores)
+    if not np.isfinite(m).any():
+        return Estimate(math.nan, math.nan, math.nan)
+    point = float(statistic(m))
+    if m.shape[0] < 2:
+        return Estimate(point, math.nan, math.nan)
+    with warnings.catch_warnings():
+        # rliable seeds arch's bootstrap with a RandomState, which arch 7 deprecates (it works).
+        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
+        _, intervals = library.get_interval_estimates(
+            {"x": m},
+            lambda x: np.array([statistic(x)]),
+            reps=BOOTSTRAP_REPS,
+            random_state=np.random.RandomState(BOOTSTRAP_SEED),  # noqa: NPY002
+        )
+    low, high = intervals["x"][:, 0]
+    return Estimate(point, float(low), float(high))
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) of two methods' scores, each ``(runs, episodes)`` over the same episodes."""
+    from rliable import metrics
+
+    x2, y2 = np.atleast_2d(np.asarray(x, np.float64)), np.atleast_2d(np.asarray(y, np.float64))
+    if x2.shape[1] != y2.shape[1]:
+        raise ValueError(f"both methods need the same episodes, got {x2.shape[1]} and {y2.shape[1]}")
+    return float(metrics.probability_of_improvement(x2, y2))
+
+
+def performance_profile(scores: dict[str, np.ndarray], thresholds: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """rliable's score-distribution performance profile: for every method, the fraction of its
+    ``runs × episodes`` scores above each threshold, and its bootstrap band ``(2, T)``."""
+    from rliable import library
+
+    matrices = {k: as_matrix(v) for k, v in scores.items()}
+    # rliable draws this bootstrap from numpy's legacy global generator: seed it, then restore it.
+    saved = np.random.get_state()  # noqa: NPY002
+    np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
+    try:
+        points, bands = library.create_performance_profile(matrices, thresholds, reps=BOOTSTRAP_REPS)
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+    return {k: (points[k], bands[k]) for k in matrices}

@@ -1,0 +1,123 @@
+"""Population training: batched networks against plain ones, seeds from SeedSequence, grouped
+env seeding, replay per member, and the independence of the members."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import cdrl
+from cdrl.agents import checkpoint, ddpg, dqn
+from cdrl.agents.batched import BatchedMLP, adam
+from cdrl.agents.networks import mlp
+from cdrl.agents.population import MemberGenerators, PopulationReplay, member_seeds, parse_seeds
+
+TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
+
+
+def test_batched_mlp_matches_plain_mlps_forward_backward_and_adam() -> None:
+    torch.manual_seed(0)
+    plain = [mlp([7, 16, 5, 3]) for _ in range(3)]
+    batched = BatchedMLP((7, 16, 5, 3), plain)
+    x = torch.randn(3, 11, 7)
+    out = batched(x)
+    for k, net in enumerate(plain):
+        torch.testing.assert_close(out[k], net(x[k]))
+    # One Adam step on the sum of the members' losses = one Adam step of each plain net alone.
+    opt = adam([batched], 1e-2)
+    plain_opts = [torch.optim.Adam(n.parameters(), lr=1e-2) for n in plain]
+    opt.zero_grad()
+    (batched(x) ** 2).mean(dim=(1, 2)).sum().backward()
+    opt.step()
+    for k, (net, o) in enumerate(zip(plain, plain_opts, strict=True)):
+        o.zero_grad()
+        (net(x[k]) ** 2).mean().backward()
+        o.step()
+        for name, value in batched.member_state_dict(k).items():
+            torch.testing.assert_close(value, net.state_dict()[name], rtol=1e-5, atol=1e-6)
+
+
+def test_member_seeds_are_distinct_across_base_seeds() -> None:
+    drawn = [member_seeds(s) for s in range(101)]
+    values = [v for m in drawn for v in (m.env, m.init, m.torch)]
+    assert len(set(values)) == len(values)
+    assert member_seeds(7) == member_seeds(7)
+    with pytest.raises(ValueError, match="non-negative"):
+        member_seeds(-1)
+
+
+def test_parse_seeds() -> None:
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4]
+    assert parse_seeds("3") == [3]
+    assert parse_seeds("0,2,5-7,2") == [0, 2, 5, 6, 7]
+    for bad in ("", "a", "5-3", "-1", "1-"):
+        with pytest.raises(ValueError):
+            parse_seeds(bad)
+
+
+def test_grouped_reset_gives_each_group_its_own_batch() -> None:
+    grouped = cdrl.RadarVectorEnv(6, "train", seed=0)
+    obs, _ = grouped.reset(seed=[3, 4])
+    alone = [cdrl.RadarVectorEnv(3, "train", seed=s) for s in (3, 4)]
+    firsts = [a.reset(seed=s)[0] for a, s in zip(alone, (3, 4), strict=True)]
+    np.testing.assert_array_equal(obs, np.concatenate(firsts))
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        a = rng.uniform(0, 0.6, (6, 5))
+        obs, r, *_ = grouped.step(a)
+        parts = [env.step(a[3 * g : 3 * g + 3]) for g, env in enumerate(alone)]
+        np.testing.assert_array_equal(obs, np.concatenate([p[0] for p in parts]))
+        np.testing.assert_array_equal(r, np.concatenate([p[1] for p in parts]))
+    with pytest.raises(ValueError, match="dividing num_envs"):
+        grouped.reset(seed=[1, 2, 3, 4])
+
+
+def test_population_replay_keeps_each_members_transitions() -> None:
+    replay = PopulationReplay(2, 5, {"x": ((), torch.float32)})
+    keep = torch.tensor([[True, True, True], [False, True, False]])
+    for step in range(3):
+        replay.add(keep, x=torch.full((2, 3), float(step)) + torch.tensor([0.0, 0.1, 0.2]))
+    assert replay.size.tolist() == [5, 3] and replay.position.tolist() == [4, 3]
+    assert sorted(replay.data["x"][0].tolist()) == pytest.approx([1.1, 1.2, 2.0, 2.1, 2.2])
+    assert replay.data["x"][1, :3].tolist() == pytest.approx([0.1, 1.1, 2.1])
+    gens = MemberGenerators([member_seeds(0), member_seeds(1)])
+    batch = replay.sample(gens.uniform(400, dtype=torch.float64))["x"]
+    assert batch.shape == (2, 400)
+    assert set(np.round(batch[1].numpy().astype(np.float64), 4).tolist()) == {0.1, 1.1, 2.1}  # never an unwritten slot
+    with pytest.raises(ValueError, match="empty"):
+        PopulationReplay(1, 4, {"x": ((), torch.float32)}).sample(torch.zeros(1, 2, dtype=torch.float64))
+
+
+def _networks(path: Path) -> dict[str, torch.Tensor]:
+    state = checkpoint.load(path)
+    return {f"{net}.{k}": v for net, sd in state["networks"].items() for k, v in sd.items()}
+
+
+@pytest.mark.parametrize("module", [ddpg, dqn])
+def test_changing_one_members_seed_leaves_the_others_bit_identical(module, tmp_path: Path) -> None:
+    config = module.DDPGConfig(**TINY) if module is ddpg else module.DQNConfig(**TINY)
+    a = module.train(config, tmp_path / "a", seeds=[0, 1, 2], progress=False)
+    b = module.train(config, tmp_path / "b", seeds=[0, 9, 2], progress=False)
+    for k in (0, 2):
+        na, nb = _networks(a[k]), _networks(b[k])
+        assert all(torch.equal(na[key], nb[key]) for key in na), f"member {k} changed"
+    na, nb = _networks(a[1]), _networks(b[1])
+    assert not all(torch.equal(na[key], nb[key]) for key in na)
+    # ... and a population of one trains what that member trained inside the population.
+    single = dataclasses.replace(config, seed=2)
+    [alone] = module.train(single, tmp_path / "alone", progress=False)
+    ns, n2 = _networks(alone), _networks(a[2])
+    for key in ns:
+        torch.testing.assert_close(ns[key], n2[key], rtol=1e-4, atol=1e-5)
+    assert checkpoint.load(alone)["lagrange_multipliers"] == pytest.approx(checkpoint.load(a[2])["lagrange_multipliers"])
+
+
+def test_logs_name_losses_lambda_and_budget(tmp_path: Path) -> None:
+    ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "d", progress=False)
+    dqn.train(dqn.DQNConfig(**TINY), tmp_path / "q", progress=False)
+    d_head = (tmp_path / "d" / "log.csv").read_text().splitlines()[0].split(",")
+    q_head = (tmp_path / "q" / "log.csv").read_text().splitlines()[0].split(",")
+    assert {"losses/critic", "losses/actor", "train_lagrange_multiplier", "train_budget_fraction"} <= set(d_head)
+    assert {"losses/q", "epsilon", "train_lagrange_multiplier", "train_budget_fraction"} <= set(q_head)
