@@ -83,7 +83,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300, help="vector steps per timing")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    print("| trainer | members K | envs | env-steps/s (all members) | per member | one update (ms) | act | env step | store | updates | bare env, same batch (env-steps/s) |")
+    print(
+        "| trainer | members K | envs | env-steps/s (all members) | per member | one update (ms) "
+        "| act | env step | store | updates | bare env, same batch (env-steps/s) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for algo in ("ddpg", "dqn"):
         for k in args.members:

@@ -97,7 +97,8 @@ def interference_preference(r: cdrl.EvaluationResult) -> float:
 def assert_majority_and_iqm(per_seed: list[float], reference: float, what: str) -> None:
     wins = sum(v > reference for v in per_seed)
     iqm = statistics.iqm(np.array([per_seed]).T).mean
-    assert wins > len(per_seed) / 2 and iqm > reference, f"{what}: seeds {np.round(per_seed, 4)}, IQM {iqm:.4g}, EA {reference:.4g}"
+    detail = f"{what}: seeds {np.round(per_seed, 4)}, IQM {iqm:.4g}, EA {reference:.4g}"
+    assert wins > len(per_seed) / 2 and iqm > reference, detail
 
 
 @pytest.mark.parametrize(("method", "case"), params("weights", ("case2",)))
@@ -134,7 +135,8 @@ def test_no_more_missed_targets_than_optimization_allocation(method: str, case: 
     never, oa_never = ours.side("never_confirmed").mean, oa.side("never_confirmed").mean
     # OA's own episode-to-episode spread is the tolerance (its interval's upper end).
     limit = oa_miss.high if np.isfinite(oa_miss.high) else oa_miss.mean
-    assert n_miss <= limit and never <= oa_never, f"{method} N_miss {n_miss:.4f} (OA {oa_miss}), never confirmed {never:.2f} (OA {oa_never:.2f})"
+    detail = f"{method} N_miss {n_miss:.4f} (OA {oa_miss}), never confirmed {never:.2f} (OA {oa_never:.2f})"
+    assert n_miss <= limit and never <= oa_never, detail
 
 
 def test_the_shipped_agents_load_and_act_in_bounds() -> None:

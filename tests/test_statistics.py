@@ -54,7 +54,9 @@ def _result(policy: str, utilities: list[float]) -> EvaluationResult:
 
 def test_summary_records_carry_the_across_seed_statistics() -> None:
     table = {
-        ("CDRL-DDPG", "case1"): MethodResults("CDRL-DDPG", "case1", [_result("CDRL-DDPG", [3.0, 4.0]), _result("CDRL-DDPG", [5.0, 6.0])], [0, 1]),
+        ("CDRL-DDPG", "case1"): MethodResults(
+            "CDRL-DDPG", "case1", [_result("CDRL-DDPG", [3.0, 4.0]), _result("CDRL-DDPG", [5.0, 6.0])], [0, 1]
+        ),
         ("EA", "case1"): MethodResults("EA", "case1", [_result("EA", [1.0, 2.0])]),
         ("DA", "case1"): MethodResults("DA", "case1", [_result("DA", [4.5, 4.5])]),
         ("OA", "case1"): MethodResults("OA", "case1", [_result("OA", [9.0, 9.0])]),

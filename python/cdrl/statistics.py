@@ -98,7 +98,7 @@ def _bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], float]) -> 
             {"x": m},
             lambda x: np.array([statistic(x)]),
             reps=BOOTSTRAP_REPS,
-            random_state=np.random.RandomState(BOOTSTRAP_SEED),  # noqa: NPY002
+            random_state=np.random.RandomState(BOOTSTRAP_SEED),
         )
     low, high = intervals["x"][:, 0]
     return Estimate(point, float(low), float(high))
