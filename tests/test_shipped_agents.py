@@ -22,8 +22,31 @@ SHIPPED = {"CDRL-DDPG": "ddpg", "CDRL-DQL": "dqn"}
 BUDGET_LIMIT = 0.9
 _cache: dict[tuple[str, str], MethodResults] = {}
 
-# Findings not reached by the shipped seeds: (test, method, case) → the measured gap.
-NOT_REACHED: dict[tuple[str, str, str], str] = {}
+# Findings the shipped seeds do not show: (test, method, case) → the gap measured with
+# EPISODES episodes per seed (results/reproduction.md has the 10-episode figures).
+_DQL_MISSES = "CDRL-DQL leaves targets waiting for confirmation: N_miss {} against OA's {}, {} never confirmed"
+NOT_REACHED: dict[tuple[str, str, str], str] = {
+    ("beats_ea", "CDRL-DQL", "case1"): "P(CDRL-DQL > EA) = 0.50",
+    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.80",
+    ("beats_ea", "CDRL-DQL", "case3_slow"): "P(CDRL-DQL > EA) = 0.40",
+    ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.40",
+    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.50",
+    ("beats_da", "CDRL-DDPG", "case2"): "IQM −2.60e4 [−2.64e4, −2.57e4] against DA's −2.56e4: below DA",
+    ("beats_da", "CDRL-DDPG", "case4"): "IQM −1.989e4 [−2.025e4, −1.962e4] against DA's −2.015e4: above, intervals overlap",
+    ("beats_da", "CDRL-DQL", "case2"): "IQM −2.64e4 [−2.70e4, −2.59e4] against DA's −2.56e4",
+    ("beats_da", "CDRL-DQL", "case4"): "IQM −2.21e4 [−2.27e4, −2.13e4] against DA's −2.015e4",
+    ("t_init", "CDRL-DQL", "case1"): "T_init 614 s against the baselines' 24.5 s",
+    ("weights", "CDRL-DDPG", "case2"): "corr(w, τ) per seed 0.19 0.32 0.33 0.12 0.10 (IQM 0.21) against EA's 0.37",
+    ("weights", "CDRL-DQL", "case2"): "corr(w, τ) per seed 0.27 0.30 0.19 0.48 0.17 (IQM 0.25) against EA's 0.37",
+    ("interference", "CDRL-DDPG", "case4"): "share inside − outside per seed 0.257 0.253 0.252 0.268 0.240 against EA's 0.262",
+    ("interference", "CDRL-DQL", "case4"): "share inside − outside per seed 0.18 0.25 0.26 0.05 0.00 against EA's 0.26",
+    ("no_shortcut", "CDRL-DDPG", "case3_fast"): "N_miss 0.0009 against OA's 0.0007 [0.0006, 0.0008] (a tie over 10 episodes)",
+    ("no_shortcut", "CDRL-DQL", "case1"): _DQL_MISSES.format(0.171, 0.0049, 0.20),
+    ("no_shortcut", "CDRL-DQL", "case2"): _DQL_MISSES.format(0.123, 0.0049, 0.05),
+    ("no_shortcut", "CDRL-DQL", "case3_slow"): _DQL_MISSES.format(0.208, 0.0012, 0.50),
+    ("no_shortcut", "CDRL-DQL", "case3_fast"): _DQL_MISSES.format(0.061, 0.0007, 0.20),
+    ("no_shortcut", "CDRL-DQL", "case4"): _DQL_MISSES.format(0.171, 0.0049, 0.20),
+}
 
 
 def results(method: str, case: str) -> MethodResults:

@@ -185,7 +185,8 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
         "# The shipped agents",
         "",
         "Each agent was trained with the default command below (all its seeds as one population in one",
-        "process), from a clean checkout, on the machine named; the files hold the policies only.",
+        "process; every checkpoint's config is the default config), on the machine named. The files",
+        "hold the policies only (`cdrl ship`, which wrote this page).",
         "",
     ]
     for name, title in LEARNED.items():
@@ -207,7 +208,7 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
             f"- command: `cdrl train --algo {name} --scenario {cfg['scenario']} --seeds {listed} --out runs/{name}`",
             f"- seeds {', '.join(map(str, seeds))}; per seed {state['env_steps']:,} env steps over {cfg['num_envs']} envs, "
             f"{state['updates']:,} gradient updates",
-            f"- wall time {state['wall_s'] / 60:.1f} min for the whole population",
+            f"- wall time {state['wall_s'] / 60:.1f} min for the whole population, on a machine shared with other work",
             f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}, torch {torch.__version__}",
             f"- date: {datetime.date.today().isoformat()}",

@@ -37,8 +37,12 @@ class DDPGConfig(TrainConfig):
     ``learning_starts`` env steps act at random, uniformly over the splits of T0 between the
     occupied slots and the scan."""
 
-    batch_size: int = 128
-    """Minibatch size per member (paper: 128)."""
+    updates_per_step: int = 1
+    """Gradient updates per vector step: one update of 256 per 16 env steps learns from as many
+    samples per env step as the paper-sized two of 128, for half the per-update overhead
+    (docs/training.md compares the two across five seeds)."""
+    batch_size: int = 256
+    """Minibatch size per member (paper: 128; see ``updates_per_step``)."""
     actor_lr: float = 2e-4
     """Actor learning rate, Adam (paper: 0.0002)."""
     critic_lr: float = 2e-4

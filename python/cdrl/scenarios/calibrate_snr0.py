@@ -7,9 +7,10 @@ Run from the repository root::
 The paper does not give SNR0 (docs/model.md §3). Every tracking cost scales with 1/SNR0, while
 the miss penalty β does not, so SNR0 sets how a tracked target's cost compares with β. This
 script evaluates EA, DA and OA on Case I for a grid of SNR0 values and scores each by the
-squared log-ratio of DA's and OA's utility to the paper's (−1.94e4 and −1.82e4; EA is reported
-but not fitted: the paper's EA value does not follow from its own DA and OA under any SNR0 of
-our model). The default, 2.66 (4.25 dB), is the best of the grid.
+squared log-ratio of DA's and OA's utility to the paper's (−1.94e4 and −1.82e4). EA is reported
+but not fitted: at the fit it is 11 % above the paper's −2.42e4, and no SNR0 brings all three
+together, since their ratios hardly move with SNR0. The default, 2.66 (4.25 dB), is the best of
+the grid: DA within 0.1 % and OA within 1 % of the paper.
 """
 
 from __future__ import annotations
