@@ -42,3 +42,4 @@ bench: build
 	cargo bench -p radar_core --bench radar
 	$(PY) benches/bench_vec_env.py
 	$(PY) benches/bench_latency.py
+	$(PY) benches/bench_train.py

@@ -62,10 +62,13 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
     total = sum(per_step.values())
     bare = RadarVectorEnv(members * config.num_envs, config.scenario, observation=agent.observation)
     bare.reset(seed=0)
-    actions = np.zeros(bare.action_space.shape, dtype=bare.action_space.dtype)
+    rng = np.random.default_rng(0)
+    shape = bare.action_space.shape
+    # Random dwells as in benches/bench_vec_env.py: uniform on [0, 0.5] s, or levels 0-2.
+    draws = [rng.integers(0, 3, shape) if agent.observation == "per_target" else rng.uniform(0, 0.5, shape) for _ in range(16)]
     start = time.perf_counter()
-    for _ in range(steps):
-        bare.step(actions)
+    for i in range(steps):
+        bare.step(draws[i % 16])
     bare_rate = members * config.num_envs * steps / (time.perf_counter() - start)
     return {
         "envs": members * config.num_envs,

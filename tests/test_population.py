@@ -10,7 +10,7 @@ import torch
 
 import cdrl
 from cdrl.agents import checkpoint, ddpg, dqn
-from cdrl.agents.batched import BatchedMLP, adam
+from cdrl.agents.batched import Adam, BatchedMLP
 from cdrl.agents.networks import mlp
 from cdrl.agents.population import MemberGenerators, PopulationReplay, member_seeds, parse_seeds
 
@@ -26,17 +26,22 @@ def test_batched_mlp_matches_plain_mlps_forward_backward_and_adam() -> None:
     for k, net in enumerate(plain):
         torch.testing.assert_close(out[k], net(x[k]))
     # One Adam step on the sum of the members' losses = one Adam step of each plain net alone.
-    opt = adam([batched], 1e-2)
+    opt = Adam([batched], 1e-2)
     plain_opts = [torch.optim.Adam(n.parameters(), lr=1e-2) for n in plain]
-    opt.zero_grad()
-    (batched(x) ** 2).mean(dim=(1, 2)).sum().backward()
-    opt.step()
-    for k, (net, o) in enumerate(zip(plain, plain_opts, strict=True)):
-        o.zero_grad()
-        (net(x[k]) ** 2).mean().backward()
-        o.step()
+    for _ in range(3):
+        opt.step((batched(x) ** 2).mean(dim=(1, 2)).sum())
+        for k, (net, o) in enumerate(zip(plain, plain_opts, strict=True)):
+            o.zero_grad()
+            (net(x[k]) ** 2).mean().backward()
+            o.step()
+    for k, net in enumerate(plain):
         for name, value in batched.member_state_dict(k).items():
             torch.testing.assert_close(value, net.state_dict()[name], rtol=1e-5, atol=1e-6)
+    # The moments a checkpoint carries are torch's own, in the plain layout.
+    saved = opt.member_state(batched, 1)
+    assert saved["step"] == 3.0
+    for name, value in saved["exp_avg"].items():
+        torch.testing.assert_close(value, plain_opts[1].state[dict(plain[1].named_parameters())[name]]["exp_avg"], rtol=1e-5, atol=1e-7)
 
 
 def test_member_seeds_are_distinct_across_base_seeds() -> None:

@@ -76,7 +76,7 @@ def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[st
             "episodes": mr.episodes,
             "utility_iqm": mr.utility_iqm().as_dict(),
             "utility_mean": mr.side("utility").as_dict(),
-            "prob_improvement": {b: prob_improvement(mr, table[(b, case)]) for b in BASELINES if (b, case) in table},
+            "prob_improvement": {b: round(prob_improvement(mr, table[(b, case)]), 4) for b in BASELINES if (b, case) in table},
         }
         rec |= {key: mr.side(key).as_dict() for key in SIDE_METRICS}
         rec["decision_latency_us"] = float(np.mean([r.decision_latency_us for r in mr.results]))

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import torch
 from torch import nn
+from torch.optim.adam import adam as functional_adam
 
 
 class BatchedMLP(nn.Module):
@@ -94,37 +95,65 @@ def parameters_in_order(net: BatchedMLP) -> list[nn.Parameter]:
     return [*net.weights, *net.biases]
 
 
-def adam(nets: Sequence[BatchedMLP], lr: float) -> torch.optim.Adam:
-    """Adam over the population's parameters (fused: one kernel per step for all tensors)."""
-    return torch.optim.Adam([p for n in nets for p in parameters_in_order(n)], lr=lr, fused=True)
+class Adam:
+    """Adam over a population's parameters, one fused kernel per step for every tensor.
 
+    The arithmetic is torch's own (``torch.optim.adam.adam``, the functional form of
+    ``torch.optim.Adam``, with ``fused=True``); what this class leaves out is the ``Optimizer``
+    object's per-step bookkeeping, which cost three times the kernel itself here (97 µs against
+    30 µs per step for a 64-64 DQN: ``docs/benchmarks.md``). :meth:`step` takes the loss and
+    differentiates it with ``torch.autograd.grad`` with respect to these parameters only, so no
+    ``.grad`` is accumulated anywhere (the DDPG actor's loss runs through the critic without
+    touching the critic's gradients) and nothing needs zeroing.
+    """
 
-def adam_member_state(opt: torch.optim.Adam, net: BatchedMLP, k: int) -> dict[str, object]:
-    """Member ``k``'s Adam moments for ``net`` (plain layout) and the shared step count."""
-    params = parameters_in_order(net)
-    if not all(p in opt.state and opt.state[p] for p in params):
-        return {}
-    state = [opt.state[p] for p in params]
-    return {
-        "step": float(state[0]["step"]),
-        "exp_avg": member_view(net, k, [s["exp_avg"] for s in state]),
-        "exp_avg_sq": member_view(net, k, [s["exp_avg_sq"] for s in state]),
-    }
+    def __init__(self, nets: Sequence[BatchedMLP], lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8) -> None:
+        self.nets = list(nets)
+        self.params = [p for n in self.nets for p in parameters_in_order(n)]
+        self.lr, self.betas, self.eps = float(lr), betas, float(eps)
+        self.exp_avg = [torch.zeros_like(p) for p in self.params]
+        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+        self.steps = [torch.tensor(0.0) for _ in self.params]
 
+    def step(self, loss: torch.Tensor) -> None:
+        """One Adam step on the gradient of ``loss`` (a scalar)."""
+        grads = list(torch.autograd.grad(loss, self.params))
+        with torch.no_grad():
+            functional_adam(
+                self.params,
+                grads,
+                self.exp_avg,
+                self.exp_avg_sq,
+                [],
+                self.steps,
+                fused=True,
+                amsgrad=False,
+                beta1=self.betas[0],
+                beta2=self.betas[1],
+                lr=self.lr,
+                weight_decay=0.0,
+                eps=self.eps,
+                maximize=False,
+            )
 
-def load_adam_member_state(opt: torch.optim.Adam, net: BatchedMLP, k: int, saved: dict) -> None:
-    """Restores what :func:`adam_member_state` saved into member ``k``'s slice (the population
-    resumes in lockstep, so every member carries the same step count)."""
-    if not saved:
-        return
-    for p in parameters_in_order(net):
-        if not opt.state[p]:
-            opt.state[p] = {
-                "step": torch.tensor(0.0),
-                "exp_avg": torch.zeros_like(p),
-                "exp_avg_sq": torch.zeros_like(p),
-            }
-        opt.state[p]["step"] = torch.tensor(float(saved["step"]))
-    params = parameters_in_order(net)
-    load_member_view(net, k, [opt.state[p]["exp_avg"] for p in params], saved["exp_avg"])
-    load_member_view(net, k, [opt.state[p]["exp_avg_sq"] for p in params], saved["exp_avg_sq"])
+    def _slices(self, net: BatchedMLP) -> slice:
+        start = sum(len(parameters_in_order(n)) for n in self.nets[: self.nets.index(net)])
+        return slice(start, start + len(parameters_in_order(net)))
+
+    def member_state(self, net: BatchedMLP, k: int) -> dict[str, object]:
+        """Member ``k``'s moment estimates for ``net`` (plain layout) and the step count."""
+        s = self._slices(net)
+        return {
+            "step": float(self.steps[0]),
+            "exp_avg": member_view(net, k, self.exp_avg[s]),
+            "exp_avg_sq": member_view(net, k, self.exp_avg_sq[s]),
+        }
+
+    def load_member_state(self, net: BatchedMLP, k: int, saved: dict) -> None:
+        """Restores what :meth:`member_state` saved into member ``k``'s slice (a population
+        resumes in lockstep, so every member carries the same step count)."""
+        s = self._slices(net)
+        load_member_view(net, k, self.exp_avg[s], saved["exp_avg"])
+        load_member_view(net, k, self.exp_avg_sq[s], saved["exp_avg_sq"])
+        for t in self.steps:
+            t.fill_(float(saved["step"]))

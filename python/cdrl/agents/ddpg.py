@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents.batched import BatchedMLP, adam, adam_member_state, load_adam_member_state
+from cdrl.agents.batched import Adam, BatchedMLP
 from cdrl.agents.networks import Actor, Critic, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -110,6 +110,7 @@ class DDPG:
     the training loop drives)."""
 
     algo, name, observation = "ddpg", "CDRL-DDPG", "ddpg"
+    loss_names: tuple[str, ...] = ("losses/critic", "losses/actor")
 
     def __init__(self, config: DDPGConfig, members: Sequence[MemberSeeds]) -> None:
         scenario = scenarios.load(config.scenario)
@@ -121,7 +122,7 @@ class DDPG:
         self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
         self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
-        self.actor_opt, self.critic_opt = adam([self.actor], config.actor_lr), adam([self.critic], config.critic_lr)
+        self.actor_opt, self.critic_opt = Adam([self.actor], config.actor_lr), Adam([self.critic], config.critic_lr)
         self.generators = MemberGenerators(members)
         capacity = min(config.buffer_size, config.total_steps)
         f32 = torch.float32
@@ -172,9 +173,7 @@ class DDPG:
         q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
         # Per-member mean, summed over members: each member's gradient is its own loss's.
         critic_loss = self.td_loss(q, target, reduction="none").mean(dim=1)
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.sum().backward()
-        self.critic_opt.step()
+        self.critic_opt.step(critic_loss.sum())
         # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
         z = self.actor(obs)
         proposed = torch.sigmoid(z) * (obs[..., :n] > 0)
@@ -185,9 +184,7 @@ class DDPG:
             + cfg.budget_penalty * (overshoot**2).mean(dim=1)
             + cfg.saturation_penalty * (saturation**2).mean(dim=(1, 2))
         )
-        self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.sum().backward()
-        self.actor_opt.step()
+        self.actor_opt.step(actor_loss.sum())  # the actor's parameters only: the critic stays as it is
         soft_update(self.critic_target, self.critic, cfg.tau)
         soft_update(self.actor_target, self.actor, cfg.tau)
         return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach()}
@@ -206,8 +203,8 @@ class DDPG:
             "scaling": self.scaling.to_dict(),
             "networks": {name: _prefixed(net.member_state_dict(k)) for name, net in nets.items()},
             "optimizers": {
-                "actor": adam_member_state(self.actor_opt, self.actor, k),
-                "critic": adam_member_state(self.critic_opt, self.critic, k),
+                "actor": self.actor_opt.member_state(self.actor, k),
+                "critic": self.critic_opt.member_state(self.critic, k),
             },
             "generator": self.generators.get_state(k),
         }
@@ -221,8 +218,8 @@ class DDPG:
         }
         for name, net in nets.items():
             net.load_member(k, _unprefixed(state["networks"][name]))
-        load_adam_member_state(self.actor_opt, self.actor, k, state["optimizers"]["actor"])
-        load_adam_member_state(self.critic_opt, self.critic, k, state["optimizers"]["critic"])
+        self.actor_opt.load_member_state(self.actor, k, state["optimizers"]["actor"])
+        self.critic_opt.load_member_state(self.critic, k, state["optimizers"]["critic"])
         self.generators.set_state(k, state["generator"])
 
     def policy(self, k: int) -> DDPGPolicy:

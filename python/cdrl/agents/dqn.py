@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents.batched import BatchedMLP, adam, adam_member_state, load_adam_member_state
+from cdrl.agents.batched import Adam, BatchedMLP
 from cdrl.agents.networks import QNetwork, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -84,6 +84,7 @@ class DQN:
     the training loop drives)."""
 
     algo, name, observation = "dqn", "CDRL-DQL", "per_target"
+    loss_names: tuple[str, ...] = ("losses/q",)
 
     def __init__(self, config: DQNConfig, members: Sequence[MemberSeeds]) -> None:
         scenario = scenarios.load(config.scenario)
@@ -94,7 +95,7 @@ class DQN:
         plain = build_members(members, lambda: QNetwork(self.row, self.levels))
         self.q = BatchedMLP((self.row, *QNetwork.HIDDEN, self.levels), [p.net for p in plain])
         self.q_target = copy.deepcopy(self.q)
-        self.optimizer = adam([self.q], config.lr)
+        self.optimizer = Adam([self.q], config.lr)
         self.generators = MemberGenerators(members)
         capacity = min(config.buffer_size, config.total_steps * self.n)
         f32 = torch.float32
@@ -149,9 +150,7 @@ class DQN:
             target = reward + cfg.gamma * next_q  # transitions never end (the task has no terminal state)
         q_taken = self.q(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
         loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.sum().backward()  # each member's gradient is its own loss's
-        self.optimizer.step()
+        self.optimizer.step(loss.sum())  # each member's gradient is its own loss's
         self.updates += 1
         if self.updates % cfg.target_update_every == 0:
             soft_update(self.q_target, self.q, 1.0)
@@ -168,7 +167,7 @@ class DQN:
                 "q": {f"net.{n}": v for n, v in self.q.member_state_dict(k).items()},
                 "q_target": {f"net.{n}": v for n, v in self.q_target.member_state_dict(k).items()},
             },
-            "optimizers": {"q": adam_member_state(self.optimizer, self.q, k)},
+            "optimizers": {"q": self.optimizer.member_state(self.q, k)},
             "generator": self.generators.get_state(k),
             "algorithm_updates": self.updates,
         }
@@ -176,7 +175,7 @@ class DQN:
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
         for name, net in (("q", self.q), ("q_target", self.q_target)):
             net.load_member(k, {n.removeprefix("net."): v for n, v in state["networks"][name].items()})
-        load_adam_member_state(self.optimizer, self.q, k, state["optimizers"]["q"])
+        self.optimizer.load_member_state(self.q, k, state["optimizers"]["q"])
         self.generators.set_state(k, state["generator"])
         self.updates = int(state["algorithm_updates"])
 

@@ -20,7 +20,7 @@ single-agent checkpoint (a population of one writes the same file a single run w
 from __future__ import annotations
 
 import dataclasses
-import logging
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -39,8 +39,6 @@ from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import MemberSeeds, member_seeds
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.policies import Policy
-
-log = logging.getLogger(__name__)
 
 TRAIN_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
 
@@ -105,6 +103,8 @@ class Algorithm(Protocol):
     """Display name (``"CDRL-DDPG"``)."""
     observation: str
     """The env observation it reads."""
+    loss_names: tuple[str, ...]
+    """The keys :meth:`update` returns (logged as columns from the first row on)."""
 
     def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
         """Actions for all ``K × num_envs`` envs (member-major), exploring."""
@@ -279,7 +279,8 @@ class TrainingRun:
                     next_log += cfg.eval_every
                     self.wall_s = time.perf_counter() - started
                     train = {f"train_{m}": v / steps_since for m, v in sums.items()}
-                    losses = {n: (v / max(updates_since, 1)).tolist() for n, v in loss_sums.items()}
+                    losses = {n: [math.nan] * k for n in algo.loss_names}  # before the first update
+                    losses |= {n: (v / max(updates_since, 1)).tolist() for n, v in loss_sums.items()}
                     extras = algo.log_extras(self.env_steps)
                     for j in range(k):
                         row: dict[str, float] = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": self.wall_s}
