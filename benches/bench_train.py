@@ -5,9 +5,9 @@ measured in one run beside the bare env's rate at the same batch size.
     python benches/bench_train.py [--members 1 10] [--steps 300]
 
 Each configuration runs its trainer's default config (``num_envs`` envs per member,
-``updates_per_step`` updates per vector step, the default batch) on a warm replay buffer, with
-torch's thread count as the trainer picks it. Medians of ``--repeats`` timings. The figures go
-to ``docs/benchmarks.md`` with the command.
+``updates_per_step`` updates per vector step, the default batch) sampling from a full replay
+buffer of the default capacity, with torch's thread count as the trainer picks it. Medians of
+``--repeats`` timings. The figures go to ``docs/benchmarks.md`` with the command.
 """
 
 from __future__ import annotations
@@ -37,6 +37,11 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
         nxt, r, _, _, info = env.step(a)
         agent.store(obs, a, r, nxt, info["resets"])
         obs = nxt
+    # Sample from a full buffer, as late in training: random rows of a buffer of hundreds of MB
+    # miss the caches, which a nearly empty one would hide. Writing materialises every page.
+    for t in agent.replay.data.values():
+        t.fill_(0)
+    agent.replay.size.fill_(agent.replay.capacity)
     parts: dict[str, list[float]] = {"act": [], "env step": [], "store": [], "updates": []}
     for _ in range(repeats):
         t = dict.fromkeys(parts, 0.0)

@@ -187,3 +187,11 @@ def test_a_failed_save_keeps_the_previous_checkpoint(tmp_path: Path, monkeypatch
     monkeypatch.undo()
     assert torch.equal(checkpoint.load(path)["value"], torch.ones(3))
     assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]  # no temporary file left behind
+
+
+def test_a_policy_for_another_number_of_track_slots_is_refused() -> None:
+    policy = ddpg.DDPGPolicy(Actor(7, 3), Scaling(3, 2.5))
+    with pytest.raises(ValueError, match="trained for 3 track slots; case1 has 5"):
+        cdrl.evaluate(policy, "case1", episodes=1, progress=False)
+    with pytest.raises(ValueError, match="num_envs must be at least 1"):
+        cdrl.evaluate(ddpg.DDPGPolicy(Actor(11, 5), Scaling(5, 2.5)), "case1", episodes=1, num_envs=-2, progress=False)

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 import cdrl
+from cdrl import agents
 from cdrl.agents import checkpoint, ddpg, dqn
 from cdrl.agents.batched import Adam, BatchedMLP
 from cdrl.agents.networks import mlp
@@ -40,8 +41,9 @@ def test_batched_mlp_matches_plain_mlps_forward_backward_and_adam() -> None:
     # The moments a checkpoint carries are torch's own, in the plain layout.
     saved = opt.member_state(batched, 1)
     assert saved["step"] == 3.0
+    named = dict(plain[1].named_parameters())
     for name, value in saved["exp_avg"].items():
-        torch.testing.assert_close(value, plain_opts[1].state[dict(plain[1].named_parameters())[name]]["exp_avg"], rtol=1e-5, atol=1e-7)
+        torch.testing.assert_close(value, plain_opts[1].state[named[name]]["exp_avg"], rtol=1e-5, atol=1e-7)
 
 
 def test_member_seeds_are_distinct_across_base_seeds() -> None:
@@ -126,3 +128,15 @@ def test_logs_name_losses_lambda_and_budget(tmp_path: Path) -> None:
     q_head = (tmp_path / "q" / "log.csv").read_text().splitlines()[0].split(",")
     assert {"losses/critic", "losses/actor", "train_lagrange_multiplier", "train_budget_fraction"} <= set(d_head)
     assert {"losses/q", "epsilon", "train_lagrange_multiplier", "train_budget_fraction"} <= set(q_head)
+
+
+def test_the_batched_held_out_evaluation_is_each_members_own(tmp_path: Path) -> None:
+    paths = ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "p", seeds=[0, 1], progress=False)
+    for path in paths:
+        last = (path.parent / "log.csv").read_text().splitlines()
+        row = dict(zip(last[0].split(","), last[-1].split(","), strict=True))
+        alone = cdrl.evaluate(
+            agents.load(path), "train", episodes=1, seed=10_000, progress=False, record_series=False, time={"episode_slots": 30}
+        )
+        assert float(row["eval_utility"]) == pytest.approx(alone.per_episode["utility"][0], rel=1e-4)
+        assert float(row["eval_budget_fraction"]) == pytest.approx(alone.per_episode["budget_fraction"][0], rel=1e-4)

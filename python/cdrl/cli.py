@@ -15,21 +15,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cdrl import scenarios
+from cdrl import reporting, scenarios
 from cdrl.baselines import BASELINES, baseline
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
 from cdrl.policies import Policy
 
-CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4", "train")
-CASE_TITLES = {
-    "case1": "Case I",
-    "case2": "Case II",
-    "case3_slow": "Case III (slow)",
-    "case3_fast": "Case III (fast)",
-    "case4": "Case IV",
-    "train": "train",
-}
+CASES = (*reporting.CASES, "train")
+CASE_TITLES = reporting.TITLES
 SUMMARY_ROWS = (
     ("utility", "utility per slot", ".4g"),
     ("tracking_cost", "Σ w·c per slot (m²)", ".4g"),

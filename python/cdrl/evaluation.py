@@ -244,6 +244,12 @@ def evaluate(
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     scen = scenarios.load(scenario, **overrides)
+    tracks = getattr(policy, "max_tracks", scen.max_tracks)
+    if tracks != scen.max_tracks:
+        where = scen.name or "the scenario"
+        raise ValueError(f"{policy.name} was trained for {tracks} track slots; {where} has {scen.max_tracks}")
+    if num_envs is not None and num_envs < 1:
+        raise ValueError(f"num_envs must be at least 1, got {num_envs}")
     batch = min(episodes, num_envs or 64)
     per_episode: dict[str, list[float]] = {k: [] for k in PER_EPISODE_KEYS}
     series: dict[str, np.ndarray] = {}

@@ -69,6 +69,18 @@ class BatchedMLP(nn.Module):
             b[k, 0].copy_(state[f"{2 * i}.bias"])
 
 
+def member_networks(nets: dict[str, BatchedMLP], k: int) -> dict[str, dict[str, torch.Tensor]]:
+    """Member ``k`` of every named network, each as the state dict of a plain module that holds
+    its ``mlp`` as ``net`` (``Actor``, ``Critic``, ``QNetwork``), for a checkpoint."""
+    return {name: {f"net.{key}": v for key, v in net.member_state_dict(k).items()} for name, net in nets.items()}
+
+
+def load_member_networks(nets: dict[str, BatchedMLP], k: int, saved: dict[str, dict[str, torch.Tensor]]) -> None:
+    """The inverse of :func:`member_networks`."""
+    for name, net in nets.items():
+        net.load_member(k, {key.removeprefix("net."): v for key, v in saved[name].items()})
+
+
 def member_view(net: BatchedMLP, k: int, tensors: Sequence[torch.Tensor]) -> dict[str, torch.Tensor]:
     """Member ``k``'s slice of per-parameter ``tensors`` (the parameters themselves, or an
     optimizer's moment estimates, in ``net.parameters()`` order) in the plain layout."""
@@ -107,9 +119,11 @@ class Adam:
     touching the critic's gradients) and nothing needs zeroing.
     """
 
-    def __init__(self, nets: Sequence[BatchedMLP], lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8) -> None:
+    def __init__(
+        self, nets: Sequence[BatchedMLP], lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8
+    ) -> None:
         self.nets = list(nets)
-        self.params = [p for n in self.nets for p in parameters_in_order(n)]
+        self.params: list[torch.Tensor] = [p for n in self.nets for p in parameters_in_order(n)]
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = [torch.zeros_like(p) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]

@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents.batched import Adam, BatchedMLP
+from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import Actor, Critic, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -78,6 +78,7 @@ class DDPGPolicy:
     def __init__(self, actor: Actor, scaling: Scaling) -> None:
         self.actor = actor.eval()
         self.scaling = scaling
+        self.max_tracks = scaling.n
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
@@ -192,16 +193,20 @@ class DDPG:
     def log_extras(self, env_steps: int) -> dict[str, float]:
         return {}
 
-    def member_state(self, k: int) -> dict[str, Any]:
-        nets = {
+    @property
+    def networks(self) -> dict[str, BatchedMLP]:
+        """Every network by its checkpoint name."""
+        return {
             "actor": self.actor,
             "critic": self.critic,
             "actor_target": self.actor_target,
             "critic_target": self.critic_target,
         }
+
+    def member_state(self, k: int) -> dict[str, Any]:
         return {
             "scaling": self.scaling.to_dict(),
-            "networks": {name: _prefixed(net.member_state_dict(k)) for name, net in nets.items()},
+            "networks": member_networks(self.networks, k),
             "optimizers": {
                 "actor": self.actor_opt.member_state(self.actor, k),
                 "critic": self.critic_opt.member_state(self.critic, k),
@@ -210,22 +215,14 @@ class DDPG:
         }
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
-        nets = {
-            "actor": self.actor,
-            "critic": self.critic,
-            "actor_target": self.actor_target,
-            "critic_target": self.critic_target,
-        }
-        for name, net in nets.items():
-            net.load_member(k, _unprefixed(state["networks"][name]))
+        load_member_networks(self.networks, k, state["networks"])
         self.actor_opt.load_member_state(self.actor, k, state["optimizers"]["actor"])
         self.critic_opt.load_member_state(self.critic, k, state["optimizers"]["critic"])
         self.generators.set_state(k, state["generator"])
 
-    def policy(self, k: int) -> DDPGPolicy:
-        actor = Actor(2 * self.n + 1, self.n)
-        actor.net.load_state_dict(self.actor.member_state_dict(k))
-        return DDPGPolicy(actor, self.scaling)
+    @torch.no_grad()
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        return torch.sigmoid(self.actor(self._scaled(obs))).reshape(-1, self.n).double().numpy() * self.t0
 
 
 class _PlainPair(torch.nn.Module):
@@ -234,15 +231,6 @@ class _PlainPair(torch.nn.Module):
     def __init__(self, d: int, n: int) -> None:
         super().__init__()
         self.actor, self.critic = Actor(d, n), Critic(d, n)
-
-
-def _prefixed(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """A plain ``mlp`` state dict as the state dict of the module holding it as ``net``."""
-    return {f"net.{k}": v for k, v in state.items()}
-
-
-def _unprefixed(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    return {k.removeprefix("net."): v for k, v in state.items()}
 
 
 def train(

@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents.batched import Adam, BatchedMLP
+from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import QNetwork, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -71,6 +71,7 @@ class DQNPolicy:
     def __init__(self, q: QNetwork, scaling: Scaling) -> None:
         self.q = q.eval()
         self.scaling = scaling
+        self.max_tracks = scaling.n
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
@@ -163,26 +164,22 @@ class DQN:
         return {
             "scaling": self.scaling.to_dict(),
             "levels": self.levels,
-            "networks": {
-                "q": {f"net.{n}": v for n, v in self.q.member_state_dict(k).items()},
-                "q_target": {f"net.{n}": v for n, v in self.q_target.member_state_dict(k).items()},
-            },
+            "networks": member_networks({"q": self.q, "q_target": self.q_target}, k),
             "optimizers": {"q": self.optimizer.member_state(self.q, k)},
             "generator": self.generators.get_state(k),
             "algorithm_updates": self.updates,
         }
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
-        for name, net in (("q", self.q), ("q_target", self.q_target)):
-            net.load_member(k, {n.removeprefix("net."): v for n, v in state["networks"][name].items()})
+        load_member_networks({"q": self.q, "q_target": self.q_target}, k, state["networks"])
         self.optimizer.load_member_state(self.q, k, state["optimizers"]["q"])
         self.generators.set_state(k, state["generator"])
         self.updates = int(state["algorithm_updates"])
 
-    def policy(self, k: int) -> DQNPolicy:
-        q = QNetwork(self.row, self.levels)
-        q.net.load_state_dict(self.q.member_state_dict(k))
-        return DQNPolicy(q, self.scaling)
+    @torch.no_grad()
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
+        return torch.where(active, self.q(self._scaled(obs)).argmax(-1), 0).view(-1, self.n).numpy()
 
 
 def train(

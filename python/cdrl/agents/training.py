@@ -10,8 +10,8 @@ to make one gradient update — for K members at once. :class:`TrainingRun` driv
 3. from ``learning_starts`` on: ``updates_per_step`` batched updates per vector step; the losses
    stay on the tensor side (summed, no per-update ``.item()``) until the next log row;
 4. every ``eval_every`` env steps (of one member) and at the end: one log row per member
-   (losses, λ, budget fraction, utility since the last row, and a short held-out evaluation),
-   and one checkpoint per member.
+   (losses, λ, budget fraction, utility since the last row, and a short held-out evaluation of
+   every member's greedy policy, all members in one batch), and one checkpoint per member.
 
 Member k writes ``dirs[k]/checkpoint.pt`` and ``dirs[k]/log.csv``; each checkpoint is a complete
 single-agent checkpoint (a population of one writes the same file a single run would).
@@ -38,7 +38,6 @@ from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import MemberSeeds, member_seeds
 from cdrl.envs.vector import RadarVectorEnv
-from cdrl.policies import Policy
 
 TRAIN_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
 
@@ -130,21 +129,27 @@ class Algorithm(Protocol):
         """Restores what :meth:`member_state` returned."""
         ...
 
-    def policy(self, k: int) -> Policy:
-        """Member ``k``'s greedy policy (a snapshot: later updates do not change it)."""
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        """Every member's greedy actions (no exploration) for ``K × E`` envs, member-major."""
         ...
 
 
-def held_out_evaluation(policy: Policy, scenario: str | Scenario, episodes: int, slots: int, seed: int) -> dict[str, float]:
-    """Means of a short evaluation on seeds the training never used."""
-    from cdrl.evaluation import evaluate
-
-    result = evaluate(
-        policy, scenario, episodes=episodes, seed=seed, record_series=False, progress=False, time={"episode_slots": slots}
-    )
-    agg = result.aggregate
-    keys = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lambda_mean")
-    return {f"eval_{k}": agg[k].mean for k in keys}
+def held_out_evaluation(
+    algorithm: Algorithm, members: int, scenario: Scenario, episodes: int, slots: int, seed: int
+) -> dict[str, np.ndarray]:
+    """Every member's greedy policy for ``episodes`` episodes of ``slots`` slots on streams
+    ``(seed, j)`` that training never uses — the same episodes for every member, all members
+    in one batch of ``members × episodes`` envs. Returns each metric's per-member mean."""
+    scen = scenarios.load(scenario, time={"episode_slots": slots})
+    env = RadarVectorEnv(members * episodes, scen, observation=algorithm.observation)
+    obs, _ = env.reset(seed=[seed] * members)
+    sums = {m: np.zeros(members) for m in TRAIN_METRICS}
+    for _ in range(slots):
+        obs, _, _, _, infos = env.step(algorithm.greedy(obs))
+        for m in TRAIN_METRICS:
+            sums[m] += infos[m].reshape(members, episodes).mean(axis=1)
+    names = {"lagrange_multiplier": "lambda_mean"}
+    return {f"eval_{names.get(m, m)}": v / slots for m, v in sums.items()}
 
 
 def linear_schedule(start: float, end: float, fraction: float, progress: float) -> float:
@@ -282,10 +287,11 @@ class TrainingRun:
                     losses = {n: [math.nan] * k for n in algo.loss_names}  # before the first update
                     losses |= {n: (v / max(updates_since, 1)).tolist() for n, v in loss_sums.items()}
                     extras = algo.log_extras(self.env_steps)
+                    held_out = held_out_evaluation(algo, k, self.scenario, cfg.eval_episodes, cfg.eval_slots, cfg.eval_seed)
                     for j in range(k):
                         row: dict[str, float] = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": self.wall_s}
                         row |= extras | {n: float(v[j]) for n, v in train.items()} | {n: v[j] for n, v in losses.items()}
-                        row |= held_out_evaluation(algo.policy(j), cfg.scenario, cfg.eval_episodes, cfg.eval_slots, cfg.eval_seed)
+                        row |= {n: float(v[j]) for n, v in held_out.items()}
                         loggers[j].log(row)
                     bar.set_postfix(
                         utility=f"{np.mean(train['train_utility']):.3g}",
