@@ -71,7 +71,10 @@ def test_equal_and_distance_splits_are_exact(tmp_path: Path) -> None:
 
 
 def test_oa_check_values_and_grid_search() -> None:
-    np.testing.assert_allclose(oa_dwell_times([6000.0, 9000.0, 13000.0], [1, 1, 1], 2.25), [0.213, 0.578, 1.459], atol=1.5e-3)
+    # The check allocation is for SNR0 = 1 (0 dB), as in the Rust test.
+    at_0_db = scenarios.load("train", measurement={"snr0": 1.0})
+    dwell = oa_dwell_times([6000.0, 9000.0, 13000.0], [1, 1, 1], 2.25, at_0_db)
+    np.testing.assert_allclose(dwell, [0.213, 0.578, 1.459], atol=1.5e-3)
     s = scenarios.load("train")
     for ranges, weights in (
         ([6000.0, 15000.0], [1.0, 1.0]),
