@@ -32,7 +32,7 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.40",
     ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.50",
     ("beats_da", "CDRL-DDPG", "case2"): "IQM −2.60e4 [−2.64e4, −2.57e4] against DA's −2.56e4: below DA",
-    ("beats_da", "CDRL-DDPG", "case4"): "IQM −1.989e4 [−2.025e4, −1.962e4] against DA's −2.015e4: above, intervals overlap",
+    ("beats_da", "CDRL-DDPG", "case4"): "IQM −1.989e4 [−2.025e4, −1.961e4] against DA's −2.015e4: above, intervals overlap",
     ("beats_da", "CDRL-DQL", "case2"): "IQM −2.64e4 [−2.70e4, −2.59e4] against DA's −2.56e4",
     ("beats_da", "CDRL-DQL", "case4"): "IQM −2.21e4 [−2.27e4, −2.13e4] against DA's −2.015e4",
     ("t_init", "CDRL-DQL", "case1"): "T_init 614 s against the baselines' 24.5 s",

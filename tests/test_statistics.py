@@ -21,6 +21,11 @@ def test_iqm_is_the_mean_of_the_middle_half() -> None:
     assert est.mean == pytest.approx(stats.trim_mean(scores.ravel(), 0.25))
     assert est.low <= est.mean <= est.high
     assert statistics.iqm(scores) == est  # seeded bootstrap: the same interval every time
+    np.random.seed(1)  # noqa: NPY002  (and the caller's global generator is left as it was)
+    before = np.random.random()  # noqa: NPY002
+    np.random.seed(1)  # noqa: NPY002
+    statistics.iqm(scores)
+    assert np.random.random() == before  # noqa: NPY002
 
 
 def test_probability_of_improvement_by_hand() -> None:

@@ -22,7 +22,6 @@ Bootstraps are seeded (``BOOTSTRAP_SEED``), so a table regenerates identically.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -83,25 +82,31 @@ def mean(scores: np.ndarray) -> Estimate:
 
 
 def _bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], float]) -> Estimate:
-    from rliable import library
-
     m = as_matrix(scores)
     if not np.isfinite(m).any():
         return Estimate(math.nan, math.nan, math.nan)
     point = float(statistic(m))
     if m.shape[0] < 2:
         return Estimate(point, math.nan, math.nan)
-    with warnings.catch_warnings():
-        # rliable seeds arch's bootstrap with a RandomState, which arch 7 deprecates (it works).
-        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
-        _, intervals = library.get_interval_estimates(
-            {"x": m},
-            lambda x: np.array([statistic(x)]),
-            reps=BOOTSTRAP_REPS,
-            random_state=np.random.RandomState(BOOTSTRAP_SEED),
-        )
-    low, high = intervals["x"][:, 0]
+    low, high = _interval(m, lambda x: np.array([statistic(x)]))[:, 0]
     return Estimate(point, float(low), float(high))
+
+
+def _interval(m: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """rliable's stratified percentile bootstrap of ``statistic`` (``(2, outputs)``: low, high).
+
+    rliable draws its resampling indices from numpy's legacy global generator (its
+    ``random_state`` argument does not reach them), so the global generator is seeded for the
+    call and restored after it: the same scores give the same interval in every run."""
+    from rliable.library import StratifiedBootstrap
+
+    saved = np.random.get_state()  # noqa: NPY002
+    np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
+    try:
+        bootstrap = StratifiedBootstrap(m)
+        return np.asarray(bootstrap.conf_int(statistic, reps=BOOTSTRAP_REPS, size=0.95, method="percentile"))
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
@@ -115,16 +120,17 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def performance_profile(scores: dict[str, np.ndarray], thresholds: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """rliable's score-distribution performance profile: for every method, the fraction of its
-    ``runs × episodes`` scores above each threshold, and its bootstrap band ``(2, T)``."""
-    from rliable import library
+    """The score-distribution performance profile (rliable's definition): for every method, the
+    fraction of its ``runs × episodes`` scores above each threshold, and its stratified-bootstrap
+    band ``(2, T)`` (a single run's band is its point)."""
+    taus = np.asarray(thresholds, dtype=np.float64)
 
-    matrices = {k: as_matrix(v) for k, v in scores.items()}
-    # rliable draws this bootstrap from numpy's legacy global generator: seed it, then restore it.
-    saved = np.random.get_state()  # noqa: NPY002
-    np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
-    try:
-        points, bands = library.create_performance_profile(matrices, thresholds, reps=BOOTSTRAP_REPS)
-    finally:
-        np.random.set_state(saved)  # noqa: NPY002
-    return {k: (points[k], bands[k]) for k in matrices}
+    def profile(x: np.ndarray) -> np.ndarray:
+        return (x.reshape(-1, 1) > taus).mean(axis=0)
+
+    out = {}
+    for name, raw in scores.items():
+        m = as_matrix(raw)
+        points = profile(m)
+        out[name] = (points, _interval(m, profile) if m.shape[0] > 1 else np.stack([points, points]))
+    return out
