@@ -1,9 +1,12 @@
-"""The ``cdrl`` command line: evaluate policies, sweep δ, compare the baselines, plot results.
+"""The ``cdrl`` command line: train, evaluate, reproduce, sweep, compare, plot.
 
+cdrl reproduce [--seeds K] [--train]            the paper's comparison, across seeds (results/)
+cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials)
+cdrl tune --algo ddpg --space S.toml --out DIR  hyperparameter search on Ray Tune
+cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), saved and summarised
 cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
-cdrl evaluate --policy ea --scenario case1      one policy, one scenario, saved and summarised
 cdrl sweep --scenario case1                     EA, DA, OA for δ = 0.1 … 0.9
-cdrl plot RESULT_DIR                            figures of saved results
+cdrl plot RESULT_DIR                            figures of saved results or training runs
 """
 
 from __future__ import annotations
