@@ -104,7 +104,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     seeds = [s for s, _ in members if s is not None]
     table = {(results[0].policy, results[0].scenario): MethodResults(results[0].policy, results[0].scenario, results, seeds)}
     print(f"{results[0].policy} on {results[0].scenario}: seeds {', '.join(map(str, seeds))} × {args.episodes} episodes\n")
-    print("\n\n".join(s for s in report_sections(table, (results[0].scenario,)) if "Probability" not in s))
+    print("\n\n".join(report_sections(table, (results[0].scenario,))))
     print(f"\nsaved to {args.out}/{results[0].scenario}_{results[0].policy}_seed*/")
 
 

@@ -133,12 +133,14 @@ def seed_spread_table(table: dict[tuple[str, str], MethodResults], cases: Sequen
 
 
 def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence[str] = CASES) -> list[str]:
-    """The markdown sections every across-seed report has (utility, improvement, side metrics)."""
-    sections = [
-        "## Utility per slot: IQM [95 % interval]\n\n" + grid(table, lambda r: format(r.utility_iqm(), ".4g"), cases),
-        "## Probability of improvement in utility\n\nP(X > Y): per episode, the chance that a seed of X scores above "
-        "a seed of Y, averaged over episodes (0.5 = tie).\n\n" + improvement_table(table, cases),
-    ]
+    """The markdown sections every across-seed report has (utility, improvement over the
+    baselines when the table holds them, side metrics)."""
+    sections = ["## Utility per slot: IQM [95 % interval]\n\n" + grid(table, lambda r: format(r.utility_iqm(), ".4g"), cases)]
+    if any(m in BASELINES for m, _ in table):
+        sections.append(
+            "## Probability of improvement in utility\n\nP(X > Y): per episode, the chance that a seed of X scores above "
+            "a seed of Y, averaged over episodes (0.5 = tie).\n\n" + improvement_table(table, cases)
+        )
     labels = {
         "tracking_cost": ("Weighted tracking cost Σ w·c per slot (m²), mean", ".4g"),
         "n_miss": ("Missed targets N_miss per slot, mean", ".4f"),
