@@ -57,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (mut utility, mut cost, mut miss, mut budget) = (0.0, 0.0, 0.0, 0.0);
         let (mut init_sum, mut init_count) = (0i64, 0i64);
         for _ in 0..slots {
-            allocate_batch(&env, baseline, 0.9, &mut dwell)?;
+            allocate_batch(&env, baseline, &[0.9], &mut dwell)?;
             env.step(&dwell, bufs.view())?;
             utility += bufs.utility.iter().sum::<f64>();
             cost += bufs.tracking_cost.iter().sum::<f64>();

@@ -502,10 +502,24 @@ pub struct ArcTarget {
 pub const MAX_TRACKS_LIMIT: u32 = 64;
 /// Upper bound on the M-of-N window (the buffer history is a 64-bit word).
 pub const MAX_WINDOW: u32 = 32;
+/// Upper bound on `initiation.max_buffers`: association is cubic in the buffer count, and the
+/// buffers are preallocated.
+pub const MAX_BUFFERS: u32 = 1024;
+/// Upper bound on `action.dwell_levels` (a DQN head has one output per level).
+pub const MAX_DWELL_LEVELS: u32 = 1024;
+/// Upper bound on `scan.n_pulses` (the detection table is built per pulse count).
+pub const MAX_PULSES: u32 = 1024;
+/// Upper bound on `time.revisit_interval_s` (1 h): observation bounds derive from it and must
+/// stay finite in float32.
+pub const MAX_REVISIT_INTERVAL_S: f64 = 3600.0;
 
 impl Scenario {
     /// Parses a scenario from TOML text and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        check_sections(&table)?;
         let scenario: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
         scenario.validate()?;
         Ok(scenario)
@@ -581,6 +595,13 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let t = &self.time;
         positive("time.revisit_interval_s", t.revisit_interval_s)?;
+        if t.revisit_interval_s > MAX_REVISIT_INTERVAL_S {
+            return Err(ConfigError::invalid(
+                "time.revisit_interval_s",
+                format!("{:e}", t.revisit_interval_s),
+                "must be at most 3600 s",
+            ));
+        }
         at_least("time.episode_slots", t.episode_slots, 1)?;
 
         let m = &self.motion;
@@ -613,7 +634,7 @@ impl Scenario {
             ));
         }
         positive("initiation.gate_m", i.gate_m)?;
-        at_least("initiation.max_buffers", i.max_buffers, 1)?;
+        within("initiation.max_buffers", i.max_buffers, 1, MAX_BUFFERS)?;
 
         let tr = &self.tracker;
         at_least("tracker.max_tracks", tr.max_tracks, 1)?;
@@ -667,7 +688,12 @@ impl Scenario {
         non_negative("dual.proportional_gain", d.proportional_gain)?;
         non_negative("dual.derivative_gain", d.derivative_gain)?;
 
-        at_least("action.dwell_levels", self.action.dwell_levels, 2)?;
+        within(
+            "action.dwell_levels",
+            self.action.dwell_levels,
+            2,
+            MAX_DWELL_LEVELS,
+        )?;
         self.validate_targets()
     }
 
@@ -744,7 +770,7 @@ impl Scenario {
                 "must lie in (0, 0.5)",
             ));
         }
-        at_least("scan.n_pulses", s.n_pulses, 1)?;
+        within("scan.n_pulses", s.n_pulses, 1, MAX_PULSES)?;
         if s.swerling > 4 {
             return Err(ConfigError::invalid(
                 "scan.swerling",
@@ -884,6 +910,46 @@ fn probability(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
+/// Every section that is a table in the scenario's schema must be a table in `given`: serde
+/// would otherwise fill a struct positionally from an array (`time = [1, 2]`).
+fn check_sections(given: &toml::Table) -> Result<(), ConfigError> {
+    fn walk(schema: &toml::Table, given: &toml::Table, prefix: &str) -> Result<(), ConfigError> {
+        for (key, value) in given {
+            let Some(toml::Value::Table(inner)) = schema.get(key) else {
+                continue;
+            };
+            let field = format!("{prefix}{key}");
+            match value {
+                toml::Value::Table(t) => walk(inner, t, &format!("{field}."))?,
+                other => {
+                    return Err(ConfigError::invalid(
+                        &field,
+                        other,
+                        &format!("must be a table (a [{field}] section)"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+    let schema: toml::Table = toml::Table::try_from(Scenario::default())
+        .map_err(|e| ConfigError::Parse(e.to_string()))?;
+    walk(&schema, given, "")
+}
+
+fn within(field: &str, v: u32, min: u32, max: u32) -> Result<(), ConfigError> {
+    at_least(field, v, min)?;
+    if v <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            v,
+            &format!("must be at most {max}"),
+        ))
+    }
+}
+
 fn at_least(field: &str, v: u32, min: u32) -> Result<(), ConfigError> {
     if v >= min {
         Ok(())
@@ -941,6 +1007,32 @@ mod tests {
     }
 
     #[test]
+    fn sections_must_be_tables() {
+        // serde alone fills `TimeConfig` positionally from an array.
+        for (text, field) in [
+            ("time = [1.0, 2]", "time"),
+            ("spawn = 3", "spawn"),
+            ("[scan]\nshnidman = 1", ""),
+        ] {
+            match Scenario::from_toml_str(text) {
+                Err(ConfigError::InvalidValue {
+                    field: f, reason, ..
+                }) => {
+                    assert_eq!(f, field, "{text}");
+                    assert!(reason.contains("must be a table"), "{reason}");
+                }
+                Err(ConfigError::Parse(msg)) if field.is_empty() => {
+                    assert!(msg.contains("shnidman"), "{msg}");
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        let err = Scenario::from_toml_with_overrides("", &[("time".into(), "[1, 2]".into())])
+            .unwrap_err();
+        assert_eq!(field_of(&err), "time");
+    }
+
+    #[test]
     fn unknown_keys_are_rejected() {
         let err = Scenario::from_toml_str("[time]\nrevisit_intervall_s = 2.0\n").unwrap_err();
         assert!(
@@ -952,6 +1044,26 @@ mod tests {
             matches!(&err, ConfigError::Parse(msg) if msg.contains("tyme")),
             "{err}"
         );
+    }
+
+    #[test]
+    fn size_fields_have_upper_bounds() {
+        // Checked at load time: unbounded, these allocate until the process aborts.
+        for (text, field) in [
+            (
+                "[time]\nrevisit_interval_s = 1e308",
+                "time.revisit_interval_s",
+            ),
+            ("[action]\ndwell_levels = 4294967295", "action.dwell_levels"),
+            (
+                "[initiation]\nmax_buffers = 4294967295",
+                "initiation.max_buffers",
+            ),
+            ("[scan]\nn_pulses = 100000", "scan.n_pulses"),
+        ] {
+            let err = Scenario::from_toml_str(text).unwrap_err();
+            assert_eq!(field_of(&err), field, "{text}");
+        }
     }
 
     #[test]

@@ -469,8 +469,18 @@ impl<R: RandomSource> Sim<R> {
         }
         let sum: f64 = self.dwell.iter().sum();
         if sum > t0 {
-            let scale = t0 / sum;
-            self.dwell.iter_mut().for_each(|d| *d *= scale);
+            if sum.is_finite() {
+                let scale = t0 / sum;
+                self.dwell.iter_mut().for_each(|d| *d *= scale);
+            } else {
+                // Finite entries whose sum overflows: divide by the largest first, so that the
+                // shares (and hence the rule's result) survive; `t0 / inf` would zero them.
+                let peak = self.dwell.iter().copied().fold(0.0, f64::max);
+                let shares: f64 = self.dwell.iter().map(|d| d / peak).sum();
+                self.dwell
+                    .iter_mut()
+                    .for_each(|d| *d = *d / peak * (t0 / shares));
+            }
             return self.dwell.iter().sum::<f64>().min(t0);
         }
         sum

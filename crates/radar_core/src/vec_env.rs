@@ -198,6 +198,12 @@ impl std::fmt::Debug for VecEnv {
 /// Envs per parallel task, at least: below this, splitting costs more than it saves.
 const MIN_CHUNK: usize = 32;
 
+/// The most envs in one batch: about 4 GiB of state at the train scenario's size; more is
+/// a mistake (or a job for several processes), not an allocation to attempt.
+pub const MAX_ENVS: usize = 1 << 20;
+/// The most worker threads of one batch.
+pub const MAX_THREADS: usize = 256;
+
 impl VecEnv {
     /// `num_envs` radars of `model`, env `m` on stream `(seed, m)`, stepped by `threads`
     /// worker threads (`None`: one per core).
@@ -208,18 +214,18 @@ impl VecEnv {
         kind: Observation,
         threads: Option<usize>,
     ) -> Result<Self> {
-        if num_envs == 0 {
+        if !(1..=MAX_ENVS).contains(&num_envs) {
             return Err(Error::InvalidArgument {
                 name: "num_envs",
-                value: 0.0,
-                reason: "must be at least 1",
+                value: num_envs as f64,
+                reason: "must lie in [1, 2**20]",
             });
         }
-        if threads == Some(0) {
+        if threads.is_some_and(|t| !(1..=MAX_THREADS).contains(&t)) {
             return Err(Error::InvalidArgument {
                 name: "num_threads",
-                value: 0.0,
-                reason: "must be at least 1",
+                value: threads.unwrap_or(0) as f64,
+                reason: "must lie in [1, 256]",
             });
         }
         let threads = threads.unwrap_or_else(|| {
@@ -363,13 +369,13 @@ impl VecEnv {
         Ok(())
     }
 
-    /// Runs `f(env, row)` for every env and its `row_len`-entry row of `out`, in parallel on
-    /// this batch's threads.
+    /// Runs `f(index, env, row)` for every env and its `row_len`-entry row of `out`, in
+    /// parallel on this batch's threads.
     pub fn for_each_env_row(
         &self,
         out: &mut [f64],
         row_len: usize,
-        f: impl Fn(&RadarEnv, &mut [f64]) + Sync,
+        f: impl Fn(usize, &RadarEnv, &mut [f64]) + Sync,
     ) {
         match &self.pool {
             Some(pool) => pool.install(|| {
@@ -377,14 +383,16 @@ impl VecEnv {
                 self.envs
                     .par_iter()
                     .zip(out.par_chunks_mut(row_len))
+                    .enumerate()
                     .with_min_len(MIN_CHUNK)
-                    .for_each(|(e, r)| f(e, r));
+                    .for_each(|(i, (e, r))| f(i, e, r));
             }),
             None => self
                 .envs
                 .iter()
                 .zip(out.chunks_mut(row_len))
-                .for_each(|(e, r)| f(e, r)),
+                .enumerate()
+                .for_each(|(i, (e, r))| f(i, e, r)),
         }
     }
 
@@ -451,11 +459,27 @@ impl VecEnv {
     /// Steps every env with continuous dwell times `actions` (`M × N`, s). All actions are
     /// validated first: on an error no env has moved.
     pub fn step(&mut self, actions: &[f64], out: StepBuffers<'_>) -> Result<()> {
+        self.check_actions(actions)?;
+        out.check(self.envs.len(), self.observation_len(), self.max_tracks())?;
+        self.step_validated(actions, out);
+        Ok(())
+    }
+
+    /// Steps every env with discrete dwell levels (`M × N`, each in `0..L`).
+    pub fn step_levels(&mut self, levels: &[i64], out: StepBuffers<'_>) -> Result<()> {
+        let actions = self.level_dwells(levels)?;
+        out.check(self.envs.len(), self.observation_len(), self.max_tracks())?;
+        self.step_validated(&actions, out);
+        Ok(())
+    }
+
+    /// The error [`Self::step`] would give for `actions` (`M × N` dwell times), without
+    /// stepping.
+    pub fn check_actions(&self, actions: &[f64]) -> Result<()> {
         let n = self.max_tracks();
-        let m = self.envs.len();
-        if actions.len() != m * n {
+        if actions.len() != self.envs.len() * n {
             return Err(ActionError::WrongLength {
-                expected: m * n,
+                expected: self.envs.len() * n,
                 got: actions.len(),
             }
             .into());
@@ -463,13 +487,12 @@ impl VecEnv {
         for (i, row) in actions.chunks_exact(n).enumerate() {
             crate::env::validate_action(row, n, i)?;
         }
-        out.check(m, self.observation_len(), n)?;
-        self.step_validated(actions, out);
         Ok(())
     }
 
-    /// Steps every env with discrete dwell levels (`M × N`, each in `0..L`).
-    pub fn step_levels(&mut self, levels: &[i64], out: StepBuffers<'_>) -> Result<()> {
+    /// The dwell times (s) of discrete dwell levels (`M × N`, each in `0..L`), or the error
+    /// [`Self::step_levels`] would give.
+    pub fn level_dwells(&self, levels: &[i64]) -> Result<Vec<f64>> {
         let n = self.max_tracks();
         let m = self.envs.len();
         if levels.len() != m * n {
@@ -494,9 +517,7 @@ impl VecEnv {
             };
             actions.push(self.levels[index]);
         }
-        out.check(m, self.observation_len(), n)?;
-        self.step_validated(&actions, out);
-        Ok(())
+        Ok(actions)
     }
 
     fn step_validated(&mut self, actions: &[f64], out: StepBuffers<'_>) {

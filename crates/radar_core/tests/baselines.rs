@@ -49,7 +49,7 @@ fn batch_allocation_equals_per_env_allocation() {
     let mut batch = vec![0.0; 70 * 5];
     for _ in 0..60 {
         for baseline in [Baseline::Equal, Baseline::Distance, Baseline::Optimization] {
-            allocate_batch(&vec, baseline, 0.9, &mut batch).unwrap();
+            allocate_batch(&vec, baseline, &[0.9], &mut batch).unwrap();
             for (m, env) in vec.envs().iter().enumerate() {
                 let mut one = [0.0; 5];
                 allocate(env, baseline, 0.9, &mut one).unwrap();
@@ -58,6 +58,36 @@ fn batch_allocation_equals_per_env_allocation() {
         }
         vec.step(&batch, bufs.view()).unwrap();
     }
+}
+
+#[test]
+fn per_env_track_fractions_equal_per_env_allocation() {
+    let mut vec = VecEnv::new(
+        common::model(common::train()),
+        40,
+        4,
+        Observation::Ddpg,
+        Some(2),
+    )
+    .unwrap();
+    let mut bufs = OwnedBuffers::for_env(&vec);
+    vec.reset(Some(9), &mut bufs.observations).unwrap();
+    let fractions: Vec<f64> = (0..40).map(|m| f64::from(m) / 39.0).collect();
+    let mut batch = vec![0.0; 40 * 5];
+    for _ in 0..40 {
+        allocate_batch(&vec, Baseline::Optimization, &fractions, &mut batch).unwrap();
+        for (m, env) in vec.envs().iter().enumerate() {
+            let mut one = [0.0; 5];
+            allocate(env, Baseline::Optimization, fractions[m], &mut one).unwrap();
+            assert_eq!(&batch[m * 5..(m + 1) * 5], &one);
+        }
+        vec.step(&batch, bufs.view()).unwrap();
+    }
+    let mut out = vec![0.0; 40 * 5];
+    assert!(allocate_batch(&vec, Baseline::Equal, &fractions[..39], &mut out).is_err());
+    let mut bad = fractions.clone();
+    bad[17] = f64::NAN;
+    assert!(allocate_batch(&vec, Baseline::Equal, &bad, &mut out).is_err());
 }
 
 #[test]
@@ -71,8 +101,8 @@ fn bad_arguments_are_errors() {
     )
     .unwrap();
     let mut out = vec![0.0; 15];
-    assert!(allocate_batch(&vec, Baseline::Equal, 1.5, &mut out).is_err());
-    assert!(allocate_batch(&vec, Baseline::Equal, 0.9, &mut out[..14]).is_err());
+    assert!(allocate_batch(&vec, Baseline::Equal, &[1.5], &mut out).is_err());
+    assert!(allocate_batch(&vec, Baseline::Equal, &[0.9], &mut out[..14]).is_err());
     let mut one = [0.0; 4];
     assert!(allocate(&vec.envs()[0], Baseline::Distance, 0.9, &mut one).is_err());
 }

@@ -55,6 +55,24 @@ fn time_never_exceeds_t0_and_over_budget_actions_are_scaled() {
 }
 
 #[test]
+fn huge_finite_dwells_are_scaled_like_any_other() {
+    // Their sum overflows to inf; the rule still gives each track its share of T0.
+    let mut env = RadarEnv::new(common::model(common::scripted(3)), 2, 0);
+    until_tracked(&mut env, 3);
+    let active: Vec<usize> = (0..5).filter(|&k| env.tracks()[k].is_some()).collect();
+    let mut action = [f64::MAX; 5];
+    action[active[0]] = f64::MAX / 2.0;
+    let r = env.step(&action).unwrap();
+    assert!((r.metrics.budget_fraction - 1.0).abs() < 1e-12);
+    let executed = env.executed_dwells();
+    let shares = 0.5 + (active.len() - 1) as f64;
+    assert!((executed[active[0]] - 0.5 * T0 / shares).abs() < 1e-12);
+    for &k in &active[1..] {
+        assert!((executed[k] - T0 / shares).abs() < 1e-12);
+    }
+}
+
+#[test]
 fn dual_update_sign_and_reward() {
     let mut env = RadarEnv::new(common::model(common::scripted(2)), 3, 0);
     until_tracked(&mut env, 2);

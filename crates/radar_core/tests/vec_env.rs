@@ -202,7 +202,10 @@ fn a_bad_row_is_an_error_and_no_env_moves() {
 fn bad_construction_is_an_error() {
     let model = common::model(common::train());
     assert!(VecEnv::new(model.clone(), 0, 0, Observation::Ddpg, None).is_err());
-    assert!(VecEnv::new(model, 4, 0, Observation::Ddpg, Some(0)).is_err());
+    assert!(VecEnv::new(model.clone(), 4, 0, Observation::Ddpg, Some(0)).is_err());
+    // Limits checked before anything is allocated or spawned.
+    assert!(VecEnv::new(model.clone(), usize::MAX, 0, Observation::Ddpg, None).is_err());
+    assert!(VecEnv::new(model, 4, 0, Observation::Ddpg, Some(1000)).is_err());
 }
 
 #[test]

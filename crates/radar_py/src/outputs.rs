@@ -1,7 +1,7 @@
 //! The numpy views of step buffers, tracks and targets, shared by every env class.
 
 use numpy::ndarray::{ArrayViewD, IxDyn};
-use numpy::{PyArray1, ToPyArray};
+use numpy::{PyArray1, PyReadonlyArray2, ToPyArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -11,6 +11,13 @@ use radar_core::rng::RandomSource;
 use radar_core::vec_env::OwnedBuffers;
 
 /// A fresh numpy array of `shape` holding a copy of `data` (one allocation, no reshape).
+/// An action array copied in row-major (index) order, whatever its memory layout: a
+/// Fortran-ordered or strided array means the same as its C-ordered copy, and no numpy borrow
+/// is held once the GIL is released.
+pub fn row_major<T: numpy::Element + Copy>(a: &PyReadonlyArray2<'_, T>) -> Vec<T> {
+    a.as_array().iter().copied().collect()
+}
+
 pub fn array<'py, T: numpy::Element + Copy>(
     py: Python<'py>,
     data: &[T],
@@ -22,6 +29,12 @@ pub fn array<'py, T: numpy::Element + Copy>(
     let view = ArrayViewD::from_shape(IxDyn(shape), data)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(view.to_pyarray(py).into_any())
+}
+
+/// Counts as int64: numpy's default integer, which torch indexing and most consumers expect
+/// (the core keeps them as `u32`).
+fn counts<'py>(py: Python<'py>, data: &[u32]) -> Bound<'py, PyAny> {
+    PyArray1::from_iter(py, data.iter().map(|&c| i64::from(c))).into_any()
 }
 
 /// Shape of the observations of `m` envs with `n` track slots (env axis first).
@@ -48,7 +61,7 @@ pub fn step_dict<'py>(
     d.set_item("resets", array(py, &b.resets, &[m])?)?;
     d.set_item("utility", array(py, &b.utility, &[m])?)?;
     d.set_item("tracking_cost", array(py, &b.tracking_cost, &[m])?)?;
-    d.set_item("n_miss", array(py, &b.n_miss, &[m])?)?;
+    d.set_item("n_miss", counts(py, &b.n_miss))?;
     d.set_item("budget_fraction", array(py, &b.budget_fraction, &[m])?)?;
     d.set_item(
         "requested_fraction",
@@ -58,9 +71,9 @@ pub fn step_dict<'py>(
         "lagrange_multiplier",
         array(py, &b.lagrange_multiplier, &[m])?,
     )?;
-    d.set_item("targets_present", array(py, &b.targets_present, &[m])?)?;
-    d.set_item("tracks", array(py, &b.tracks, &[m])?)?;
-    d.set_item("confirmations", array(py, &b.confirmations, &[m])?)?;
+    d.set_item("targets_present", counts(py, &b.targets_present))?;
+    d.set_item("tracks", counts(py, &b.tracks))?;
+    d.set_item("confirmations", counts(py, &b.confirmations))?;
     d.set_item(
         "confirmed_target_id",
         array(py, &b.confirmed_target_id, &[m, n])?,

@@ -145,12 +145,7 @@ impl PyReplayEnv {
                 actions.shape()
             )));
         }
-        let a = actions
-            .as_slice()
-            .map_err(|_| {
-                errors::ActionError::new_err("actions must be a C-contiguous float64 array")
-            })?
-            .to_vec();
+        let a = outputs::row_major(&actions);
         self.env.validate_action(&a, 0).map_err(to_py)?;
         self.stepped = true;
         if self.needs_reset {

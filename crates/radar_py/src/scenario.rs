@@ -28,6 +28,15 @@ impl PyScenario {
         self.inner.to_toml_string()
     }
 
+    /// Pickles (and deep-copies) as its TOML text, which rebuilds an equal scenario.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, Vec<(String, String)>))> {
+        let rebuild = py.get_type::<Self>().getattr("from_toml")?;
+        Ok((rebuild, (self.inner.to_toml_string(), Vec::new())))
+    }
+
     #[getter]
     fn name(&self) -> String {
         self.inner.name.clone()

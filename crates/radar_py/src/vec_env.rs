@@ -162,13 +162,28 @@ impl PyVecEnv {
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check_shape(actions.shape(), "actions")?;
-        let slice = actions.as_slice().map_err(|_| {
-            errors::ActionError::new_err("actions must be a C-contiguous float64 array")
-        })?;
+        let owned = outputs::row_major(&actions);
         let (inner, bufs) = (&mut self.inner, &mut self.bufs);
-        py.detach(|| inner.step(slice, bufs.view()))
+        py.detach(|| inner.step(&owned, bufs.view()))
             .map_err(to_py)?;
         self.outputs(py)
+    }
+
+    /// Raises the error `step` would raise for `actions`, without stepping.
+    fn check_actions(&self, actions: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        self.check_shape(actions.shape(), "actions")?;
+        self.inner
+            .check_actions(&outputs::row_major(&actions))
+            .map_err(to_py)
+    }
+
+    /// Raises the error `step_levels` would raise for `levels`, without stepping.
+    fn check_levels(&self, levels: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
+        self.check_shape(levels.shape(), "actions")?;
+        self.inner
+            .level_dwells(&outputs::row_major(&levels))
+            .map(drop)
+            .map_err(to_py)
     }
 
     /// Steps every env with discrete dwell levels in `0..L`, shape `(num_envs, max_tracks)`, int64.
@@ -178,27 +193,33 @@ impl PyVecEnv {
         levels: PyReadonlyArray2<'py, i64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check_shape(levels.shape(), "actions")?;
-        let slice = levels.as_slice().map_err(|_| {
-            errors::ActionError::new_err("actions must be a C-contiguous int64 array")
-        })?;
+        let owned = outputs::row_major(&levels);
         let (inner, bufs) = (&mut self.inner, &mut self.bufs);
-        py.detach(|| inner.step_levels(slice, bufs.view()))
+        py.detach(|| inner.step_levels(&owned, bufs.view()))
             .map_err(to_py)?;
         self.outputs(py)
     }
 
-    /// The dwell times a baseline (`"ea"`, `"da"` or `"oa"`) picks for every env's next slot.
+    /// The dwell times a baseline (`"ea"`, `"da"` or `"oa"`) picks for every env's next slot,
+    /// with one track fraction for every env or a single one for all.
     fn baseline_actions<'py>(
         &mut self,
         py: Python<'py>,
         baseline: &str,
-        track_fraction: f64,
+        track_fractions: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let kind = baseline_kind(baseline)?;
+        // Copied so that no numpy borrow is held while the GIL is released.
+        let fractions = track_fractions
+            .as_slice()
+            .map_err(|_| {
+                PyValueError::new_err("track_fractions must be a contiguous float64 vector")
+            })?
+            .to_vec();
         let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
         self.scratch.resize(m * n, 0.0);
         let (inner, out) = (&self.inner, &mut self.scratch);
-        py.detach(|| allocate_batch(inner, kind, track_fraction, out))
+        py.detach(|| allocate_batch(inner, kind, &fractions, out))
             .map_err(to_py)?;
         array(py, &self.scratch, &[m, n])
     }

@@ -147,25 +147,41 @@ pub fn allocate<R: RandomSource>(
 }
 
 /// [`allocate`] for every env of a batch, in parallel, into `out` (`M × N`).
+///
+/// `track_fractions` holds one δ for every env, or a single δ for all of them: a policy that
+/// picks each radar's tracking budget per slot (`cdrl.agents.budgeted`) keeps OA's split.
 pub fn allocate_batch(
     envs: &VecEnv,
     baseline: Baseline,
-    track_fraction: f64,
+    track_fractions: &[f64],
     out: &mut [f64],
 ) -> Result<()> {
-    check_track_fraction(track_fraction)?;
+    let m = envs.num_envs();
+    if track_fractions.len() != 1 && track_fractions.len() != m {
+        return Err(crate::error::BufferError {
+            name: "track_fractions",
+            expected: m,
+            got: track_fractions.len(),
+        }
+        .into());
+    }
+    for &f in track_fractions {
+        check_track_fraction(f)?;
+    }
     let n = envs.max_tracks();
-    if out.len() != envs.num_envs() * n {
+    if out.len() != m * n {
         return Err(crate::error::BufferError {
             name: "dwell_times",
-            expected: envs.num_envs() * n,
+            expected: m * n,
             got: out.len(),
         }
         .into());
     }
-    envs.for_each_env_row(out, n, |env, row| {
+    let broadcast = track_fractions.len() == 1;
+    envs.for_each_env_row(out, n, |i, env, row| {
+        let fraction = track_fractions[if broadcast { 0 } else { i }];
         // Arguments were checked above, so a per-env error cannot occur.
-        let _ = allocate(env, baseline, track_fraction, row);
+        let _ = allocate(env, baseline, fraction, row);
     });
     Ok(())
 }
