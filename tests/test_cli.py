@@ -45,6 +45,11 @@ def test_bad_policy_and_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[s
         (["evaluate", "--policy", "ea", "--scenario", "nope", "--out", str(tmp_path)], "unknown scenario"),
         (["train", "--algo", "ddpg", "--seeds", "3-1", "--out", str(tmp_path)], "bad seed range"),
         (["train", "--algo", "ddpg", "--steps", "0", "--out", str(tmp_path)], "total_steps must be a positive integer"),
+        (["evaluate", "--policy", "ea", "--slots", "0", "--out", str(tmp_path)], "time.episode_slots"),
+        (["evaluate", "--policy", "ea", "--num-envs", "-2", "--out", str(tmp_path)], "num_envs must be at least 1"),
+        (["evaluate", "--policy", "ea", "--num-envs", "0", "--out", str(tmp_path)], "num_envs must be at least 1"),
+        (["evaluate", "--policy", "ea", "--episodes", "-1", "--out", str(tmp_path)], "episodes must be at least 1"),
+        (["evaluate", "--policy", "ea", "--seed", "-1", "--slots", "5", "--out", str(tmp_path)], "seed"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             main(argv)
@@ -92,3 +97,10 @@ def test_train_a_population_then_evaluate_and_plot_its_seeds(tmp_path: Path, cap
     from cdrl.agents import checkpoint
 
     assert [checkpoint.load(run / f"seed_{s}" / "checkpoint.pt")["env_steps"] for s in (0, 1)] == [1280, 1280]
+    # asking for fewer steps than the checkpoints hold trains nothing: a clear error, not a
+    # report of a checkpoint that is never written
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--algo", "dqn", "--steps", "960", "--num-envs", "8", "--resume", str(run)])
+    assert exit_info.value.code == 2
+    assert "already at 1280 env steps" in capsys.readouterr().err

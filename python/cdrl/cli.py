@@ -82,7 +82,7 @@ def comparison_table(results: dict[tuple[str, str], EvaluationResult], cell: Cal
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
-    return {"time": {"episode_slots": args.slots}} if args.slots else {}
+    return {"time": {"episode_slots": args.slots}} if args.slots is not None else {}
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:

@@ -102,7 +102,7 @@ def reproduce(
     """Runs the comparison and writes ``out``; returns ``out/reproduction.md``."""
     out = Path(out)
     figures = out / "figures"
-    overrides: dict[str, Any] = {"time": {"episode_slots": slots}} if slots else {}
+    overrides: dict[str, Any] = {"time": {"episode_slots": slots}} if slots is not None else {}
     learned = learned_agents(train, seeds, Path("runs"))
     for name, members in learned.items():
         logs = [read_log(lg) for _, _, lg in members if lg.exists()]

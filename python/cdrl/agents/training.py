@@ -239,6 +239,11 @@ class TrainingRun:
             if state["seed"] != member.base:
                 raise ValueError(f"{self.checkpoint_paths[k]} was trained with seed {state['seed']}, not {member.base}")
             self.algorithm.load_member_state(k, state)
+        if states[0]["env_steps"] >= self.config.total_steps:
+            raise ValueError(
+                f"{self.checkpoint_paths[0].parent} is already at {states[0]['env_steps']} env steps; "
+                f"--steps {self.config.total_steps} would train nothing (ask for more steps to continue)"
+            )
         self.env_steps, self.updates, self.wall_s = states[0]["env_steps"], states[0]["updates"], states[0]["wall_s"]
         lam = np.concatenate([np.resize(np.asarray(s["lagrange_multipliers"], np.float64), self.config.num_envs) for s in states])
         self.env.set_lagrange_multipliers(lam)

@@ -11,8 +11,10 @@ import numpy.typing as npt
 from cdrl import scenarios
 from cdrl._core import ActionError, ReplayEnv, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
-from cdrl.envs.spaces import action_space, check_observation, observation_space
-from cdrl.envs.vector import check_actions, fresh_seed, infos_of
+from cdrl.envs.guard import guarded
+from cdrl.envs.spaces import action_space as _action_space
+from cdrl.envs.spaces import check_observation, dwell_times, observation_space
+from cdrl.envs.vector import _seed_value, check_actions, fresh_seed, infos_of
 
 
 class RadarEnv(gym.Env):
@@ -22,7 +24,8 @@ class RadarEnv(gym.Env):
 
     ``noise=(uniforms, normals)`` replays those draws instead of a seeded random stream (in
     the order documented in :mod:`cdrl.reference`), so that another implementation driven by
-    the same sequence can be compared step by step.
+    the same sequence can be compared step by step. ``action_space="symmetric"`` as for
+    :class:`cdrl.RadarVectorEnv`.
     """
 
     # gymnasium declares metadata per instance, so it cannot be a ClassVar here.
@@ -34,23 +37,29 @@ class RadarEnv(gym.Env):
         seed: int | None = None,
         observation: str = "ddpg",
         noise: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+        action_space: str = "seconds",
         **overrides: Any,
     ) -> None:
         check_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = observation
         self.observation_space = observation_space(self.scenario, observation)
-        self.action_space = action_space(self.scenario, observation)
+        self.action_space = _action_space(self.scenario, observation, action_space)
+        self._symmetric = action_space == "symmetric"
         self._replay = noise is not None
         if noise is not None:
             uniforms, normals = (np.ascontiguousarray(x, dtype=np.float64).ravel() for x in noise)
             self._core: _CoreVecEnv | ReplayEnv = ReplayEnv(self.scenario, uniforms, normals, observation)
         else:
-            self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else int(seed), observation, 1)
+            self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else _seed_value(seed), observation, 1)
         self._initial_seed = seed
         self._seeded = False
+        self.closed = False
 
+    @guarded
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            seed = _seed_value(seed)
         super().reset(seed=seed)
         if self._replay:
             if seed is not None:
@@ -63,9 +72,12 @@ class RadarEnv(gym.Env):
         self._seeded = True
         return obs[0], {"lagrange_multiplier": float(self._core.lagrange_multipliers()[0])}
 
+    @guarded
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         discrete = self.observation == "per_target"
         a = check_actions(np.asarray(action)[None], 1, self.scenario.max_tracks, discrete)
+        if self._symmetric:
+            a = dwell_times(a, self.scenario)
         if discrete and isinstance(self._core, ReplayEnv):
             levels = self.scenario.dwell_levels
             if ((a < 0) | (a >= levels)).any():
@@ -79,14 +91,24 @@ class RadarEnv(gym.Env):
         info = {k: v[0] for k, v in infos_of(out, self.scenario).items()}
         return out["observations"][0], float(out["rewards"][0]), bool(out["terminations"][0]), bool(out["truncations"][0]), info
 
+    @guarded
     def baseline_action(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
         """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for the next slot."""
-        return self._core.baseline_actions(baseline, track_fraction)[0]
+        if isinstance(self._core, ReplayEnv):
+            return self._core.baseline_actions(baseline, track_fraction)[0]
+        return self._core.baseline_actions(baseline, np.array([track_fraction], dtype=np.float64))[0]
 
+    @guarded
     def tracks(self) -> dict[str, np.ndarray]:
         """Confirmed tracks, as :meth:`cdrl.RadarVectorEnv.tracks` without the env axis."""
         return {k: v[0] for k, v in self._core.tracks().items()}
 
+    @guarded
     def targets(self) -> dict[str, np.ndarray]:
         """Truth targets: ``id``, ``state`` (K, 4; m, m/s), ``age``, ``first_slot``."""
         return self._core.targets()[0]
+
+    def close(self) -> None:
+        """Marks the env closed: later calls raise :class:`cdrl.envs.guard.ClosedEnvError`."""
+        self.closed = True
+        super().close()

@@ -16,8 +16,10 @@ def check_observation(observation: str) -> None:
         raise ValueError(f"unknown observation {observation!r}; expected 'ddpg' or 'per_target'")
 
 
-# Costs (m²) and λ have no physical bound; the largest float keeps the box finite.
-UNBOUNDED = float(np.finfo(np.float64).max)
+# Costs (m²) and λ have no physical bound. float32's largest value (not float64's) so that the
+# box converts to float32 (gymnasium's DtypeObservation, torchrl) without overflowing, and not
+# inf, which gymnasium's env checker flags.
+UNBOUNDED = float(np.finfo(np.float32).max)
 
 
 def _ddpg_high(scenario: Scenario) -> np.ndarray:
@@ -36,11 +38,28 @@ def observation_space(scenario: Scenario, observation: str) -> spaces.Box:
     return spaces.Box(low=np.zeros_like(high), high=high, dtype=np.float64)
 
 
-def action_space(scenario: Scenario, observation: str) -> spaces.Space:
-    """``ddpg``: dwell times in [0, T0]^N (s); ``per_target``: a dwell level in 0..L−1 per slot."""
+ACTION_SPACES = ("seconds", "symmetric")
+
+
+def action_space(scenario: Scenario, observation: str, kind: str = "seconds") -> spaces.Space:
+    """``ddpg``: dwell times in [0, T0]^N (s), or with ``kind="symmetric"`` a ``Box(-1, 1)^N``
+    mapped linearly onto [0, T0] by :func:`dwell_times`; ``per_target``: a dwell level in
+    0..L−1 per slot."""
     check_observation(observation)
+    if kind not in ACTION_SPACES:
+        raise ValueError(f"unknown action_space {kind!r}; expected 'seconds' or 'symmetric'")
     n = scenario.max_tracks
     if observation == "per_target":
+        if kind != "seconds":
+            raise ValueError("per_target actions are dwell levels; action_space='symmetric' applies to continuous actions only")
         return spaces.MultiDiscrete(np.full(n, scenario.dwell_levels, dtype=np.int64))
     # float32, as stable-baselines3 asks; the env converts any numeric action to float64.
+    if kind == "symmetric":
+        return spaces.Box(low=-1.0, high=1.0, shape=(n,), dtype=np.float32)
     return spaces.Box(low=0.0, high=scenario.revisit_interval_s, shape=(n,), dtype=np.float32)
+
+
+def dwell_times(actions: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """Symmetric actions a ∈ [−1, 1] as dwell times τ = (a + 1) T0 / 2 (s). Outside [−1, 1] the
+    map continues linearly, so a < −1 is a negative dwell and rejected like one."""
+    return (actions + 1.0) * (scenario.revisit_interval_s / 2.0)

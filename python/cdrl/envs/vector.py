@@ -12,7 +12,14 @@ from gymnasium.vector.utils import batch_space
 from cdrl import scenarios
 from cdrl._core import ActionError, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
-from cdrl.envs.spaces import action_space, observation_space
+from cdrl.envs.guard import guarded
+from cdrl.envs.spaces import action_space as _action_space
+from cdrl.envs.spaces import dwell_times, observation_space
+
+# The core's limits (radar_core::vec_env::{MAX_ENVS, MAX_THREADS}), checked here before the
+# spaces are batched, so that an absurd count is a ValueError rather than a MemoryError.
+MAX_ENVS = 1 << 20
+MAX_THREADS = 256
 
 INFO_KEYS = (
     "utility",
@@ -33,20 +40,26 @@ INFO_KEYS = (
 def check_actions(actions: Any, num_envs: int, max_tracks: int, discrete: bool) -> np.ndarray:
     """Actions as a C-contiguous (num_envs, max_tracks) array: float64 dwell times (s), or
     int64 dwell levels when ``discrete``; raises :class:`cdrl.ActionError` otherwise."""
-    a = np.asarray(actions)
     expected = (num_envs, max_tracks)
+    try:
+        a = np.asarray(actions)
+    except (ValueError, TypeError) as e:
+        raise ActionError(f"actions must be an array of shape {expected} (num_envs, max_tracks): {e}") from e
     if a.shape != expected:
         raise ActionError(f"actions must have shape {expected} (num_envs, max_tracks), got {a.shape}")
     if discrete:
         if a.dtype.kind not in "iu":
             raise ActionError(f"per_target actions are dwell levels and must be integers, got dtype {a.dtype}")
+        if a.dtype.kind == "u" and a.size and a.max() > np.iinfo(np.int64).max:
+            # Cast to int64 it would wrap round and be reported as a negative level.
+            raise ActionError(f"dwell levels must be small non-negative integers, got {int(a.max())}")
         return np.ascontiguousarray(a, dtype=np.int64)
     if a.dtype.kind not in "fiu":
         raise ActionError(f"actions must be numeric dwell times in seconds, got dtype {a.dtype}")
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def infos_of(out: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.ndarray]:
+def infos_of(out: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
     """The ``infos`` dict of a core step: the info keys plus ``cost`` = Σ τ/T0 − Θmax."""
     infos = {key: out[key] for key in INFO_KEYS}
     infos["cost"] = out["budget_fraction"] - scenario.budget_limit
@@ -60,6 +73,17 @@ def _seed_value(seed: Any) -> int:
     return int(seed)
 
 
+def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """An autoreset mode from the enum, its name or its value (``"next_step"``/``"NextStep"``,
+    ``"same_step"``, ``"disabled"``), case-insensitively."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    known = {k: m for m in AutoresetMode for k in (m.name.lower(), m.value.lower())}
+    if isinstance(mode, str) and mode.lower() in known:
+        return known[mode.lower()]
+    raise ValueError(f"unknown autoreset_mode {mode!r}; expected one of 'next_step', 'same_step', 'disabled'")
+
+
 def fresh_seed() -> int:
     return int(np.random.default_rng().integers(0, 2**63 - 1))
 
@@ -67,15 +91,24 @@ def fresh_seed() -> int:
 class RadarVectorEnv(VectorEnv):
     """``num_envs`` radars of one scenario, stepped in parallel in Rust.
 
-    Autoreset follows gymnasium's ``NEXT_STEP`` mode: the step after an episode ends ignores
-    that env's action and returns its reset observation with reward 0 (``infos["resets"]``
-    marks it). Episodes never terminate; they are truncated after ``episode_slots`` slots.
+    ``autoreset_mode`` is one of gymnasium's three (declared in ``metadata["autoreset_mode"]``
+    and as the attribute). ``NEXT_STEP`` (default): the step after an episode ends ignores that
+    env's action and returns its reset observation with reward 0 (``infos["resets"]`` marks it).
+    ``SAME_STEP``: the step that ends an episode returns the reset observation, with the last one
+    in ``infos["final_obs"]`` and its infos in ``infos["final_info"]`` (masks ``_final_obs``,
+    ``_final_info``). ``DISABLED``: an ended env must be restarted with
+    ``reset(options={"reset_mask": mask})`` before the next step. Episodes never terminate; they
+    are truncated after ``episode_slots`` slots.
 
     ``infos`` is a dict of arrays: ``utility`` (U_t), ``tracking_cost`` (Σ w c, m²), ``n_miss``,
     ``budget_fraction`` (executed Σ τ/T0), ``requested_fraction``, ``lagrange_multiplier``
     (λ_t that priced the reward), ``cost`` (budget_fraction − Θmax, for constrained-RL
     libraries), ``targets_present``, ``tracks``, ``confirmations`` and, per slot,
     ``confirmed_target_id`` and ``confirmed_initiation_slots`` (T_init, −1 for none).
+
+    ``action_space="symmetric"`` (continuous observations only) takes actions in ``[−1, 1]^N``
+    mapped linearly onto ``[0, T0]`` (τ = (a + 1) T0 / 2), as stable-baselines3's checker
+    recommends; the default ``"seconds"`` takes dwell times in seconds.
     """
 
     # gymnasium declares metadata per instance, so it cannot be a ClassVar here.
@@ -88,20 +121,30 @@ class RadarVectorEnv(VectorEnv):
         seed: int | None = None,
         observation: str = "ddpg",
         num_threads: int | None = None,
+        action_space: str = "seconds",
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **overrides: Any,
     ) -> None:
-        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or not 1 <= num_envs <= MAX_ENVS:
+            raise ValueError(f"num_envs must be an integer in [1, {MAX_ENVS}], got {num_envs!r}")
+        if num_threads is not None and (
+            not isinstance(num_threads, (int, np.integer)) or isinstance(num_threads, bool) or not 1 <= num_threads <= MAX_THREADS
+        ):
+            raise ValueError(f"num_threads must be None or an integer in [1, {MAX_THREADS}], got {num_threads!r}")
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = observation
         self.single_observation_space = observation_space(self.scenario, observation)
-        self.single_action_space = action_space(self.scenario, observation)
+        self.single_action_space = _action_space(self.scenario, observation, action_space)
+        self._symmetric = action_space == "symmetric"
         self.num_envs = int(num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._initial_seed = fresh_seed() if seed is None else int(seed)
+        self._initial_seed = fresh_seed() if seed is None else _seed_value(seed)
         self._core = _CoreVecEnv(self.scenario, self.num_envs, self._initial_seed, observation, num_threads)
         self._seeded = False
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # DISABLED: episodes awaiting a reset
         self.closed = False
         self.render_mode = None
 
@@ -110,6 +153,7 @@ class RadarVectorEnv(VectorEnv):
         """Worker threads of the Rust batch."""
         return self._core.num_threads
 
+    @guarded
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -118,7 +162,22 @@ class RadarVectorEnv(VectorEnv):
         groups, and env ``j`` of group ``g`` restarts stream ``(seed[g], j)``, exactly as env ``j``
         of a ``RadarVectorEnv(num_envs // G, seed=seed[g])`` would (with ``G = num_envs`` this is
         gymnasium's one seed per env). ``None`` continues the streams (the first reset uses the
-        constructor's seed)."""
+        constructor's seed).
+
+        ``options={"reset_mask": mask}`` (a boolean array, one entry per env) resets only the
+        envs where ``mask`` is true, on their continuing streams, and returns every env's
+        observation: how ``autoreset_mode=DISABLED`` restarts ended episodes."""
+        mask = None if options is None else options.get("reset_mask")
+        if mask is not None and self._seeded:
+            if seed is not None:
+                raise ValueError("reset takes a seed or a reset_mask, not both")
+            m = np.asarray(mask)
+            if m.shape != (self.num_envs,) or m.dtype != np.bool_:
+                raise ValueError(f"reset_mask must be a boolean array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
+            obs = self._core.reset_some(np.ascontiguousarray(m))
+            self._ended &= ~m
+            return obs, {"lagrange_multiplier": self._core.lagrange_multipliers()}
+        self._ended[:] = False
         if isinstance(seed, (list, tuple)):
             groups = [_seed_value(s) for s in seed]
             if not groups or self.num_envs % len(groups):
@@ -134,40 +193,83 @@ class RadarVectorEnv(VectorEnv):
         return obs, {"lagrange_multiplier": lam}
 
     def _actions(self, actions: Any) -> np.ndarray:
-        return check_actions(actions, self.num_envs, self.scenario.max_tracks, discrete=self.observation == "per_target")
+        a = check_actions(actions, self.num_envs, self.scenario.max_tracks, discrete=self.observation == "per_target")
+        return dwell_times(a, self.scenario) if self._symmetric else a
 
+    @guarded
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env with dwell times (s) or, for ``per_target``, dwell levels."""
         a = self._actions(actions)
         if not self._seeded:
+            # A rejected action must change nothing, not even start the implicit first reset.
+            if a.dtype == np.int64:
+                self._core.check_levels(a)
+            else:
+                self._core.check_actions(a)
             self.reset()
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._ended.any():
+            raise RuntimeError(
+                f"envs {np.flatnonzero(self._ended).tolist()} ended their episodes; with autoreset_mode=DISABLED "
+                "call reset(options={'reset_mask': mask}) before the next step"
+            )
         out = self._core.step_levels(a) if a.dtype == np.int64 else self._core.step(a)
-        return out["observations"], out["rewards"], out["terminations"], out["truncations"], infos_of(out, self.scenario)
+        obs = out["observations"]
+        infos: dict[str, Any] = infos_of(out, self.scenario)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:  # the core's own mode: nothing to add
+            return obs, out["rewards"], out["terminations"], out["truncations"], infos
+        done = out["terminations"] | out["truncations"]
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            self._ended = done
+        elif done.any():
+            # SAME_STEP, with gymnasium's keys: the ended envs' last observation and infos, each
+            # with a mask; the returned observation of an ended env is its reset observation.
+            final_obs = np.empty(self.num_envs, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = obs[i].copy()
+            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+            final_info: dict[str, Any] = {}
+            for key, value in infos_of(out, self.scenario).items():
+                final_info[key], final_info[f"_{key}"] = value, done.copy()
+            infos["final_info"], infos["_final_info"] = final_info, done.copy()
+            obs = self._core.reset_some(done)
+        return obs, out["rewards"], out["terminations"], out["truncations"], infos
 
-    def baseline_actions(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
-        """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for every env's next slot."""
-        return self._core.baseline_actions(baseline, track_fraction)
+    @guarded
+    def baseline_actions(self, baseline: str, track_fraction: float | npt.ArrayLike = 0.9) -> np.ndarray:
+        """Dwell times (s), shape ``(num_envs, N)``, that ``"ea"``, ``"da"`` or ``"oa"`` picks for
+        every env's next slot. ``track_fraction`` (δ ∈ [0, 1]) is one value for all envs or one
+        per env."""
+        fractions = np.ascontiguousarray(np.atleast_1d(np.asarray(track_fraction, dtype=np.float64)))
+        if fractions.ndim != 1 or fractions.shape[0] not in (1, self.num_envs):
+            raise ValueError(
+                f"track_fraction must be a number or one value per env ({self.num_envs}), got shape {fractions.shape}"
+            )
+        return self._core.baseline_actions(baseline, fractions)
 
     @property
     def lagrange_multipliers(self) -> np.ndarray:
         """Each env's current λ (the multiplier that prices its next action)."""
         return self._core.lagrange_multipliers()
 
+    @guarded
     def set_lagrange_multipliers(self, values: npt.ArrayLike) -> None:
         """Sets each env's λ, e.g. to resume training where a checkpoint stopped."""
         v = np.broadcast_to(np.asarray(values, dtype=np.float64), (self.num_envs,))
         self._core.set_lagrange_multipliers(np.ascontiguousarray(v))
 
+    @guarded
     def tracks(self) -> dict[str, np.ndarray]:
         """Confirmed tracks: ``active`` (num_envs, N), ``state`` (num_envs, N, 4; m, m/s),
         ``covariance`` (num_envs, N, 4, 4), ``target_id`` (num_envs, N; −1 for a false track
         or an empty slot), ``cost`` (m²) and ``weight``."""
         return self._core.tracks()
 
+    @guarded
     def targets(self) -> list[dict[str, np.ndarray]]:
         """Truth per env: ``id``, ``state`` (K, 4; m, m/s), ``age`` and ``first_slot`` (slots)."""
         return self._core.targets()
 
+    @guarded
     def slots(self) -> np.ndarray:
         """Each env's current slot index."""
         return self._core.slots()

@@ -61,8 +61,10 @@ def load(name_or_path: str | Path | Scenario = "train", **overrides: Any) -> Sce
     else:
         path = Path(name_or_path) if str(name_or_path).endswith(".toml") else path_of(str(name_or_path))
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except OSError as e:
             raise ConfigError(f"cannot read scenario file {str(path)!r}: {e.strerror}") from e
+        except UnicodeDecodeError as e:
+            raise ConfigError(f"scenario file {str(path)!r} is not UTF-8 text (byte {e.start}): a scenario is a TOML file") from e
     pairs = [pair for key, value in overrides.items() for pair in _flatten(key, value)]
     return Scenario.from_toml(text, pairs)
