@@ -5,6 +5,9 @@ use radar_core::Scenario;
 
 use crate::errors::to_py;
 
+/// What `__reduce__` returns: the constructor and its arguments (TOML text, no overrides).
+type Reduced<'py> = (Bound<'py, PyAny>, (String, Vec<(String, String)>));
+
 /// A validated radar scenario (see the TOML files in `cdrl/scenarios/`).
 #[pyclass(module = "cdrl._core", name = "Scenario", frozen)]
 #[derive(Clone)]
@@ -29,10 +32,7 @@ impl PyScenario {
     }
 
     /// Pickles (and deep-copies) as its TOML text, which rebuilds an equal scenario.
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String, Vec<(String, String)>))> {
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py>> {
         let rebuild = py.get_type::<Self>().getattr("from_toml")?;
         Ok((rebuild, (self.inner.to_toml_string(), Vec::new())))
     }
