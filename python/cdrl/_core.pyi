@@ -6,6 +6,8 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "MAX_ENVS",
+    "MAX_THREADS",
     "ActionError",
     "ConfigError",
     "DetectionTable",
@@ -26,6 +28,9 @@ class ConfigError(ValueError):
 
 class ActionError(ValueError):
     """An action that cannot be executed (wrong shape, NaN, infinite or negative dwell time)."""
+
+MAX_ENVS: int
+MAX_THREADS: int
 
 @final
 class Scenario:

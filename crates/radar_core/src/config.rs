@@ -502,6 +502,8 @@ pub struct ArcTarget {
 pub const MAX_TRACKS_LIMIT: u32 = 64;
 /// Upper bound on the M-of-N window (the buffer history is a 64-bit word).
 pub const MAX_WINDOW: u32 = 32;
+/// Upper bound on `spawn.initial_targets_max`.
+pub const MAX_INITIAL_TARGETS: u32 = 1000;
 /// Upper bound on `initiation.max_buffers`: association is cubic in the buffer count, and the
 /// buffers are preallocated.
 pub const MAX_BUFFERS: u32 = 1024;
@@ -625,26 +627,12 @@ impl Scenario {
 
         let i = &self.initiation;
         at_least("initiation.m", i.m, 1)?;
-        at_least("initiation.n", i.n, i.m)?;
-        if i.n > MAX_WINDOW {
-            return Err(ConfigError::invalid(
-                "initiation.n",
-                i.n,
-                "must be at most 32",
-            ));
-        }
+        within("initiation.n", i.n, i.m, MAX_WINDOW)?;
         positive("initiation.gate_m", i.gate_m)?;
         within("initiation.max_buffers", i.max_buffers, 1, MAX_BUFFERS)?;
 
         let tr = &self.tracker;
-        at_least("tracker.max_tracks", tr.max_tracks, 1)?;
-        if tr.max_tracks > MAX_TRACKS_LIMIT {
-            return Err(ConfigError::invalid(
-                "tracker.max_tracks",
-                tr.max_tracks,
-                "must be at most 64",
-            ));
-        }
+        within("tracker.max_tracks", tr.max_tracks, 1, MAX_TRACKS_LIMIT)?;
         positive(
             "tracker.initial_position_var_m2",
             tr.initial_position_var_m2,
@@ -726,13 +714,12 @@ impl Scenario {
                 "must not exceed spawn.initial_targets_max",
             ));
         }
-        if s.initial_targets_max > 1000 {
-            return Err(ConfigError::invalid(
-                "spawn.initial_targets_max",
-                s.initial_targets_max,
-                "must be at most 1000",
-            ));
-        }
+        within(
+            "spawn.initial_targets_max",
+            s.initial_targets_max,
+            0,
+            MAX_INITIAL_TARGETS,
+        )?;
         at_least("spawn.max_age_slots", s.max_age_slots, 1)?;
         positive("spawn.exit_range_m", s.exit_range_m)?;
         if s.range_max_m >= s.exit_range_m {

@@ -19,6 +19,8 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", m.py().get_type::<errors::ConfigError>())?;
     m.add("ActionError", m.py().get_type::<errors::ActionError>())?;
+    m.add("MAX_ENVS", radar_core::vec_env::MAX_ENVS)?;
+    m.add("MAX_THREADS", radar_core::vec_env::MAX_THREADS)?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
     m.add_class::<replay_env::PyReplayEnv>()?;

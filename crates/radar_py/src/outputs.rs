@@ -10,7 +10,6 @@ use radar_core::env::Observation;
 use radar_core::rng::RandomSource;
 use radar_core::vec_env::OwnedBuffers;
 
-/// A fresh numpy array of `shape` holding a copy of `data` (one allocation, no reshape).
 /// An action array copied in row-major (index) order, whatever its memory layout: a
 /// Fortran-ordered or strided array means the same as its C-ordered copy, and no numpy borrow
 /// is held once the GIL is released.
@@ -18,6 +17,7 @@ pub fn row_major<T: numpy::Element + Copy>(a: &PyReadonlyArray2<'_, T>) -> Vec<T
     a.as_array().iter().copied().collect()
 }
 
+/// A fresh numpy array of `shape` holding a copy of `data` (one allocation, no reshape).
 pub fn array<'py, T: numpy::Element + Copy>(
     py: Python<'py>,
     data: &[T],

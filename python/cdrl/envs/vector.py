@@ -10,16 +10,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cdrl import scenarios
-from cdrl._core import ActionError, Scenario
+from cdrl._core import MAX_ENVS, MAX_THREADS, ActionError, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
 from cdrl.envs.spaces import dwell_times, observation_space
-
-# The core's limits (radar_core::vec_env::{MAX_ENVS, MAX_THREADS}), checked here before the
-# spaces are batched, so that an absurd count is a ValueError rather than a MemoryError.
-MAX_ENVS = 1 << 20
-MAX_THREADS = 256
 
 INFO_KEYS = (
     "utility",
@@ -127,6 +122,8 @@ class RadarVectorEnv(VectorEnv):
     ) -> None:
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        # The core's limits, checked before the spaces are batched, so that an absurd count is a
+        # ValueError rather than a MemoryError.
         if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or not 1 <= num_envs <= MAX_ENVS:
             raise ValueError(f"num_envs must be an integer in [1, {MAX_ENVS}], got {num_envs!r}")
         if num_threads is not None and (
@@ -226,11 +223,11 @@ class RadarVectorEnv(VectorEnv):
             final_obs = np.empty(self.num_envs, dtype=object)
             for i in np.flatnonzero(done):
                 final_obs[i] = obs[i].copy()
-            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
             final_info: dict[str, Any] = {}
-            for key, value in infos_of(out, self.scenario).items():
-                final_info[key], final_info[f"_{key}"] = value, done.copy()
-            infos["final_info"], infos["_final_info"] = final_info, done.copy()
+            for key, value in infos.items():
+                final_info[key], final_info[f"_{key}"] = value, done
+            infos["final_obs"], infos["_final_obs"] = final_obs, done
+            infos["final_info"], infos["_final_info"] = final_info, done
             obs = self._core.reset_some(done)
         return obs, out["rewards"], out["terminations"], out["truncations"], infos
 

@@ -149,7 +149,7 @@ pub fn allocate<R: RandomSource>(
 /// [`allocate`] for every env of a batch, in parallel, into `out` (`M × N`).
 ///
 /// `track_fractions` holds one δ for every env, or a single δ for all of them: a policy that
-/// picks each radar's tracking budget per slot (`cdrl.agents.budgeted`) keeps OA's split.
+/// picks each radar's tracking budget per slot keeps the baseline's split between tracks.
 pub fn allocate_batch(
     envs: &VecEnv,
     baseline: Baseline,
