@@ -154,3 +154,35 @@ def test_any_seed_is_used_or_refused(seed: Any) -> None:
         return
     assert isinstance(seed, int) or seed is None
     env.reset()
+
+
+_STATE_SOURCE = cdrl.RadarVectorEnv(2, "case1", seed=4, num_threads=1)
+for _ in range(60):
+    _STATE_SOURCE.step(_STATE_SOURCE.baseline_actions("oa"))
+_STATE = _STATE_SOURCE.get_state()
+
+
+@SETTINGS
+@given(
+    edits=st.lists(st.tuples(st.integers(0, len(_STATE) - 1), st.integers(0, 255)), min_size=1, max_size=8),
+    cut=st.integers(1, len(_STATE)),
+)
+def test_a_damaged_state_is_refused_or_runs_without_a_panic(edits: list[tuple[int, int]], cut: int) -> None:
+    data = bytearray(_STATE)
+    for at, byte in edits:
+        data[at] = byte
+    env = cdrl.RadarVectorEnv(2, "case1", seed=0, num_threads=1)
+    env.reset()
+    before = env.get_state()
+    try:
+        env.set_state(bytes(data[:cut]))
+    except ValueError:
+        assert env.get_state() == before
+        return
+    # Accepted (an edited number still decodes): the numbers are the user's, but the env must
+    # keep running or raise the library's own errors; a Rust panic is a BaseException and fails.
+    for _ in range(20):
+        try:
+            env.step(env.baseline_actions("oa"))
+        except ValueError:
+            env.step(np.zeros((2, 5)))

@@ -2,6 +2,7 @@
 //! the DQL-based framework; docs/model.md §6).
 
 use crate::config::{DualConfig, DualUpdate};
+use serde::{Deserialize, Serialize};
 
 /// The utility `U = −Σ w_n c_n − β N_miss`.
 #[inline]
@@ -29,7 +30,7 @@ pub fn reward(utility: f64, lambda: f64, budget_fraction: f64, budget_limit: f64
 ///   `I ← max(0, I + α g)`, `λ = max(0, I + K_p g + K_d max(0, g − g_prev))`, with `I`
 ///   starting at `λ0`; with `K_p = K_d = 0` it is exactly the gradient rule.
 /// * `fixed`: λ stays at `λ0`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DualVariable {
     cfg: DualConfig,
     lambda: f64,
@@ -51,6 +52,11 @@ impl DualVariable {
     /// Back to λ0.
     pub fn reset(&mut self) {
         *self = Self::new(&self.cfg);
+    }
+
+    /// Its settings.
+    pub fn settings(&self) -> &DualConfig {
+        &self.cfg
     }
 
     /// The current λ.

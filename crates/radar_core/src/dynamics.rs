@@ -1,6 +1,7 @@
 //! Target dynamics: the constant-velocity model, arc targets, spawning and exit rules
 //! (paper, "Target Motion Model" and "Target Spawning Model"; docs/model.md §1–2).
 
+use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
 use crate::config::{ArcTarget, ScriptedTarget, SpawnConfig};
@@ -35,7 +36,7 @@ pub fn process_noise(dt: f64, variance: f64) -> Covariance {
 }
 
 /// How a truth target moves.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Motion {
     /// Constant velocity, optionally with white-acceleration noise.
     ConstantVelocity,
@@ -55,7 +56,7 @@ pub enum Motion {
 }
 
 /// A truth target.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Target {
     /// Identity, unique within an episode.
     pub id: u32,

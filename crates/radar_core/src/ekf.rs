@@ -10,9 +10,10 @@
 use crate::error::FilterError;
 use crate::measurement::wrap_angle;
 use crate::types::{Covariance, Measurement, MeasurementCovariance, Position, State};
+use serde::{Deserialize, Serialize};
 
 /// State estimate and covariance of one track.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ekf {
     /// Estimate `x̂` (m, m/s).
     pub x: State,

@@ -9,6 +9,8 @@
 
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
+
 use crate::budget::{self, DualVariable};
 use crate::config::{Deletion, DropTracked, Scenario};
 use crate::dynamics::{Target, process_noise};
@@ -27,6 +29,7 @@ pub struct Model {
     scan: ScanModel,
     q: Covariance,
     first_free_id: u32,
+    fingerprint: u64,
 }
 
 impl Model {
@@ -44,11 +47,13 @@ impl Model {
             .filter_map(|t| t.id)
             .chain(scenario.arc_targets.iter().filter_map(|t| t.id));
         let first_free_id = labelled.max().map_or(1, |m| m + 1);
+        let fingerprint = fnv1a(scenario.to_toml_string().as_bytes());
         Ok(Arc::new(Self {
             scenario,
             scan,
             q,
             first_free_id,
+            fingerprint,
         }))
     }
 
@@ -66,6 +71,19 @@ impl Model {
     pub fn process_noise(&self) -> &Covariance {
         &self.q
     }
+
+    /// A 64-bit FNV-1a hash of the scenario's TOML: equal for equal scenarios, on every
+    /// platform and build (unlike `std`'s hasher), so a snapshot can name the scenario it
+    /// belongs to without carrying it.
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
+    }
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Which observation an env writes.
@@ -88,7 +106,7 @@ impl Observation {
 }
 
 /// Per-step metrics of one radar.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct StepMetrics {
     /// Utility `U_t`.
     pub utility: f64,
@@ -115,7 +133,7 @@ pub struct StepMetrics {
 }
 
 /// A track confirmed in the last step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Confirmation {
     /// Its slot.
     pub slot: usize,
@@ -139,16 +157,29 @@ pub struct StepResult {
 }
 
 /// One simulated radar.
-#[derive(Debug, Clone)]
+///
+/// It serialises (for [`crate::snapshot`]) as its [`EnvState`]: everything but the shared
+/// model.
+#[derive(Debug, Clone, Serialize)]
 pub struct RadarEnv<R = StreamRng> {
+    #[serde(skip)]
     model: Arc<Model>,
+    stream: u64,
+    sim: Sim<R>,
+}
+
+/// The state of one [`RadarEnv`] without its model, as a snapshot holds it: the random
+/// stream's position, truth, tracks, initiation buffers, λ, the slot and the last step's
+/// outputs. [`RadarEnv::from_state`] checks it against a model before using it.
+#[derive(Debug, Clone, Deserialize)]
+pub struct EnvState<R> {
     stream: u64,
     sim: Sim<R>,
 }
 
 /// The simulation state of one radar; the shared [`Model`] is passed in, so that stepping
 /// touches no reference count shared between threads.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Sim<R> {
     rng: R,
     slot: u32,
@@ -220,6 +251,18 @@ impl<R: RandomSource> RadarEnv<R> {
         };
         env.restart();
         env
+    }
+
+    /// The env whose state `state` is, running `model`: refused (naming what does not fit)
+    /// unless the state has the shape `model` gives, so that a state from another scenario or
+    /// a damaged one cannot make a later step index out of bounds.
+    pub fn from_state(model: Arc<Model>, state: EnvState<R>) -> Result<Self, String> {
+        state.sim.check(&model)?;
+        Ok(Self {
+            model,
+            stream: state.stream,
+            sim: state.sim,
+        })
     }
 
     /// Starts a new episode on the current random stream (see [`Sim::restart`] for the draws).
@@ -339,6 +382,59 @@ impl<R: RandomSource> RadarEnv<R> {
     /// Executed dwell times of the last step (s, by slot).
     pub fn executed_dwells(&self) -> &[f64] {
         &self.sim.dwell
+    }
+}
+
+impl<R> Sim<R> {
+    /// Whether this state fits `model`: its sizes, the settings it copies from the scenario,
+    /// and the orderings a step relies on (a target cannot have appeared after the current
+    /// slot). The numbers themselves are taken as they are.
+    fn check(&self, model: &Model) -> Result<(), String> {
+        let s = &model.scenario;
+        let n = s.max_tracks();
+        let sizes = [
+            ("track slots", self.tracker.slots().len()),
+            ("observed costs", self.obs_cost.len()),
+            ("observed dwells", self.obs_dwell.len()),
+            ("executed dwells", self.dwell.len()),
+        ];
+        if let Some((name, len)) = sizes.iter().find(|(_, len)| *len != n) {
+            return Err(format!("{len} {name}, the scenario has {n} track slots"));
+        }
+        if self.confirmations.len() > n || self.confirmations.iter().any(|c| c.slot >= n) {
+            return Err(format!("confirmations do not fit {n} track slots"));
+        }
+        let fresh = Initiator::new(
+            MOfN {
+                m: s.initiation.m,
+                n: s.initiation.n,
+            },
+            s.initiation.gate_m,
+            s.initiation.max_buffers as usize,
+        );
+        self.initiator.check_like(&fresh, self.slot)?;
+        if self.dual.settings() != &s.dual {
+            return Err("the dual variable's settings differ from the scenario's".into());
+        }
+        if self.slot > s.time.episode_slots {
+            return Err(format!(
+                "slot {} is past the episode's {} slots",
+                self.slot, s.time.episode_slots
+            ));
+        }
+        if let Some(t) = self.targets.iter().find(|t| t.first_slot > self.slot) {
+            return Err(format!(
+                "target {} appears in slot {}, after the current slot {}",
+                t.id, t.first_slot, self.slot
+            ));
+        }
+        if self.next_id < model.first_free_id {
+            return Err(format!(
+                "next target id {} is below the scenario's first free id {}",
+                self.next_id, model.first_free_id
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -139,6 +139,9 @@ pub enum Error {
     /// See [`BufferError`].
     #[error(transparent)]
     Buffer(#[from] BufferError),
+    /// Bytes that are not a state of this env (see [`crate::snapshot`]).
+    #[error("not a state of this env: {0}")]
+    State(String),
     /// A function argument outside its domain (e.g. a detection probability of 1.5).
     #[error("invalid argument `{name}`: {value} ({reason})")]
     InvalidArgument {

@@ -14,9 +14,10 @@
 use crate::association::Gnn;
 use crate::scan::Detection;
 use crate::types::Position;
+use serde::{Deserialize, Serialize};
 
 /// A symbol string, oldest symbol first, of at most 64 symbols.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct History {
     /// Symbol `i` (0 = oldest) is bit `len − 1 − i`; 1 = V.
     bits: u64,
@@ -56,6 +57,12 @@ impl History {
     /// Whether no symbol is held.
     pub fn is_empty(&self) -> bool {
         self.len == 0
+    }
+
+    /// Whether this is a string the operations above can produce: 0 to 64 symbols and no
+    /// bit set beyond them (a deserialised history need not be).
+    pub fn is_well_formed(&self) -> bool {
+        self.len <= 64 && self.bits & !mask(self.len) == 0
     }
 
     /// V's among the last `n` symbols.
@@ -117,7 +124,7 @@ pub enum Fate {
 }
 
 /// The M-of-N rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MOfN {
     /// Detections needed.
     pub m: u32,
@@ -149,7 +156,7 @@ impl MOfN {
 }
 
 /// A tentative (or confirmed, waiting) initiation buffer.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Buffer {
     /// Its symbol string.
     pub history: History,
@@ -166,16 +173,22 @@ pub struct Buffer {
 }
 
 /// The pool of initiation buffers of one radar.
-#[derive(Debug, Clone)]
+///
+/// Serialised (for env snapshots) without its scratch space, which every scan rebuilds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Initiator {
     rule: MOfN,
     gate_m: f64,
     max_buffers: usize,
     buffers: Vec<Buffer>,
     next_ticket: u64,
+    #[serde(skip)]
     gnn: Gnn,
+    #[serde(skip)]
     distance: Vec<f64>,
+    #[serde(skip)]
     assignment: Vec<Option<usize>>,
+    #[serde(skip)]
     taken: Vec<bool>,
 }
 
@@ -192,6 +205,38 @@ impl Initiator {
             distance: Vec::new(),
             assignment: Vec::new(),
             taken: Vec::new(),
+        }
+    }
+
+    /// Whether this pool (e.g. a deserialised one) has `like`'s settings and buffers that a
+    /// scan at `slot` can continue: at most `max_buffers`, non-empty well-formed histories,
+    /// detections no later than `slot` and in order, queue tickets already handed out.
+    pub fn check_like(&self, like: &Self, slot: u32) -> Result<(), String> {
+        if self.rule != like.rule
+            || self.gate_m != like.gate_m
+            || self.max_buffers != like.max_buffers
+        {
+            return Err("the initiation settings differ from the scenario's".into());
+        }
+        if self.buffers.len() > self.max_buffers {
+            return Err(format!(
+                "{} initiation buffers, the scenario allows {}",
+                self.buffers.len(),
+                self.max_buffers
+            ));
+        }
+        let fits = |b: &Buffer| {
+            !b.history.is_empty()
+                && b.history.is_well_formed()
+                && b.last_slot <= slot
+                && b.previous.is_none_or(|(_, s)| s <= b.last_slot)
+                && b.queue_ticket.is_none_or(|t| t < self.next_ticket)
+        };
+        match self.buffers.iter().position(|b| !fits(b)) {
+            Some(k) => Err(format!(
+                "initiation buffer {k} is not one a scan can continue"
+            )),
+            None => Ok(()),
         }
     }
 

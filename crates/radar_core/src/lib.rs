@@ -35,7 +35,7 @@
 //! One module per concept: [`config`] (the scenario), [`dynamics`] (truth), [`measurement`],
 //! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`scan`],
 //! [`initiation`] (M-of-N buffers), [`tracker`], [`weights`], [`budget`] (utility, reward, λ),
-//! [`env`] (one radar), [`vec_env`] (many, in parallel) and [`baselines`] (EA, DA, OA).
+//! [`env`] (one radar), [`vec_env`] (many, in parallel), [`snapshot`] (env state as bytes) and [`baselines`] (EA, DA, OA).
 
 pub mod association;
 pub mod baselines;
@@ -50,6 +50,7 @@ pub mod initiation;
 pub mod measurement;
 pub mod rng;
 pub mod scan;
+pub mod snapshot;
 pub mod tracker;
 pub mod types;
 pub mod vec_env;

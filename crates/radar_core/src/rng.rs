@@ -9,6 +9,7 @@
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
 
 /// The draws the simulation needs: uniforms on [0, 1) and standard normals.
 pub trait RandomSource {
@@ -43,7 +44,7 @@ pub const fn derive_seed(seed: u64, stream: u64) -> u64 {
 }
 
 /// The default random source: PCG-64 MCG seeded from `(seed, stream)`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StreamRng {
     inner: Pcg64Mcg,
 }
@@ -79,7 +80,7 @@ impl RandomSource for StreamRng {
 /// separate sequences, each consumed in order. Used to drive two implementations of the model
 /// with the same noise; when a sequence runs out it keeps returning 0.5 (or 0) and
 /// [`ReplaySource::exhausted`] turns true, so the caller can report it instead of going on.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ReplaySource {
     uniforms: Vec<f64>,
     normals: Vec<f64>,

@@ -2,6 +2,7 @@
 //! docs/model.md §4): beam timing, the radar equation, detection draws with SNR-dependent noise,
 //! and false alarms.
 
+use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
 use crate::config::{InterferenceRegion, MeasurementConfig, ScanConfig};
@@ -16,7 +17,7 @@ use crate::types::{Measurement, Position};
 pub const BOLTZMANN: f64 = 1.380_649e-23;
 
 /// One scan detection.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
     /// Measured range and azimuth (m, rad).
     pub z: Measurement,

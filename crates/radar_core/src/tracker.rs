@@ -13,9 +13,10 @@ use crate::measurement::{
 };
 use crate::rng::RandomSource;
 use crate::types::{Covariance, Measurement};
+use serde::{Deserialize, Serialize};
 
 /// One confirmed track.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Track {
     /// Its filter.
     pub filter: Ekf,
@@ -150,7 +151,7 @@ pub fn execute_dwell<R: RandomSource>(
 }
 
 /// The `N` track slots of one radar.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tracker {
     slots: Vec<Option<Track>>,
 }

@@ -18,6 +18,7 @@ use rayon::ThreadPool;
 use crate::env::{Model, Observation, RadarEnv, StepResult};
 use crate::error::{ActionError, BufferError, Error, Result};
 use crate::rng::RandomSource;
+use crate::snapshot;
 
 /// The caller-owned output of one [`VecEnv::step`] (each slice env-major).
 #[derive(Debug)]
@@ -292,6 +293,26 @@ impl VecEnv {
     /// The envs, for inspection.
     pub fn envs(&self) -> &[RadarEnv] {
         &self.envs
+    }
+
+    /// Which envs wait for their autoreset: they ended an episode in the last step, and the
+    /// next step resets them instead of stepping.
+    pub fn pending_resets(&self) -> &[bool] {
+        &self.needs_reset
+    }
+
+    /// The whole simulation state of the batch as bytes ([`crate::snapshot`]).
+    pub fn state(&self) -> Vec<u8> {
+        snapshot::encode(&self.model, &self.envs, &self.needs_reset)
+    }
+
+    /// Restores a state from [`VecEnv::state`] of a batch of the same scenario and size; the
+    /// batch then continues exactly as the one it was taken from. On an error nothing changes.
+    pub fn set_state(&mut self, bytes: &[u8]) -> Result<()> {
+        let (envs, needs_reset) = snapshot::decode(&self.model, bytes, self.envs.len())?;
+        self.envs = envs;
+        self.needs_reset = needs_reset;
+        Ok(())
     }
 
     /// Dwell times (s) of the discrete levels.

@@ -7,7 +7,7 @@
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBytes, PyDict, PyList};
 use radar_core::baselines::{Baseline, allocate_batch};
 use radar_core::env::{Model, Observation};
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
@@ -265,6 +265,25 @@ impl PyVecEnv {
                 .map(|e| i64::from(e.slot()))
                 .collect(),
         )
+    }
+
+    /// Whether each env waits for its autoreset (it ended an episode in the last step).
+    fn pending_resets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, self.inner.pending_resets())
+    }
+
+    /// The whole simulation state as bytes (CBOR, see `radar_core::snapshot`): random stream
+    /// positions, truth, tracks, initiation buffers, λ, slots and pending autoresets.
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let inner = &self.inner;
+        let bytes = py.detach(|| inner.state());
+        PyBytes::new(py, &bytes)
+    }
+
+    /// Restores a state from `get_state` of a batch of the same scenario and size; a
+    /// `ValueError` says why a state does not fit, and then nothing changes.
+    fn set_state(&mut self, state: &[u8]) -> PyResult<()> {
+        self.inner.set_state(state).map_err(to_py)
     }
 
     fn __repr__(&self) -> String {

@@ -14,7 +14,7 @@ from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
 from cdrl.envs.spaces import check_observation, dwell_times, observation_space
-from cdrl.envs.vector import _seed_value, check_actions, fresh_seed, infos_of
+from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of
 
 
 class RadarEnv(gym.Env):
@@ -54,6 +54,7 @@ class RadarEnv(gym.Env):
             self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else _seed_value(seed), observation, 1)
         self._initial_seed = seed
         self._seeded = False
+        self._init_args = {"scenario": self.scenario, "seed": seed, "observation": observation, "action_space": action_space}
         self.closed = False
 
     @guarded
@@ -107,6 +108,32 @@ class RadarEnv(gym.Env):
     def targets(self) -> dict[str, np.ndarray]:
         """Truth targets: ``id``, ``state`` (K, 4; m, m/s), ``age``, ``first_slot``."""
         return self._core.targets()[0]
+
+    @guarded
+    def get_state(self) -> bytes:
+        """The whole simulation state as bytes, as :meth:`cdrl.RadarVectorEnv.get_state` for one
+        env (a one-env ``RadarVectorEnv`` of the same scenario takes it too). Not for a replay of a
+        noise sequence, whose state is the sequence itself."""
+        if isinstance(self._core, ReplayEnv):
+            raise TypeError("a RadarEnv replaying a noise sequence has no state snapshot; build a new one with the same noise")
+        return self._core.get_state()
+
+    @guarded
+    def set_state(self, state: bytes) -> None:
+        """Restores a :meth:`get_state` of an env of the same scenario (``ValueError`` otherwise, and
+        the env is unchanged)."""
+        if isinstance(self._core, ReplayEnv):
+            raise TypeError("a RadarEnv replaying a noise sequence has no state snapshot; build a new one with the same noise")
+        if not isinstance(state, (bytes, bytearray, memoryview)):
+            raise TypeError(f"state must be the bytes get_state() returned, got {type(state).__name__}")
+        self._core.set_state(bytes(state))
+        self._seeded = True
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # As RadarVectorEnv.__reduce__: constructor arguments plus the state.
+        if isinstance(self._core, ReplayEnv):
+            raise TypeError("a RadarEnv replaying a noise sequence cannot be pickled; build a new one with the same noise")
+        return (_rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
 
     def close(self) -> None:
         """Marks the env closed: later calls raise :class:`cdrl.envs.guard.ClosedEnvError`."""

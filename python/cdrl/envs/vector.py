@@ -141,7 +141,15 @@ class RadarVectorEnv(VectorEnv):
         self._initial_seed = fresh_seed() if seed is None else _seed_value(seed)
         self._core = _CoreVecEnv(self.scenario, self.num_envs, self._initial_seed, observation, num_threads)
         self._seeded = False
-        self._ended = np.zeros(self.num_envs, dtype=bool)  # DISABLED: episodes awaiting a reset
+        self._init_args = {
+            "num_envs": self.num_envs,
+            "scenario": self.scenario,
+            "seed": self._initial_seed,
+            "observation": observation,
+            "num_threads": num_threads,
+            "action_space": action_space,
+            "autoreset_mode": self.autoreset_mode,
+        }
         self.closed = False
         self.render_mode = None
 
@@ -172,9 +180,7 @@ class RadarVectorEnv(VectorEnv):
             if m.shape != (self.num_envs,) or m.dtype != np.bool_:
                 raise ValueError(f"reset_mask must be a boolean array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
             obs = self._core.reset_some(np.ascontiguousarray(m))
-            self._ended &= ~m
             return obs, {"lagrange_multiplier": self._core.lagrange_multipliers()}
-        self._ended[:] = False
         if isinstance(seed, (list, tuple)):
             groups = [_seed_value(s) for s in seed]
             if not groups or self.num_envs % len(groups):
@@ -204,9 +210,11 @@ class RadarVectorEnv(VectorEnv):
             else:
                 self._core.check_actions(a)
             self.reset()
-        if self.autoreset_mode == AutoresetMode.DISABLED and self._ended.any():
+        # The core marks the envs whose episode ended as waiting for a reset; under DISABLED
+        # only reset(options={"reset_mask": ...}) may restart them.
+        if self.autoreset_mode == AutoresetMode.DISABLED and (ended := self._core.pending_resets()).any():
             raise RuntimeError(
-                f"envs {np.flatnonzero(self._ended).tolist()} ended their episodes; with autoreset_mode=DISABLED "
+                f"envs {np.flatnonzero(ended).tolist()} ended their episodes; with autoreset_mode=DISABLED "
                 "call reset(options={'reset_mask': mask}) before the next step"
             )
         out = self._core.step_levels(a) if a.dtype == np.int64 else self._core.step(a)
@@ -215,9 +223,7 @@ class RadarVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:  # the core's own mode: nothing to add
             return obs, out["rewards"], out["terminations"], out["truncations"], infos
         done = out["terminations"] | out["truncations"]
-        if self.autoreset_mode == AutoresetMode.DISABLED:
-            self._ended = done
-        elif done.any():
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             # SAME_STEP, with gymnasium's keys: the ended envs' last observation and infos, each
             # with a mask; the returned observation of an ended env is its reset observation.
             final_obs = np.empty(self.num_envs, dtype=object)
@@ -271,5 +277,38 @@ class RadarVectorEnv(VectorEnv):
         """Each env's current slot index."""
         return self._core.slots()
 
+    @guarded
+    def get_state(self) -> bytes:
+        """The whole simulation state of every env as bytes: random stream positions, truth,
+        tracks, initiation buffers, λ, slots and pending autoresets. :meth:`set_state` on an env
+        of the same scenario and ``num_envs`` continues bit-identically from here, whatever its
+        seed, thread count or observation kind: for branching a simulation (rollout and
+        tree-search planners), pickling, and moving an env to another process. The bytes are
+        CBOR data (no code), checked against the scenario when restored."""
+        return self._core.get_state()
+
+    @guarded
+    def set_state(self, state: bytes) -> None:
+        """Restores a :meth:`get_state`; a ``ValueError`` names why a state does not fit (another
+        scenario or batch size, damaged bytes) and then the env is unchanged."""
+        if not isinstance(state, (bytes, bytearray, memoryview)):
+            raise TypeError(f"state must be the bytes get_state() returned, got {type(state).__name__}")
+        self._core.set_state(bytes(state))
+        self._seeded = True
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Rebuilt from the constructor's arguments (the scenario pickles as its TOML) and the
+        # state, so that pickle, deepcopy and process pools see the same env; a never-reset env
+        # is rebuilt as one, to keep its implicit first reset.
+        return (_rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
+
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release: the Rust batch is freed with the object."""
+
+
+def _rebuild(cls: type[Any], init_args: dict[str, Any], state: bytes | None) -> Any:
+    """An env of class ``cls`` built with ``init_args`` and, where given, set to ``state``."""
+    env = cls(**init_args)
+    if state is not None:
+        env.set_state(state)
+    return env
