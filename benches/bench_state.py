@@ -39,9 +39,9 @@ def main() -> None:
         a = env.baseline_actions("oa")
         row = [
             median_s(env.get_state),
-            median_s(lambda: twin.set_state(state)),
-            median_s(lambda: pickle.loads(pickle.dumps(env))),
-            median_s(lambda: twin.step(a)),
+            median_s(lambda twin=twin, state=state: twin.set_state(state)),
+            median_s(lambda env=env: pickle.loads(pickle.dumps(env))),
+            median_s(lambda twin=twin, a=a: twin.step(a)),
         ]
         print(f"{num_envs:>8} {len(state) / num_envs:>10.0f} " + " ".join(f"{t * 1e3:>9.3f}ms" for t in row))
 

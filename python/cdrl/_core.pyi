@@ -6,6 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "MAX_COLLECT_BYTES",
     "MAX_ENVS",
     "MAX_THREADS",
     "ActionError",
@@ -13,6 +14,7 @@ __all__ = [
     "DetectionTable",
     "ExtendedKalmanFilter",
     "ReplayEnv",
+    "RolloutPolicy",
     "Scenario",
     "VecEnv",
     "__version__",
@@ -31,6 +33,7 @@ class ActionError(ValueError):
 
 MAX_ENVS: int
 MAX_THREADS: int
+MAX_COLLECT_BYTES: int
 
 @final
 class Scenario:
@@ -86,8 +89,20 @@ class VecEnv:
     def targets(self) -> list[dict[str, npt.NDArray[Any]]]: ...
     def slots(self) -> npt.NDArray[np.int64]: ...
     def pending_resets(self) -> npt.NDArray[np.bool_]: ...
+    def collect(self, policy: RolloutPolicy, slots: int) -> tuple[npt.NDArray[np.float64], dict[str, npt.NDArray[Any]]]: ...
     def get_state(self) -> bytes: ...
     def set_state(self, state: bytes) -> None: ...
+
+@final
+class RolloutPolicy:
+    """A policy the core runs by itself (``VecEnv.collect``)."""
+
+    @staticmethod
+    def baseline(rule: str, track_fractions: npt.NDArray[np.float64]) -> RolloutPolicy: ...
+    @staticmethod
+    def constant(dwells: npt.NDArray[np.float64]) -> RolloutPolicy: ...
+    @staticmethod
+    def uniform(low: float, high: float, seed: int, num_envs: int) -> RolloutPolicy: ...
 
 @final
 class ReplayEnv:

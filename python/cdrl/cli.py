@@ -7,6 +7,7 @@ cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), sav
 cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
 cdrl sweep --scenario case1                     EA, DA, OA for δ = 0.1 … 0.9
 cdrl plot RESULT_DIR                            figures of saved results or training runs
+cdrl rollouts --policy oa --episodes N --out D  a rollout dataset (Parquet or Minari)
 """
 
 from __future__ import annotations
@@ -274,6 +275,29 @@ def cmd_ship(args: argparse.Namespace) -> None:
     print(f"shipped; provenance in {ship(args.runs)}")
 
 
+def cmd_rollouts(args: argparse.Namespace) -> None:
+    from cdrl.rollouts import write_dataset
+
+    if args.num_envs < 1 or args.slots < 1 or (args.episodes is not None and args.episodes < 1):
+        raise ValueError("--num-envs, --slots and --episodes must be positive")
+    folder = write_dataset(
+        args.out,
+        args.policy,
+        args.scenario,
+        num_envs=args.num_envs,
+        episodes=args.episodes,
+        seed=args.seed,
+        format=args.format,
+        dataset_id=args.dataset_id,
+        shards=args.shards,
+        track_fraction=args.track_fraction,
+        chunk=args.slots,
+        ray=args.ray,
+        address=args.address,
+    )
+    print(f"dataset written to {folder}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cdrl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -349,6 +373,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("ship", help="maintainers: export runs/{ddpg,dqn}/seed_*/ as the shipped agents (source tree)")
     p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding ddpg/ and dqn/ population runs")
     p.set_defaults(func=cmd_ship)
+
+    p = sub.add_parser("rollouts", help="a dataset of rollouts of a built-in policy (Parquet or Minari)")
+    p.add_argument("--policy", required=True, choices=[*BASELINES, "random"], help="ea, da, oa (at --track-fraction) or random")
+    p.add_argument("--scenario", default="train", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
+    p.add_argument("--num-envs", type=int, default=1024, help="envs stepped together (default 1024)")
+    p.add_argument("--slots", type=int, default=2000, help="slots per call into the core, the chunk size (default 2000)")
+    p.add_argument("--episodes", type=int, default=None, help="whole episodes stored (default: one per env)")
+    p.add_argument("--track-fraction", type=float, default=0.9, help="the baselines' tracking budget δ (fraction of T0)")
+    p.add_argument("--seed", type=int, default=0, help="base seed (each shard's from numpy's SeedSequence)")
+    p.add_argument("--out", type=Path, required=True, help="Parquet folder, or Minari's datasets root")
+    p.add_argument("--format", choices=["parquet", "minari"], default="parquet")
+    p.add_argument("--dataset-id", default=None, help="Minari id (default cdrl/<scenario>/<policy>-v0)")
+    p.add_argument("--shards", type=int, default=1, help="independently seeded parts (one Ray task each with --ray)")
+    p.add_argument("--ray", action="store_true", help="run the shards as Ray tasks (pip install 'cdrl[ray]')")
+    p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
+    p.set_defaults(func=cmd_rollouts)
 
     p = sub.add_parser("plot", help="draw the figures of a saved result, sweep, results folder or training run")
     p.add_argument("result_dir", type=Path)

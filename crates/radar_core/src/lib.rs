@@ -35,7 +35,7 @@
 //! One module per concept: [`config`] (the scenario), [`dynamics`] (truth), [`measurement`],
 //! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`scan`],
 //! [`initiation`] (M-of-N buffers), [`tracker`], [`weights`], [`budget`] (utility, reward, λ),
-//! [`env`] (one radar), [`vec_env`] (many, in parallel), [`snapshot`] (env state as bytes) and [`baselines`] (EA, DA, OA).
+//! [`env`] (one radar), [`vec_env`] (many, in parallel), [`snapshot`] (env state as bytes), [`rollout`] (many slots under a built-in policy in one call) and [`baselines`] (EA, DA, OA).
 
 pub mod association;
 pub mod baselines;
@@ -49,6 +49,7 @@ pub mod error;
 pub mod initiation;
 pub mod measurement;
 pub mod rng;
+pub mod rollout;
 pub mod scan;
 pub mod snapshot;
 pub mod tracker;

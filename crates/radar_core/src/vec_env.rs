@@ -106,7 +106,12 @@ impl<'a> StepBuffers<'a> {
         Ok(())
     }
 
-    fn split_at(self, mid: usize, obs_len: usize, n: usize) -> (StepBuffers<'a>, StepBuffers<'a>) {
+    pub(crate) fn split_at(
+        self,
+        mid: usize,
+        obs_len: usize,
+        n: usize,
+    ) -> (StepBuffers<'a>, StepBuffers<'a>) {
         split_fields!(
             self,
             mid,

@@ -1,7 +1,7 @@
 //! The numpy views of step buffers, tracks and targets, shared by every env class.
 
 use numpy::ndarray::{ArrayViewD, IxDyn};
-use numpy::{PyArray1, PyReadonlyArray2, ToPyArray};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, ToPyArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -31,12 +31,6 @@ pub fn array<'py, T: numpy::Element + Copy>(
     Ok(view.to_pyarray(py).into_any())
 }
 
-/// Counts as int64: numpy's default integer, which torch indexing and most consumers expect
-/// (the core keeps them as `u32`).
-fn counts<'py>(py: Python<'py>, data: &[u32]) -> Bound<'py, PyAny> {
-    PyArray1::from_iter(py, data.iter().map(|&c| i64::from(c))).into_any()
-}
-
 /// Shape of the observations of `m` envs with `n` track slots (env axis first).
 pub fn obs_shape(kind: Observation, m: usize, n: usize) -> Vec<usize> {
     match kind {
@@ -45,43 +39,70 @@ pub fn obs_shape(kind: Observation, m: usize, n: usize) -> Vec<usize> {
     }
 }
 
-/// Every step buffer as a fresh array; observations of `obs_shape` (env axis first).
+/// A numpy array of `shape` that takes over `data` (no copy).
+pub fn owned<'py, T: numpy::Element>(
+    py: Python<'py>,
+    data: Vec<T>,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyAny>> {
+    let flat = PyArray1::from_vec(py, data);
+    if let [_] = shape {
+        return Ok(flat.into_any());
+    }
+    Ok(flat.reshape(shape)?.into_any())
+}
+
+/// Every step buffer as a numpy array that takes over the buffer's memory (callers hand in
+/// a copy of buffers they reuse). `obs_shape` is the observations' shape, whose first
+/// `lead_axes` axes index the rows of `b`: `(M,)` for one step, `(T, M)` for a rollout, so
+/// the per-env outputs have shape `lead` and the per-track-slot ones `lead + (n,)`.
 pub fn step_dict<'py>(
     py: Python<'py>,
-    b: &OwnedBuffers,
+    b: OwnedBuffers,
     obs_shape: &[usize],
+    lead_axes: usize,
     n: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let m = obs_shape[0];
+    let lead = &obs_shape[..lead_axes];
+    let per_slot = [lead, &[n]].concat();
     let d = PyDict::new(py);
-    d.set_item("observations", array(py, &b.observations, obs_shape)?)?;
-    d.set_item("rewards", array(py, &b.rewards, &[m])?)?;
-    d.set_item("terminations", array(py, &b.terminations, &[m])?)?;
-    d.set_item("truncations", array(py, &b.truncations, &[m])?)?;
-    d.set_item("resets", array(py, &b.resets, &[m])?)?;
-    d.set_item("utility", array(py, &b.utility, &[m])?)?;
-    d.set_item("tracking_cost", array(py, &b.tracking_cost, &[m])?)?;
-    d.set_item("n_miss", counts(py, &b.n_miss))?;
-    d.set_item("budget_fraction", array(py, &b.budget_fraction, &[m])?)?;
-    d.set_item(
-        "requested_fraction",
-        array(py, &b.requested_fraction, &[m])?,
-    )?;
-    d.set_item(
-        "lagrange_multiplier",
-        array(py, &b.lagrange_multiplier, &[m])?,
-    )?;
-    d.set_item("targets_present", counts(py, &b.targets_present))?;
-    d.set_item("tracks", counts(py, &b.tracks))?;
-    d.set_item("confirmations", counts(py, &b.confirmations))?;
-    d.set_item(
-        "confirmed_target_id",
-        array(py, &b.confirmed_target_id, &[m, n])?,
-    )?;
-    d.set_item(
-        "confirmed_initiation_slots",
-        array(py, &b.confirmed_initiation_slots, &[m, n])?,
-    )?;
+    d.set_item("observations", owned(py, b.observations, obs_shape)?)?;
+    let floats = [
+        ("rewards", b.rewards),
+        ("utility", b.utility),
+        ("tracking_cost", b.tracking_cost),
+        ("budget_fraction", b.budget_fraction),
+        ("requested_fraction", b.requested_fraction),
+        ("lagrange_multiplier", b.lagrange_multiplier),
+    ];
+    for (name, data) in floats {
+        d.set_item(name, owned(py, data, lead)?)?;
+    }
+    let flags = [
+        ("terminations", b.terminations),
+        ("truncations", b.truncations),
+        ("resets", b.resets),
+    ];
+    for (name, data) in flags {
+        d.set_item(name, owned(py, data, lead)?)?;
+    }
+    let counted = [
+        ("n_miss", b.n_miss),
+        ("targets_present", b.targets_present),
+        ("tracks", b.tracks),
+        ("confirmations", b.confirmations),
+    ];
+    for (name, data) in counted {
+        let wide: Vec<i64> = data.into_iter().map(i64::from).collect();
+        d.set_item(name, owned(py, wide, lead)?)?;
+    }
+    let ids = [
+        ("confirmed_target_id", b.confirmed_target_id),
+        ("confirmed_initiation_slots", b.confirmed_initiation_slots),
+    ];
+    for (name, data) in ids {
+        d.set_item(name, owned(py, data, &per_slot)?)?;
+    }
     Ok(d)
 }
 

@@ -158,7 +158,7 @@ impl PyReplayEnv {
             self.write(Some(&result));
         }
         self.check_source()?;
-        outputs::step_dict(py, &self.bufs, &self.obs_shape(), n)
+        outputs::step_dict(py, self.bufs.clone(), &self.obs_shape(), 1, n)
     }
 
     /// The dwell times a baseline (`"ea"`, `"da"`, `"oa"`) picks for the next slot, `(1, N)`.

@@ -10,11 +10,16 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use radar_core::baselines::{Baseline, allocate_batch};
 use radar_core::env::{Model, Observation};
+use radar_core::rollout::collect;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
 use crate::errors::{self, to_py};
 use crate::outputs::{self, array};
+use crate::rollout::PyRolloutPolicy;
 use crate::scenario::PyScenario;
+
+/// The most output bytes one `collect` call may allocate; longer rollouts go in chunks.
+pub const MAX_COLLECT_BYTES: usize = 8 << 30;
 
 /// A batch of `num_envs` radars of one scenario (see `radar_core::vec_env`).
 #[pyclass(module = "cdrl._core", name = "VecEnv")]
@@ -66,7 +71,13 @@ impl PyVecEnv {
     }
 
     fn outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        outputs::step_dict(py, &self.bufs, &self.obs_shape(), self.inner.max_tracks())
+        outputs::step_dict(
+            py,
+            self.bufs.clone(),
+            &self.obs_shape(),
+            1,
+            self.inner.max_tracks(),
+        )
     }
 }
 
@@ -265,6 +276,43 @@ impl PyVecEnv {
                 .map(|e| i64::from(e.slot()))
                 .collect(),
         )
+    }
+
+    /// Steps every env `slots` slots under `policy` without returning to Python between slots
+    /// (the GIL released throughout): the executed actions `(slots, M, N)` and the step outputs
+    /// as in `step`, each with a leading slot axis. At most `MAX_COLLECT_BYTES` of output.
+    fn collect<'py>(
+        &mut self,
+        py: Python<'py>,
+        policy: &mut PyRolloutPolicy,
+        slots: usize,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        let (m, n, o) = (
+            self.inner.num_envs(),
+            self.inner.max_tracks(),
+            self.inner.observation_len(),
+        );
+        // Per row: observation, action and the per-slot ids (8 bytes each), 16 scalars.
+        let row_bytes = 8 * (o + n + 2 * n) + 8 * 16;
+        let bytes = slots.saturating_mul(m).saturating_mul(row_bytes);
+        if slots == 0 || bytes > MAX_COLLECT_BYTES {
+            return Err(PyValueError::new_err(format!(
+                "slots must lie in [1, {}] for {m} envs (at most {} GiB per call), got {slots}; \
+                 collect in chunks",
+                MAX_COLLECT_BYTES / (m * row_bytes),
+                MAX_COLLECT_BYTES >> 30
+            )));
+        }
+        let mut actions = vec![0.0; slots * m * n];
+        let mut out = OwnedBuffers::new(slots * m, n, o);
+        let (inner, p) = (&mut self.inner, &mut policy.inner);
+        py.detach(|| collect(inner, p, slots, &mut actions, out.view()))
+            .map_err(to_py)?;
+        let obs_shape = [&[slots][..], &self.obs_shape()].concat();
+        Ok((
+            outputs::owned(py, actions, &[slots, m, n])?,
+            outputs::step_dict(py, out, &obs_shape, 2, n)?,
+        ))
     }
 
     /// Whether each env waits for its autoreset (it ended an episode in the last step).

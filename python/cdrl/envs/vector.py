@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cdrl import scenarios
-from cdrl._core import MAX_ENVS, MAX_THREADS, ActionError, Scenario
+from cdrl._core import MAX_ENVS, MAX_THREADS, ActionError, RolloutPolicy, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
@@ -276,6 +276,17 @@ class RadarVectorEnv(VectorEnv):
     def slots(self) -> np.ndarray:
         """Each env's current slot index."""
         return self._core.slots()
+
+    @guarded
+    def rollout(self, policy: RolloutPolicy, slots: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """``slots`` steps under a built-in policy in one call into the core, with no Python
+        between slots (what :mod:`cdrl.rollouts` runs): the actions ``(slots, num_envs, N)`` and
+        the core's step outputs, each with a leading slot axis. ``NEXT_STEP`` autoreset only."""
+        if self.autoreset_mode != AutoresetMode.NEXT_STEP:
+            raise ValueError(f"rollout runs the core's NEXT_STEP autoreset, not {self.autoreset_mode.name}")
+        if not self._seeded:
+            self.reset()
+        return self._core.collect(policy, slots)
 
     @guarded
     def get_state(self) -> bytes:

@@ -1,0 +1,284 @@
+"""Rollouts by the million: a policy and a batch of envs stepped for many slots, returned as a
+structure of arrays shaped ``(slots, num_envs, ...)``.
+
+Built-in policies (EA, DA and OA at any tracking fraction, :class:`Constant` and
+:class:`Uniform` dwell times) run inside the Rust core for a whole chunk of slots per call, with
+the GIL released and no Python between slots (``radar_core::rollout``). Any other
+:class:`cdrl.policies.Policy` (a trained agent) goes through the ordinary vector loop, batched
+over the envs. Both give the same arrays for the same policy and seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from cdrl._core import MAX_COLLECT_BYTES, RolloutPolicy, Scenario
+from cdrl.baselines import BASELINES, _Baseline
+from cdrl.envs.vector import INFO_KEYS, RadarVectorEnv, infos_of
+from cdrl.policies import Policy
+
+#: What a batch can hold; ``record`` picks from these.
+FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "resets", "infos")
+#: Episode metrics kept per finished episode (means per slot, ``length`` in slots).
+EPISODE_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "reward")
+DEFAULT_MAX_BYTES = 256 << 20
+
+
+@dataclass(frozen=True)
+class Constant:
+    """The same dwell times (s, one per track slot) in every env and slot."""
+
+    dwells_s: Sequence[float]
+    name: str = "constant"
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """Dwell times uniform on ``[low_s, high_s)`` seconds, independently per env, track slot and
+    slot; env ``m`` draws from its own stream of the rollout's seed, so the draws do not depend
+    on the thread count. ``None`` bounds: ``[0, 2 Θmax T0 / N)``, whose expected request is the
+    budget Θmax·T0."""
+
+    low_s: float | None = None
+    high_s: float | None = None
+    name: str = "random"
+
+
+PolicySpec = str | Policy | Constant | Uniform
+
+
+@dataclass
+class RolloutBatch:
+    """``slots`` consecutive slots of ``num_envs`` envs, slot axis first.
+
+    ``observations[t]`` is what step ``t`` returned (the observation after its action);
+    ``initial_observations`` is what the envs showed before step 0, so the observation the
+    policy saw at step ``t`` is ``observations[t - 1]`` (``initial_observations`` for ``t = 0``).
+    ``actions`` are dwell times (s) or, for ``per_target`` policies, dwell levels. Autoreset is
+    gymnasium's ``NEXT_STEP``: a step with ``resets`` true ignored its action and returned the
+    next episode's first observation with reward 0. ``infos`` holds the env's info arrays
+    (``utility``, ``tracking_cost``, ``n_miss``, ``budget_fraction``, ``cost``, ...).
+    ``episodes`` lists the episodes that ended within this batch: ``env``, ``episode`` (that
+    env's episode counter), ``length`` (slots) and the per-slot means of
+    :data:`EPISODE_METRICS`. ``first_slot`` is the index of this batch's first step in the run.
+    """
+
+    first_slot: int
+    initial_observations: np.ndarray
+    observations: np.ndarray | None = None
+    actions: np.ndarray | None = None
+    rewards: np.ndarray | None = None
+    terminations: np.ndarray | None = None
+    truncations: np.ndarray | None = None
+    resets: np.ndarray | None = None
+    infos: dict[str, np.ndarray] = field(default_factory=dict)
+    episodes: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def slots(self) -> int:
+        """Slots in this batch."""
+        return 0 if self.rewards is None else int(self.rewards.shape[0])
+
+    @staticmethod
+    def concatenate(batches: Sequence[RolloutBatch]) -> RolloutBatch:
+        """One batch of consecutive batches (the first one's initial observations)."""
+        if not batches:
+            raise ValueError("no batches to concatenate")
+
+        def cat(values: list[Any]) -> Any:
+            return None if values[0] is None else np.concatenate(values)
+
+        first = batches[0]
+        return RolloutBatch(
+            first_slot=first.first_slot,
+            initial_observations=first.initial_observations,
+            **{f: cat([getattr(b, f) for b in batches]) for f in FIELDS if f != "infos"},
+            infos={k: np.concatenate([b.infos[k] for b in batches]) for k in first.infos},
+            episodes={k: np.concatenate([b.episodes[k] for b in batches]) for k in first.episodes},
+        )
+
+
+class _EpisodeAccounts:
+    """Running sums of every env's current episode, carried across chunks."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.index = np.zeros(num_envs, dtype=np.int64)
+        self.length = np.zeros(num_envs, dtype=np.int64)
+        self.sums = {k: np.zeros(num_envs) for k in EPISODE_METRICS}
+
+    def update(self, rewards: np.ndarray, resets: np.ndarray, done: np.ndarray, infos: dict[str, np.ndarray]) -> dict:
+        rows: dict[str, list[Any]] = {k: [] for k in ("env", "episode", "length", *EPISODE_METRICS)}
+        values = {k: (rewards if k == "reward" else infos[k]) for k in EPISODE_METRICS}
+        for t in range(rewards.shape[0]):
+            live = ~resets[t]
+            self.length += live
+            for k, v in values.items():
+                self.sums[k] += np.where(live, v[t], 0.0)
+            for m in np.flatnonzero(done[t]):
+                rows["env"].append(m)
+                rows["episode"].append(self.index[m])
+                rows["length"].append(self.length[m])
+                for k in EPISODE_METRICS:
+                    rows[k].append(self.sums[k][m] / self.length[m])
+                    self.sums[k][m] = 0.0
+                self.index[m] += 1
+                self.length[m] = 0
+        dtypes = {"env": np.int64, "episode": np.int64, "length": np.int64}
+        return {k: np.asarray(v, dtype=dtypes.get(k, np.float64)) for k, v in rows.items()}
+
+
+def _core_policy(policy: PolicySpec, env: RadarVectorEnv, seed: int, track_fraction: float | npt.ArrayLike) -> Any:
+    """The core's version of a built-in policy, or ``None`` for one that needs Python."""
+    s = env.scenario
+    if isinstance(policy, str):
+        name = policy.lower()
+        if name in BASELINES:
+            fractions = np.ascontiguousarray(np.atleast_1d(np.asarray(track_fraction, dtype=np.float64)))
+            return RolloutPolicy.baseline(name, fractions)
+        if name == "random":
+            return _core_policy(Uniform(), env, seed, track_fraction)
+        raise ValueError(f"unknown policy {policy!r}; expected one of {', '.join(BASELINES)}, random, or a Policy object")
+    if isinstance(policy, _Baseline):
+        return RolloutPolicy.baseline(policy.rule, np.array([policy.track_fraction]))
+    if isinstance(policy, Constant):
+        dwells = np.ascontiguousarray(policy.dwells_s, dtype=np.float64)
+        if dwells.shape != (s.max_tracks,):
+            raise ValueError(f"Constant needs {s.max_tracks} dwell times (one per track slot), got shape {dwells.shape}")
+        return RolloutPolicy.constant(dwells)
+    if isinstance(policy, Uniform):
+        high = 2 * s.budget_limit * s.revisit_interval_s / s.max_tracks if policy.high_s is None else policy.high_s
+        low = 0.0 if policy.low_s is None else policy.low_s
+        return RolloutPolicy.uniform(float(low), float(high), seed, env.num_envs)
+    if isinstance(policy, Policy):
+        return None
+    raise TypeError(f"policy must be a name, Constant, Uniform or a cdrl.policies.Policy, got {type(policy).__name__}")
+
+
+def policy_name(policy: PolicySpec) -> str:
+    """A short name for headers and dataset ids."""
+    return policy.lower() if isinstance(policy, str) else str(policy.name).lower()
+
+
+def chunk_slots(num_envs: int, obs_len: int, max_tracks: int, max_bytes: int) -> int:
+    """The most slots per chunk whose arrays fit in ``max_bytes`` (at least 1)."""
+    row = 8 * (obs_len + 3 * max_tracks) + 8 * 18
+    return max(1, min(max_bytes, MAX_COLLECT_BYTES) // (row * num_envs))
+
+
+def iter_collect(
+    policy: PolicySpec,
+    scenario: str | Scenario = "train",
+    num_envs: int = 1024,
+    slots: int = 2000,
+    seed: int = 0,
+    *,
+    record: Sequence[str] = FIELDS,
+    track_fraction: float | npt.ArrayLike = 0.9,
+    chunk: int | None = None,
+    max_bytes: int = DEFAULT_MAX_BYTES,
+    observation: str | None = None,
+    num_threads: int | None = None,
+    **overrides: Any,
+) -> Iterator[RolloutBatch]:
+    """:func:`collect` as consecutive batches of at most ``chunk`` slots (default: as many as
+    fit in ``max_bytes``), for runs that do not fit in memory. Concatenated, they equal what
+    :func:`collect` returns."""
+    unknown = set(record) - set(FIELDS)
+    if unknown:
+        raise ValueError(f"unknown record fields {sorted(unknown)}; choose from {', '.join(FIELDS)}")
+    if not isinstance(slots, (int, np.integer)) or slots < 1:
+        raise ValueError(f"slots must be a positive integer, got {slots!r}")
+    if observation is None:
+        observation = policy.observation if isinstance(policy, Policy) and not isinstance(policy, str) else "ddpg"
+    env = RadarVectorEnv(num_envs, scenario, seed=seed, observation=observation, num_threads=num_threads, **overrides)
+    core = _core_policy(policy, env, seed, track_fraction)
+    if isinstance(policy, Policy) and not isinstance(policy, _Baseline) and policy.observation != observation:
+        raise ValueError(f"policy {policy.name} reads {policy.observation!r} observations, not {observation!r}")
+    s = env.scenario
+    obs, _ = env.reset()
+    size = chunk or chunk_slots(num_envs, int(np.prod(obs.shape[1:])), s.max_tracks, max_bytes)
+    if size < 1:
+        raise ValueError(f"chunk must be a positive number of slots, got {chunk!r}")
+    accounts = _EpisodeAccounts(num_envs)
+    done_so_far = 0
+    while done_so_far < slots:
+        t = min(size, slots - done_so_far)
+        first = obs
+        if core is not None:
+            actions, out = env.rollout(core, t)
+        else:
+            actions, out = _python_loop(policy, env, obs, t)  # type: ignore[arg-type]
+        obs = out["observations"][-1]
+        infos = infos_of(out, s)
+        done = out["terminations"] | out["truncations"]
+        episodes = accounts.update(out["rewards"], out["resets"], done, infos)
+        batch = RolloutBatch(first_slot=done_so_far, initial_observations=first, episodes=episodes)
+        for f in record:
+            if f == "infos":
+                batch.infos = infos
+            else:
+                setattr(batch, f, actions if f == "actions" else out[f])
+        done_so_far += t
+        yield batch
+
+
+def _python_loop(policy: Policy, env: RadarVectorEnv, obs: np.ndarray, slots: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """``slots`` steps of ``policy`` through the vector env, stacked like the core's output."""
+    actions, steps = [], []
+    for _ in range(slots):
+        a = np.asarray(policy.act(obs, env))
+        o, r, term, trunc, info = env.step(a)
+        actions.append(a)
+        steps.append({"observations": o, "rewards": r, "terminations": term, "truncations": trunc, **info})
+        obs = o
+    keys = ("observations", "rewards", "terminations", "truncations", *INFO_KEYS)
+    return np.stack(actions), {k: np.stack([s[k] for s in steps]) for k in keys}
+
+
+def collect(
+    policy: PolicySpec,
+    scenario: str | Scenario = "train",
+    num_envs: int = 1024,
+    slots: int = 2000,
+    seed: int = 0,
+    *,
+    record: Sequence[str] = FIELDS,
+    track_fraction: float | npt.ArrayLike = 0.9,
+    chunk: int | None = None,
+    max_bytes: int = DEFAULT_MAX_BYTES,
+    observation: str | None = None,
+    num_threads: int | None = None,
+    **overrides: Any,
+) -> RolloutBatch:
+    """``slots`` slots of ``num_envs`` envs of ``scenario`` under ``policy``, env ``m`` on random
+    stream ``(seed, m)`` as in :class:`cdrl.RadarVectorEnv`.
+
+    ``policy``: ``"ea"``, ``"da"``, ``"oa"`` (at ``track_fraction`` δ, one value or one per env),
+    ``"random"`` (:class:`Uniform` with its defaults), a :class:`Constant` or :class:`Uniform`,
+    or any :class:`cdrl.policies.Policy` (its own observation kind). ``record`` picks which of
+    :data:`FIELDS` the batch keeps. The work runs in chunks of ``chunk`` slots (default: as many
+    as fit in ``max_bytes``); the chunking never changes the result. Use :func:`iter_collect`
+    when the whole run does not fit in memory.
+    """
+    batches = list(
+        iter_collect(
+            policy,
+            scenario,
+            num_envs,
+            slots,
+            seed,
+            record=record,
+            track_fraction=track_fraction,
+            chunk=chunk,
+            max_bytes=max_bytes,
+            observation=observation,
+            num_threads=num_threads,
+            **overrides,
+        )
+    )
+    return RolloutBatch.concatenate(batches)

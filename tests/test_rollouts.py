@@ -1,0 +1,181 @@
+"""Rollouts and datasets: the core's loop gives the Python loop's arrays bit for bit, chunking
+changes nothing, episode metrics match ``cdrl.evaluate``, and the Parquet and Minari datasets
+round-trip (and regenerate from their own headers), sharded locally or on Ray alike."""
+
+from __future__ import annotations
+
+import hashlib
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import cdrl
+from cdrl import rollouts
+from cdrl.baselines import baseline
+from cdrl.cli import main
+
+SHORT = {"time": {"episode_slots": 60}}
+
+
+def _same(a: rollouts.RolloutBatch, b: rollouts.RolloutBatch) -> None:
+    np.testing.assert_array_equal(a.initial_observations, b.initial_observations)
+    for f in ("observations", "actions", "rewards", "terminations", "truncations", "resets"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    assert a.infos.keys() == b.infos.keys() and a.episodes.keys() == b.episodes.keys()
+    for k in a.infos:
+        np.testing.assert_array_equal(a.infos[k], b.infos[k], err_msg=k)
+    for k in a.episodes:
+        np.testing.assert_array_equal(a.episodes[k], b.episodes[k], err_msg=k)
+
+
+@pytest.mark.parametrize("rule", ["ea", "da", "oa"])
+def test_the_core_loop_gives_the_python_loops_arrays(rule: str) -> None:
+    # 130 slots of 60-slot episodes: two autoresets inside the run.
+    fast = rollouts.collect(rule, "train", num_envs=6, slots=130, seed=2, track_fraction=0.8, **SHORT)
+    slow = rollouts.collect(baseline(rule, 0.8), "train", num_envs=6, slots=130, seed=2, **SHORT)
+    _same(fast, slow)
+    assert fast.observations is not None and fast.observations.shape == (130, 6, 11)
+    assert fast.resets is not None and fast.resets.sum() == 2 * 6
+    assert fast.infos["tracks"].max() > 0
+
+
+@pytest.mark.parametrize("policy", ["oa", "random", rollouts.Constant([0.5, 0.4, 0.3, 0.2, 0.1]), rollouts.Uniform(0.1, 0.3)])
+def test_chunking_changes_nothing(policy: Any) -> None:
+    whole = rollouts.collect(policy, "case2", num_envs=3, slots=140, seed=4, **SHORT)
+    _same(rollouts.collect(policy, "case2", num_envs=3, slots=140, seed=4, chunk=17, **SHORT), whole)
+    parts = list(rollouts.iter_collect(policy, "case2", num_envs=3, slots=140, seed=4, chunk=50, **SHORT))
+    assert [p.first_slot for p in parts] == [0, 50, 100] and parts[-1].slots == 40
+    _same(rollouts.RolloutBatch.concatenate(parts), whole)
+
+
+def test_random_dwell_times_lie_in_their_range() -> None:
+    b = rollouts.collect("random", "train", num_envs=8, slots=50, seed=0)
+    s = cdrl.scenarios.load("train")
+    high = 2 * s.budget_limit * s.revisit_interval_s / s.max_tracks
+    assert b.actions is not None and (b.actions >= 0).all() and (b.actions < high).all()
+    # 2000 draws of U[0, 0.9): mean 0.45, standard error 0.0058.
+    assert abs(b.actions.mean() - high / 2) < 0.03
+
+
+def test_episode_metrics_match_evaluate() -> None:
+    b = rollouts.collect("oa", "case1", num_envs=3, slots=400, seed=5, time={"episode_slots": 400})
+    r = cdrl.evaluate(baseline("oa"), "case1", episodes=3, seed=5, progress=False, time={"episode_slots": 400})
+    for key in ("utility", "n_miss", "budget_fraction"):
+        np.testing.assert_allclose(b.episodes[key], r.per_episode[key], rtol=1e-12, err_msg=key)
+    np.testing.assert_array_equal(b.episodes["length"], [400, 400, 400])
+
+
+def test_record_keeps_only_what_is_asked() -> None:
+    b = rollouts.collect("ea", "case1", num_envs=2, slots=5, seed=0, record=("rewards", "actions"))
+    assert b.observations is None and not b.infos and b.rewards is not None and b.actions is not None
+
+
+def test_bad_arguments_are_clear_errors() -> None:
+    with pytest.raises(ValueError, match="unknown policy"):
+        rollouts.collect("greedy", "case1", num_envs=1, slots=2)
+    with pytest.raises(ValueError, match="unknown record"):
+        rollouts.collect("oa", "case1", num_envs=1, slots=2, record=("obs",))
+    with pytest.raises(ValueError, match="slots"):
+        rollouts.collect("oa", "case1", num_envs=1, slots=0)
+    with pytest.raises(ValueError, match="track_fraction"):
+        rollouts.collect("oa", "case1", num_envs=2, slots=2, track_fraction=1.5)
+    with pytest.raises(ValueError, match="5 dwell times"):
+        rollouts.collect(rollouts.Constant([0.1, 0.2]), "case1", num_envs=1, slots=2)
+    with pytest.raises(ValueError, match="low"):
+        rollouts.collect(rollouts.Uniform(0.5, 0.1), "case1", num_envs=1, slots=2)
+    env = cdrl.RadarVectorEnv(2, "case1", seed=0)
+    with pytest.raises(ValueError, match="slots must lie"):
+        env.rollout(cdrl._core.RolloutPolicy.constant(np.zeros(5)), 10**12)
+
+
+def _digest(*arrays: np.ndarray) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def test_a_parquet_dataset_round_trips_and_regenerates_from_its_header(tmp_path: Path) -> None:
+    folder = rollouts.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
+    header, cols = rollouts.read_parquet(folder)
+    assert len(cols["env"]) == 6 * 60 and cols["observation"].shape == (360, 11) and cols["action"].shape == (360, 5)
+    # Round by round, env by env: envs 0 and 1 give two episodes, envs 2 and 3 one.
+    assert [int((cols["env"] == m).sum()) for m in range(4)] == [120, 120, 60, 60]
+    assert (cols["step"][cols["env"] == 0] == np.tile(np.arange(60), 2)).all()
+    # A transition's next observation is the following transition's observation.
+    env0 = cols["env"] == 0
+    np.testing.assert_array_equal(cols["next_observation"][env0][:59], cols["observation"][env0][1:60])
+    spec = rollouts.DatasetSpec.from_header(header)
+    again = rollouts.write_dataset(
+        tmp_path / "b",
+        spec.policy,
+        spec.scenario(),
+        num_envs=spec.num_envs,
+        episodes=spec.episodes,
+        seed=spec.seed,
+        shards=spec.shards,
+        track_fraction=spec.track_fraction,
+        progress=False,
+    )
+    _, cols2 = rollouts.read_parquet(again)
+    assert _digest(*cols.values()) == _digest(*cols2.values())
+    with pytest.raises(ValueError, match="already holds"):
+        rollouts.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
+
+
+def test_a_minari_dataset_loads_with_its_spaces_and_the_parquet_arrays(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    minari = pytest.importorskip("minari")
+    kwargs = {"num_envs": 3, "episodes": 5, "seed": 1, "shards": 2, "progress": False, **SHORT}
+    rollouts.write_dataset(tmp_path / "minari", "oa", "case2", format="minari", **kwargs)
+    pq = rollouts.write_dataset(tmp_path / "pq", "oa", "case2", **kwargs)
+    _, cols = rollouts.read_parquet(pq)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        ds = minari.load_dataset("cdrl/case2/oa-v0")
+    assert ds.total_episodes == 5 and ds.total_steps == 5 * 60
+    env = cdrl.RadarEnv("case2")
+    assert ds.observation_space == env.observation_space
+    assert ds.action_space.shape == env.action_space.shape and (ds.action_space.high == env.action_space.high).all()
+    header = ds.storage.metadata["cdrl"]
+    assert header["shards"] == 2 and header["policy"] == "oa" and "[reward]" in header["scenario_toml"]
+    episodes = list(ds.iterate_episodes())
+    assert [e.observations.shape for e in episodes] == [(61, 11)] * 5
+    # Parquet rows are shard by shard, each round by round and env by env: the same episodes.
+    actions = np.concatenate([e.actions for e in episodes])
+    assert _digest(actions) == _digest(cols["action"])
+    np.testing.assert_array_equal(np.concatenate([e.infos["utility"][1:] for e in episodes]), cols["utility"])
+    for e in episodes:
+        assert e.truncations[-1] and not e.truncations[:-1].any() and not e.terminations.any()
+
+
+@pytest.mark.slow
+def test_ray_shards_give_the_single_process_dataset(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    kwargs = {"num_envs": 2, "episodes": 4, "seed": 3, "shards": 2, "progress": False, **SHORT}
+    local = rollouts.write_dataset(tmp_path / "local", "ea", "case1", **kwargs)
+    remote = rollouts.write_dataset(tmp_path / "ray", "ea", "case1", ray=True, **kwargs)
+    _, a = rollouts.read_parquet(local)
+    _, b = rollouts.read_parquet(remote)
+    assert _digest(*a.values()) == _digest(*b.values())
+    assert sorted(p.name for p in Path(local).glob("*.parquet")) == sorted(p.name for p in Path(remote).glob("*.parquet"))
+
+
+def test_shards_never_share_streams() -> None:
+    seeds = rollouts.shard_seeds(0, 8)
+    assert len(set(seeds)) == 8 and seeds == rollouts.shard_seeds(0, 8) and seeds[:4] != rollouts.shard_seeds(1, 4)
+
+
+def test_the_command_line_writes_a_dataset_and_refuses_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    main(["rollouts", "--policy", "ea", "--scenario", "case1", "--num-envs", "2", "--episodes", "2", "--slots", "500",
+          "--out", str(tmp_path / "d")])  # fmt: skip
+    header, cols = rollouts.read_parquet(tmp_path / "d")
+    assert header["episodes"] == 2 and len(cols["env"]) == 2 * 10000
+    for bad in (["--num-envs", "0"], ["--episodes", "-1"], ["--format", "csv"]):
+        with pytest.raises(SystemExit) as e:
+            main(["rollouts", "--policy", "ea", "--out", str(tmp_path / "e"), *bad])
+        assert e.value.code == 2
+    assert "Traceback" not in capsys.readouterr().err
