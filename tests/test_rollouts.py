@@ -28,15 +28,34 @@ def _same(a: rollouts.RolloutBatch, b: rollouts.RolloutBatch) -> None:
     for k in a.infos:
         np.testing.assert_array_equal(a.infos[k], b.infos[k], err_msg=k)
     for k in a.episodes:
-        np.testing.assert_array_equal(a.episodes[k], b.episodes[k], err_msg=k)
+        # Episode means are cumulative-sum differences: equal across chunkings to rounding.
+        np.testing.assert_allclose(a.episodes[k], b.episodes[k], rtol=1e-12, atol=1e-9, err_msg=k)
+
+
+class InPython:
+    """A baseline the rollout code cannot recognise, so it runs through the Python loop."""
+
+    observation = "ddpg"
+
+    def __init__(self, rule: str, track_fraction: float) -> None:
+        self.rule, self.track_fraction, self.name = rule, track_fraction, f"{rule}-in-python"
+        self.calls = 0
+
+    def act(self, observations: np.ndarray, env: cdrl.RadarVectorEnv) -> np.ndarray:
+        self.calls += 1
+        return env.baseline_actions(self.rule, self.track_fraction)
 
 
 @pytest.mark.parametrize("rule", ["ea", "da", "oa"])
 def test_the_core_loop_gives_the_python_loops_arrays(rule: str) -> None:
     # 130 slots of 60-slot episodes: two autoresets inside the run.
     fast = rollouts.collect(rule, "train", num_envs=6, slots=130, seed=2, track_fraction=0.8, **SHORT)
-    slow = rollouts.collect(baseline(rule, 0.8), "train", num_envs=6, slots=130, seed=2, **SHORT)
+    python = InPython(rule, 0.8)
+    slow = rollouts.collect(python, "train", num_envs=6, slots=130, seed=2, **SHORT)
+    assert python.calls == 130
     _same(fast, slow)
+    # A baseline object takes the core's path and gives the same arrays.
+    _same(rollouts.collect(baseline(rule, 0.8), "train", num_envs=6, slots=130, seed=2, **SHORT), fast)
     assert fast.observations is not None and fast.observations.shape == (130, 6, 11)
     assert fast.resets is not None and fast.resets.sum() == 2 * 6
     assert fast.infos["tracks"].max() > 0

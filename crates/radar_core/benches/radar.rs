@@ -4,7 +4,7 @@ use std::hint::black_box;
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use radar_core::association::Gnn;
-use radar_core::baselines::{OaModel, OaTrack};
+use radar_core::baselines::{Baseline, OaModel, OaTrack, allocate_batch};
 use radar_core::config::Scenario;
 use radar_core::detection::DetectionTable;
 use radar_core::dynamics::process_noise;
@@ -134,5 +134,40 @@ fn vec_env_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, ekf, gnn, pd_lookup, oa, env_step, vec_env_step);
+/// A baseline's decision plus the step, per slot, for 1024 envs: what a rollout of that
+/// baseline costs in Rust (`benches/bench_rollouts.py` compares `cdrl.rollouts.collect` to it).
+fn vec_env_baseline_step(c: &mut Criterion) {
+    let model = Model::new(train()).unwrap();
+    let mut group = c.benchmark_group("vec_env_baseline_step_train");
+    let m = 1024;
+    for (name, rule) in [
+        ("ea", Baseline::Equal),
+        ("da", Baseline::Distance),
+        ("oa", Baseline::Optimization),
+    ] {
+        let mut env = VecEnv::new(model.clone(), m, 3, Observation::Ddpg, None).unwrap();
+        let mut bufs = OwnedBuffers::for_env(&env);
+        env.reset(Some(3), &mut bufs.observations).unwrap();
+        let mut actions = vec![0.0; m * 5];
+        group.throughput(Throughput::Elements(m as u64));
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                allocate_batch(&env, rule, &[0.9], &mut actions).unwrap();
+                env.step(&actions, bufs.view()).unwrap();
+            });
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    ekf,
+    gnn,
+    pd_lookup,
+    oa,
+    env_step,
+    vec_env_step,
+    vec_env_baseline_step
+);
 criterion_main!(benches);

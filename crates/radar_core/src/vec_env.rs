@@ -403,8 +403,9 @@ impl VecEnv {
         row_len: usize,
         f: impl Fn(usize, &RadarEnv, &mut [f64]) + Sync,
     ) {
+        // Below one chunk the work stays on this thread: waking the pool costs more.
         match &self.pool {
-            Some(pool) => pool.install(|| {
+            Some(pool) if self.envs.len() > MIN_CHUNK => pool.install(|| {
                 use rayon::prelude::*;
                 self.envs
                     .par_iter()
@@ -413,7 +414,7 @@ impl VecEnv {
                     .with_min_len(MIN_CHUNK)
                     .for_each(|(i, (e, r))| f(i, e, r));
             }),
-            None => self
+            _ => self
                 .envs
                 .iter()
                 .zip(out.chunks_mut(row_len))

@@ -104,7 +104,12 @@ class RolloutBatch:
 
 
 class _EpisodeAccounts:
-    """Running sums of every env's current episode, carried across chunks."""
+    """Running sums of every env's current episode, carried across chunks.
+
+    Vectorised over slots (no Python loop per slot): with cumulative sums ``C`` over a chunk,
+    an episode that ends at slot ``t`` of env ``m`` sums ``C[t] − C[t_prev]`` (plus what it
+    carried in from earlier chunks when it began before this one). The means therefore agree
+    across chunkings to float rounding, not bit for bit (the arrays themselves do)."""
 
     def __init__(self, num_envs: int) -> None:
         self.index = np.zeros(num_envs, dtype=np.int64)
@@ -112,24 +117,37 @@ class _EpisodeAccounts:
         self.sums = {k: np.zeros(num_envs) for k in EPISODE_METRICS}
 
     def update(self, rewards: np.ndarray, resets: np.ndarray, done: np.ndarray, infos: dict[str, np.ndarray]) -> dict:
-        rows: dict[str, list[Any]] = {k: [] for k in ("env", "episode", "length", *EPISODE_METRICS)}
+        live = ~resets
         values = {k: (rewards if k == "reward" else infos[k]) for k in EPISODE_METRICS}
-        for t in range(rewards.shape[0]):
-            live = ~resets[t]
-            self.length += live
-            for k, v in values.items():
-                self.sums[k] += np.where(live, v[t], 0.0)
-            for m in np.flatnonzero(done[t]):
-                rows["env"].append(m)
-                rows["episode"].append(self.index[m])
-                rows["length"].append(self.length[m])
-                for k in EPISODE_METRICS:
-                    rows[k].append(self.sums[k][m] / self.length[m])
-                    self.sums[k][m] = 0.0
-                self.index[m] += 1
-                self.length[m] = 0
-        dtypes = {"env": np.int64, "episode": np.int64, "length": np.int64}
-        return {k: np.asarray(v, dtype=dtypes.get(k, np.float64)) for k, v in rows.items()}
+        length = np.cumsum(live, axis=0)
+        sums = {k: np.cumsum(np.where(live, v, 0.0), axis=0) for k, v in values.items()}
+        t, m = np.nonzero(done)
+        by_env = np.lexsort((t, m))
+        t, m = t[by_env], m[by_env]
+        first = np.r_[True, m[1:] != m[:-1]] if m.size else np.zeros(0, dtype=bool)
+        prev = np.where(first, 0, np.r_[0, t[:-1]])
+
+        def segment(c: np.ndarray, carry: np.ndarray) -> np.ndarray:
+            return c[t, m] - np.where(first, 0, c[prev, m]) + np.where(first, carry[m], 0)
+
+        n = segment(length, self.length)
+        rows: dict[str, np.ndarray] = {"env": m, "length": n}
+        rank = np.arange(m.size) - np.flatnonzero(first).repeat(np.diff(np.r_[np.flatnonzero(first), m.size]))
+        rows["episode"] = self.index[m] + rank
+        for k in EPISODE_METRICS:
+            rows[k] = segment(sums[k], self.sums[k]) / n
+        # Carry what follows each env's last end (or the whole chunk) into the next chunk.
+        last_t = np.full(done.shape[1], -1)
+        last_t[m] = t
+        ended = last_t >= 0
+        tail = lambda c: c[-1] - np.where(ended, c[np.maximum(last_t, 0), np.arange(c.shape[1])], 0)  # noqa: E731
+        self.length = np.where(ended, 0, self.length) + tail(length)
+        for k in EPISODE_METRICS:
+            self.sums[k] = np.where(ended, 0.0, self.sums[k]) + tail(sums[k])
+        np.add.at(self.index, m, 1)
+        # Report in the order the episodes ended (slot, then env).
+        order = np.lexsort((m, t))
+        return {k: v[order] for k, v in rows.items()}
 
 
 def _core_policy(policy: PolicySpec, env: RadarVectorEnv, seed: int, track_fraction: float | npt.ArrayLike) -> Any:
@@ -250,7 +268,7 @@ def collect(
     record: Sequence[str] = FIELDS,
     track_fraction: float | npt.ArrayLike = 0.9,
     chunk: int | None = None,
-    max_bytes: int = DEFAULT_MAX_BYTES,
+    max_bytes: int | None = None,
     observation: str | None = None,
     num_threads: int | None = None,
     **overrides: Any,
@@ -261,9 +279,10 @@ def collect(
     ``policy``: ``"ea"``, ``"da"``, ``"oa"`` (at ``track_fraction`` δ, one value or one per env),
     ``"random"`` (:class:`Uniform` with its defaults), a :class:`Constant` or :class:`Uniform`,
     or any :class:`cdrl.policies.Policy` (its own observation kind). ``record`` picks which of
-    :data:`FIELDS` the batch keeps. The work runs in chunks of ``chunk`` slots (default: as many
-    as fit in ``max_bytes``); the chunking never changes the result. Use :func:`iter_collect`
-    when the whole run does not fit in memory.
+    :data:`FIELDS` the batch keeps. The whole run is held in memory, so by default it is one
+    call into the core (chunks only where it exceeds the core's per-call limit); ``chunk`` slots
+    per call otherwise. The chunking never changes the result. Use :func:`iter_collect`, which
+    holds at most ``max_bytes`` at a time, when the run does not fit in memory.
     """
     batches = list(
         iter_collect(
@@ -275,10 +294,12 @@ def collect(
             record=record,
             track_fraction=track_fraction,
             chunk=chunk,
-            max_bytes=max_bytes,
+            max_bytes=MAX_COLLECT_BYTES if max_bytes is None else max_bytes,
             observation=observation,
             num_threads=num_threads,
             **overrides,
         )
     )
-    return RolloutBatch.concatenate(batches)
+    # One batch needs no copy; several (a run past the per-call limit, or an explicit chunk)
+    # are joined.
+    return batches[0] if len(batches) == 1 else RolloutBatch.concatenate(batches)
