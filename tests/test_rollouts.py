@@ -198,3 +198,18 @@ def test_the_command_line_writes_a_dataset_and_refuses_bad_input(tmp_path: Path,
             main(["rollouts", "--policy", "ea", "--out", str(tmp_path / "e"), *bad])
         assert e.value.code == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "dqn"])
+def test_a_trained_agent_runs_through_the_vector_loop(algo: str) -> None:
+    from cdrl import agents, pretrained
+
+    seed = pretrained.seeds_of(algo)[0]
+    agent = agents.load(pretrained.path_of(algo, seed))
+    b = rollouts.collect(agent, "case1", num_envs=2, slots=30, seed=0)
+    # The agent's own observation kind: DQN's per-target rows and integer dwell levels.
+    expected = (30, 2, 11) if algo == "ddpg" else (30, 2, 5, 12)
+    assert b.observations is not None and b.observations.shape == expected
+    assert b.actions is not None and b.actions.shape == (30, 2, 5)
+    assert (b.actions.dtype.kind == "i") == (algo == "dqn")
+    np.testing.assert_array_equal(b.initial_observations.shape, expected[1:])
