@@ -145,3 +145,21 @@ def test_registration_returns_the_native_envs() -> None:
     assert isinstance(vec, cdrl.RadarVectorEnv) and vec.num_envs == 8
     assert vec.scenario.name == "case2"
     vec.close()
+
+
+def test_the_stub_types_every_step_output_of_the_core() -> None:
+    # stubtest cannot see a TypedDict's keys; the table in radar_core::outputs is the truth.
+    import ast
+    from pathlib import Path
+
+    from cdrl._core import STEP_OUTPUTS
+
+    stub = ast.parse((Path(cdrl.__file__).parent / "_core.pyi").read_text())
+    typed = next(n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "_StepOutputs")
+    keys = [s.target.id for s in typed.body if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)]
+    assert keys == [name for name, _ in STEP_OUTPUTS]
+    out = cdrl.RadarVectorEnv(2, "case1", seed=0)._core.step(np.zeros((2, 5)))
+    assert list(out) == keys
+    widths = dict(STEP_OUTPUTS)
+    for name, value in out.items():
+        assert value.shape[:1] == (2,) and (value.ndim == 2) == (widths[name] != "env"), name

@@ -6,6 +6,7 @@ mod common;
 use radar_core::baselines::{Baseline, allocate_batch};
 use radar_core::env::Observation;
 use radar_core::error::Error;
+use radar_core::outputs::{Column, STEP_OUTPUTS};
 use radar_core::rng::{RandomSource, StreamRng};
 use radar_core::rollout::{Policy, collect};
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
@@ -30,30 +31,28 @@ fn collected(env: &mut VecEnv, policy: &mut Policy, slots: usize) -> (Vec<f64>, 
 }
 
 /// Concatenates slot-major buffers, as two calls of `collect` should equal one.
-fn concat(a: &OwnedBuffers, b: &OwnedBuffers) -> OwnedBuffers {
-    let mut out = a.clone();
-    macro_rules! cat {
-        ($($f:ident),*) => { $(out.$f.extend_from_slice(&b.$f);)* };
-    }
-    cat!(
-        observations,
-        rewards,
-        terminations,
-        truncations,
-        resets,
-        utility,
-        tracking_cost,
-        n_miss,
-        budget_fraction,
-        requested_fraction,
-        lagrange_multiplier,
-        targets_present,
-        tracks,
-        confirmations,
-        confirmed_target_id,
-        confirmed_initiation_slots
-    );
-    out
+fn concat(a: &OwnedBuffers, b: &OwnedBuffers) -> Vec<(&'static str, Column)> {
+    let join = |x: Column, y: Column| match (x, y) {
+        (Column::F64(x), Column::F64(y)) => Column::F64([x, y].concat()),
+        (Column::Bool(x), Column::Bool(y)) => Column::Bool([x, y].concat()),
+        (Column::U32(x), Column::U32(y)) => Column::U32([x, y].concat()),
+        (Column::I64(x), Column::I64(y)) => Column::I64([x, y].concat()),
+        _ => unreachable!("the same output has the same type"),
+    };
+    a.clone()
+        .into_columns()
+        .into_iter()
+        .zip(b.clone().into_columns())
+        .map(|((name, _, x), (_, _, y))| (name, join(x, y)))
+        .collect()
+}
+
+fn named(b: &OwnedBuffers) -> Vec<(&'static str, Column)> {
+    b.clone()
+        .into_columns()
+        .into_iter()
+        .map(|(name, _, c)| (name, c))
+        .collect()
 }
 
 #[test]
@@ -115,7 +114,7 @@ fn chunked_collection_equals_one_call_for_every_policy() {
         let (a1, first) = collected(&mut parts, &mut p2, 37);
         let (a2, second) = collected(&mut parts, &mut p2, 53);
         assert_eq!([a1, a2].concat(), a_all);
-        assert_eq!(concat(&first, &second), all);
+        assert_eq!(concat(&first, &second), named(&all));
     }
 }
 
@@ -173,4 +172,14 @@ fn uniform_streams_do_not_depend_on_the_thread_count() {
     let n = 5;
     let expected: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
     assert_eq!(&a[4 * n..5 * n], &expected[..]);
+}
+
+#[test]
+fn every_output_is_concatenated() {
+    // The schema table is the one list of outputs: the comparison above covers all of them.
+    let (_, out) = collected(&mut batch(1), &mut Policy::Constant(vec![0.2; 5]), 3);
+    let names: Vec<_> = named(&out).into_iter().map(|(n, _)| n).collect();
+    let declared: Vec<_> = STEP_OUTPUTS.iter().map(|(n, _)| *n).collect();
+    assert_eq!(names, declared);
+    assert!(declared.contains(&"executed_dwells") && declared.contains(&"active"));
 }

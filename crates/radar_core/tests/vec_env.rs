@@ -230,3 +230,49 @@ fn reset_some_resets_only_the_masked_envs() {
     assert_eq!(env.envs()[0].slot(), 1);
     assert!(env.reset_some(&[true], &mut bufs.observations).is_err());
 }
+
+#[test]
+fn executed_dwells_active_slots_and_scan_time_agree_with_the_other_outputs() {
+    let model = common::model(common::train());
+    let mut env = VecEnv::new(model, 40, 8, Observation::Ddpg, Some(2)).unwrap();
+    let mut bufs = OwnedBuffers::for_env(&env);
+    env.reset(Some(8), &mut bufs.observations).unwrap();
+    let (t0, n) = (
+        env.model().scenario().time.revisit_interval_s,
+        env.max_tracks(),
+    );
+    let mut rng = StreamRng::new(1, 0);
+    let mut scaled = 0;
+    for _ in 0..400 {
+        let a = random_actions(&mut rng, 40 * n);
+        let active_before = bufs.active.clone();
+        env.step(&a, bufs.view()).unwrap();
+        for i in 0..40 {
+            let dwell = &bufs.executed_dwells[i * n..(i + 1) * n];
+            let sum: f64 = dwell.iter().sum();
+            assert!((sum / t0 - bufs.budget_fraction[i]).abs() < 1e-12);
+            assert!((bufs.scan_time_s[i] - (t0 - sum).max(0.0)).abs() < 1e-12);
+            let active = &bufs.active[i * n..(i + 1) * n];
+            assert_eq!(active.iter().filter(|&&x| x).count() as u32, bufs.tracks[i]);
+            if bufs.resets[i] {
+                assert!(dwell.iter().all(|&d| d == 0.0));
+                continue;
+            }
+            // A slot empty when the action was taken executes nothing; the rest execute the
+            // request, scaled down together when it exceeds T0.
+            for k in 0..n {
+                let requested = a[i * n + k];
+                if !active_before[i * n + k] {
+                    assert_eq!(dwell[k], 0.0);
+                } else if bufs.requested_fraction[i] <= 1.0 && dwell[k] != requested {
+                    panic!(
+                        "env {i} slot {k}: {} executed for {requested} requested",
+                        dwell[k]
+                    );
+                }
+            }
+            scaled += usize::from(sum < a[i * n..(i + 1) * n].iter().sum::<f64>() - 1e-12);
+        }
+    }
+    assert!(scaled > 0, "some requests were masked or scaled");
+}

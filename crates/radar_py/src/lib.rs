@@ -23,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_ENVS", radar_core::vec_env::MAX_ENVS)?;
     m.add("MAX_THREADS", radar_core::vec_env::MAX_THREADS)?;
     m.add("MAX_COLLECT_BYTES", vec_env::MAX_COLLECT_BYTES)?;
+    m.add("STEP_OUTPUTS", outputs::step_outputs())?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
     m.add_class::<replay_env::PyReplayEnv>()?;

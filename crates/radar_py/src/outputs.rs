@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use radar_core::RadarEnv;
 use radar_core::env::Observation;
+use radar_core::outputs::{Column, Width};
 use radar_core::rng::RandomSource;
 use radar_core::vec_env::OwnedBuffers;
 
@@ -52,10 +53,11 @@ pub fn owned<'py, T: numpy::Element>(
     Ok(flat.reshape(shape)?.into_any())
 }
 
-/// Every step buffer as a numpy array that takes over the buffer's memory (callers hand in
-/// a copy of buffers they reuse). `obs_shape` is the observations' shape, whose first
-/// `lead_axes` axes index the rows of `b`: `(M,)` for one step, `(T, M)` for a rollout, so
-/// the per-env outputs have shape `lead` and the per-track-slot ones `lead + (n,)`.
+/// Every step output (the core's table, `radar_core::outputs`) as a numpy array that takes
+/// over the buffer's memory (callers hand in a copy of buffers they reuse). `obs_shape` is the
+/// observations' shape, whose first `lead_axes` axes index the rows of `b`: `(M,)` for one
+/// step, `(T, M)` for a rollout; per-env outputs have shape `lead`, per-track-slot ones
+/// `lead + (n,)`. Counts become int64, numpy's default integer.
 pub fn step_dict<'py>(
     py: Python<'py>,
     b: OwnedBuffers,
@@ -66,44 +68,36 @@ pub fn step_dict<'py>(
     let lead = &obs_shape[..lead_axes];
     let per_slot = [lead, &[n]].concat();
     let d = PyDict::new(py);
-    d.set_item("observations", owned(py, b.observations, obs_shape)?)?;
-    let floats = [
-        ("rewards", b.rewards),
-        ("utility", b.utility),
-        ("tracking_cost", b.tracking_cost),
-        ("budget_fraction", b.budget_fraction),
-        ("requested_fraction", b.requested_fraction),
-        ("lagrange_multiplier", b.lagrange_multiplier),
-    ];
-    for (name, data) in floats {
-        d.set_item(name, owned(py, data, lead)?)?;
-    }
-    let flags = [
-        ("terminations", b.terminations),
-        ("truncations", b.truncations),
-        ("resets", b.resets),
-    ];
-    for (name, data) in flags {
-        d.set_item(name, owned(py, data, lead)?)?;
-    }
-    let counted = [
-        ("n_miss", b.n_miss),
-        ("targets_present", b.targets_present),
-        ("tracks", b.tracks),
-        ("confirmations", b.confirmations),
-    ];
-    for (name, data) in counted {
-        let wide: Vec<i64> = data.into_iter().map(i64::from).collect();
-        d.set_item(name, owned(py, wide, lead)?)?;
-    }
-    let ids = [
-        ("confirmed_target_id", b.confirmed_target_id),
-        ("confirmed_initiation_slots", b.confirmed_initiation_slots),
-    ];
-    for (name, data) in ids {
-        d.set_item(name, owned(py, data, &per_slot)?)?;
+    for (name, width, column) in b.into_columns() {
+        let shape = match width {
+            Width::Env => lead,
+            Width::TrackSlot => &per_slot[..],
+            Width::Observation => obs_shape,
+        };
+        let value = match column {
+            Column::F64(v) => owned(py, v, shape)?,
+            Column::Bool(v) => owned(py, v, shape)?,
+            Column::I64(v) => owned(py, v, shape)?,
+            Column::U32(v) => owned(py, v.into_iter().map(i64::from).collect(), shape)?,
+        };
+        d.set_item(name, value)?;
     }
     Ok(d)
+}
+
+/// The step outputs' names and widths (`"env"`, `"track_slot"`, `"observation"`), in order.
+pub fn step_outputs() -> Vec<(&'static str, &'static str)> {
+    radar_core::outputs::STEP_OUTPUTS
+        .iter()
+        .map(|&(name, width)| {
+            let w = match width {
+                Width::Env => "env",
+                Width::TrackSlot => "track_slot",
+                Width::Observation => "observation",
+            };
+            (name, w)
+        })
+        .collect()
 }
 
 /// Confirmed tracks of `envs`: `active` (M, N), `state` (M, N, 4), `covariance` (M, N, 4, 4),

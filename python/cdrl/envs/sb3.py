@@ -55,7 +55,8 @@ class RadarSB3VecEnv(VecEnv):
         obs, rewards, terminations, truncations, infos = self.venv.step(self._actions)
         self._actions = None
         dones = terminations | truncations
-        keys = [k for k in infos if k not in ("confirmed_target_id", "confirmed_initiation_slots")]
+        # SB3 infos are one dict of scalars per env: the per-track-slot arrays stay out.
+        keys = [k for k in infos if np.ndim(infos[k]) == 1]
         out = [{k: infos[k][i].item() for k in keys} for i in range(self.num_envs)]
         if dones.any():
             for i in np.flatnonzero(dones):

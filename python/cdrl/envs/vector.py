@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -10,26 +11,15 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cdrl import scenarios
-from cdrl._core import MAX_ENVS, MAX_THREADS, ActionError, RolloutPolicy, Scenario
+from cdrl._core import MAX_ENVS, MAX_THREADS, STEP_OUTPUTS, ActionError, RolloutPolicy, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
 from cdrl.envs.spaces import dwell_times, observation_space
 
-INFO_KEYS = (
-    "utility",
-    "tracking_cost",
-    "n_miss",
-    "budget_fraction",
-    "requested_fraction",
-    "lagrange_multiplier",
-    "targets_present",
-    "tracks",
-    "confirmations",
-    "confirmed_target_id",
-    "confirmed_initiation_slots",
-    "resets",
-)
+#: Step outputs that are not the observation, reward or episode flags: every one is an info.
+#: Derived from the core's table (``radar_core::outputs``), so a new output needs no edit here.
+INFO_KEYS = tuple(name for name, _ in STEP_OUTPUTS if name not in ("observations", "rewards", "terminations", "truncations"))
 
 
 def check_actions(actions: Any, num_envs: int, max_tracks: int, discrete: bool) -> np.ndarray:
@@ -54,7 +44,7 @@ def check_actions(actions: Any, num_envs: int, max_tracks: int, discrete: bool) 
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def infos_of(out: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
+def infos_of(out: Mapping[str, Any], scenario: Scenario) -> dict[str, Any]:
     """The ``infos`` dict of a core step: the info keys plus ``cost`` = Σ τ/T0 − Θmax."""
     infos = {key: out[key] for key in INFO_KEYS}
     infos["cost"] = out["budget_fraction"] - scenario.budget_limit
@@ -98,8 +88,10 @@ class RadarVectorEnv(VectorEnv):
     ``infos`` is a dict of arrays: ``utility`` (U_t), ``tracking_cost`` (Σ w c, m²), ``n_miss``,
     ``budget_fraction`` (executed Σ τ/T0), ``requested_fraction``, ``lagrange_multiplier``
     (λ_t that priced the reward), ``cost`` (budget_fraction − Θmax, for constrained-RL
-    libraries), ``targets_present``, ``tracks``, ``confirmations`` and, per slot,
-    ``confirmed_target_id`` and ``confirmed_initiation_slots`` (T_init, −1 for none).
+    libraries), ``targets_present``, ``tracks``, ``confirmations``, ``scan_time_s`` (τ_s, s)
+    and, per track slot (shape ``(num_envs, N)``), ``confirmed_target_id`` and
+    ``confirmed_initiation_slots`` (T_init, −1 for none), ``executed_dwells`` (s, after masking
+    and scaling) and ``active`` (the slot holds a track for the next action).
 
     ``action_space="symmetric"`` (continuous observations only) takes actions in ``[−1, 1]^N``
     mapped linearly onto ``[0, T0]`` (τ = (a + 1) T0 / 2), as stable-baselines3's checker
@@ -278,7 +270,7 @@ class RadarVectorEnv(VectorEnv):
         return self._core.slots()
 
     @guarded
-    def rollout(self, policy: RolloutPolicy, slots: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def rollout(self, policy: RolloutPolicy, slots: int) -> tuple[np.ndarray, Mapping[str, Any]]:
         """``slots`` steps under a built-in policy in one call into the core, with no Python
         between slots (what :mod:`cdrl.rollouts` runs): the actions ``(slots, num_envs, N)`` and
         the core's step outputs, each with a leading slot axis. ``NEXT_STEP`` autoreset only."""

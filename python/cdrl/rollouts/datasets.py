@@ -156,7 +156,7 @@ def _buffer(episode: Episode, index: int) -> Any:
 
     # Minari stores one info row per observation: row 0 belongs to the reset (zeros, with the λ
     # that priced the episode's first step).
-    infos = {k: np.concatenate([np.zeros(1, dtype=v.dtype), v]) for k, v in episode.infos.items()}
+    infos = {k: np.concatenate([np.zeros_like(v[:1]), v]) for k, v in episode.infos.items()}
     infos["lagrange_multiplier"][0] = episode.infos["lagrange_multiplier"][0]
     return EpisodeBuffer(
         id=index,

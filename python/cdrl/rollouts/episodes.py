@@ -16,21 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cdrl.envs.vector import INFO_KEYS
 from cdrl.rollouts.collect import RolloutBatch
 
-#: Info arrays stored per transition (one value per env and slot).
-INFO_COLUMNS = (
-    "utility",
-    "tracking_cost",
-    "n_miss",
-    "budget_fraction",
-    "requested_fraction",
-    "lagrange_multiplier",
-    "cost",
-    "targets_present",
-    "tracks",
-    "confirmations",
-)
+#: Info arrays stored per transition: every info of the env (``resets`` excepted: datasets hold
+#: only steps that ran), per-track-slot ones as rows of ``N``.
+INFO_COLUMNS = (*(k for k in INFO_KEYS if k != "resets"), "cost")
 
 
 def episodes_per_env(episodes: int, num_envs: int) -> np.ndarray:

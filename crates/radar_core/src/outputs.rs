@@ -1,0 +1,223 @@
+//! What a step returns: the one table of step outputs.
+//!
+//! Every output is declared once, in the [`step_outputs!`] table below, with its element type
+//! and its width per env; the table generates the borrowed buffers a step writes into
+//! ([`StepBuffers`]), the owned ones ([`OwnedBuffers`]), their length checks and splitting,
+//! the list of names and widths ([`STEP_OUTPUTS`]) and the conversion into typed columns
+//! ([`OwnedBuffers::into_columns`]) that the Python binding turns into its dict. Adding an
+//! output is one line here, one assignment in [`StepBuffers::write`] and one key in the stub.
+//! Every buffer is env-major: env `i` owns entries `i w..(i + 1) w` of an output of width `w`.
+
+use crate::env::{Observation, RadarEnv, StepResult};
+use crate::error::BufferError;
+use crate::rng::RandomSource;
+
+/// How many entries an output has per env.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Width {
+    /// One.
+    Env,
+    /// One per track slot (`N`).
+    TrackSlot,
+    /// The observation's length.
+    Observation,
+}
+
+impl Width {
+    /// Entries per env for `n` track slots and observations of `obs_len` entries.
+    pub const fn len(self, n: usize, obs_len: usize) -> usize {
+        match self {
+            Self::Env => 1,
+            Self::TrackSlot => n,
+            Self::Observation => obs_len,
+        }
+    }
+}
+
+/// One output's values, by element type, for callers that build their own arrays.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Column {
+    /// Real values.
+    F64(Vec<f64>),
+    /// Flags.
+    Bool(Vec<bool>),
+    /// Counts.
+    U32(Vec<u32>),
+    /// Identifiers and slot counts with −1 for none.
+    I64(Vec<i64>),
+}
+
+macro_rules! column_from {
+    ($($ty:ty => $variant:ident),*) => {
+        $(impl From<Vec<$ty>> for Column {
+            fn from(v: Vec<$ty>) -> Self {
+                Self::$variant(v)
+            }
+        })*
+    };
+}
+column_from!(f64 => F64, bool => Bool, u32 => U32, i64 => I64);
+
+macro_rules! step_outputs {
+    ($($(#[doc = $doc:expr])* $name:ident: $ty:ident [$width:ident],)*) => {
+        /// The caller-owned output of one [`crate::VecEnv::step`] (each slice env-major).
+        #[derive(Debug)]
+        pub struct StepBuffers<'a> {
+            $($(#[doc = $doc])* pub $name: &'a mut [$ty],)*
+        }
+
+        /// Owned buffers for a [`crate::VecEnv`], for Rust callers, tests and benches.
+        #[derive(Debug, Clone, Default, PartialEq)]
+        pub struct OwnedBuffers {
+            $($(#[doc = $doc])* pub $name: Vec<$ty>,)*
+        }
+
+        /// Every step output's name and width, in the order of the table.
+        pub const STEP_OUTPUTS: &[(&str, Width)] = &[$((stringify!($name), Width::$width),)*];
+
+        impl OwnedBuffers {
+            /// Buffers for `m` envs with `n` track slots and `o` observation entries each.
+            pub fn new(m: usize, n: usize, o: usize) -> Self {
+                Self {
+                    $($name: vec![$ty::default(); m * Width::$width.len(n, o)],)*
+                }
+            }
+
+            /// Borrows every buffer for one step.
+            pub fn view(&mut self) -> StepBuffers<'_> {
+                StepBuffers {
+                    $($name: &mut self.$name,)*
+                }
+            }
+
+            /// Every buffer as a named column, in the order of [`STEP_OUTPUTS`].
+            pub fn into_columns(self) -> Vec<(&'static str, Width, Column)> {
+                vec![$((stringify!($name), Width::$width, Column::from(self.$name)),)*]
+            }
+        }
+
+        impl<'a> StepBuffers<'a> {
+            /// Checks every length against `m` envs, `obs_len` and `n` track slots.
+            pub fn check(&self, m: usize, obs_len: usize, n: usize) -> Result<(), BufferError> {
+                $(
+                    let expected = m * Width::$width.len(n, obs_len);
+                    if self.$name.len() != expected {
+                        return Err(BufferError {
+                            name: stringify!($name),
+                            expected,
+                            got: self.$name.len(),
+                        });
+                    }
+                )*
+                Ok(())
+            }
+
+            /// The rows of envs `..mid` and `mid..`.
+            pub(crate) fn split_at(self, mid: usize, obs_len: usize, n: usize) -> (Self, Self) {
+                $(let $name = self.$name.split_at_mut(mid * Width::$width.len(n, obs_len));)*
+                (
+                    StepBuffers { $($name: $name.0,)* },
+                    StepBuffers { $($name: $name.1,)* },
+                )
+            }
+        }
+    };
+}
+
+step_outputs! {
+    /// `M × obs_len` observations.
+    observations: f64 [Observation],
+    /// `M` rewards.
+    rewards: f64 [Env],
+    /// `M` terminations (always false: the task has no terminal state).
+    terminations: bool [Env],
+    /// `M` truncations (episode length reached).
+    truncations: bool [Env],
+    /// `M` flags: this call reset the env instead of stepping it.
+    resets: bool [Env],
+    /// `M` utilities `U_t`.
+    utility: f64 [Env],
+    /// `M` weighted tracking costs `Σ w c` (m²).
+    tracking_cost: f64 [Env],
+    /// `M` missed-target counts.
+    n_miss: u32 [Env],
+    /// `M` executed budget fractions `Σ τ/T0`.
+    budget_fraction: f64 [Env],
+    /// `M` requested budget fractions (raw action sum over `T0`).
+    requested_fraction: f64 [Env],
+    /// `M` multipliers `λ_t` that priced the reward.
+    lagrange_multiplier: f64 [Env],
+    /// `M` counts of true targets present.
+    targets_present: u32 [Env],
+    /// `M` counts of confirmed tracks.
+    tracks: u32 [Env],
+    /// `M` counts of tracks confirmed this step.
+    confirmations: u32 [Env],
+    /// `M × N`: target of each confirmation this step, in order (−1: false track or none).
+    confirmed_target_id: i64 [TrackSlot],
+    /// `M × N`: `T_init` (slots) of each confirmation this step (−1: unknown or none).
+    confirmed_initiation_slots: i64 [TrackSlot],
+    /// `M` scan times `τ_s = T0 − Σ τ` (s) of this step.
+    scan_time_s: f64 [Env],
+    /// `M × N` dwell times executed this step (s, by track slot: masked and scaled).
+    executed_dwells: f64 [TrackSlot],
+    /// `M × N`: whether each track slot holds a track for the next action.
+    active: bool [TrackSlot],
+}
+
+impl StepBuffers<'_> {
+    /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i`; `obs_len` and
+    /// `n` are the observation length and the number of track slots.
+    ///
+    /// # Panics
+    /// If a buffer is shorter than row `i` needs.
+    pub fn write<R: RandomSource>(
+        &mut self,
+        i: usize,
+        env: &RadarEnv<R>,
+        result: Option<&StepResult>,
+        kind: Observation,
+        obs_len: usize,
+        n: usize,
+    ) {
+        env.write_observation_unchecked(
+            kind,
+            &mut self.observations[i * obs_len..(i + 1) * obs_len],
+        );
+        let m = env.metrics();
+        self.rewards[i] = result.map_or(0.0, |r| r.reward);
+        self.terminations[i] = result.is_some_and(|r| r.terminated);
+        self.truncations[i] = result.is_some_and(|r| r.truncated);
+        self.resets[i] = result.is_none();
+        self.utility[i] = m.utility;
+        self.tracking_cost[i] = m.tracking_cost;
+        self.n_miss[i] = m.n_miss;
+        self.budget_fraction[i] = m.budget_fraction;
+        self.requested_fraction[i] = m.requested_fraction;
+        self.lagrange_multiplier[i] = m.lagrange_multiplier;
+        self.targets_present[i] = m.targets_present;
+        self.tracks[i] = m.tracks;
+        self.confirmations[i] = m.confirmations;
+        self.scan_time_s[i] = m.scan_time_s;
+        let rows = i * n..(i + 1) * n;
+        let ids = &mut self.confirmed_target_id[rows.clone()];
+        let inits = &mut self.confirmed_initiation_slots[rows.clone()];
+        ids.fill(-1);
+        inits.fill(-1);
+        let dwells = &mut self.executed_dwells[rows.clone()];
+        match result {
+            Some(_) => {
+                for (k, c) in env.confirmations().iter().enumerate() {
+                    ids[k] = c.target_id.map_or(-1, i64::from);
+                    inits[k] = c.initiation_slots.map_or(-1, i64::from);
+                }
+                dwells.copy_from_slice(env.executed_dwells());
+            }
+            // A reset executes nothing (the env still holds the last episode's dwells).
+            None => dwells.fill(0.0),
+        }
+        for (a, slot) in self.active[rows].iter_mut().zip(env.tracks()) {
+            *a = slot.is_some();
+        }
+    }
+}
