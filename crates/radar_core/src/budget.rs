@@ -1,8 +1,9 @@
 //! Utility, reward and the dual variable (paper, "Problem Formulation" and the dual update of
 //! the DQL-based framework; docs/model.md §6).
 
-use crate::config::{DualConfig, DualUpdate};
 use serde::{Deserialize, Serialize};
+
+use crate::config::{DualConfig, DualUpdate};
 
 /// The utility `U = −Σ w_n c_n − β N_miss`.
 #[inline]
@@ -20,6 +21,39 @@ pub fn violation(budget_fraction: f64, budget_limit: f64) -> f64 {
 #[inline]
 pub fn reward(utility: f64, lambda: f64, budget_fraction: f64, budget_limit: f64) -> f64 {
     utility - lambda * violation(budget_fraction, budget_limit)
+}
+
+/// The dwell times a slot executes for `action` (s, by track slot) into `out`, and their sum
+/// (s): entries of slots that are not `occupied` are 0; if the rest sum to more than `t0`
+/// they are scaled to sum to `t0`.
+pub fn execute(
+    action: &[f64],
+    occupied: impl Iterator<Item = bool>,
+    t0: f64,
+    out: &mut [f64],
+) -> f64 {
+    for ((d, a), held) in out.iter_mut().zip(action).zip(occupied) {
+        *d = if held { *a } else { 0.0 };
+    }
+    let sum: f64 = out.iter().sum();
+    if sum > t0 {
+        if sum.is_finite() {
+            let scale = t0 / sum;
+            for d in out.iter_mut() {
+                *d *= scale;
+            }
+        } else {
+            // Finite entries whose sum overflows: divide by the largest first, so that the
+            // shares (and hence the rule's result) survive; `t0 / inf` would zero them.
+            let peak = out.iter().copied().fold(0.0, f64::max);
+            let shares: f64 = out.iter().map(|d| d / peak).sum();
+            for d in out.iter_mut() {
+                *d = *d / peak * (t0 / shares);
+            }
+        }
+        return out.iter().sum::<f64>().min(t0);
+    }
+    sum
 }
 
 /// The dual variable λ and its update rule.

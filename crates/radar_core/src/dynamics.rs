@@ -1,8 +1,9 @@
 //! Target dynamics: the constant-velocity model, arc targets, spawning and exit rules
 //! (paper, "Target Motion Model" and "Target Spawning Model"; docs/model.md §1–2).
 
-use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
+
+use serde::{Deserialize, Serialize};
 
 use crate::config::{ArcTarget, ScriptedTarget, SpawnConfig};
 use crate::rng::RandomSource;

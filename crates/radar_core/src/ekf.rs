@@ -7,10 +7,11 @@
 //! symmetric positive definite where the paper's `(I − KH) P` drifts; `P` is re-symmetrised
 //! after every step.
 
+use serde::{Deserialize, Serialize};
+
 use crate::error::FilterError;
 use crate::measurement::wrap_angle;
 use crate::types::{Covariance, Measurement, MeasurementCovariance, Position, State};
-use serde::{Deserialize, Serialize};
 
 /// State estimate and covariance of one track.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -25,6 +26,12 @@ impl Ekf {
     /// A filter at `x` with covariance `p`.
     pub fn new(x: State, p: Covariance) -> Self {
         Self { x, p }
+    }
+
+    /// The position the estimate predicts `dt` seconds ahead (constant velocity, no update).
+    #[inline]
+    pub fn predicted_position(&self, dt: f64) -> Position {
+        Position::new(self.x[0] + dt * self.x[2], self.x[1] + dt * self.x[3])
     }
 
     /// Two-point initialisation: position from the last detection, velocity from the last

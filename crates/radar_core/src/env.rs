@@ -13,78 +13,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::budget::{self, DualVariable};
 use crate::config::{Deletion, DropTracked, Scenario};
-use crate::dynamics::{Target, process_noise};
+use crate::dynamics::Target;
 use crate::error::{ActionError, BufferError, Result};
 use crate::initiation::{Buffer, Initiator, MOfN};
 use crate::rng::{RandomSource, StreamRng};
-use crate::scan::{Detection, ScanContext, ScanModel, scan};
+use crate::scan::{Detection, ScanContext, drop_near_tracks, scan};
 use crate::tracker::{DwellContext, DwellOutcome, Track, Tracker, execute_dwell};
-use crate::types::Covariance;
-use crate::weights::weight;
 
-/// A validated scenario with its precomputed tables, shared by every env that runs it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Model {
-    scenario: Scenario,
-    scan: ScanModel,
-    q: Covariance,
-    first_free_id: u32,
-    fingerprint: u64,
-}
-
-impl Model {
-    /// Validates `scenario` and precomputes its Pd table and process noise.
-    pub fn new(scenario: Scenario) -> Result<Arc<Self>> {
-        scenario.validate()?;
-        let scan = ScanModel::new(&scenario.scan)?;
-        let q = process_noise(
-            scenario.time.revisit_interval_s,
-            scenario.motion.filter_process_noise,
-        );
-        let labelled = scenario
-            .targets
-            .iter()
-            .filter_map(|t| t.id)
-            .chain(scenario.arc_targets.iter().filter_map(|t| t.id));
-        let first_free_id = labelled.max().map_or(1, |m| m + 1);
-        let fingerprint = fnv1a(scenario.to_toml_string().as_bytes());
-        Ok(Arc::new(Self {
-            scenario,
-            scan,
-            q,
-            first_free_id,
-            fingerprint,
-        }))
-    }
-
-    /// The scenario.
-    pub fn scenario(&self) -> &Scenario {
-        &self.scenario
-    }
-
-    /// The scan model (Pd table, radar equation).
-    pub fn scan_model(&self) -> &ScanModel {
-        &self.scan
-    }
-
-    /// The filter's process noise `Q(T0) σ²_w`.
-    pub fn process_noise(&self) -> &Covariance {
-        &self.q
-    }
-
-    /// A 64-bit FNV-1a hash of the scenario's TOML: equal for equal scenarios, on every
-    /// platform and build (unlike `std`'s hasher), so a snapshot can name the scenario it
-    /// belongs to without carrying it.
-    pub fn fingerprint(&self) -> u64 {
-        self.fingerprint
-    }
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
+pub use crate::model::Model;
 
 /// Which observation an env writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -510,23 +446,18 @@ impl<R: RandomSource> Sim<R> {
         let s = &model.scenario;
         let t0 = s.time.revisit_interval_s;
         let requested = action.iter().sum::<f64>() / t0;
-        let executed = self.mask_and_scale(action, t0);
+        // 1. The action as executed: empty slots masked, an over-budget request scaled.
+        let occupied = self.tracker.slots().iter().map(Option::is_some);
+        let executed = budget::execute(action, occupied, t0, &mut self.dwell);
+        // 2. The dwells: every track predicted, measured if illuminated, costed.
         let rejected = self.run_dwells(model);
+        // 3. The scan in the rest of the slot, initiation, and new tracks.
         let scan_time = (t0 - executed).max(0.0);
         self.run_scan(model, scan_time);
         self.confirm_tracks(model);
-
-        let mut weighted_cost = 0.0;
-        for track in self.tracker.slots_mut().iter_mut().flatten() {
-            track.weight = weight(&s.weights, &track.filter.position());
-            weighted_cost += track.weight * track.cost;
-        }
-        let tracked = self
-            .targets
-            .iter()
-            .filter(|t| self.tracker.tracks_target(t.id))
-            .count();
-        let n_miss = (self.targets.len() - tracked) as u32;
+        // 4. Utility and reward priced with λ_t, then λ_{t+1}.
+        let weighted_cost = self.tracker.weigh(&s.weights);
+        let n_miss = self.untracked_targets();
         let budget_fraction = executed / t0;
         let utility = budget::utility(weighted_cost, n_miss, s.reward.miss_penalty);
         let lambda = self.dual.value();
@@ -547,6 +478,7 @@ impl<R: RandomSource> Sim<R> {
             rejected_measurements: rejected,
         };
 
+        // 5. The truth moves to slot t + 1, exits, deletions and new targets.
         self.advance(model);
         self.record_observation();
         StepResult {
@@ -557,29 +489,14 @@ impl<R: RandomSource> Sim<R> {
         }
     }
 
-    /// Masks empty slots and scales an over-budget action into `self.dwell`; returns the
-    /// executed sum (s).
-    fn mask_and_scale(&mut self, action: &[f64], t0: f64) -> f64 {
-        for ((d, a), slot) in self.dwell.iter_mut().zip(action).zip(self.tracker.slots()) {
-            *d = if slot.is_some() { *a } else { 0.0 };
-        }
-        let sum: f64 = self.dwell.iter().sum();
-        if sum > t0 {
-            if sum.is_finite() {
-                let scale = t0 / sum;
-                self.dwell.iter_mut().for_each(|d| *d *= scale);
-            } else {
-                // Finite entries whose sum overflows: divide by the largest first, so that the
-                // shares (and hence the rule's result) survive; `t0 / inf` would zero them.
-                let peak = self.dwell.iter().copied().fold(0.0, f64::max);
-                let shares: f64 = self.dwell.iter().map(|d| d / peak).sum();
-                self.dwell
-                    .iter_mut()
-                    .for_each(|d| *d = *d / peak * (t0 / shares));
-            }
-            return self.dwell.iter().sum::<f64>().min(t0);
-        }
-        sum
+    /// `N_miss`: targets present without a confirmed track.
+    fn untracked_targets(&self) -> u32 {
+        let tracked = self
+            .targets
+            .iter()
+            .filter(|t| self.tracker.tracks_target(t.id))
+            .count();
+        (self.targets.len() - tracked) as u32
     }
 
     fn run_dwells(&mut self, model: &Model) -> u32 {
@@ -624,14 +541,7 @@ impl<R: RandomSource> Sim<R> {
             &mut self.detections,
         );
         if !by_truth {
-            let gate = s.scan.drop_gate_m;
-            self.detections.retain(|d| {
-                tracker
-                    .slots()
-                    .iter()
-                    .flatten()
-                    .all(|t| (t.filter.position() - d.position).norm() > gate)
-            });
+            drop_near_tracks(&mut self.detections, tracker.slots(), s.scan.drop_gate_m);
         }
         self.initiator.scan(&self.detections, self.slot);
     }
@@ -685,36 +595,15 @@ impl<R: RandomSource> Sim<R> {
             target.advance(dt, s.motion.truth_process_noise, &mut self.rng);
         }
         let exit_range = s.spawn.exit_range_m;
-        let targets = &mut self.targets;
         let tracker = &mut self.tracker;
-        targets.retain(|t| {
+        self.targets.retain(|t| {
             let exited = t.has_exited(exit_range);
             if exited && s.tracker.deletion == Deletion::Truth {
-                for slot in tracker.slots_mut() {
-                    if slot.is_some_and(|tr| tr.target_id == Some(t.id)) {
-                        *slot = None;
-                    }
-                }
+                tracker.drop_target(t.id);
             }
             !exited
         });
-        let cfg = &s.tracker;
-        for slot in tracker.slots_mut() {
-            let Some(track) = slot else { continue };
-            let delete = match cfg.deletion {
-                Deletion::Truth => {
-                    track.target_id.is_none() && track.missed >= cfg.max_missed_dwells
-                }
-                Deletion::MissedDwells => {
-                    let x = track.filter.x;
-                    let predicted_range = (x[0] + dt * x[2]).hypot(x[1] + dt * x[3]);
-                    track.missed >= cfg.max_missed_dwells || predicted_range > cfg.deletion_range_m
-                }
-            };
-            if delete {
-                *slot = None;
-            }
-        }
+        self.tracker.delete_lost(&s.tracker, dt);
         self.slot += 1;
         self.appear(model, self.slot);
     }

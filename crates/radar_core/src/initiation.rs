@@ -11,10 +11,11 @@
 //! wait they keep associating detections, and they lose their place if their last `N`
 //! symbols no longer hold `M` V's.
 
+use serde::{Deserialize, Serialize};
+
 use crate::association::Gnn;
 use crate::scan::Detection;
 use crate::types::Position;
-use serde::{Deserialize, Serialize};
 
 /// A symbol string, oldest symbol first, of at most 64 symbols.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -6,6 +6,7 @@
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use crate::config::{InterferenceRegion, MeasurementConfig};
+use crate::rng::RandomSource;
 use crate::types::{Jacobian, Measurement, MeasurementCovariance, Position, State};
 
 /// Wraps an angle into (−π, π].
@@ -60,6 +61,22 @@ pub fn noise_covariance(cfg: &MeasurementConfig, snr: f64, factor: f64) -> Measu
         0.0,
         0.0,
         cfg.azimuth_noise_var_rad2 * scale,
+    )
+}
+
+/// A noisy measurement of `truth` with covariance `r` (diagonal): `z = truth + v`, the
+/// azimuth wrapped into (−π, π].
+///
+/// Draw order: two normals, range then azimuth.
+#[inline]
+pub fn draw<R: RandomSource>(
+    truth: &Measurement,
+    r: &MeasurementCovariance,
+    rng: &mut R,
+) -> Measurement {
+    Measurement::new(
+        truth[0] + r[(0, 0)].sqrt() * rng.normal(),
+        wrap_angle(truth[1] + r[(1, 1)].sqrt() * rng.normal()),
     )
 }
 

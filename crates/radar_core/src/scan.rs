@@ -2,15 +2,19 @@
 //! docs/model.md §4): beam timing, the radar equation, detection draws with SNR-dependent noise,
 //! and false alarms.
 
-use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
+
+use serde::{Deserialize, Serialize};
 
 use crate::config::{InterferenceRegion, MeasurementConfig, ScanConfig};
 use crate::detection::{DetectionTable, from_db};
 use crate::dynamics::Target;
 use crate::error::Result;
-use crate::measurement::{h, interference_factor, polar_to_cartesian, wrap_angle};
+use crate::measurement::{
+    self, h, interference_factor, noise_covariance, polar_to_cartesian, wrap_angle,
+};
 use crate::rng::RandomSource;
+use crate::tracker::Track;
 use crate::types::{Measurement, Position};
 
 /// Boltzmann's constant (J/K).
@@ -25,6 +29,17 @@ pub struct Detection {
     pub position: Position,
     /// The target that caused it; `None` for a false alarm.
     pub target_id: Option<u32>,
+}
+
+/// Drops the detections within `gate_m` of a confirmed track's estimated position: under
+/// gate-based dropping those are taken to be the tracked targets' and do not start buffers.
+pub fn drop_near_tracks(detections: &mut Vec<Detection>, tracks: &[Option<Track>], gate_m: f64) {
+    detections.retain(|d| {
+        tracks
+            .iter()
+            .flatten()
+            .all(|t| (t.filter.position() - d.position).norm() > gate_m)
+    });
 }
 
 /// The scan's precomputed constants: the Pd table and the radar-equation factor.
@@ -124,12 +139,13 @@ pub fn scan<R: RandomSource>(
         if rng.uniform() >= pd {
             continue;
         }
-        let factor = interference_factor(ctx.regions, &target.position()) / snr;
-        let range = truth[0] + (ctx.measurement.range_noise_var_m2 * factor).sqrt() * rng.normal();
-        let azimuth = wrap_angle(
-            truth[1] + (ctx.measurement.azimuth_noise_var_rad2 * factor).sqrt() * rng.normal(),
+        let r = noise_covariance(
+            ctx.measurement,
+            snr,
+            interference_factor(ctx.regions, &target.position()),
         );
-        let z = Measurement::new(range.abs(), azimuth);
+        let noisy = measurement::draw(&truth, &r, rng);
+        let z = Measurement::new(noisy[0].abs(), noisy[1]);
         out.push(Detection {
             z,
             position: polar_to_cartesian(&z),

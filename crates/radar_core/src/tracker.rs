@@ -4,16 +4,21 @@
 //! A track takes the lowest free slot and keeps it for life; the action and observation
 //! vectors are indexed by slot.
 
-use crate::config::{BeamMisalignmentConfig, InterferenceRegion, MeasurementConfig, TrackerConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::config::{
+    BeamMisalignmentConfig, Deletion, InterferenceRegion, MeasurementConfig, TrackerConfig,
+    WeightsConfig,
+};
 use crate::dynamics::Target;
 use crate::ekf::Ekf;
 use crate::initiation::Buffer;
 use crate::measurement::{
-    beam_misalignment_loss, h, interference_factor, noise_covariance, tracking_snr, wrap_angle,
+    self, beam_misalignment_loss, h, interference_factor, noise_covariance, tracking_snr,
 };
 use crate::rng::RandomSource;
-use crate::types::{Covariance, Measurement};
-use serde::{Deserialize, Serialize};
+use crate::types::Covariance;
+use crate::weights::weight;
 
 /// One confirmed track.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -124,10 +129,7 @@ pub fn execute_dwell<R: RandomSource>(
                     snr,
                     interference_factor(ctx.regions, &target.position()),
                 );
-                let z = Measurement::new(
-                    truth[0] + r[(0, 0)].sqrt() * rng.normal(),
-                    wrap_angle(truth[1] + r[(1, 1)].sqrt() * rng.normal()),
-                );
+                let z = measurement::draw(&truth, &r, rng);
                 if track.filter.update(&z, &r).is_ok() {
                     DwellOutcome::Measured
                 } else {
@@ -197,6 +199,48 @@ impl Tracker {
     /// Whether a confirmed track follows target `id`.
     pub fn tracks_target(&self, id: u32) -> bool {
         self.slots.iter().flatten().any(|t| t.target_id == Some(id))
+    }
+
+    /// Sets every track's weight at its estimated position and returns the weighted cost
+    /// `Σ w_n c_n` (m²), summed in slot order.
+    pub fn weigh(&mut self, cfg: &WeightsConfig) -> f64 {
+        let mut weighted_cost = 0.0;
+        for track in self.slots.iter_mut().flatten() {
+            track.weight = weight(cfg, &track.filter.position());
+            weighted_cost += track.weight * track.cost;
+        }
+        weighted_cost
+    }
+
+    /// Empties the slots that follow target `id` (it left the surveillance area).
+    pub fn drop_target(&mut self, id: u32) {
+        for slot in &mut self.slots {
+            if slot.is_some_and(|t| t.target_id == Some(id)) {
+                *slot = None;
+            }
+        }
+    }
+
+    /// Applies the deletion rule of `cfg` after a slot of `dt` seconds: under truth deletion a
+    /// false track goes after `max_missed_dwells` slots; under missed-dwell deletion any track
+    /// goes after `max_missed_dwells` dwells without a measurement or once its one-slot
+    /// prediction lies beyond `deletion_range_m`.
+    pub fn delete_lost(&mut self, cfg: &TrackerConfig, dt: f64) {
+        for slot in &mut self.slots {
+            let Some(track) = slot else { continue };
+            let delete = match cfg.deletion {
+                Deletion::Truth => {
+                    track.target_id.is_none() && track.missed >= cfg.max_missed_dwells
+                }
+                Deletion::MissedDwells => {
+                    let p = track.filter.predicted_position(dt);
+                    track.missed >= cfg.max_missed_dwells || p[0].hypot(p[1]) > cfg.deletion_range_m
+                }
+            };
+            if delete {
+                *slot = None;
+            }
+        }
     }
 
     /// Puts `track` into `slot`.

@@ -13,7 +13,6 @@ use crate::env::RadarEnv;
 use crate::error::{Error, Result};
 use crate::measurement::interference_factor;
 use crate::rng::RandomSource;
-use crate::types::Position;
 use crate::vec_env::VecEnv;
 
 pub use oa::{OaModel, OaSolution, OaTrack};
@@ -47,8 +46,7 @@ pub fn forecasts<R: RandomSource>(env: &RadarEnv<R>, out: &mut Vec<Option<Foreca
     out.clear();
     out.extend(env.tracks().iter().map(|slot| {
         slot.map(|t| {
-            let x = t.filter.x;
-            let p = Position::new(x[0] + dt * x[2], x[1] + dt * x[3]);
+            let p = t.filter.predicted_position(dt);
             Forecast {
                 range_m: p.norm(),
                 weight: t.weight,
