@@ -58,7 +58,7 @@ impl Policy {
     }
 
     /// Checks the policy against `env`, so that [`collect`] cannot fail halfway.
-    fn check(&self, env: &VecEnv) -> Result<()> {
+    fn check<R: RandomSource + Send + Sync>(&self, env: &VecEnv<R>) -> Result<()> {
         let (m, n) = (env.num_envs(), env.max_tracks());
         match self {
             Self::Baseline {
@@ -91,7 +91,11 @@ impl Policy {
     }
 
     /// The actions (`M × N`, s) of every env's next slot.
-    fn act(&mut self, env: &VecEnv, out: &mut [f64]) -> Result<()> {
+    fn act<R: RandomSource + Send + Sync>(
+        &mut self,
+        env: &VecEnv<R>,
+        out: &mut [f64],
+    ) -> Result<()> {
         let n = env.max_tracks();
         match self {
             Self::Baseline {
@@ -119,8 +123,8 @@ impl Policy {
 /// Steps `env` for `slots` slots under `policy`: the actions go to `actions` (`T × M × N`)
 /// and the step outputs to `out`, a set of buffers for `T × M` rows (slot-major). Everything
 /// is checked before the first step; on an error no env has moved.
-pub fn collect(
-    env: &mut VecEnv,
+pub fn collect<R: RandomSource + Send + Sync>(
+    env: &mut VecEnv<R>,
     policy: &mut Policy,
     slots: usize,
     actions: &mut [f64],

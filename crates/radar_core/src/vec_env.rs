@@ -14,17 +14,21 @@
 use std::sync::Arc;
 
 use rayon::ThreadPool;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
 
 use crate::env::{Model, Observation, RadarEnv};
 use crate::error::{ActionError, BufferError, Error, Result};
+use crate::rng::{RandomSource, StreamRng};
 use crate::snapshot;
 
 pub use crate::outputs::{OwnedBuffers, StepBuffers};
 
-/// `M` radars of one scenario.
-pub struct VecEnv {
+/// `M` radars of one scenario, each drawing from its own random source: seeded streams
+/// (`StreamRng`, the default) or replayed noise sequences (`ReplaySource`, for cross-checks).
+pub struct VecEnv<R = StreamRng> {
     model: Arc<Model>,
-    envs: Vec<RadarEnv>,
+    envs: Vec<RadarEnv<R>>,
     needs_reset: Vec<bool>,
     kind: Observation,
     pool: Option<ThreadPool>,
@@ -32,7 +36,7 @@ pub struct VecEnv {
     levels: Vec<f64>,
 }
 
-impl std::fmt::Debug for VecEnv {
+impl<R> std::fmt::Debug for VecEnv<R> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("VecEnv")
             .field("num_envs", &self.envs.len())
@@ -50,7 +54,7 @@ pub const MAX_ENVS: usize = 1 << 20;
 /// The most worker threads of one batch.
 pub const MAX_THREADS: usize = 256;
 
-impl VecEnv {
+impl VecEnv<StreamRng> {
     /// `num_envs` radars of `model`, env `m` on stream `(seed, m)`, stepped by `threads`
     /// worker threads (`None`: one per core).
     pub fn new(
@@ -60,13 +64,64 @@ impl VecEnv {
         kind: Observation,
         threads: Option<usize>,
     ) -> Result<Self> {
-        if !(1..=MAX_ENVS).contains(&num_envs) {
+        check_num_envs(num_envs)?;
+        let envs = (0..num_envs)
+            .map(|m| RadarEnv::new(Arc::clone(&model), seed, m as u64))
+            .collect();
+        Self::from_envs(model, envs, kind, threads)
+    }
+
+    /// Resets every env (`Some(seed)`: env `m` restarts stream `(seed, m)`) and writes the
+    /// first observations (`M × obs_len`).
+    pub fn reset(&mut self, seed: Option<u64>, observations: &mut [f64]) -> Result<()> {
+        self.reset_each(observations, |_, env| env.reset(seed))
+    }
+
+    /// Resets every env with one base seed per group of envs and writes the first
+    /// observations: the `M` envs split into `G = seeds.len()` consecutive groups of `M / G`,
+    /// and env `j` of group `g` restarts stream `(seeds[g], j)`, as env `j` of a batch of
+    /// `M / G` seeded with `seeds[g]` would. This is how independent experiments (the members
+    /// of a training population) share one batch: each group draws exactly what it would draw
+    /// alone. `G = 1` is [`VecEnv::reset`] with `Some(seeds[0])`.
+    pub fn reset_groups(&mut self, seeds: &[u64], observations: &mut [f64]) -> Result<()> {
+        let m = self.envs.len();
+        if seeds.is_empty() || m % seeds.len() != 0 {
             return Err(Error::InvalidArgument {
-                name: "num_envs",
-                value: num_envs as f64,
-                reason: "must lie in [1, 2**20]",
+                name: "seeds",
+                value: seeds.len() as f64,
+                reason: "the number of group seeds must divide num_envs",
             });
         }
+        let group = m / seeds.len();
+        self.reset_each(observations, |i, env| {
+            env.reset_on_stream(seeds[i / group], (i % group) as u64);
+        })
+    }
+}
+
+fn check_num_envs(num_envs: usize) -> Result<()> {
+    if (1..=MAX_ENVS).contains(&num_envs) {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument {
+            name: "num_envs",
+            value: num_envs as f64,
+            reason: "must lie in [1, 2**20]",
+        })
+    }
+}
+
+impl<R: RandomSource + Send + Sync> VecEnv<R> {
+    /// A batch of `envs` (each running `model`), stepped by `threads` worker threads
+    /// (`None`: one per core).
+    pub fn from_envs(
+        model: Arc<Model>,
+        envs: Vec<RadarEnv<R>>,
+        kind: Observation,
+        threads: Option<usize>,
+    ) -> Result<Self> {
+        let num_envs = envs.len();
+        check_num_envs(num_envs)?;
         if threads.is_some_and(|t| !(1..=MAX_THREADS).contains(&t)) {
             return Err(Error::InvalidArgument {
                 name: "num_threads",
@@ -87,9 +142,6 @@ impl VecEnv {
         } else {
             None
         };
-        let envs = (0..num_envs)
-            .map(|m| RadarEnv::new(Arc::clone(&model), seed, m as u64))
-            .collect();
         let s = model.scenario();
         let levels = (0..s.action.dwell_levels as usize)
             .map(|l| s.dwell_of_level(l))
@@ -136,7 +188,7 @@ impl VecEnv {
     }
 
     /// The envs, for inspection.
-    pub fn envs(&self) -> &[RadarEnv] {
+    pub fn envs(&self) -> &[RadarEnv<R>] {
         &self.envs
     }
 
@@ -146,50 +198,15 @@ impl VecEnv {
         &self.needs_reset
     }
 
-    /// The whole simulation state of the batch as bytes ([`crate::snapshot`]).
-    pub fn state(&self) -> Vec<u8> {
-        snapshot::encode(&self.model, &self.envs, &self.needs_reset)
-    }
-
-    /// Restores a state from [`VecEnv::state`] of a batch of the same scenario and size; the
-    /// batch then continues exactly as the one it was taken from. On an error nothing changes.
-    pub fn set_state(&mut self, bytes: &[u8]) -> Result<()> {
-        let (envs, needs_reset) = snapshot::decode(&self.model, bytes, self.envs.len())?;
-        self.envs = envs;
-        self.needs_reset = needs_reset;
-        Ok(())
-    }
-
     /// Dwell times (s) of the discrete levels.
     pub fn dwell_levels(&self) -> &[f64] {
         &self.levels
     }
 
-    /// Resets every env (`Some(seed)`: env `m` restarts stream `(seed, m)`) and writes the
-    /// first observations (`M × obs_len`).
-    pub fn reset(&mut self, seed: Option<u64>, observations: &mut [f64]) -> Result<()> {
-        self.reset_each(observations, |_, env| env.reset(seed))
-    }
-
-    /// Resets every env with one base seed per group of envs and writes the first
-    /// observations: the `M` envs split into `G = seeds.len()` consecutive groups of `M / G`,
-    /// and env `j` of group `g` restarts stream `(seeds[g], j)`, as env `j` of a batch of
-    /// `M / G` seeded with `seeds[g]` would. This is how independent experiments (the members
-    /// of a training population) share one batch: each group draws exactly what it would draw
-    /// alone. `G = 1` is [`VecEnv::reset`] with `Some(seeds[0])`.
-    pub fn reset_groups(&mut self, seeds: &[u64], observations: &mut [f64]) -> Result<()> {
-        let m = self.envs.len();
-        if seeds.is_empty() || m % seeds.len() != 0 {
-            return Err(Error::InvalidArgument {
-                name: "seeds",
-                value: seeds.len() as f64,
-                reason: "the number of group seeds must divide num_envs",
-            });
-        }
-        let group = m / seeds.len();
-        self.reset_each(observations, |i, env| {
-            env.reset_on_stream(seeds[i / group], (i % group) as u64);
-        })
+    /// Starts a new episode in every env on its continuing random source and writes the
+    /// first observations.
+    pub fn restart(&mut self, observations: &mut [f64]) -> Result<()> {
+        self.reset_each(observations, |_, env| env.restart())
     }
 
     /// Runs `reset(index, env)` on every env in parallel, writes the observations and clears
@@ -197,7 +214,7 @@ impl VecEnv {
     fn reset_each(
         &mut self,
         observations: &mut [f64],
-        reset: impl Fn(usize, &mut RadarEnv) + Sync,
+        reset: impl Fn(usize, &mut RadarEnv<R>) + Sync,
     ) -> Result<()> {
         let obs_len = self.observation_len();
         if observations.len() != self.envs.len() * obs_len {
@@ -210,7 +227,7 @@ impl VecEnv {
         }
         let kind = self.kind;
         let chunk = self.chunk_len();
-        let work = |first: usize, envs: &mut [RadarEnv], obs: &mut [f64]| {
+        let work = |first: usize, envs: &mut [RadarEnv<R>], obs: &mut [f64]| {
             for (k, (env, out)) in envs
                 .iter_mut()
                 .zip(obs.chunks_exact_mut(obs_len))
@@ -241,7 +258,7 @@ impl VecEnv {
         &self,
         out: &mut [f64],
         row_len: usize,
-        f: impl Fn(usize, &RadarEnv, &mut [f64]) + Sync,
+        f: impl Fn(usize, &RadarEnv<R>, &mut [f64]) + Sync,
     ) {
         // Below one chunk the work stays on this thread: waking the pool costs more.
         match &self.pool {
@@ -309,7 +326,7 @@ impl VecEnv {
             .into());
         }
         for (i, env) in self.envs.iter_mut().enumerate().filter(|(i, _)| mask[*i]) {
-            env.reset(None);
+            env.restart();
             self.needs_reset[i] = false;
             env.write_observation_unchecked(
                 self.kind,
@@ -411,16 +428,16 @@ struct Leaf {
 }
 
 impl Leaf {
-    fn run(
+    fn run<R: RandomSource>(
         &self,
-        envs: &mut [RadarEnv],
+        envs: &mut [RadarEnv<R>],
         needs_reset: &mut [bool],
         actions: &[f64],
         mut out: StepBuffers<'_>,
     ) {
         for (i, (env, pending)) in envs.iter_mut().zip(needs_reset.iter_mut()).enumerate() {
             if *pending {
-                env.reset(None);
+                env.restart();
                 *pending = false;
                 out.write(i, env, None, self.kind, self.obs_len, self.n);
             } else {
@@ -434,8 +451,8 @@ impl Leaf {
 
 /// Divide and conquer over envs with `rayon::join`: every leaf owns disjoint rows of every
 /// buffer, so no synchronisation is needed and the result does not depend on the split.
-fn split_run(
-    envs: &mut [RadarEnv],
+fn split_run<R: RandomSource + Send>(
+    envs: &mut [RadarEnv<R>],
     needs_reset: &mut [bool],
     actions: &[f64],
     out: StepBuffers<'_>,
@@ -457,9 +474,27 @@ fn split_run(
     );
 }
 
+impl<R: Serialize> VecEnv<R> {
+    /// The whole simulation state of the batch as bytes ([`crate::snapshot`]).
+    pub fn state(&self) -> Vec<u8> {
+        snapshot::encode(&self.model, &self.envs, &self.needs_reset)
+    }
+}
+
+impl<R: DeserializeOwned + RandomSource> VecEnv<R> {
+    /// Restores a state from [`VecEnv::state`] of a batch of the same scenario and size; the
+    /// batch then continues exactly as the one it was taken from. On an error nothing changes.
+    pub fn set_state(&mut self, bytes: &[u8]) -> Result<()> {
+        let (envs, needs_reset) = snapshot::decode(&self.model, bytes, self.envs.len())?;
+        self.envs = envs;
+        self.needs_reset = needs_reset;
+        Ok(())
+    }
+}
+
 impl OwnedBuffers {
     /// Buffers sized for `env`.
-    pub fn for_env(env: &VecEnv) -> Self {
+    pub fn for_env<R: RandomSource + Send + Sync>(env: &VecEnv<R>) -> Self {
         Self::new(env.num_envs(), env.max_tracks(), env.observation_len())
     }
 }

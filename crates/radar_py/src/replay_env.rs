@@ -1,15 +1,16 @@
 //! `ReplayEnv`: one radar driven by an externally supplied noise sequence, to hold the Rust
-//! core step by step against another implementation (`cdrl.reference`). Its interface is a
-//! one-env `VecEnv`'s, autoreset included.
+//! core step by step against another implementation (`cdrl.reference`). It is a one-env
+//! `VecEnv` whose random source is the replayed sequence, so stepping, autoreset, levels and
+//! baselines are the batch's own code.
 
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use radar_core::baselines::allocate;
+use radar_core::baselines::allocate_batch;
 use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rng::ReplaySource;
-use radar_core::vec_env::OwnedBuffers;
+use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
 use crate::errors::{self, to_py};
 use crate::outputs::{self, array};
@@ -20,20 +21,20 @@ use crate::vec_env::{baseline_kind, observation_kind};
 /// documented in `radar_core` (scan, dwell, spawn and reset draw sites).
 #[pyclass(module = "cdrl._core", name = "ReplayEnv")]
 pub struct PyReplayEnv {
-    env: RadarEnv<ReplaySource>,
-    kind: Observation,
+    inner: VecEnv<ReplaySource>,
     bufs: OwnedBuffers,
-    needs_reset: bool,
+    /// Whether the episode the constructor started has been stepped (a first `reset` then
+    /// returns that episode instead of starting another).
     stepped: bool,
 }
 
 impl PyReplayEnv {
     fn obs_shape(&self) -> Vec<usize> {
-        outputs::obs_shape(self.kind, 1, self.env.scenario().max_tracks())
+        outputs::obs_shape(self.inner.observation_kind(), 1, self.inner.max_tracks())
     }
 
     fn check_source(&self) -> PyResult<()> {
-        let source = self.env.source();
+        let source = self.inner.envs()[0].source();
         if source.exhausted() {
             let (u, n) = source.consumed();
             return Err(PyValueError::new_err(format!(
@@ -43,12 +44,27 @@ impl PyReplayEnv {
         Ok(())
     }
 
-    fn write(&mut self, stepped: Option<&radar_core::StepResult>) {
-        let n = self.env.scenario().max_tracks();
-        let len = self.kind.len(self.env.scenario());
-        self.bufs
-            .view()
-            .write(0, &self.env, stepped, self.kind, len, n);
+    fn check_shape(&self, shape: &[usize]) -> PyResult<()> {
+        let n = self.inner.max_tracks();
+        if shape == [1, n] {
+            Ok(())
+        } else {
+            Err(errors::ActionError::new_err(format!(
+                "actions must have shape (1, {n}), got {shape:?}"
+            )))
+        }
+    }
+
+    fn outputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.stepped = true;
+        self.check_source()?;
+        outputs::step_dict(
+            py,
+            self.bufs.clone(),
+            &self.obs_shape(),
+            1,
+            self.inner.max_tracks(),
+        )
     }
 }
 
@@ -74,43 +90,39 @@ impl PyReplayEnv {
         normals: PyReadonlyArray1<'_, f64>,
         observation: &str,
     ) -> PyResult<Self> {
-        let kind = observation_kind(observation)?;
+        let kind: Observation = observation_kind(observation)?;
         let u = finite_vec(&uniforms, "uniforms")?;
         if u.iter().any(|x| !(0.0..1.0).contains(x)) {
             return Err(PyValueError::new_err("uniforms must lie in [0, 1)"));
         }
         let n = finite_vec(&normals, "normals")?;
         let model = Model::new(scenario.inner.clone()).map_err(to_py)?;
-        let s = model.scenario();
-        let bufs = OwnedBuffers::new(1, s.max_tracks(), kind.len(s));
-        let env = RadarEnv::with_source(model, ReplaySource::new(u, n));
-        let mut this = Self {
-            env,
-            kind,
+        let env = RadarEnv::with_source(model.clone(), ReplaySource::new(u, n));
+        let inner = VecEnv::from_envs(model, vec![env], kind, Some(1)).map_err(to_py)?;
+        let bufs = OwnedBuffers::for_env(&inner);
+        let this = Self {
+            inner,
             bufs,
-            needs_reset: false,
             stepped: false,
         };
         this.check_source()?;
-        this.write(None);
         Ok(this)
     }
 
     #[getter]
-    #[allow(clippy::unused_self)] // a getter for parity with VecEnv.num_envs
     fn num_envs(&self) -> usize {
-        1
+        self.inner.num_envs()
     }
 
     #[getter]
     fn max_tracks(&self) -> usize {
-        self.env.scenario().max_tracks()
+        self.inner.max_tracks()
     }
 
     /// Draws consumed so far: (uniforms, normals).
     #[getter]
     fn consumed(&self) -> (usize, usize) {
-        self.env.source().consumed()
+        self.inner.envs()[0].source().consumed()
     }
 
     /// Starts a new episode on the continuing noise sequence (the first call after
@@ -122,13 +134,18 @@ impl PyReplayEnv {
                 "a ReplayEnv replays its noise sequence and takes no seed",
             ));
         }
+        let obs = &mut self.bufs.observations;
         if self.stepped {
-            self.env.restart();
+            self.inner.restart(obs).map_err(to_py)?;
             self.check_source()?;
+        } else {
+            // The constructor's episode: its first observation again, nothing drawn.
+            let kind = self.inner.observation_kind();
+            self.inner.envs()[0]
+                .write_observation(kind, obs)
+                .map_err(to_py)?;
         }
         self.stepped = false;
-        self.needs_reset = false;
-        self.write(None);
         array(py, &self.bufs.observations, &self.obs_shape())
     }
 
@@ -138,27 +155,24 @@ impl PyReplayEnv {
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.env.scenario().max_tracks();
-        if actions.shape() != [1, n] {
-            return Err(errors::ActionError::new_err(format!(
-                "actions must have shape (1, {n}), got {:?}",
-                actions.shape()
-            )));
-        }
+        self.check_shape(actions.shape())?;
         let a = outputs::row_major(&actions);
-        self.env.validate_action(&a, 0).map_err(to_py)?;
-        self.stepped = true;
-        if self.needs_reset {
-            self.env.restart();
-            self.needs_reset = false;
-            self.write(None);
-        } else {
-            let result = self.env.step(&a).map_err(to_py)?;
-            self.needs_reset = result.terminated || result.truncated;
-            self.write(Some(&result));
-        }
-        self.check_source()?;
-        outputs::step_dict(py, self.bufs.clone(), &self.obs_shape(), 1, n)
+        self.inner.step(&a, self.bufs.view()).map_err(to_py)?;
+        self.outputs(py)
+    }
+
+    /// One step with dwell levels, shape `(1, max_tracks)`, each in `0..L`.
+    fn step_levels<'py>(
+        &mut self,
+        py: Python<'py>,
+        levels: PyReadonlyArray2<'py, i64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        self.check_shape(levels.shape())?;
+        let l = outputs::row_major(&levels);
+        self.inner
+            .step_levels(&l, self.bufs.view())
+            .map_err(to_py)?;
+        self.outputs(py)
     }
 
     /// The dwell times a baseline (`"ea"`, `"da"`, `"oa"`) picks for the next slot, `(1, N)`.
@@ -169,29 +183,25 @@ impl PyReplayEnv {
         track_fraction: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let kind = baseline_kind(baseline)?;
-        let n = self.env.scenario().max_tracks();
+        let n = self.inner.max_tracks();
         let mut out = vec![0.0; n];
-        allocate(&self.env, kind, track_fraction, &mut out).map_err(to_py)?;
+        allocate_batch(&self.inner, kind, &[track_fraction], &mut out).map_err(to_py)?;
         array(py, &out, &[1, n])
     }
 
     fn lagrange_multipliers<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, vec![self.env.lagrange_multiplier()])
+        PyArray1::from_vec(py, vec![self.inner.envs()[0].lagrange_multiplier()])
     }
 
     fn tracks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        outputs::tracks_dict(
-            py,
-            std::slice::from_ref(&self.env),
-            self.env.scenario().max_tracks(),
-        )
+        outputs::tracks_dict(py, self.inner.envs(), self.inner.max_tracks())
     }
 
     fn targets<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        outputs::targets_list(py, std::slice::from_ref(&self.env))
+        outputs::targets_list(py, self.inner.envs())
     }
 
     fn slots<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(py, vec![i64::from(self.env.slot())])
+        PyArray1::from_vec(py, vec![i64::from(self.inner.envs()[0].slot())])
     }
 }

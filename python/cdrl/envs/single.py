@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cdrl import scenarios
-from cdrl._core import ActionError, ReplayEnv, Scenario
+from cdrl._core import ReplayEnv, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
@@ -79,16 +79,7 @@ class RadarEnv(gym.Env):
         a = check_actions(np.asarray(action)[None], 1, self.scenario.max_tracks, discrete)
         if self._symmetric:
             a = dwell_times(a, self.scenario)
-        if discrete and isinstance(self._core, ReplayEnv):
-            levels = self.scenario.dwell_levels
-            if ((a < 0) | (a >= levels)).any():
-                raise ActionError(f"dwell levels run from 0 to {levels - 1}, got {a[0].tolist()}")
-            a = a * (self.scenario.revisit_interval_s / (levels - 1))
-            out = self._core.step(np.ascontiguousarray(a, dtype=np.float64))
-        elif discrete and isinstance(self._core, _CoreVecEnv):
-            out = self._core.step_levels(a)
-        else:
-            out = self._core.step(a)
+        out = self._core.step_levels(a) if discrete else self._core.step(a)
         info = {k: v[0] for k, v in infos_of(out, self.scenario).items()}
         return out["observations"][0], float(out["rewards"][0]), bool(out["terminations"][0]), bool(out["truncations"][0]), info
 

@@ -148,8 +148,8 @@ pub fn allocate<R: RandomSource>(
 ///
 /// `track_fractions` holds one δ for every env, or a single δ for all of them: a policy that
 /// picks each radar's tracking budget per slot keeps the baseline's split between tracks.
-pub fn allocate_batch(
-    envs: &VecEnv,
+pub fn allocate_batch<R: RandomSource + Send + Sync>(
+    envs: &VecEnv<R>,
     baseline: Baseline,
     track_fractions: &[f64],
     out: &mut [f64],
