@@ -31,6 +31,23 @@ pub enum Observation {
     PerTarget,
 }
 
+impl std::str::FromStr for Observation {
+    type Err = crate::Error;
+
+    /// `"ddpg"` or `"per_target"`.
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        match name {
+            "ddpg" => Ok(Self::Ddpg),
+            "per_target" => Ok(Self::PerTarget),
+            other => Err(crate::Error::UnknownName {
+                kind: "observation",
+                name: other.to_owned(),
+                expected: "\"ddpg\" or \"per_target\"",
+            }),
+        }
+    }
+}
+
 impl Observation {
     /// Entries written per env.
     pub fn len(self, scenario: &Scenario) -> usize {

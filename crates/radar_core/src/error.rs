@@ -142,6 +142,16 @@ pub enum Error {
     /// Bytes that are not a state of this env (see [`crate::snapshot`]).
     #[error("not a state of this env: {0}")]
     State(String),
+    /// A name that is not one of a fixed set (an observation kind, a baseline).
+    #[error("unknown {kind} {name:?}; expected {expected}")]
+    UnknownName {
+        /// What was named.
+        kind: &'static str,
+        /// The name given.
+        name: String,
+        /// The accepted names.
+        expected: &'static str,
+    },
     /// A function argument outside its domain (e.g. a detection probability of 1.5).
     #[error("invalid argument `{name}`: {value} ({reason})")]
     InvalidArgument {

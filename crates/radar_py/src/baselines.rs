@@ -5,21 +5,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use radar_core::baselines::{OaModel, OaTrack};
 
+use crate::arrays::{Entries, floats};
 use crate::scenario::PyScenario;
-
-fn values(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Vec<f64>> {
-    let v = a
-        .as_slice()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 vector")))?
-        .to_vec();
-    if v.iter().all(|x| x.is_finite() && *x > 0.0) {
-        Ok(v)
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{name} must be finite and positive"
-        )))
-    }
-}
 
 /// OA's dwell times (s) for tracks at `predicted_ranges_m` with `weights`, sharing `budget_s`.
 #[pyfunction]
@@ -32,10 +19,10 @@ pub fn oa_dwell_times<'py>(
     scenario: &PyScenario,
     noise_multipliers: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let ranges = values(&predicted_ranges_m, "predicted_ranges_m")?;
-    let weights = values(&weights, "weights")?;
+    let ranges = floats(&predicted_ranges_m, "predicted_ranges_m", Entries::Positive)?;
+    let weights = floats(&weights, "weights", Entries::Positive)?;
     let factors = match &noise_multipliers {
-        Some(a) => values(a, "noise_multipliers")?,
+        Some(a) => floats(a, "noise_multipliers", Entries::Positive)?,
         None => vec![1.0; ranges.len()],
     };
     if weights.len() != ranges.len() || factors.len() != ranges.len() {

@@ -4,6 +4,7 @@
 // PyO3 extracts arguments (numpy borrows, vectors) by value.
 #![allow(clippy::needless_pass_by_value)]
 
+mod arrays;
 mod baselines;
 mod detection;
 mod errors;

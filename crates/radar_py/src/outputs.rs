@@ -1,7 +1,7 @@
 //! The numpy views of step buffers, tracks and targets, shared by every env class.
 
 use numpy::ndarray::{ArrayViewD, IxDyn};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, ToPyArray};
+use numpy::{PyArray1, PyArrayMethods, ToPyArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -10,13 +10,6 @@ use radar_core::env::Observation;
 use radar_core::outputs::{Column, Width};
 use radar_core::rng::RandomSource;
 use radar_core::vec_env::OwnedBuffers;
-
-/// An action array copied in row-major (index) order, whatever its memory layout: a
-/// Fortran-ordered or strided array means the same as its C-ordered copy, and no numpy borrow
-/// is held once the GIL is released.
-pub fn row_major<T: numpy::Element + Copy>(a: &PyReadonlyArray2<'_, T>) -> Vec<T> {
-    a.as_array().iter().copied().collect()
-}
 
 /// A fresh numpy array of `shape` holding a copy of `data` (one allocation, no reshape).
 pub fn array<'py, T: numpy::Element + Copy>(

@@ -12,6 +12,7 @@ use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rng::ReplaySource;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
+use crate::arrays::{Entries, floats, row_major};
 use crate::errors::{self, to_py};
 use crate::outputs::{self, array};
 use crate::scenario::PyScenario;
@@ -68,18 +69,6 @@ impl PyReplayEnv {
     }
 }
 
-fn finite_vec(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Vec<f64>> {
-    let v = a
-        .as_slice()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 vector")))?
-        .to_vec();
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(v)
-    } else {
-        Err(PyValueError::new_err(format!("{name} must be finite")))
-    }
-}
-
 #[pymethods]
 impl PyReplayEnv {
     #[new]
@@ -91,11 +80,11 @@ impl PyReplayEnv {
         observation: &str,
     ) -> PyResult<Self> {
         let kind: Observation = observation_kind(observation)?;
-        let u = finite_vec(&uniforms, "uniforms")?;
+        let u = floats(&uniforms, "uniforms", Entries::Finite)?;
         if u.iter().any(|x| !(0.0..1.0).contains(x)) {
             return Err(PyValueError::new_err("uniforms must lie in [0, 1)"));
         }
-        let n = finite_vec(&normals, "normals")?;
+        let n = floats(&normals, "normals", Entries::Finite)?;
         let model = Model::new(scenario.inner.clone()).map_err(to_py)?;
         let env = RadarEnv::with_source(model.clone(), ReplaySource::new(u, n));
         let inner = VecEnv::from_envs(model, vec![env], kind, Some(1)).map_err(to_py)?;
@@ -156,7 +145,7 @@ impl PyReplayEnv {
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check_shape(actions.shape())?;
-        let a = outputs::row_major(&actions);
+        let a = row_major(&actions);
         self.inner.step(&a, self.bufs.view()).map_err(to_py)?;
         self.outputs(py)
     }
@@ -168,7 +157,7 @@ impl PyReplayEnv {
         levels: PyReadonlyArray2<'py, i64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check_shape(levels.shape())?;
-        let l = outputs::row_major(&levels);
+        let l = row_major(&levels);
         self.inner
             .step_levels(&l, self.bufs.view())
             .map_err(to_py)?;

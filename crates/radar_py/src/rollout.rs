@@ -1,10 +1,10 @@
 //! `RolloutPolicy`: a policy the core runs by itself, for `VecEnv.collect`.
 
 use numpy::PyReadonlyArray1;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use radar_core::rollout::Policy;
 
+use crate::arrays::vector;
 use crate::errors::to_py;
 use crate::vec_env::baseline_kind;
 
@@ -16,12 +16,6 @@ pub struct PyRolloutPolicy {
     name: String,
 }
 
-fn vector(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Vec<f64>> {
-    Ok(a.as_slice()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 vector")))?
-        .to_vec())
-}
-
 #[pymethods]
 impl PyRolloutPolicy {
     /// `"ea"`, `"da"` or `"oa"` with tracking fraction δ: one value, or one per env.
@@ -30,7 +24,7 @@ impl PyRolloutPolicy {
         Ok(Self {
             inner: Policy::Baseline {
                 rule: baseline_kind(rule)?,
-                track_fractions: vector(&track_fractions, "track_fractions")?,
+                track_fractions: vector(&track_fractions),
             },
             name: rule.to_owned(),
         })
@@ -38,11 +32,11 @@ impl PyRolloutPolicy {
 
     /// The same dwell times (s, one per track slot) in every env and slot.
     #[staticmethod]
-    fn constant(dwells: PyReadonlyArray1<'_, f64>) -> PyResult<Self> {
-        Ok(Self {
-            inner: Policy::Constant(vector(&dwells, "dwells")?),
+    fn constant(dwells: PyReadonlyArray1<'_, f64>) -> Self {
+        Self {
+            inner: Policy::Constant(vector(&dwells)),
             name: "constant".to_owned(),
-        })
+        }
     }
 
     /// Dwell times uniform on `[low, high)` s; env `m` draws from stream `(seed, m)`.

@@ -1,45 +1,14 @@
 //! The extended Kalman filter of one track, the same code the env runs.
 
-use numpy::{
-    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
-};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use radar_core::dynamics::process_noise as q_matrix;
 use radar_core::ekf::Ekf;
 use radar_core::types::{Covariance, Measurement, MeasurementCovariance, State};
 
+use crate::arrays::{Entries, fixed, square};
 use crate::errors::to_py;
-
-fn vector<const K: usize>(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; K]> {
-    let s = a.as_slice().map_err(|_| {
-        PyValueError::new_err(format!("{name} must be a contiguous float64 vector"))
-    })?;
-    let v: [f64; K] = s.try_into().map_err(|_| {
-        PyValueError::new_err(format!("{name} must have {K} entries, got {}", s.len()))
-    })?;
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(v)
-    } else {
-        Err(PyValueError::new_err(format!("{name} must be finite")))
-    }
-}
-
-fn matrix<const K: usize>(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<[[f64; K]; K]> {
-    if a.shape() != [K, K] {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have shape ({K}, {K}), got {:?}",
-            a.shape()
-        )));
-    }
-    let v = a.as_array();
-    let m: [[f64; K]; K] = std::array::from_fn(|i| std::array::from_fn(|j| v[(i, j)]));
-    if m.iter().flatten().all(|x| x.is_finite()) {
-        Ok(m)
-    } else {
-        Err(PyValueError::new_err(format!("{name} must be finite")))
-    }
-}
 
 /// EKF with state `[x, y, ẋ, ẏ]` (m, m/s), measurement `[range_m, azimuth_rad]`.
 #[pyclass(module = "cdrl._core", name = "ExtendedKalmanFilter")]
@@ -52,8 +21,8 @@ impl PyExtendedKalmanFilter {
     #[new]
     #[allow(non_snake_case)]
     fn new(x: PyReadonlyArray1<'_, f64>, P: PyReadonlyArray2<'_, f64>) -> PyResult<Self> {
-        let x = vector::<4>(&x, "x")?;
-        let p = matrix::<4>(&P, "P")?;
+        let x = fixed::<4>(&x, "x", Entries::Finite)?;
+        let p = square::<4>(&P, "P", Entries::Finite)?;
         let cov = Covariance::from_fn(|i, j| p[i][j]);
         if cov != cov.transpose() || cov.cholesky().is_none() {
             return Err(PyValueError::new_err(
@@ -84,8 +53,8 @@ impl PyExtendedKalmanFilter {
         z: PyReadonlyArray1<'_, f64>,
         R: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<()> {
-        let z = vector::<2>(&z, "z")?;
-        let r = matrix::<2>(&R, "R")?;
+        let z = fixed::<2>(&z, "z", Entries::Finite)?;
+        let r = square::<2>(&R, "R", Entries::Finite)?;
         if r[0][1] != 0.0 || r[1][0] != 0.0 {
             return Err(PyValueError::new_err(
                 "R must be diagonal: range and azimuth noises are independent",

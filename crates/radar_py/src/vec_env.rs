@@ -13,6 +13,7 @@ use radar_core::env::{Model, Observation};
 use radar_core::rollout::collect;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
+use crate::arrays::{row_major, vector};
 use crate::errors::{self, to_py};
 use crate::outputs::{self, array};
 use crate::rollout::PyRolloutPolicy;
@@ -30,24 +31,11 @@ pub struct PyVecEnv {
 }
 
 pub(crate) fn observation_kind(name: &str) -> PyResult<Observation> {
-    match name {
-        "ddpg" => Ok(Observation::Ddpg),
-        "per_target" => Ok(Observation::PerTarget),
-        other => Err(PyValueError::new_err(format!(
-            "unknown observation {other:?}; expected \"ddpg\" or \"per_target\""
-        ))),
-    }
+    name.parse().map_err(to_py)
 }
 
 pub(crate) fn baseline_kind(name: &str) -> PyResult<Baseline> {
-    match name {
-        "ea" => Ok(Baseline::Equal),
-        "da" => Ok(Baseline::Distance),
-        "oa" => Ok(Baseline::Optimization),
-        other => Err(PyValueError::new_err(format!(
-            "unknown baseline {other:?}; expected \"ea\", \"da\" or \"oa\""
-        ))),
-    }
+    name.parse().map_err(to_py)
 }
 
 impl PyVecEnv {
@@ -156,10 +144,7 @@ impl PyVecEnv {
         py: Python<'py>,
         mask: PyReadonlyArray1<'py, bool>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let mask = mask
-            .as_slice()
-            .map_err(|e| PyValueError::new_err(format!("mask: {e}")))?
-            .to_vec();
+        let mask = vector(&mask);
         self.inner
             .reset_some(&mask, &mut self.bufs.observations)
             .map_err(to_py)?;
@@ -173,7 +158,7 @@ impl PyVecEnv {
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check_shape(actions.shape(), "actions")?;
-        let owned = outputs::row_major(&actions);
+        let owned = row_major(&actions);
         let (inner, bufs) = (&mut self.inner, &mut self.bufs);
         py.detach(|| inner.step(&owned, bufs.view()))
             .map_err(to_py)?;
@@ -184,7 +169,7 @@ impl PyVecEnv {
     fn check_actions(&self, actions: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
         self.check_shape(actions.shape(), "actions")?;
         self.inner
-            .check_actions(&outputs::row_major(&actions))
+            .check_actions(&row_major(&actions))
             .map_err(to_py)
     }
 
@@ -192,7 +177,7 @@ impl PyVecEnv {
     fn check_levels(&self, levels: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
         self.check_shape(levels.shape(), "actions")?;
         self.inner
-            .level_dwells(&outputs::row_major(&levels))
+            .level_dwells(&row_major(&levels))
             .map(drop)
             .map_err(to_py)
     }
@@ -204,7 +189,7 @@ impl PyVecEnv {
         levels: PyReadonlyArray2<'py, i64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.check_shape(levels.shape(), "actions")?;
-        let owned = outputs::row_major(&levels);
+        let owned = row_major(&levels);
         let (inner, bufs) = (&mut self.inner, &mut self.bufs);
         py.detach(|| inner.step_levels(&owned, bufs.view()))
             .map_err(to_py)?;
@@ -221,12 +206,7 @@ impl PyVecEnv {
     ) -> PyResult<Bound<'py, PyAny>> {
         let kind = baseline_kind(baseline)?;
         // Copied so that no numpy borrow is held while the GIL is released.
-        let fractions = track_fractions
-            .as_slice()
-            .map_err(|_| {
-                PyValueError::new_err("track_fractions must be a contiguous float64 vector")
-            })?
-            .to_vec();
+        let fractions = vector(&track_fractions);
         let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
         self.scratch.resize(m * n, 0.0);
         let (inner, out) = (&self.inner, &mut self.scratch);
@@ -248,10 +228,9 @@ impl PyVecEnv {
 
     /// Sets every env's λ (one finite, non-negative value per env), e.g. to resume training.
     fn set_lagrange_multipliers(&mut self, values: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
-        let v = values
-            .as_slice()
-            .map_err(|_| PyValueError::new_err("values must be a contiguous float64 vector"))?;
-        self.inner.set_lagrange_multipliers(v).map_err(to_py)
+        self.inner
+            .set_lagrange_multipliers(&vector(&values))
+            .map_err(to_py)
     }
 
     /// Confirmed tracks: `active` (M, N), `state` (M, N, 4), `covariance` (M, N, 4, 4),

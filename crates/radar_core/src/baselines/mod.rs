@@ -28,6 +28,24 @@ pub enum Baseline {
     Optimization,
 }
 
+impl std::str::FromStr for Baseline {
+    type Err = Error;
+
+    /// `"ea"`, `"da"` or `"oa"`.
+    fn from_str(name: &str) -> Result<Self> {
+        match name {
+            "ea" => Ok(Self::Equal),
+            "da" => Ok(Self::Distance),
+            "oa" => Ok(Self::Optimization),
+            other => Err(Error::UnknownName {
+                kind: "baseline",
+                name: other.to_owned(),
+                expected: "\"ea\", \"da\" or \"oa\"",
+            }),
+        }
+    }
+}
+
 /// What a baseline knows of one track before the slot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Forecast {
