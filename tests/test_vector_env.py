@@ -163,3 +163,17 @@ def test_the_stub_types_every_step_output_of_the_core() -> None:
     widths = dict(STEP_OUTPUTS)
     for name, value in out.items():
         assert value.shape[:1] == (2,) and (value.ndim == 2) == (widths[name] != "env"), name
+
+
+def test_observation_bounds_follow_the_layout() -> None:
+    # Closed form of the layout: [w c]_n unbounded, [τ]_n in [0, T0], λ unbounded; a per-target
+    # row prefixes its own cost. The shape itself comes from the core.
+    from cdrl.envs.spaces import UNBOUNDED, observation_space
+
+    for max_tracks in (1, 3, 5):
+        s = cdrl.scenarios.load("train", tracker={"max_tracks": max_tracks})
+        n, t0 = s.max_tracks, s.revisit_interval_s
+        high = np.concatenate([np.full(n, UNBOUNDED), np.full(n, t0), [UNBOUNDED]])
+        np.testing.assert_array_equal(observation_space(s, "ddpg").high, high)
+        np.testing.assert_array_equal(observation_space(s, "per_target").high, np.tile(np.r_[UNBOUNDED, high], (n, 1)))
+        assert cdrl._core.observation_shape(s, "per_target") == [n, 2 * n + 2]

@@ -21,6 +21,7 @@ __all__ = [
     "__version__",
     "oa_dwell_times",
     "oa_track_cost",
+    "observation_shape",
     "shnidman_snr_db",
 ]
 
@@ -187,3 +188,4 @@ def oa_dwell_times(
     noise_multipliers: npt.NDArray[np.float64] | None = None,
 ) -> npt.NDArray[np.float64]: ...
 def oa_track_cost(dwell_s: float, predicted_range_m: float, scenario: Scenario, noise_multiplier: float = 1.0) -> float: ...
+def observation_shape(scenario: Scenario, observation: str) -> list[int]: ...

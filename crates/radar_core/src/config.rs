@@ -577,16 +577,6 @@ impl Scenario {
         self.tracker.max_tracks as usize
     }
 
-    /// Length of the DDPG observation, `2N + 1`.
-    pub fn ddpg_observation_len(&self) -> usize {
-        2 * self.max_tracks() + 1
-    }
-
-    /// Length of one per-target (DQN) observation row, `2N + 2`.
-    pub fn per_target_observation_len(&self) -> usize {
-        2 * self.max_tracks() + 2
-    }
-
     /// The dwell time (s) of discrete level `level` of `action.dwell_levels`.
     pub fn dwell_of_level(&self, level: usize) -> f64 {
         let steps = f64::from(self.action.dwell_levels - 1);
@@ -966,8 +956,6 @@ mod tests {
         s.validate().unwrap();
         assert_eq!(s.time.revisit_interval_s, 2.5);
         assert_eq!(s.max_tracks(), 5);
-        assert_eq!(s.ddpg_observation_len(), 11);
-        assert_eq!(s.per_target_observation_len(), 12);
         assert_eq!(s.dwell_of_level(10), 2.5);
         assert_eq!(s.dwell_of_level(4), 1.0);
     }

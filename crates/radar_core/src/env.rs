@@ -49,12 +49,19 @@ impl std::str::FromStr for Observation {
 }
 
 impl Observation {
+    /// The shape of one env's observation for `n` track slots: `(2N + 1,)` for the
+    /// centralized vector `[w c]_n, [τ]_n, λ`; `(N, 2N + 2)` per target, one row
+    /// `[w_n c_n, centralized vector]` per track slot. The one place these lengths are fixed.
+    pub fn shape(self, n: usize) -> Vec<usize> {
+        match self {
+            Self::Ddpg => vec![2 * n + 1],
+            Self::PerTarget => vec![n, 2 * n + 2],
+        }
+    }
+
     /// Entries written per env.
     pub fn len(self, scenario: &Scenario) -> usize {
-        match self {
-            Self::Ddpg => scenario.ddpg_observation_len(),
-            Self::PerTarget => scenario.max_tracks() * scenario.per_target_observation_len(),
-        }
+        self.shape(scenario.max_tracks()).iter().product()
     }
 }
 
@@ -261,7 +268,7 @@ impl<R: RandomSource> RadarEnv<R> {
         match kind {
             Observation::Ddpg => self.write_ddpg(out),
             Observation::PerTarget => {
-                let row = 2 * n + 2;
+                let row = Observation::PerTarget.shape(n)[1];
                 for (k, chunk) in out.chunks_exact_mut(row).enumerate().take(n) {
                     chunk[0] = self.sim.obs_cost[k];
                     self.write_ddpg(&mut chunk[1..]);

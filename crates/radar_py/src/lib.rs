@@ -34,6 +34,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(detection::shnidman_snr_db, m)?)?;
     m.add_function(wrap_pyfunction!(baselines::oa_dwell_times, m)?)?;
     m.add_function(wrap_pyfunction!(baselines::oa_track_cost, m)?)?;
+    m.add_function(wrap_pyfunction!(outputs::observation_shape, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -11,6 +11,8 @@ use radar_core::outputs::{Column, Width};
 use radar_core::rng::RandomSource;
 use radar_core::vec_env::OwnedBuffers;
 
+use crate::scenario::PyScenario;
+
 /// A fresh numpy array of `shape` holding a copy of `data` (one allocation, no reshape).
 pub fn array<'py, T: numpy::Element + Copy>(
     py: Python<'py>,
@@ -27,10 +29,14 @@ pub fn array<'py, T: numpy::Element + Copy>(
 
 /// Shape of the observations of `m` envs with `n` track slots (env axis first).
 pub fn obs_shape(kind: Observation, m: usize, n: usize) -> Vec<usize> {
-    match kind {
-        Observation::Ddpg => vec![m, 2 * n + 1],
-        Observation::PerTarget => vec![m, n, 2 * n + 2],
-    }
+    [&[m][..], &kind.shape(n)].concat()
+}
+
+/// The shape of one env's observation of kind `observation` in `scenario`.
+#[pyfunction]
+pub fn observation_shape(scenario: &PyScenario, observation: &str) -> PyResult<Vec<usize>> {
+    let kind: Observation = observation.parse().map_err(crate::errors::to_py)?;
+    Ok(kind.shape(scenario.inner.max_tracks()))
 }
 
 /// A numpy array of `shape` that takes over `data` (no copy).

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-from cdrl._core import Scenario
+from cdrl._core import Scenario, observation_shape
 
 OBSERVATIONS = ("ddpg", "per_target")
 
@@ -22,19 +22,19 @@ def check_observation(observation: str) -> None:
 UNBOUNDED = float(np.finfo(np.float32).max)
 
 
-def _ddpg_high(scenario: Scenario) -> np.ndarray:
-    n, t0 = scenario.max_tracks, scenario.revisit_interval_s
-    return np.concatenate([np.full(n, UNBOUNDED), np.full(n, t0), [UNBOUNDED]])
-
-
 def observation_space(scenario: Scenario, observation: str) -> spaces.Box:
     """``ddpg``: ``[w_n c_n]_n, [τ_n]_n, λ`` (2N+1); ``per_target``: one row ``[w_n c_n, ddpg]``
-    per slot (N × (2N+2)). Costs in m², dwell times in s, all non-negative."""
+    per slot (N × (2N+2)). Costs in m², dwell times in s, all non-negative. The shape is the
+    core's (``cdrl._core.observation_shape``); only the bounds are set here: dwell entries lie in
+    [0, T0], costs and λ are unbounded above."""
     check_observation(observation)
-    high = _ddpg_high(scenario)
-    if observation == "per_target":
-        row = np.concatenate([[UNBOUNDED], high])
-        high = np.tile(row, (scenario.max_tracks, 1))
+    shape = tuple(observation_shape(scenario, observation))
+    high = np.full(shape, UNBOUNDED)
+    n, t0 = scenario.max_tracks, scenario.revisit_interval_s
+    # The dwell block [τ_n]_n follows the n costs of the centralized vector, which a per-target
+    # row prefixes with its own cost.
+    start = n if observation == "ddpg" else n + 1
+    high[..., start : start + n] = t0
     return spaces.Box(low=np.zeros_like(high), high=high, dtype=np.float64)
 
 
