@@ -95,8 +95,8 @@ pub struct StepMetrics {
 /// A track confirmed in the last step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Confirmation {
-    /// Its slot.
-    pub slot: usize,
+    /// The track slot it was given.
+    pub track_slot: usize,
     /// Its target (`None`: a false track).
     pub target_id: Option<u32>,
     /// Slots from the target's first slot to the confirmation, `T_init`.
@@ -361,7 +361,7 @@ impl<R> Sim<R> {
         if let Some((name, len)) = sizes.iter().find(|(_, len)| *len != n) {
             return Err(format!("{len} {name}, the scenario has {n} track slots"));
         }
-        if self.confirmations.len() > n || self.confirmations.iter().any(|c| c.slot >= n) {
+        if self.confirmations.len() > n || self.confirmations.iter().any(|c| c.track_slot >= n) {
             return Err(format!("confirmations do not fit {n} track slots"));
         }
         let fresh = Initiator::new(
@@ -574,7 +574,7 @@ impl<R: RandomSource> Sim<R> {
     fn confirm_tracks(&mut self, model: &Model) {
         self.confirmations.clear();
         let s = &model.scenario;
-        while let Some(slot) = self.tracker.free_slot() {
+        while let Some(track_slot) = self.tracker.free_track_slot() {
             let Some(buffer) = self.initiator.pop_confirmed() else {
                 break;
             };
@@ -592,9 +592,9 @@ impl<R: RandomSource> Sim<R> {
                 .target_id
                 .and_then(|id| self.targets.iter().find(|t| t.id == id))
                 .map(|t| self.slot - t.first_slot);
-            self.tracker.insert(slot, track);
+            self.tracker.insert(track_slot, track);
             self.confirmations.push(Confirmation {
-                slot,
+                track_slot,
                 target_id: buffer.target_id,
                 initiation_slots,
             });

@@ -182,7 +182,7 @@ impl Tracker {
     }
 
     /// The lowest free slot.
-    pub fn free_slot(&self) -> Option<usize> {
+    pub fn free_track_slot(&self) -> Option<usize> {
         self.slots.iter().position(Option::is_none)
     }
 
@@ -353,13 +353,13 @@ mod tests {
         let q = process_noise(2.5, 16.0);
         let mut tr = Tracker::new(3);
         let t = Track::from_buffer(&buffer(), 7, 2.5, &q, &TrackerConfig::default());
-        assert_eq!(tr.free_slot(), Some(0));
+        assert_eq!(tr.free_track_slot(), Some(0));
         tr.insert(0, t);
         tr.insert(2, t);
-        assert_eq!(tr.free_slot(), Some(1));
+        assert_eq!(tr.free_track_slot(), Some(1));
         assert_eq!(tr.len(), 2);
         assert!(tr.tracks_target(3) && !tr.tracks_target(4));
         tr.slots_mut()[0] = None;
-        assert_eq!(tr.free_slot(), Some(0));
+        assert_eq!(tr.free_track_slot(), Some(0));
     }
 }

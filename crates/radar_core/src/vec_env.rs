@@ -405,7 +405,7 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
     }
 
     fn step_validated(&mut self, actions: &[f64], out: StepBuffers<'_>) {
-        let ctx = Leaf {
+        let ctx = SerialStep {
             kind: self.kind,
             obs_len: self.observation_len(),
             n: self.max_tracks(),
@@ -421,13 +421,15 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
     }
 }
 
-struct Leaf {
+/// One step of a run of envs on the calling thread (what each parallel task does), with the
+/// layout it writes.
+struct SerialStep {
     kind: Observation,
     obs_len: usize,
     n: usize,
 }
 
-impl Leaf {
+impl SerialStep {
     fn run<R: RandomSource>(
         &self,
         envs: &mut [RadarEnv<R>],
@@ -456,7 +458,7 @@ fn split_run<R: RandomSource + Send>(
     needs_reset: &mut [bool],
     actions: &[f64],
     out: StepBuffers<'_>,
-    ctx: &Leaf,
+    ctx: &SerialStep,
     chunk: usize,
 ) {
     if envs.len() <= chunk {

@@ -136,7 +136,7 @@ fn confirmation_initiation_time_and_n_miss() {
         let r = env.step(&[0.0; 5]).unwrap();
         if r.metrics.confirmations == 1 {
             let c = env.confirmations()[0];
-            assert_eq!(c.slot, 0);
+            assert_eq!(c.track_slot, 0);
             assert_eq!(c.target_id, Some(1));
             assert_eq!(c.initiation_slots, Some(slot));
             assert_eq!(r.metrics.n_miss, 0);
