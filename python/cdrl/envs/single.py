@@ -13,7 +13,7 @@ from cdrl._core import ReplayEnv, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.spaces import check_observation, dwell_times, observation_space
+from cdrl.envs.spaces import check_observation, dwell_times, is_discrete, observation_space
 from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of
 
 
@@ -43,6 +43,7 @@ class RadarEnv(gym.Env):
         check_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = observation
+        self.discrete = is_discrete(observation)
         self.observation_space = observation_space(self.scenario, observation)
         self.action_space = _action_space(self.scenario, observation, action_space)
         self._symmetric = action_space == "symmetric"
@@ -75,11 +76,10 @@ class RadarEnv(gym.Env):
 
     @guarded
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        discrete = self.observation == "per_target"
-        a = check_actions(np.asarray(action)[None], 1, self.scenario.max_tracks, discrete)
+        a = check_actions(np.asarray(action)[None], 1, self.scenario.max_tracks, self.discrete)
         if self._symmetric:
             a = dwell_times(a, self.scenario)
-        out = self._core.step_levels(a) if discrete else self._core.step(a)
+        out = self._core.step_levels(a) if self.discrete else self._core.step(a)
         info = {k: v[0] for k, v in infos_of(out, self.scenario).items()}
         return out["observations"][0], float(out["rewards"][0]), bool(out["terminations"][0]), bool(out["truncations"][0]), info
 

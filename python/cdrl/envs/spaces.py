@@ -16,6 +16,13 @@ def check_observation(observation: str) -> None:
         raise ValueError(f"unknown observation {observation!r}; expected 'ddpg' or 'per_target'")
 
 
+def is_discrete(observation: str) -> bool:
+    """Whether agents reading ``observation`` act with dwell levels (``per_target``, the DQN's)
+    rather than dwell times: the one place the envs decide it."""
+    check_observation(observation)
+    return observation == "per_target"
+
+
 # Costs (m²) and λ have no physical bound. float32's largest value (not float64's) so that the
 # box converts to float32 (gymnasium's DtypeObservation, torchrl) without overflowing, and not
 # inf, which gymnasium's env checker flags.
@@ -49,7 +56,7 @@ def action_space(scenario: Scenario, observation: str, kind: str = "seconds") ->
     if kind not in ACTION_SPACES:
         raise ValueError(f"unknown action_space {kind!r}; expected 'seconds' or 'symmetric'")
     n = scenario.max_tracks
-    if observation == "per_target":
+    if is_discrete(observation):
         if kind != "seconds":
             raise ValueError("per_target actions are dwell levels; action_space='symmetric' applies to continuous actions only")
         return spaces.MultiDiscrete(np.full(n, scenario.dwell_levels, dtype=np.int64))

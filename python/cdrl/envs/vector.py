@@ -15,7 +15,7 @@ from cdrl._core import MAX_ENVS, MAX_THREADS, STEP_OUTPUTS, ActionError, Rollout
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.spaces import dwell_times, observation_space
+from cdrl.envs.spaces import dwell_times, is_discrete, observation_space
 
 #: Step outputs that are not the observation, reward or episode flags: every one is an info.
 #: Derived from the core's table (``radar_core::outputs``), so a new output needs no edit here.
@@ -124,6 +124,7 @@ class RadarVectorEnv(VectorEnv):
             raise ValueError(f"num_threads must be None or an integer in [1, {MAX_THREADS}], got {num_threads!r}")
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = observation
+        self.discrete = is_discrete(observation)
         self.single_observation_space = observation_space(self.scenario, observation)
         self.single_action_space = _action_space(self.scenario, observation, action_space)
         self._symmetric = action_space == "symmetric"
@@ -188,7 +189,7 @@ class RadarVectorEnv(VectorEnv):
         return obs, {"lagrange_multiplier": lam}
 
     def _actions(self, actions: Any) -> np.ndarray:
-        a = check_actions(actions, self.num_envs, self.scenario.max_tracks, discrete=self.observation == "per_target")
+        a = check_actions(actions, self.num_envs, self.scenario.max_tracks, discrete=self.discrete)
         return dwell_times(a, self.scenario) if self._symmetric else a
 
     @guarded
@@ -197,7 +198,7 @@ class RadarVectorEnv(VectorEnv):
         a = self._actions(actions)
         if not self._seeded:
             # A rejected action must change nothing, not even start the implicit first reset.
-            if a.dtype == np.int64:
+            if self.discrete:
                 self._core.check_levels(a)
             else:
                 self._core.check_actions(a)
@@ -209,7 +210,7 @@ class RadarVectorEnv(VectorEnv):
                 f"envs {np.flatnonzero(ended).tolist()} ended their episodes; with autoreset_mode=DISABLED "
                 "call reset(options={'reset_mask': mask}) before the next step"
             )
-        out = self._core.step_levels(a) if a.dtype == np.int64 else self._core.step(a)
+        out = self._core.step_levels(a) if self.discrete else self._core.step(a)
         obs = out["observations"]
         infos: dict[str, Any] = infos_of(out, self.scenario)
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:  # the core's own mode: nothing to add
