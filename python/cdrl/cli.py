@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cdrl import reporting, scenarios
+from cdrl import files, reporting, scenarios
 from cdrl.baselines import BASELINES, baseline
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
@@ -150,7 +150,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
         plot_sweep(sw, args.out / "figures" / "case1_sweep.png")
         sections.append("The δ sweep on Case I is in `figures/case1_sweep.png` (`sweep_case1.json`).\n")
     table = "\n".join(sections)
-    (args.out / "comparison.md").write_text(table)
+    files.write_text(args.out / "comparison.md", table)
     summary = [
         {
             "method": m,
@@ -160,7 +160,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
         }
         for (m, c), r in results.items()
     ]
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=1))
+    files.write_text(args.out / "summary.json", json.dumps(summary, indent=1))
     print(table)
     print(f"written to {args.out}/comparison.md, {args.out}/summary.json and {args.out}/figures/")
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from cdrl import scenarios
+from cdrl import files, scenarios
 from cdrl._core import Scenario
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.policies import Policy
@@ -149,8 +149,8 @@ class EvaluationResult:
             "aggregate": {k: i.as_dict() for k, i in self.aggregate.items()},
             "scenario_toml": self.scenario_toml,
         }
-        (out / "result.json").write_text(json.dumps(meta, indent=1))
-        np.savez_compressed(out / "series.npz", **self.series)  # type: ignore[arg-type]
+        files.write_npz(out / "series.npz", self.series)
+        files.write_text(out / "result.json", json.dumps(meta, indent=1))
         return out
 
     @classmethod
@@ -361,8 +361,8 @@ class SweepResult:
 
     def save(self, path: str | Path) -> Path:
         p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(
+        files.write_text(
+            p,
             json.dumps(
                 {
                     "format_version": FORMAT_VERSION,
@@ -374,7 +374,7 @@ class SweepResult:
                     "metrics": self.metrics,
                 },
                 indent=1,
-            )
+            ),
         )
         return p
 

@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
+from cdrl import files
 from cdrl.evaluation import EvaluationResult, SweepResult
 
 WINDOW = 100
@@ -40,7 +41,7 @@ def _save(fig: plt.Figure, path: str | Path) -> Path:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(p, dpi=110)
+    files.write_with(p, lambda tmp: fig.savefig(tmp, dpi=110, format=p.suffix.lstrip(".") or "png"))
     plt.close(fig)
     return p
 

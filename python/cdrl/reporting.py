@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from cdrl import statistics
+from cdrl import files, statistics
 from cdrl.evaluation import EvaluationResult
 
 CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4")
@@ -87,7 +87,7 @@ def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[st
 def write_summary(path: str | Path, table: dict[tuple[str, str], MethodResults]) -> Path:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps({"format_version": SUMMARY_FORMAT_VERSION, "records": summary_records(table)}, indent=1))
+    files.write_text(p, json.dumps({"format_version": SUMMARY_FORMAT_VERSION, "records": summary_records(table)}, indent=1))
     return p
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from cdrl import agents, pretrained, statistics
+from cdrl import agents, files, pretrained, statistics
 from cdrl.agents.logging import read_log
 from cdrl.baselines import baseline
 from cdrl.evaluation import evaluate, sweep
@@ -124,7 +124,7 @@ def reproduce(
     sw.save(out / "sweep_case1.json")
     plot_sweep(sw, figures / "case1_sweep.png", references={m: table[(m, "case1")].results[0] for m in LEARNED.values()})
     text = report(table, episodes, seed)
-    (out / "reproduction.md").write_text(text)
+    files.write_text(out / "reproduction.md", text)
     write_summary(out / "summary.json", table)
     log.info("wrote %s, %s and %s", out / "reproduction.md", out / "summary.json", figures)
     return out / "reproduction.md"
@@ -216,5 +216,5 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
             "",
         ]
     path = target / "TRAINING.md"
-    path.write_text("\n".join(lines))
+    files.write_text(path, "\n".join(lines))
     return path

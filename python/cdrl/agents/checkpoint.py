@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import hashlib
 import io
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from cdrl.files import write_atomic
 
 FORMAT_VERSION = 2
 MAGIC = b"cdrl-checkpoint"
@@ -41,23 +41,6 @@ def save(path: str | Path, payload: dict[str, Any]) -> Path:
     header = b"%s %d %s\n" % (MAGIC, FORMAT_VERSION, hashlib.sha256(body).hexdigest().encode())
     write_atomic(p, header + body)
     return p
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Replaces ``path`` by ``data`` all at once (temporary file, fsync, rename)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp creates 0600; a checkpoint is an ordinary file
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def load(path: str | Path) -> dict[str, Any]:

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from cdrl import files
+
 ALGOS = ("sb3-td3", "sb3-sac", "sb3-ddpg")
 
 
@@ -67,7 +69,7 @@ def train(
         "var": rms.var.tolist(),
         "wall_s": time.perf_counter() - start,
     }
-    (out / "normalize.json").write_text(json.dumps(stats))
+    files.write_text(out / "normalize.json", json.dumps(stats))
     return out / "model.zip"
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cdrl import scenarios
+from cdrl import files, scenarios
 from cdrl._core import Scenario
 from cdrl._core import __version__ as core_version
 from cdrl.envs.spaces import action_space, observation_space
@@ -71,15 +71,6 @@ class DatasetSpec:
 
     def scenario(self) -> Scenario:
         return Scenario.from_toml(self.scenario_toml)
-
-
-def _atomic_write(path: Path, write: Callable[[Path], object]) -> None:
-    """Writes ``path`` through a temporary file in the same folder, flushed and renamed."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    with open(tmp, "rb+") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def _active_envs(spec: DatasetSpec, count: int) -> int:
@@ -132,7 +123,7 @@ def _write_parquet_shard(spec: DatasetSpec, shard: int, out: Path, progress: Cal
         def write(path: Path, table: Any = table) -> None:
             pq.write_table(table, path)
 
-        _atomic_write(out / f"part-{shard:03d}-{part:05d}.parquet", write)
+        files.write_with(out / f"part-{shard:03d}-{part:05d}.parquet", write)
         rows += len(cols["env"])
     return rows
 
@@ -285,7 +276,7 @@ def write_dataset(
     _run_shards(run, spec, ray=ray, address=address, progress=progress)
     if format == "parquet":
         text = json.dumps(spec.header(), indent=2) + "\n"
-        _atomic_write(folder / HEADER_FILE, lambda p: p.write_text(text))
+        files.write_text(folder / HEADER_FILE, text)
     elif shards > 1:
         _combine_minari(out, dataset_id, spec)
     return folder
