@@ -177,3 +177,13 @@ def test_observation_bounds_follow_the_layout() -> None:
         np.testing.assert_array_equal(observation_space(s, "ddpg").high, high)
         np.testing.assert_array_equal(observation_space(s, "per_target").high, np.tile(np.r_[UNBOUNDED, high], (n, 1)))
         assert cdrl._core.observation_shape(s, "per_target") == [n, 2 * n + 2]
+
+
+def test_the_earlier_observation_name_is_an_alias() -> None:
+    a = cdrl.RadarVectorEnv(2, "case1", seed=4, observation="ddpg")
+    b = cdrl.RadarVectorEnv(2, "case1", seed=4, observation="centralized")
+    assert a.observation == b.observation == "centralized" and a.observation_space == b.observation_space
+    np.testing.assert_array_equal(a.reset()[0], b.reset()[0])
+    assert cdrl.RadarEnv("case1", observation="ddpg").observation == "centralized"
+    with pytest.raises(ValueError, match="centralized"):
+        cdrl.RadarVectorEnv(2, "case1", observation="central")

@@ -91,7 +91,7 @@ class VecEnv:
     """A batch of radars of one scenario, stepped with the GIL released."""
 
     def __new__(
-        cls, scenario: Scenario, num_envs: int, seed: int = 0, observation: str = "ddpg", num_threads: int | None = None
+        cls, scenario: Scenario, num_envs: int, seed: int = 0, observation: str = "centralized", num_threads: int | None = None
     ) -> VecEnv: ...
     @property
     def num_envs(self) -> int: ...
@@ -137,7 +137,11 @@ class ReplayEnv:
     """One radar replaying given uniforms and normals; a one-env VecEnv's interface."""
 
     def __new__(
-        cls, scenario: Scenario, uniforms: npt.NDArray[np.float64], normals: npt.NDArray[np.float64], observation: str = "ddpg"
+        cls,
+        scenario: Scenario,
+        uniforms: npt.NDArray[np.float64],
+        normals: npt.NDArray[np.float64],
+        observation: str = "centralized",
     ) -> ReplayEnv: ...
     @property
     def num_envs(self) -> int: ...

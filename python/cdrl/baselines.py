@@ -34,7 +34,7 @@ class _Baseline:
 
     name: ClassVar[str]
     rule: ClassVar[str]
-    observation: ClassVar[str] = "ddpg"
+    observation: ClassVar[str] = "centralized"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.track_fraction, (int, float)) and 0.0 <= self.track_fraction <= 1.0):

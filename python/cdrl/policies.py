@@ -26,7 +26,7 @@ class Policy(Protocol):
 
     @property
     def observation(self) -> str:
-        """The observation the policy reads: ``"ddpg"`` or ``"per_target"``."""
+        """The observation the policy reads: ``"centralized"`` or ``"per_target"``."""
         ...
 
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray: ...

@@ -129,12 +129,13 @@ class ReferenceRadarEnv:
         self,
         scenario: str | Scenario = "train",
         seed: int | None = None,
-        observation: str = "ddpg",
+        observation: str = "centralized",
         noise: tuple[Any, Any] | None = None,
         **overrides: Any,
     ) -> None:
-        if observation not in ("ddpg", "per_target"):
-            raise ValueError(f"unknown observation {observation!r}; expected 'ddpg' or 'per_target'")
+        from cdrl.envs.spaces import canonical_observation
+
+        observation = canonical_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
         self.c = tomllib.loads(self.scenario.to_toml())
         self.observation = observation
@@ -518,7 +519,7 @@ class ReferenceRadarEnv:
     # ----------------------------------------------------------------- views
     def _observation(self) -> np.ndarray:
         ddpg = np.concatenate([self.obs_cost, self.obs_dwell, [self.lam]])
-        if self.observation == "ddpg":
+        if self.observation == "centralized":
             return ddpg
         return np.column_stack([self.obs_cost, np.tile(ddpg, (self.N, 1))])
 

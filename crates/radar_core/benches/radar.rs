@@ -111,7 +111,7 @@ fn vec_env_step(c: &mut Criterion) {
     let model = Model::new(train()).unwrap();
     let mut group = c.benchmark_group("vec_env_step_train");
     for m in [1usize, 64, 1024, 4096] {
-        let mut env = VecEnv::new(model.clone(), m, 3, Observation::Ddpg, None).unwrap();
+        let mut env = VecEnv::new(model.clone(), m, 3, Observation::Centralized, None).unwrap();
         let mut bufs = OwnedBuffers::for_env(&env);
         env.reset(Some(3), &mut bufs.observations).unwrap();
         let mut rng = StreamRng::new(4, 0);
@@ -145,7 +145,7 @@ fn vec_env_baseline_step(c: &mut Criterion) {
         ("da", Baseline::Distance),
         ("oa", Baseline::Optimization),
     ] {
-        let mut env = VecEnv::new(model.clone(), m, 3, Observation::Ddpg, None).unwrap();
+        let mut env = VecEnv::new(model.clone(), m, 3, Observation::Centralized, None).unwrap();
         let mut bufs = OwnedBuffers::for_env(&env);
         env.reset(Some(3), &mut bufs.observations).unwrap();
         let mut actions = vec![0.0; m * 5];

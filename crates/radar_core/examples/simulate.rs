@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("DA", Baseline::Distance),
         ("OA", Baseline::Optimization),
     ] {
-        let mut env = VecEnv::new(model.clone(), episodes, 1, Observation::Ddpg, None)?;
+        let mut env = VecEnv::new(model.clone(), episodes, 1, Observation::Centralized, None)?;
         let mut bufs = OwnedBuffers::for_env(&env);
         env.reset(Some(1), &mut bufs.observations)?;
         let mut dwell = vec![0.0; episodes * env.max_tracks()];

@@ -25,8 +25,8 @@ pub use crate::model::Model;
 /// Which observation an env writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Observation {
-    /// The centralized agent's `2N + 1` vector.
-    Ddpg,
+    /// The centralized `2N + 1` vector (one agent deciding every dwell; the paper's DDPG).
+    Centralized,
     /// One `2N + 2` row per track slot, `N` rows.
     PerTarget,
 }
@@ -34,15 +34,15 @@ pub enum Observation {
 impl std::str::FromStr for Observation {
     type Err = crate::Error;
 
-    /// `"ddpg"` or `"per_target"`.
+    /// `"centralized"` (or its earlier name `"ddpg"`) or `"per_target"`.
     fn from_str(name: &str) -> Result<Self, Self::Err> {
         match name {
-            "ddpg" => Ok(Self::Ddpg),
+            "centralized" | "ddpg" => Ok(Self::Centralized),
             "per_target" => Ok(Self::PerTarget),
             other => Err(crate::Error::UnknownName {
                 kind: "observation",
                 name: other.to_owned(),
-                expected: "\"ddpg\" or \"per_target\"",
+                expected: "\"centralized\" or \"per_target\"",
             }),
         }
     }
@@ -54,7 +54,7 @@ impl Observation {
     /// `[w_n c_n, centralized vector]` per track slot. The one place these lengths are fixed.
     pub fn shape(self, n: usize) -> Vec<usize> {
         match self {
-            Self::Ddpg => vec![2 * n + 1],
+            Self::Centralized => vec![2 * n + 1],
             Self::PerTarget => vec![n, 2 * n + 2],
         }
     }
@@ -266,18 +266,18 @@ impl<R: RandomSource> RadarEnv<R> {
     pub(crate) fn write_observation_unchecked(&self, kind: Observation, out: &mut [f64]) {
         let n = self.sim.obs_cost.len();
         match kind {
-            Observation::Ddpg => self.write_ddpg(out),
+            Observation::Centralized => self.write_centralized(out),
             Observation::PerTarget => {
                 let row = Observation::PerTarget.shape(n)[1];
                 for (k, chunk) in out.chunks_exact_mut(row).enumerate().take(n) {
                     chunk[0] = self.sim.obs_cost[k];
-                    self.write_ddpg(&mut chunk[1..]);
+                    self.write_centralized(&mut chunk[1..]);
                 }
             }
         }
     }
 
-    fn write_ddpg(&self, out: &mut [f64]) {
+    fn write_centralized(&self, out: &mut [f64]) {
         let n = self.sim.obs_cost.len();
         out[..n].copy_from_slice(&self.sim.obs_cost);
         out[n..2 * n].copy_from_slice(&self.sim.obs_dwell);

@@ -21,7 +21,7 @@
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let scenario = Scenario::from_toml_str("[spawn]\ninitial_targets_min = 1\ninitial_targets_max = 5\n")?;
 //! let model = Model::new(scenario)?; // validates, builds the Pd table
-//! let mut env = VecEnv::new(model, 64, 7, Observation::Ddpg, None)?;
+//! let mut env = VecEnv::new(model, 64, 7, Observation::Centralized, None)?;
 //! let mut bufs = OwnedBuffers::for_env(&env); // caller-owned, structure of arrays
 //! env.reset(Some(7), &mut bufs.observations)?;
 //! let dwell = vec![0.4; 64 * env.max_tracks()]; // seconds, by track slot

@@ -40,7 +40,7 @@ fn batch_allocation_equals_per_env_allocation() {
         common::model(common::train()),
         70,
         4,
-        Observation::Ddpg,
+        Observation::Centralized,
         Some(2),
     )
     .unwrap();
@@ -66,7 +66,7 @@ fn per_env_track_fractions_equal_per_env_allocation() {
         common::model(common::train()),
         40,
         4,
-        Observation::Ddpg,
+        Observation::Centralized,
         Some(2),
     )
     .unwrap();
@@ -96,7 +96,7 @@ fn bad_arguments_are_errors() {
         common::model(common::train()),
         3,
         4,
-        Observation::Ddpg,
+        Observation::Centralized,
         Some(1),
     )
     .unwrap();

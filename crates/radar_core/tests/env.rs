@@ -88,7 +88,8 @@ fn dual_update_sign_and_reward() {
         assert_eq!(r.metrics.lagrange_multiplier, lambda);
         let expected = (lambda + 5000.0 * (f - 0.9)).max(0.0);
         assert!((env.lagrange_multiplier() - expected).abs() < 1e-9);
-        env.write_observation(Observation::Ddpg, &mut obs).unwrap();
+        env.write_observation(Observation::Centralized, &mut obs)
+            .unwrap();
         assert_eq!(obs[10], env.lagrange_multiplier());
         let penalty = lambda * (f - 0.9);
         assert!((r.reward - (r.metrics.utility - penalty)).abs() < 1e-9 * r.reward.abs().max(1.0));
@@ -107,7 +108,8 @@ fn observation_layout() {
     until_tracked(&mut env, 2);
     env.step(&[0.7, 0.3, 1.0, 0.0, 0.0]).unwrap();
     let mut ddpg = vec![0.0; 11];
-    env.write_observation(Observation::Ddpg, &mut ddpg).unwrap();
+    env.write_observation(Observation::Centralized, &mut ddpg)
+        .unwrap();
     for k in 0..5 {
         match env.tracks()[k] {
             Some(t) => {
@@ -150,7 +152,8 @@ fn confirmation_initiation_time_and_n_miss() {
     // With the whole slot scanning, a 5 km target has Pd 0.99: VVV in slots 0–2.
     assert!(confirmed_at.unwrap() >= 2);
     let mut obs = vec![0.0; 11];
-    env.write_observation(Observation::Ddpg, &mut obs).unwrap();
+    env.write_observation(Observation::Centralized, &mut obs)
+        .unwrap();
     assert_eq!(
         (obs[0], obs[5]),
         (2e4, 0.0),
@@ -170,7 +173,8 @@ fn tracks_are_deleted_with_their_target() {
     }
     assert_eq!(env.slot(), 31);
     assert!(env.tracks().iter().all(Option::is_none));
-    env.write_observation(Observation::Ddpg, &mut obs).unwrap();
+    env.write_observation(Observation::Centralized, &mut obs)
+        .unwrap();
     assert!(obs[..10].iter().all(|&v| v == 0.0));
 }
 
@@ -272,7 +276,7 @@ fn observation_buffer_of_the_wrong_length_is_an_error() {
     let env = RadarEnv::new(common::model(common::scripted(1)), 12, 0);
     let mut short = vec![0.0; 10];
     assert!(
-        env.write_observation(Observation::Ddpg, &mut short)
+        env.write_observation(Observation::Centralized, &mut short)
             .is_err()
     );
     let mut rows = vec![0.0; 60];
@@ -280,5 +284,8 @@ fn observation_buffer_of_the_wrong_length_is_an_error() {
         env.write_observation(Observation::PerTarget, &mut rows)
             .is_ok()
     );
-    assert!(env.write_observation(Observation::Ddpg, &mut rows).is_err());
+    assert!(
+        env.write_observation(Observation::Centralized, &mut rows)
+            .is_err()
+    );
 }

@@ -16,7 +16,14 @@ const M: usize = 12;
 fn batch(threads: usize) -> VecEnv {
     let mut s = common::train();
     s.time.episode_slots = 50;
-    let mut env = VecEnv::new(common::model(s), M, 3, Observation::Ddpg, Some(threads)).unwrap();
+    let mut env = VecEnv::new(
+        common::model(s),
+        M,
+        3,
+        Observation::Centralized,
+        Some(threads),
+    )
+    .unwrap();
     let mut obs = vec![0.0; M * env.observation_len()];
     env.reset(Some(3), &mut obs).unwrap();
     env

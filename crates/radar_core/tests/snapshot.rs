@@ -17,7 +17,14 @@ const M: usize = 16;
 fn advanced(slots: usize, threads: usize) -> (VecEnv, OwnedBuffers, StreamRng) {
     let mut s = common::train();
     s.time.episode_slots = 40;
-    let mut env = VecEnv::new(common::model(s), M, 5, Observation::Ddpg, Some(threads)).unwrap();
+    let mut env = VecEnv::new(
+        common::model(s),
+        M,
+        5,
+        Observation::Centralized,
+        Some(threads),
+    )
+    .unwrap();
     let mut bufs = OwnedBuffers::for_env(&env);
     env.reset(Some(5), &mut bufs.observations).unwrap();
     let mut rng = StreamRng::new(9, 0);
@@ -57,7 +64,7 @@ fn a_restored_batch_continues_bit_identically() {
             original.model().clone(),
             M,
             1234,
-            Observation::Ddpg,
+            Observation::Centralized,
             Some(1),
         )
         .unwrap();
@@ -105,14 +112,34 @@ fn other_scenarios_sizes_and_garbage_are_refused() {
     let state = source.state();
     let mut other = common::train();
     other.time.episode_slots = 41;
-    let mut env = VecEnv::new(common::model(other), M, 0, Observation::Ddpg, Some(1)).unwrap();
+    let mut env = VecEnv::new(
+        common::model(other),
+        M,
+        0,
+        Observation::Centralized,
+        Some(1),
+    )
+    .unwrap();
     assert!(refused(&mut env, &state).contains("another scenario"));
 
-    let mut small =
-        VecEnv::new(source.model().clone(), M / 2, 0, Observation::Ddpg, Some(1)).unwrap();
+    let mut small = VecEnv::new(
+        source.model().clone(),
+        M / 2,
+        0,
+        Observation::Centralized,
+        Some(1),
+    )
+    .unwrap();
     assert!(refused(&mut small, &state).contains("holds 16 envs"));
 
-    let mut env = VecEnv::new(source.model().clone(), M, 0, Observation::Ddpg, Some(1)).unwrap();
+    let mut env = VecEnv::new(
+        source.model().clone(),
+        M,
+        0,
+        Observation::Centralized,
+        Some(1),
+    )
+    .unwrap();
     for bytes in [
         &[][..],
         b"not a state",
@@ -153,7 +180,14 @@ type Edit = Box<dyn Fn(&Value) -> Value>;
 fn a_state_that_does_not_fit_the_scenario_is_refused() {
     let (source, _, _) = advanced(30, 1);
     let state = source.state();
-    let mut env = VecEnv::new(source.model().clone(), M, 0, Observation::Ddpg, Some(1)).unwrap();
+    let mut env = VecEnv::new(
+        source.model().clone(),
+        M,
+        0,
+        Observation::Centralized,
+        Some(1),
+    )
+    .unwrap();
     let int = |x: u64| Value::Integer(x.into());
     let cases: [(&str, Edit, &str); 6] = [
         ("format", Box::new(move |_| int(99)), "format version 99"),

@@ -29,7 +29,7 @@ fn rollout(threads: usize, kind: Observation, steps: usize) -> Vec<OwnedBuffers>
 
 #[test]
 fn same_bits_for_1_2_and_8_threads() {
-    for kind in [Observation::Ddpg, Observation::PerTarget] {
+    for kind in [Observation::Centralized, Observation::PerTarget] {
         let one = rollout(1, kind, 300);
         assert_eq!(rollout(2, kind, 300), one);
         assert_eq!(rollout(8, kind, 300), one);
@@ -45,7 +45,7 @@ fn group_g_of_a_grouped_reset_is_a_batch_seeded_with_seeds_g() {
     // standalone batches of four seeded with the groups' seeds.
     let model = common::model(common::train());
     let seeds = [11_u64, 12, 977];
-    let mut grouped = VecEnv::new(model.clone(), 12, 0, Observation::Ddpg, Some(2)).unwrap();
+    let mut grouped = VecEnv::new(model.clone(), 12, 0, Observation::Centralized, Some(2)).unwrap();
     let mut gbufs = OwnedBuffers::for_env(&grouped);
     grouped
         .reset_groups(&seeds, &mut gbufs.observations)
@@ -53,7 +53,8 @@ fn group_g_of_a_grouped_reset_is_a_batch_seeded_with_seeds_g() {
     let mut alone: Vec<(VecEnv, OwnedBuffers)> = seeds
         .iter()
         .map(|&s| {
-            let mut env = VecEnv::new(model.clone(), 4, s, Observation::Ddpg, Some(1)).unwrap();
+            let mut env =
+                VecEnv::new(model.clone(), 4, s, Observation::Centralized, Some(1)).unwrap();
             let mut bufs = OwnedBuffers::for_env(&env);
             env.reset(Some(s), &mut bufs.observations).unwrap();
             (env, bufs)
@@ -83,7 +84,7 @@ fn group_g_of_a_grouped_reset_is_a_batch_seeded_with_seeds_g() {
 #[test]
 fn env_m_is_a_standalone_env_on_stream_m() {
     let model = common::model(common::train());
-    let mut vec = VecEnv::new(model.clone(), 5, 9, Observation::Ddpg, Some(2)).unwrap();
+    let mut vec = VecEnv::new(model.clone(), 5, 9, Observation::Centralized, Some(2)).unwrap();
     let mut bufs = OwnedBuffers::for_env(&vec);
     vec.reset(Some(9), &mut bufs.observations).unwrap();
     let mut single = RadarEnv::new(model, 9, 3);
@@ -94,7 +95,7 @@ fn env_m_is_a_standalone_env_on_stream_m() {
         vec.step(&a, bufs.view()).unwrap();
         let r = single.step(&a[15..20]).unwrap();
         single
-            .write_observation(Observation::Ddpg, &mut obs)
+            .write_observation(Observation::Centralized, &mut obs)
             .unwrap();
         assert_eq!(&bufs.observations[33..44], &obs[..]);
         assert_eq!(bufs.rewards[3], r.reward);
@@ -108,7 +109,7 @@ fn autoreset_follows_next_step() {
     let mut s = common::scripted(2);
     s.time.episode_slots = 4;
     let model = common::model(s);
-    let mut env = VecEnv::new(model, 3, 1, Observation::Ddpg, Some(1)).unwrap();
+    let mut env = VecEnv::new(model, 3, 1, Observation::Centralized, Some(1)).unwrap();
     let mut bufs = OwnedBuffers::for_env(&env);
     env.reset(Some(1), &mut bufs.observations).unwrap();
     let first_obs = bufs.observations.clone();
@@ -172,7 +173,7 @@ fn discrete_levels_are_dwell_times() {
 #[test]
 fn a_bad_row_is_an_error_and_no_env_moves() {
     let model = common::model(common::train());
-    let mut env = VecEnv::new(model, 8, 3, Observation::Ddpg, Some(2)).unwrap();
+    let mut env = VecEnv::new(model, 8, 3, Observation::Centralized, Some(2)).unwrap();
     let mut bufs = OwnedBuffers::for_env(&env);
     env.reset(Some(3), &mut bufs.observations).unwrap();
     let mut a = vec![0.5; 40];
@@ -201,18 +202,18 @@ fn a_bad_row_is_an_error_and_no_env_moves() {
 #[test]
 fn bad_construction_is_an_error() {
     let model = common::model(common::train());
-    assert!(VecEnv::new(model.clone(), 0, 0, Observation::Ddpg, None).is_err());
-    assert!(VecEnv::new(model.clone(), 4, 0, Observation::Ddpg, Some(0)).is_err());
+    assert!(VecEnv::new(model.clone(), 0, 0, Observation::Centralized, None).is_err());
+    assert!(VecEnv::new(model.clone(), 4, 0, Observation::Centralized, Some(0)).is_err());
     // Limits checked before anything is allocated or spawned.
-    assert!(VecEnv::new(model.clone(), usize::MAX, 0, Observation::Ddpg, None).is_err());
-    assert!(VecEnv::new(model, 4, 0, Observation::Ddpg, Some(1000)).is_err());
+    assert!(VecEnv::new(model.clone(), usize::MAX, 0, Observation::Centralized, None).is_err());
+    assert!(VecEnv::new(model, 4, 0, Observation::Centralized, Some(1000)).is_err());
 }
 
 #[test]
 fn reset_some_resets_only_the_masked_envs() {
     let mut s = common::scripted(1);
     s.time.episode_slots = 3;
-    let mut env = VecEnv::new(common::model(s), 3, 2, Observation::Ddpg, Some(1)).unwrap();
+    let mut env = VecEnv::new(common::model(s), 3, 2, Observation::Centralized, Some(1)).unwrap();
     let mut bufs = OwnedBuffers::for_env(&env);
     env.reset(Some(2), &mut bufs.observations).unwrap();
     for _ in 0..3 {
@@ -234,7 +235,7 @@ fn reset_some_resets_only_the_masked_envs() {
 #[test]
 fn executed_dwells_active_slots_and_scan_time_agree_with_the_other_outputs() {
     let model = common::model(common::train());
-    let mut env = VecEnv::new(model, 40, 8, Observation::Ddpg, Some(2)).unwrap();
+    let mut env = VecEnv::new(model, 40, 8, Observation::Centralized, Some(2)).unwrap();
     let mut bufs = OwnedBuffers::for_env(&env);
     env.reset(Some(8), &mut bufs.observations).unwrap();
     let (t0, n) = (

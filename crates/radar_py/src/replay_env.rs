@@ -72,7 +72,7 @@ impl PyReplayEnv {
 #[pymethods]
 impl PyReplayEnv {
     #[new]
-    #[pyo3(signature = (scenario, uniforms, normals, observation = "ddpg"))]
+    #[pyo3(signature = (scenario, uniforms, normals, observation = "centralized"))]
     fn new(
         scenario: &PyScenario,
         uniforms: PyReadonlyArray1<'_, f64>,

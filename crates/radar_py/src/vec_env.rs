@@ -72,7 +72,7 @@ impl PyVecEnv {
 #[pymethods]
 impl PyVecEnv {
     #[new]
-    #[pyo3(signature = (scenario, num_envs, seed = 0, observation = "ddpg", num_threads = None))]
+    #[pyo3(signature = (scenario, num_envs, seed = 0, observation = "centralized", num_threads = None))]
     fn new(
         scenario: &PyScenario,
         num_envs: usize,

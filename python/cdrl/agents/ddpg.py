@@ -73,7 +73,7 @@ class DDPGPolicy:
     """The trained actor as a policy: dwell = actor(scaled observation) · T0."""
 
     name = "CDRL-DDPG"
-    observation = "ddpg"
+    observation = "centralized"
 
     def __init__(self, actor: Actor, scaling: Scaling) -> None:
         self.actor = actor.eval()
@@ -110,7 +110,7 @@ class DDPG:
     """CDRL-DDPG for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
     the training loop drives)."""
 
-    algo, name, observation = "ddpg", "CDRL-DDPG", "ddpg"
+    algo, name, observation = "ddpg", "CDRL-DDPG", "centralized"
     loss_names: tuple[str, ...] = ("losses/critic", "losses/actor")
 
     def __init__(self, config: DDPGConfig, members: Sequence[MemberSeeds]) -> None:

@@ -22,7 +22,7 @@ ALGOS = ("sb3-td3", "sb3-sac", "sb3-ddpg")
 class SB3Policy:
     """A saved SB3 model as a cdrl policy (DDPG observation, dwell times in seconds)."""
 
-    observation = "ddpg"
+    observation = "centralized"
 
     def __init__(self, model: object, mean: np.ndarray, var: np.ndarray, name: str, clip: float = 10.0) -> None:
         self.model, self.mean, self.var, self.name, self.clip = model, mean, var, name, clip

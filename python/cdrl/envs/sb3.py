@@ -30,7 +30,7 @@ class RadarSB3VecEnv(VecEnv):
         num_envs: int = 1,
         scenario: str | Scenario = "train",
         seed: int | None = None,
-        observation: str = "ddpg",
+        observation: str = "centralized",
         num_threads: int | None = None,
         **overrides: Any,
     ) -> None:

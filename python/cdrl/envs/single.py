@@ -13,7 +13,7 @@ from cdrl._core import ReplayEnv, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.spaces import check_observation, dwell_times, is_discrete, observation_space
+from cdrl.envs.spaces import canonical_observation, check_observation, dwell_times, is_discrete, observation_space
 from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of
 
 
@@ -35,14 +35,14 @@ class RadarEnv(gym.Env):
         self,
         scenario: str | Scenario = "train",
         seed: int | None = None,
-        observation: str = "ddpg",
+        observation: str = "centralized",
         noise: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
         action_space: str = "seconds",
         **overrides: Any,
     ) -> None:
         check_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
-        self.observation = observation
+        self.observation = canonical_observation(observation)
         self.discrete = is_discrete(observation)
         self.observation_space = observation_space(self.scenario, observation)
         self.action_space = _action_space(self.scenario, observation, action_space)

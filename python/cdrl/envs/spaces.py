@@ -7,20 +7,28 @@ from gymnasium import spaces
 
 from cdrl._core import Scenario, observation_shape
 
-OBSERVATIONS = ("ddpg", "per_target")
+OBSERVATIONS = ("centralized", "per_target")
+#: Earlier names, still accepted: ``"ddpg"`` named the centralized vector after a trainer.
+ALIASES = {"ddpg": "centralized"}
+
+
+def canonical_observation(observation: str) -> str:
+    """The observation kind's name (an alias resolved); ``ValueError`` for an unknown one."""
+    name = ALIASES.get(observation, observation) if isinstance(observation, str) else observation
+    if name not in OBSERVATIONS:
+        raise ValueError(f"unknown observation {observation!r}; expected 'centralized' or 'per_target'")
+    return name
 
 
 def check_observation(observation: str) -> None:
     """Raises ``ValueError`` for an unknown observation kind."""
-    if observation not in OBSERVATIONS:
-        raise ValueError(f"unknown observation {observation!r}; expected 'ddpg' or 'per_target'")
+    canonical_observation(observation)
 
 
 def is_discrete(observation: str) -> bool:
     """Whether agents reading ``observation`` act with dwell levels (``per_target``, the DQN's)
     rather than dwell times: the one place the envs decide it."""
-    check_observation(observation)
-    return observation == "per_target"
+    return canonical_observation(observation) == "per_target"
 
 
 # Costs (m²) and λ have no physical bound. float32's largest value (not float64's) so that the
@@ -30,7 +38,7 @@ UNBOUNDED = float(np.finfo(np.float32).max)
 
 
 def observation_space(scenario: Scenario, observation: str) -> spaces.Box:
-    """``ddpg``: ``[w_n c_n]_n, [τ_n]_n, λ`` (2N+1); ``per_target``: one row ``[w_n c_n, ddpg]``
+    """``centralized``: ``[w_n c_n]_n, [τ_n]_n, λ`` (2N+1); ``per_target``: one row ``[w_n c_n, centralized]``
     per slot (N × (2N+2)). Costs in m², dwell times in s, all non-negative. The shape is the
     core's (``cdrl._core.observation_shape``); only the bounds are set here: dwell entries lie in
     [0, T0], costs and λ are unbounded above."""
@@ -40,7 +48,7 @@ def observation_space(scenario: Scenario, observation: str) -> spaces.Box:
     n, t0 = scenario.max_tracks, scenario.revisit_interval_s
     # The dwell block [τ_n]_n follows the n costs of the centralized vector, which a per-target
     # row prefixes with its own cost.
-    start = n if observation == "ddpg" else n + 1
+    start = n if canonical_observation(observation) == "centralized" else n + 1
     high[..., start : start + n] = t0
     return spaces.Box(low=np.zeros_like(high), high=high, dtype=np.float64)
 
@@ -49,7 +57,7 @@ ACTION_SPACES = ("seconds", "symmetric")
 
 
 def action_space(scenario: Scenario, observation: str, kind: str = "seconds") -> spaces.Space:
-    """``ddpg``: dwell times in [0, T0]^N (s), or with ``kind="symmetric"`` a ``Box(-1, 1)^N``
+    """``centralized``: dwell times in [0, T0]^N (s), or with ``kind="symmetric"`` a ``Box(-1, 1)^N``
     mapped linearly onto [0, T0] by :func:`dwell_times`; ``per_target``: a dwell level in
     0..L−1 per slot."""
     check_observation(observation)

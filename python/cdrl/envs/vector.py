@@ -15,7 +15,7 @@ from cdrl._core import MAX_ENVS, MAX_THREADS, STEP_OUTPUTS, ActionError, Rollout
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.spaces import dwell_times, is_discrete, observation_space
+from cdrl.envs.spaces import canonical_observation, dwell_times, is_discrete, observation_space
 
 #: Step outputs that are not the observation, reward or episode flags: every one is an info.
 #: Derived from the core's table (``radar_core::outputs``), so a new output needs no edit here.
@@ -106,7 +106,7 @@ class RadarVectorEnv(VectorEnv):
         num_envs: int,
         scenario: str | Scenario = "train",
         seed: int | None = None,
-        observation: str = "ddpg",
+        observation: str = "centralized",
         num_threads: int | None = None,
         action_space: str = "seconds",
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
@@ -123,7 +123,7 @@ class RadarVectorEnv(VectorEnv):
         ):
             raise ValueError(f"num_threads must be None or an integer in [1, {MAX_THREADS}], got {num_threads!r}")
         self.scenario = scenarios.load(scenario, **overrides)
-        self.observation = observation
+        self.observation = canonical_observation(observation)
         self.discrete = is_discrete(observation)
         self.single_observation_space = observation_space(self.scenario, observation)
         self.single_action_space = _action_space(self.scenario, observation, action_space)

@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from cdrl._core import MAX_COLLECT_BYTES, RolloutPolicy, Scenario
 from cdrl.baselines import BASELINES, _Baseline
+from cdrl.envs.spaces import canonical_observation
 from cdrl.envs.vector import INFO_KEYS, RadarVectorEnv, infos_of
 from cdrl.policies import Policy
 
@@ -212,10 +213,15 @@ def iter_collect(
     if not isinstance(slots, (int, np.integer)) or slots < 1:
         raise ValueError(f"slots must be a positive integer, got {slots!r}")
     if observation is None:
-        observation = policy.observation if isinstance(policy, Policy) and not isinstance(policy, str) else "ddpg"
+        observation = policy.observation if isinstance(policy, Policy) and not isinstance(policy, str) else "centralized"
     env = RadarVectorEnv(num_envs, scenario, seed=seed, observation=observation, num_threads=num_threads, **overrides)
     core = _core_policy(policy, env, seed, track_fraction)
-    if isinstance(policy, Policy) and not isinstance(policy, _Baseline) and policy.observation != observation:
+    observation = canonical_observation(observation)
+    if (
+        isinstance(policy, Policy)
+        and not isinstance(policy, _Baseline)
+        and canonical_observation(policy.observation) != observation
+    ):
         raise ValueError(f"policy {policy.name} reads {policy.observation!r} observations, not {observation!r}")
     s = env.scenario
     obs, _ = env.reset()

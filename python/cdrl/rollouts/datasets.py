@@ -195,8 +195,8 @@ def _write_minari_shard(
                     dataset = minari.create_dataset_from_buffers(
                         _shard_id(dataset_id, shard, spec.shards),
                         group,
-                        observation_space=observation_space(scenario, "ddpg"),
-                        action_space=_float64(action_space(scenario, "ddpg")),
+                        observation_space=observation_space(scenario, "centralized"),
+                        action_space=_float64(action_space(scenario, "centralized")),
                         algorithm_name=spec.policy,
                         description=f"cdrl rollouts of {spec.policy} (header under the 'cdrl' key)",
                         data_format="hdf5",
@@ -355,7 +355,7 @@ def read_parquet(path: str | Path) -> tuple[dict[str, Any], dict[str, npt.NDArra
     header = json.loads(header_file.read_text())
     spec = DatasetSpec.from_header(header)
     table = pads.dataset(sorted(folder.glob("part-*.parquet")), format="parquet").to_table()
-    obs_shape = observation_space(spec.scenario(), "ddpg").shape
+    obs_shape = observation_space(spec.scenario(), "centralized").shape
     out: dict[str, npt.NDArray[Any]] = {}
     for name in table.column_names:
         col = table.column(name).combine_chunks()
