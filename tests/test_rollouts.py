@@ -213,3 +213,21 @@ def test_a_trained_agent_runs_through_the_vector_loop(algo: str) -> None:
     assert b.actions is not None and b.actions.shape == (30, 2, 5)
     assert (b.actions.dtype.kind == "i") == (algo == "dqn")
     np.testing.assert_array_equal(b.initial_observations.shape, expected[1:])
+
+
+def test_dataset_arguments_are_checked_before_anything_runs(tmp_path: Path) -> None:
+    base = {"num_envs": 2, "progress": False, **SHORT}
+    with pytest.raises(ValueError, match="unknown format"):
+        rollouts.write_dataset(tmp_path / "a", "oa", "case1", format="csv", **base)
+    with pytest.raises(ValueError, match="built-in policies"):
+        rollouts.write_dataset(tmp_path / "a", baseline("oa"), "case1", **base)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="at least shards"):
+        rollouts.write_dataset(tmp_path / "a", "oa", "case1", episodes=1, shards=2, **base)
+    with pytest.raises(ValueError, match="shards"):
+        rollouts.write_dataset(tmp_path / "a", "oa", "case1", shards=0, **base)
+    assert not (tmp_path / "a").exists()
+    rollouts.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
+    with pytest.raises(ValueError, match="already exists"):
+        rollouts.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
+    with pytest.raises(FileNotFoundError, match=r"dataset\.json"):
+        rollouts.read_parquet(tmp_path)
