@@ -117,7 +117,8 @@ def test_step_by_step_under_stress(tmp_path: Path) -> None:
     path = tmp_path / "stress.toml"
     path.write_text(STRESS)
     seen = run_pair(scenarios.load(path), 300, seed=4)
-    # The scenario exercises every path the issue names.
+    # The scenario exercises every path: confirmations, exits, a full initiation queue, zero and
+    # over-budget actions.
     assert seen["confirmations"] >= 4, seen
     assert seen["exits"] >= 2, seen
     assert seen["queue_full"] > 0, seen

@@ -1,7 +1,10 @@
 """cdrl: constrained deep reinforcement learning for cognitive-radar time allocation.
 
-The simulated radar is the Rust core ``cdrl._core``; this package adds gymnasium envs,
-scenario files and, in later modules, baselines, evaluation and trainers.
+The simulated radar is the Rust core ``cdrl._core``; this package adds the gymnasium envs
+(:mod:`cdrl.envs`), scenario files (:mod:`cdrl.scenarios`), the baselines, rollouts and
+datasets (:mod:`cdrl.rollouts`), evaluation with across-seed statistics, the CDRL-DDPG and
+CDRL-DQL trainers (:mod:`cdrl.agents`), plots and the ``cdrl`` command line. The module map
+is ``docs/architecture.md``.
 """
 
 import gymnasium as gym
