@@ -13,7 +13,6 @@ cdrl rollouts --policy oa --episodes N --out D  a rollout dataset (Parquet or Mi
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -26,7 +25,6 @@ from cdrl.plots import plot_comparison, plot_result, plot_sweep
 from cdrl.policies import Policy
 
 CASES = (*reporting.CASES, "train")
-CASE_TITLES = reporting.TITLES
 SUMMARY_ROWS = (
     ("utility", "utility per slot", ".4g"),
     ("tracking_cost", "Σ w·c per slot (m²)", ".4g"),
@@ -63,22 +61,6 @@ def summary_table(results: Sequence[EvaluationResult]) -> str:
     for key, label, fmt in SUMMARY_ROWS:
         lines.append(f"| {label} | " + " | ".join(format(r.aggregate[key], fmt) for r in results) + " |")
     lines.append("| decision latency (µs/radar) | " + " | ".join(f"{r.decision_latency_us:.3g}" for r in results) + " |")
-    return "\n".join(lines)
-
-
-def metric_cell(key: str, fmt: str) -> Callable[[EvaluationResult], str]:
-    """A table cell showing aggregate ``key`` as mean ± 95 % half-width."""
-    return lambda r: format(r.aggregate[key], fmt)
-
-
-def comparison_table(results: dict[tuple[str, str], EvaluationResult], cell: Callable[[EvaluationResult], str]) -> str:
-    """Methods × cases table, one ``cell(result)`` per method and case."""
-    cases = [c for c in CASES if any(k[1] == c for k in results)]
-    methods = sorted({k[0] for k in results}, key=lambda m: ["EA", "DA", "OA"].index(m) if m in ("EA", "DA", "OA") else 9)
-    lines = ["| method | " + " | ".join(CASE_TITLES[c] for c in cases) + " |", "|---" * (len(cases) + 1) + "|"]
-    for m in methods:
-        cells = [cell(results[(m, c)]) if (m, c) in results else "–" for c in cases]
-        lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -121,13 +103,15 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    results: dict[tuple[str, str], EvaluationResult] = {}
+    from cdrl.reporting import MethodResults, grid, write_summary
+
+    table: dict[tuple[str, str], MethodResults] = {}
     for case in args.cases:
         for rule in ("ea", "da", "oa"):
             r = evaluate(baseline(rule, args.track_fraction), case, episodes=args.episodes, seed=args.seed, **_overrides(args))
             r.save(args.out / "runs" / f"{case}_{r.policy}")
-            results[(r.policy, case)] = r
-        per_case = [results[(p, case)] for p in ("EA", "DA", "OA")]
+            table[(r.policy, case)] = MethodResults(r.policy, case, [r])
+        per_case = [table[(p, case)].results[0] for p in ("EA", "DA", "OA")]
         for r in per_case:
             plot_result(r, args.out / "figures")
         plot_comparison(per_case, args.out / "figures" / f"{case}_comparison.png")
@@ -136,32 +120,24 @@ def cmd_compare(args: argparse.Namespace) -> None:
         f"track fraction δ = {args.track_fraction}; mean ± 95 % confidence half-width over episodes."
     )
     sections = [f"# Baselines on the scenario files\n\n{intro}\n"]
+
+    def aggregate(key: str, fmt: str) -> Callable[[MethodResults], str]:
+        return lambda mr: format(mr.results[0].aggregate[key], fmt)
+
     for key, label, fmt in SUMMARY_ROWS:
-        table = comparison_table(results, metric_cell(key, fmt))
-        sections.append(f"## {label}\n\n{table}\n")
-    sections.append(
-        "## decision latency (µs per radar per slot, batched over episodes)\n\n"
-        + comparison_table(results, lambda r: f"{r.decision_latency_us:.3g}")
-        + "\n"
-    )
+        sections.append(f"## {label}\n\n{grid(table, aggregate(key, fmt), CASES)}\n")
+    latency = grid(table, lambda mr: f"{mr.results[0].decision_latency_us:.3g}", CASES)
+    sections.append(f"## decision latency (µs per radar per slot, batched over episodes)\n\n{latency}\n")
     if args.sweep_episodes > 0:
         sw = sweep("case1", episodes=args.sweep_episodes, seed=args.seed, **_overrides(args))
         sw.save(args.out / "sweep_case1.json")
         plot_sweep(sw, args.out / "figures" / "case1_sweep.png")
         sections.append("The δ sweep on Case I is in `figures/case1_sweep.png` (`sweep_case1.json`).\n")
-    table = "\n".join(sections)
-    files.write_text(args.out / "comparison.md", table)
-    summary = [
-        {
-            "method": m,
-            "case": c,
-            **{k: r.aggregate[k].as_dict() for k, _, _ in SUMMARY_ROWS},
-            "decision_latency_us": r.decision_latency_us,
-        }
-        for (m, c), r in results.items()
-    ]
-    files.write_text(args.out / "summary.json", json.dumps(summary, indent=1))
-    print(table)
+    text = "\n".join(sections)
+    files.write_text(args.out / "comparison.md", text)
+    # The same summary.json as `cdrl reproduce` (one reporting module for both).
+    write_summary(args.out / "summary.json", table)
+    print(text)
     print(f"written to {args.out}/comparison.md, {args.out}/summary.json and {args.out}/figures/")
 
 
