@@ -90,6 +90,11 @@ macro_rules! step_outputs {
                 }
             }
 
+            /// Bytes every output holds per env, for `n` track slots and `o` observation entries.
+            pub const fn bytes_per_env(n: usize, o: usize) -> usize {
+                0 $(+ std::mem::size_of::<$ty>() * Width::$width.len(n, o))*
+            }
+
             /// Every buffer as a named column, in the order of [`STEP_OUTPUTS`].
             pub fn into_columns(self) -> Vec<(&'static str, Width, Column)> {
                 vec![$((stringify!($name), Width::$width, Column::from(self.$name)),)*]

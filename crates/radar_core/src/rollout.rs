@@ -7,7 +7,7 @@
 //! `T × M × N` buffer. Collecting `T1` slots and then `T2` more gives exactly the rows of one
 //! call of `T1 + T2` slots: a [`Policy`] keeps its random streams between calls.
 
-use crate::baselines::{Baseline, allocate_batch, check_track_fraction};
+use crate::baselines::{Baseline, allocate_batch, check_track_fractions};
 use crate::error::{BufferError, Error, Result};
 use crate::rng::{RandomSource, StreamRng};
 use crate::vec_env::{StepBuffers, VecEnv};
@@ -63,19 +63,7 @@ impl Policy {
         match self {
             Self::Baseline {
                 track_fractions, ..
-            } => {
-                if track_fractions.len() != 1 && track_fractions.len() != m {
-                    return Err(BufferError {
-                        name: "track_fractions",
-                        expected: m,
-                        got: track_fractions.len(),
-                    }
-                    .into());
-                }
-                track_fractions
-                    .iter()
-                    .try_for_each(|&f| check_track_fraction(f))
-            }
+            } => check_track_fractions(track_fractions, m),
             Self::Constant(dwells) => {
                 crate::env::validate_action(dwells, n, 0)?;
                 Ok(())

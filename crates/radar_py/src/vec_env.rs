@@ -271,14 +271,12 @@ impl PyVecEnv {
             self.inner.max_tracks(),
             self.inner.observation_len(),
         );
-        // Per row: observation, action and the per-slot ids (8 bytes each), 16 scalars.
-        let row_bytes = 8 * (o + n + 2 * n) + 8 * 16;
-        let bytes = slots.saturating_mul(m).saturating_mul(row_bytes);
-        if slots == 0 || bytes > MAX_COLLECT_BYTES {
+        let per_slot = self.bytes_per_slot();
+        if slots == 0 || slots.saturating_mul(per_slot) > MAX_COLLECT_BYTES {
             return Err(PyValueError::new_err(format!(
                 "slots must lie in [1, {}] for {m} envs (at most {} GiB per call), got {slots}; \
                  collect in chunks",
-                MAX_COLLECT_BYTES / (m * row_bytes),
+                MAX_COLLECT_BYTES / per_slot,
                 MAX_COLLECT_BYTES >> 30
             )));
         }
@@ -292,6 +290,18 @@ impl PyVecEnv {
             outputs::owned(py, actions, &[slots, m, n])?,
             outputs::step_dict(py, out, &obs_shape, 2, n)?,
         ))
+    }
+
+    /// Bytes one slot of `collect` allocates for the whole batch: every step output and the
+    /// executed actions.
+    #[getter]
+    fn bytes_per_slot(&self) -> usize {
+        let (m, n, o) = (
+            self.inner.num_envs(),
+            self.inner.max_tracks(),
+            self.inner.observation_len(),
+        );
+        m * (OwnedBuffers::bytes_per_env(n, o) + std::mem::size_of::<f64>() * n)
     }
 
     /// Whether each env waits for its autoreset (it ended an episode in the last step).

@@ -14,7 +14,7 @@ from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_space as _action_space
 from cdrl.envs.spaces import canonical_observation, check_observation, dwell_times, is_discrete, observation_space
-from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of
+from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of, restore
 
 
 class RadarEnv(gym.Env):
@@ -105,25 +105,27 @@ class RadarEnv(gym.Env):
         """The whole simulation state as bytes, as :meth:`cdrl.RadarVectorEnv.get_state` for one
         env (a one-env ``RadarVectorEnv`` of the same scenario takes it too). Not for a replay of a
         noise sequence, whose state is the sequence itself."""
-        if isinstance(self._core, ReplayEnv):
-            raise TypeError("a RadarEnv replaying a noise sequence has no state snapshot; build a new one with the same noise")
-        return self._core.get_state()
+        return self._snapshotable().get_state()
 
     @guarded
     def set_state(self, state: bytes) -> None:
         """Restores a :meth:`get_state` of an env of the same scenario (``ValueError`` otherwise, and
         the env is unchanged)."""
-        if isinstance(self._core, ReplayEnv):
-            raise TypeError("a RadarEnv replaying a noise sequence has no state snapshot; build a new one with the same noise")
-        if not isinstance(state, (bytes, bytearray, memoryview)):
-            raise TypeError(f"state must be the bytes get_state() returned, got {type(state).__name__}")
-        self._core.set_state(bytes(state))
+        restore(self._snapshotable(), state)
         self._seeded = True
+
+    def _snapshotable(self) -> _CoreVecEnv:
+        """The core env, which has snapshots unless it replays a noise sequence."""
+        if isinstance(self._core, ReplayEnv):
+            raise TypeError(
+                "a RadarEnv replaying a noise sequence has no state snapshot and cannot be pickled; "
+                "build a new one with the same noise"
+            )
+        return self._core
 
     def __reduce__(self) -> tuple[Any, ...]:
         # As RadarVectorEnv.__reduce__: constructor arguments plus the state.
-        if isinstance(self._core, ReplayEnv):
-            raise TypeError("a RadarEnv replaying a noise sequence cannot be pickled; build a new one with the same noise")
+        self._snapshotable()
         return (_rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
 
     def close(self) -> None:

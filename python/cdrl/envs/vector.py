@@ -270,6 +270,11 @@ class RadarVectorEnv(VectorEnv):
         """Each env's current slot index."""
         return self._core.slots()
 
+    @property
+    def rollout_bytes_per_slot(self) -> int:
+        """Bytes one slot of :meth:`rollout` returns for the whole batch (outputs and actions)."""
+        return self._core.bytes_per_slot
+
     @guarded
     def rollout(self, policy: RolloutPolicy, slots: int) -> tuple[np.ndarray, Mapping[str, Any]]:
         """``slots`` steps under a built-in policy in one call into the core, with no Python
@@ -295,9 +300,7 @@ class RadarVectorEnv(VectorEnv):
     def set_state(self, state: bytes) -> None:
         """Restores a :meth:`get_state`; a ``ValueError`` names why a state does not fit (another
         scenario or batch size, damaged bytes) and then the env is unchanged."""
-        if not isinstance(state, (bytes, bytearray, memoryview)):
-            raise TypeError(f"state must be the bytes get_state() returned, got {type(state).__name__}")
-        self._core.set_state(bytes(state))
+        restore(self._core, state)
         self._seeded = True
 
     def __reduce__(self) -> tuple[Any, ...]:
@@ -308,6 +311,13 @@ class RadarVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release: the Rust batch is freed with the object."""
+
+
+def restore(core: _CoreVecEnv, state: Any) -> None:
+    """Sets ``core`` to ``state`` (the bytes of a ``get_state``); ``TypeError`` for anything else."""
+    if not isinstance(state, (bytes, bytearray, memoryview)):
+        raise TypeError(f"state must be the bytes get_state() returned, got {type(state).__name__}")
+    core.set_state(bytes(state))
 
 
 def _rebuild(cls: type[Any], init_args: dict[str, Any], state: bytes | None) -> Any:

@@ -183,10 +183,10 @@ def policy_name(policy: PolicySpec) -> str:
     return policy.lower() if isinstance(policy, str) else str(policy.name).lower()
 
 
-def chunk_slots(num_envs: int, obs_len: int, max_tracks: int, max_bytes: int) -> int:
-    """The most slots per chunk whose arrays fit in ``max_bytes`` (at least 1)."""
-    row = 8 * (obs_len + 3 * max_tracks) + 8 * 18
-    return max(1, min(max_bytes, MAX_COLLECT_BYTES) // (row * num_envs))
+def chunk_slots(env: RadarVectorEnv, max_bytes: int) -> int:
+    """The most slots per chunk whose arrays fit in ``max_bytes`` (at least 1), at the size the
+    core allocates per slot."""
+    return max(1, min(max_bytes, MAX_COLLECT_BYTES) // env.rollout_bytes_per_slot)
 
 
 def iter_collect(
@@ -225,7 +225,7 @@ def iter_collect(
         raise ValueError(f"policy {policy.name} reads {policy.observation!r} observations, not {observation!r}")
     s = env.scenario
     obs, _ = env.reset()
-    size = chunk or chunk_slots(num_envs, int(np.prod(obs.shape[1:])), s.max_tracks, max_bytes)
+    size = chunk or chunk_slots(env, max_bytes)
     if size < 1:
         raise ValueError(f"chunk must be a positive number of slots, got {chunk!r}")
     accounts = _EpisodeAccounts(num_envs)

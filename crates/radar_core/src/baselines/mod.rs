@@ -110,6 +110,22 @@ pub fn check_track_fraction(track_fraction: f64) -> Result<()> {
     }
 }
 
+/// Checks track fractions for a batch of `m` envs: one δ for all, or one per env, each in
+/// [0, 1].
+pub fn check_track_fractions(track_fractions: &[f64], m: usize) -> Result<()> {
+    if track_fractions.len() != 1 && track_fractions.len() != m {
+        return Err(crate::error::BufferError {
+            name: "track_fractions",
+            expected: m,
+            got: track_fractions.len(),
+        }
+        .into());
+    }
+    track_fractions
+        .iter()
+        .try_for_each(|&f| check_track_fraction(f))
+}
+
 /// The dwell times (s, by slot) that `baseline` chooses for `env`'s next slot.
 pub fn allocate<R: RandomSource>(
     env: &RadarEnv<R>,
@@ -173,17 +189,7 @@ pub fn allocate_batch<R: RandomSource + Send + Sync>(
     out: &mut [f64],
 ) -> Result<()> {
     let m = envs.num_envs();
-    if track_fractions.len() != 1 && track_fractions.len() != m {
-        return Err(crate::error::BufferError {
-            name: "track_fractions",
-            expected: m,
-            got: track_fractions.len(),
-        }
-        .into());
-    }
-    for &f in track_fractions {
-        check_track_fraction(f)?;
-    }
+    check_track_fractions(track_fractions, m)?;
     let n = envs.max_tracks();
     if out.len() != m * n {
         return Err(crate::error::BufferError {
