@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.wrappers.vector import DtypeObservation
@@ -14,6 +15,7 @@ from gymnasium.wrappers.vector import DtypeObservation
 import cdrl
 from cdrl import scenarios
 from cdrl.envs.guard import CONCURRENT_USE, ClosedEnvError
+from cdrl.envs.spaces import level_dwell_times
 
 
 def _with_tracks(scenario: str = "case1", num_envs: int = 2, slots: int = 300) -> cdrl.RadarVectorEnv:
@@ -208,7 +210,26 @@ def test_symmetric_action_space_maps_onto_seconds() -> None:
     single = cdrl.RadarEnv("case1", seed=2, action_space="symmetric")
     single.reset()
     single.step(np.zeros(5))
-    with pytest.raises(ValueError, match="symmetric"):
-        cdrl.RadarVectorEnv(2, observation="per_target", action_space="symmetric")
     with pytest.raises(ValueError, match="action_space"):
         cdrl.RadarVectorEnv(2, action_space="unit")
+
+
+def test_any_observation_takes_any_action_space() -> None:
+    """Dwell levels and the dwell times they name step a radar identically, whichever
+    observation it reports; each observation defaults to its agents' action space."""
+    assert cdrl.RadarVectorEnv(2, observation="per_target").action_kind == "levels"
+    assert cdrl.RadarVectorEnv(2).action_kind == "seconds"
+    levels = np.random.default_rng(0).integers(0, 11, size=(30, 3, 5))
+    for observation in ("centralized", "per_target"):
+        by_level = cdrl.RadarVectorEnv(3, "case1", seed=4, observation=observation, action_space="levels")
+        by_time = cdrl.RadarVectorEnv(3, "case1", seed=4, observation=observation, action_space="seconds")
+        assert isinstance(by_level.single_action_space, gym.spaces.MultiDiscrete)
+        times = level_dwell_times(by_level.scenario.revisit_interval_s, by_level.scenario.dwell_levels)
+        np.testing.assert_array_equal(times, by_level._core.dwell_levels)  # the core's formula
+        by_level.reset(seed=4)
+        by_time.reset(seed=4)
+        for lv in levels:
+            o1, r1, *_ = by_level.step(lv)
+            o2, r2, *_ = by_time.step(times[lv])
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(r1, r2)

@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from cdrl.envs.spaces import action_kind
+
 if TYPE_CHECKING:
     from cdrl.envs.vector import RadarVectorEnv
 
@@ -15,8 +17,10 @@ class Policy(Protocol):
     """Maps a batch of observations to a batch of actions.
 
     ``act`` gets the observations of every env of ``env`` and ``env`` itself (baselines read
-    its tracks; learned agents need only the observations) and returns dwell times in seconds,
-    shape ``(num_envs, N)``, or dwell levels for ``observation = "per_target"`` policies.
+    its tracks; learned agents need only the observations) and returns one action per env and
+    track slot, shape ``(num_envs, N)``: dwell times in seconds, or dwell levels for a policy
+    whose ``action_space`` (an optional attribute; by default what its observation's agents
+    use, :func:`cdrl.envs.spaces.action_kind`) is ``"levels"``.
     """
 
     @property
@@ -30,3 +34,9 @@ class Policy(Protocol):
         ...
 
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray: ...
+
+
+def action_space_of(policy: Policy) -> str:
+    """The action space of the env ``policy`` acts in: its ``action_space`` attribute if it has
+    one, else its observation's default (``"levels"`` for ``per_target``, ``"seconds"``)."""
+    return action_kind(policy.observation, getattr(policy, "action_space", None))

@@ -12,8 +12,8 @@ from cdrl import scenarios
 from cdrl._core import ReplayEnv, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
+from cdrl.envs.spaces import action_kind, canonical_observation, check_observation, dwell_times, observation_space
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.spaces import canonical_observation, check_observation, dwell_times, is_discrete, observation_space
 from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of, restore
 
 
@@ -24,7 +24,7 @@ class RadarEnv(gym.Env):
 
     ``noise=(uniforms, normals)`` replays those draws instead of a seeded random stream (in
     the order documented in :mod:`cdrl.reference`), so that another implementation driven by
-    the same sequence can be compared step by step. ``action_space="symmetric"`` as for
+    the same sequence can be compared step by step. ``action_space`` as for
     :class:`cdrl.RadarVectorEnv`.
     """
 
@@ -37,16 +37,17 @@ class RadarEnv(gym.Env):
         seed: int | None = None,
         observation: str = "centralized",
         noise: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
-        action_space: str = "seconds",
+        action_space: str | None = None,
         **overrides: Any,
     ) -> None:
         check_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = canonical_observation(observation)
-        self.discrete = is_discrete(observation)
+        self.action_kind = action_kind(observation, action_space)
+        self.discrete = self.action_kind == "levels"
         self.observation_space = observation_space(self.scenario, observation)
-        self.action_space = _action_space(self.scenario, observation, action_space)
-        self._symmetric = action_space == "symmetric"
+        self.action_space = _action_space(self.scenario, observation, self.action_kind)
+        self._symmetric = self.action_kind == "symmetric"
         self._replay = noise is not None
         if noise is not None:
             uniforms, normals = (np.ascontiguousarray(x, dtype=np.float64).ravel() for x in noise)
@@ -55,7 +56,7 @@ class RadarEnv(gym.Env):
             self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else _seed_value(seed), observation, 1)
         self._initial_seed = seed
         self._seeded = False
-        self._init_args = {"scenario": self.scenario, "seed": seed, "observation": observation, "action_space": action_space}
+        self._init_args = {"scenario": self.scenario, "seed": seed, "observation": observation, "action_space": self.action_kind}
         self.closed = False
 
     @guarded

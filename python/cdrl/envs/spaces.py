@@ -25,10 +25,20 @@ def check_observation(observation: str) -> None:
     canonical_observation(observation)
 
 
-def is_discrete(observation: str) -> bool:
-    """Whether agents reading ``observation`` act with dwell levels (``per_target``, the DQN's)
-    rather than dwell times: the one place the envs decide it."""
-    return canonical_observation(observation) == "per_target"
+ACTION_SPACES = ("seconds", "symmetric", "levels")
+
+
+def action_kind(observation: str, kind: str | None = None) -> str:
+    """The action space's name: ``kind``, or by default what the observation's agents use
+    (dwell ``"levels"`` for ``per_target``, the DQN's; dwell ``"seconds"`` for ``centralized``).
+    ``ValueError`` for an unknown observation or action space. The one place the envs decide
+    whether they take levels."""
+    check_observation(observation)
+    if kind is None:
+        return "levels" if canonical_observation(observation) == "per_target" else "seconds"
+    if kind not in ACTION_SPACES:
+        raise ValueError(f"unknown action_space {kind!r}; expected 'seconds', 'symmetric' or 'levels'")
+    return kind
 
 
 # Costs (m²) and λ have no physical bound. float32's largest value (not float64's) so that the
@@ -53,25 +63,24 @@ def observation_space(scenario: Scenario, observation: str) -> spaces.Box:
     return spaces.Box(low=np.zeros_like(high), high=high, dtype=np.float64)
 
 
-ACTION_SPACES = ("seconds", "symmetric")
-
-
-def action_space(scenario: Scenario, observation: str, kind: str = "seconds") -> spaces.Space:
-    """``centralized``: dwell times in [0, T0]^N (s), or with ``kind="symmetric"`` a ``Box(-1, 1)^N``
-    mapped linearly onto [0, T0] by :func:`dwell_times`; ``per_target``: a dwell level in
-    0..L−1 per slot."""
-    check_observation(observation)
-    if kind not in ACTION_SPACES:
-        raise ValueError(f"unknown action_space {kind!r}; expected 'seconds' or 'symmetric'")
+def action_space(scenario: Scenario, observation: str, kind: str | None = None) -> spaces.Space:
+    """``"seconds"``: dwell times in [0, T0]^N (s); ``"symmetric"``: a ``Box(-1, 1)^N`` mapped
+    linearly onto [0, T0] by :func:`dwell_times`; ``"levels"``: a dwell level in 0..L−1 per slot
+    (level l is l·T0/(L−1) s). The default follows the observation (:func:`action_kind`)."""
     n = scenario.max_tracks
-    if is_discrete(observation):
-        if kind != "seconds":
-            raise ValueError("per_target actions are dwell levels; action_space='symmetric' applies to continuous actions only")
+    kind = action_kind(observation, kind)
+    if kind == "levels":
         return spaces.MultiDiscrete(np.full(n, scenario.dwell_levels, dtype=np.int64))
     # float32, as stable-baselines3 asks; the env converts any numeric action to float64.
     if kind == "symmetric":
         return spaces.Box(low=-1.0, high=1.0, shape=(n,), dtype=np.float32)
     return spaces.Box(low=0.0, high=scenario.revisit_interval_s, shape=(n,), dtype=np.float32)
+
+
+def level_dwell_times(revisit_interval_s: float, levels: int) -> np.ndarray:
+    """The dwell time (s) of each of ``levels`` dwell levels, l·T0/(L−1): the core's
+    ``Scenario::dwell_of_level``, for agents that pick levels and step a ``"seconds"`` env."""
+    return revisit_interval_s * np.arange(levels, dtype=np.float64) / (levels - 1)
 
 
 def dwell_times(actions: np.ndarray, scenario: Scenario) -> np.ndarray:

@@ -14,8 +14,8 @@ from cdrl import scenarios
 from cdrl._core import MAX_ENVS, MAX_THREADS, STEP_OUTPUTS, ActionError, RolloutPolicy, Scenario
 from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
+from cdrl.envs.spaces import action_kind, canonical_observation, dwell_times, observation_space
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.spaces import canonical_observation, dwell_times, is_discrete, observation_space
 
 #: Step outputs that are not the observation, reward or episode flags: every one is an info.
 #: Derived from the core's table (``radar_core::outputs``), so a new output needs no edit here.
@@ -34,7 +34,7 @@ def check_actions(actions: Any, num_envs: int, max_tracks: int, discrete: bool) 
         raise ActionError(f"actions must have shape {expected} (num_envs, max_tracks), got {a.shape}")
     if discrete:
         if a.dtype.kind not in "iu":
-            raise ActionError(f"per_target actions are dwell levels and must be integers, got dtype {a.dtype}")
+            raise ActionError(f"dwell levels must be integers, got dtype {a.dtype}")
         if a.dtype.kind == "u" and a.size and a.max() > np.iinfo(np.int64).max:
             # Cast to int64 it would wrap round and be reported as a negative level.
             raise ActionError(f"dwell levels must be small non-negative integers, got {int(a.max())}")
@@ -93,9 +93,11 @@ class RadarVectorEnv(VectorEnv):
     ``confirmed_initiation_slots`` (T_init, −1 for none), ``executed_dwells`` (s, after masking
     and scaling) and ``active`` (the slot holds a track for the next action).
 
-    ``action_space="symmetric"`` (continuous observations only) takes actions in ``[−1, 1]^N``
-    mapped linearly onto ``[0, T0]`` (τ = (a + 1) T0 / 2), as stable-baselines3's checker
-    recommends; the default ``"seconds"`` takes dwell times in seconds.
+    ``action_space="seconds"`` (the default for ``centralized``) takes dwell times in seconds;
+    ``"symmetric"`` takes actions in ``[−1, 1]^N`` mapped linearly onto ``[0, T0]``
+    (τ = (a + 1) T0 / 2), as stable-baselines3's checker recommends; ``"levels"`` (the default
+    for ``per_target``) takes dwell levels 0..L−1 (level l is l·T0/(L−1) s). Any observation
+    takes any of the three.
     """
 
     # gymnasium declares metadata per instance, so it cannot be a ClassVar here.
@@ -108,7 +110,7 @@ class RadarVectorEnv(VectorEnv):
         seed: int | None = None,
         observation: str = "centralized",
         num_threads: int | None = None,
-        action_space: str = "seconds",
+        action_space: str | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **overrides: Any,
     ) -> None:
@@ -124,10 +126,11 @@ class RadarVectorEnv(VectorEnv):
             raise ValueError(f"num_threads must be None or an integer in [1, {MAX_THREADS}], got {num_threads!r}")
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = canonical_observation(observation)
-        self.discrete = is_discrete(observation)
+        self.action_kind = action_kind(observation, action_space)
+        self.discrete = self.action_kind == "levels"
         self.single_observation_space = observation_space(self.scenario, observation)
-        self.single_action_space = _action_space(self.scenario, observation, action_space)
-        self._symmetric = action_space == "symmetric"
+        self.single_action_space = _action_space(self.scenario, observation, self.action_kind)
+        self._symmetric = self.action_kind == "symmetric"
         self.num_envs = int(num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -140,7 +143,7 @@ class RadarVectorEnv(VectorEnv):
             "seed": self._initial_seed,
             "observation": observation,
             "num_threads": num_threads,
-            "action_space": action_space,
+            "action_space": self.action_kind,
             "autoreset_mode": self.autoreset_mode,
         }
         self.closed = False
@@ -194,7 +197,7 @@ class RadarVectorEnv(VectorEnv):
 
     @guarded
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Steps every env with dwell times (s) or, for ``per_target``, dwell levels."""
+        """Steps every env with dwell times (s), symmetric actions or dwell levels (``action_space``)."""
         a = self._actions(actions)
         if not self._seeded:
             # A rejected action must change nothing, not even start the implicit first reset.

@@ -13,7 +13,7 @@ from cdrl import scenarios
 from cdrl._core import Scenario
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.evaluation.result import PER_EPISODE_KEYS, EvaluationResult
-from cdrl.policies import Policy
+from cdrl.policies import Policy, action_space_of
 
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
 
@@ -127,7 +127,7 @@ def _run_batch(
 ) -> tuple[dict[str, list[float]], dict[str, np.ndarray] | None, float]:
     """One batch of ``m`` episodes; returns per-episode metrics, env 0's series, and the
     seconds spent in the policy."""
-    env = RadarVectorEnv(m, scen, seed=seed, observation=policy.observation)
+    env = RadarVectorEnv(m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy))
     obs, _ = env.reset(seed=seed)
     slots, n, t0 = scen.episode_slots, scen.max_tracks, scen.revisit_interval_s
     sums = {k: np.zeros(m) for k in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}

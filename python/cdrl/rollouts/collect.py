@@ -21,7 +21,7 @@ from cdrl._core import MAX_COLLECT_BYTES, RolloutPolicy, Scenario
 from cdrl.baselines import BASELINES, _Baseline
 from cdrl.envs.spaces import canonical_observation
 from cdrl.envs.vector import INFO_KEYS, RadarVectorEnv, infos_of
-from cdrl.policies import Policy
+from cdrl.policies import Policy, action_space_of
 
 #: What a batch can hold; ``record`` picks from these.
 FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "resets", "infos")
@@ -60,7 +60,7 @@ class RolloutBatch:
     ``observations[t]`` is what step ``t`` returned (the observation after its action);
     ``initial_observations`` is what the envs showed before step 0, so the observation the
     policy saw at step ``t`` is ``observations[t - 1]`` (``initial_observations`` for ``t = 0``).
-    ``actions`` are dwell times (s) or, for ``per_target`` policies, dwell levels. Autoreset is
+    ``actions`` are dwell times (s) or, for a policy whose ``action_space`` is ``"levels"``, dwell levels. Autoreset is
     gymnasium's ``NEXT_STEP``: a step with ``resets`` true ignored its action and returned the
     next episode's first observation with reward 0. ``infos`` holds the env's info arrays
     (``utility``, ``tracking_cost``, ``n_miss``, ``budget_fraction``, ``cost``, ...).
@@ -214,7 +214,10 @@ def iter_collect(
         raise ValueError(f"slots must be a positive integer, got {slots!r}")
     if observation is None:
         observation = policy.observation if isinstance(policy, Policy) and not isinstance(policy, str) else "centralized"
-    env = RadarVectorEnv(num_envs, scenario, seed=seed, observation=observation, num_threads=num_threads, **overrides)
+    kind = action_space_of(policy) if isinstance(policy, Policy) and not isinstance(policy, (str, _Baseline)) else None
+    env = RadarVectorEnv(
+        num_envs, scenario, seed=seed, observation=observation, action_space=kind, num_threads=num_threads, **overrides
+    )
     core = _core_policy(policy, env, seed, track_fraction)
     observation = canonical_observation(observation)
     if (
