@@ -30,7 +30,9 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
     seeds = [member_seeds(s) for s in range(members)]
     torch.set_num_threads(1 if members < 4 else 2)
     agent = ddpg.DDPG(config, seeds) if algo == "ddpg" else dqn.DQN(config, seeds)
-    env = RadarVectorEnv(members * config.num_envs, config.scenario, observation=agent.observation)
+    env = RadarVectorEnv(
+        members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
+    )
     obs, _ = env.reset(seed=[m.env for m in seeds])
     for _ in range(400):  # fill the replay buffers past a batch
         a = agent.act(obs, 0)
@@ -65,7 +67,9 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
             parts[k].append(v / steps)
     per_step = {k: statistics.median(v) for k, v in parts.items()}
     total = sum(per_step.values())
-    bare = RadarVectorEnv(members * config.num_envs, config.scenario, observation=agent.observation)
+    bare = RadarVectorEnv(
+        members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
+    )
     bare.reset(seed=0)
     rng = np.random.default_rng(0)
     shape = bare.action_space.shape

@@ -12,6 +12,7 @@ from cdrl import agents
 from cdrl.agents import checkpoint, ddpg, dqn
 from cdrl.agents.networks import Actor, soft_update
 from cdrl.agents.scaling import Scaling
+from cdrl.policies import action_space_of
 
 TINY = {"total_steps": 640, "num_envs": 8, "learning_starts": 160, "eval_every": 320, "eval_episodes": 2, "eval_slots": 40}
 
@@ -92,7 +93,7 @@ def test_smoke_checkpoint_and_resume(module, tmp_path: Path) -> None:
     assert state["env_steps"] == 640 and state["updates"] > 0 and len(state["lagrange_multipliers"]) == 8
     # save → load → identical actions
     policy, again = agents.load(path), agents.load(tmp_path / "run")
-    env = cdrl.RadarVectorEnv(3, "case1", seed=1, observation=policy.observation)
+    env = cdrl.RadarVectorEnv(3, "case1", seed=1, observation=policy.observation, action_space=action_space_of(policy))
     obs, _ = env.reset(seed=1)
     for _ in range(120):
         a = policy.act(obs, env)

@@ -141,6 +141,19 @@ def cmd_compare(args: argparse.Namespace) -> None:
     print(f"written to {args.out}/comparison.md, {args.out}/summary.json and {args.out}/figures/")
 
 
+_DEFAULT = object()  # an option left at the config's default
+
+
+def _fraction_or_none(text: str) -> float | None:
+    """``"none"`` → ``None``; otherwise a float (the config checks its range)."""
+    if text.lower() == "none":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1] or 'none', got {text!r}") from None
+
+
 def cmd_train(args: argparse.Namespace) -> None:
     from cdrl.agents import ddpg, dqn, sb3
     from cdrl.agents.population import parse_seeds
@@ -163,6 +176,18 @@ def cmd_train(args: argparse.Namespace) -> None:
         config.num_envs = args.num_envs
     if args.eval_every is not None:
         config.eval_every = args.eval_every
+    if args.warm_start is not None:
+        if args.algo != "ddpg":
+            raise ValueError("--warm-start is an option of --algo ddpg")
+        config.warm_start = args.warm_start
+    if args.critic_warmup is not None:
+        if args.algo != "ddpg":
+            raise ValueError("--critic-warmup is an option of --algo ddpg")
+        config.critic_warmup = args.critic_warmup
+    if args.max_track_fraction is not _DEFAULT:
+        if args.algo != "dqn":
+            raise ValueError("--max-track-fraction is an option of --algo dqn")
+        config.max_track_fraction = args.max_track_fraction
     seeds = parse_seeds(args.seeds) if args.seeds else None
     if args.resume and seeds is None:
         from cdrl.agents import seed_folders
@@ -321,6 +346,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--num-envs", type=int, default=None, help="envs per seed (default: the algorithm's config)")
     p.add_argument("--eval-every", type=int, default=None, help="env steps between log rows and checkpoints (default 50 000)")
+    p.add_argument(
+        "--warm-start",
+        choices=["oa", "da", "ea"],
+        default=None,
+        help="ddpg: clone this baseline into the actor before learning and keep it as a prior (docs/training.md)",
+    )
+    p.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="ddpg: env steps after the random/warm-start phase in which only the critic learns (default 0)",
+    )
+    p.add_argument(
+        "--max-track-fraction",
+        type=_fraction_or_none,
+        default=_DEFAULT,
+        metavar="F|none",
+        help="dqn: the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (default 0.95; none: the paper's)",
+    )
     p.add_argument("--out", type=Path, default=None, help="run folder, e.g. runs/ddpg")
     p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run in DIR (its checkpoints)")
     p.add_argument("--ray", action="store_true", help="run the seeds as Ray Tune trials (pip install 'cdrl[ray]')")
@@ -329,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA on Cases I-IV")
-    p.add_argument("--train", action="store_true", help="retrain both agents first (runs/ddpg, runs/dqn), --seeds seeds each")
+    p.add_argument("--train", action="store_true", help="retrain every shipped agent first (runs/<agent>), --seeds seeds each")
     p.add_argument(
         "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"
     )
@@ -346,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", default=None, help="an existing Ray cluster (default: a local instance)")
     p.set_defaults(func=cmd_tune)
 
-    p = sub.add_parser("ship", help="maintainers: export runs/{ddpg,dqn}/seed_*/ as the shipped agents (source tree)")
+    p = sub.add_parser("ship", help="maintainers: export runs/<agent>/seed_*/ as the shipped agents (source tree)")
     p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding ddpg/ and dqn/ population runs")
     p.set_defaults(func=cmd_ship)
 

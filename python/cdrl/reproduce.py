@@ -32,7 +32,8 @@ from cdrl.reporting import CASES, TITLES, MethodResults, grid, report_sections, 
 
 log = logging.getLogger(__name__)
 
-LEARNED = {"ddpg": "CDRL-DDPG", "dqn": "CDRL-DQL"}
+#: The learned agents' display names, by shipped name (``pretrained.AGENTS``).
+LEARNED = {name: recipe.title for name, recipe in pretrained.AGENTS.items()}
 DEFAULT_TRAIN_SEEDS = 5
 # The paper's Table "Comparison of Achieved Utility Function Values" (one Case III column) and
 # Table "Case I: Comparison of Track Initiation Time" (seconds).
@@ -54,11 +55,10 @@ def learned_agents(train: bool, seeds: int | None, runs: Path) -> dict[str, list
         if train:
             from cdrl.agents import ddpg, dqn
 
+            recipe = pretrained.AGENTS[name]
             count = seeds or DEFAULT_TRAIN_SEEDS
-            if name == "ddpg":
-                paths = ddpg.train(ddpg.DDPGConfig(), runs / name, seeds=list(range(count)))
-            else:
-                paths = dqn.train(dqn.DQNConfig(), runs / name, seeds=list(range(count)))
+            trainer = ddpg.train if recipe.algo == "ddpg" else dqn.train
+            paths = trainer(recipe.config(), runs / name, seeds=list(range(count)))
             out[name] = [(s, agents.load(p), p.parent / "log.csv") for s, p in enumerate(paths)]
         else:
             shipped = pretrained.seeds_of(name)
@@ -155,7 +155,7 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
     )
     latency = grid(case1, lambda mr: f"{np.mean([r.decision_latency_us for r in mr.results]):.3g}", ("case1",))
     sections = [
-        "# Reproduction: CDRL-DDPG, CDRL-DQL, EA, DA and OA",
+        f"# Reproduction: {', '.join(LEARNED.values())}, EA, DA and OA",
         f"{episodes} episodes per seed and case (episode 0 is the frozen case episode), evaluation seed {seed}. "
         f"Learned agents: {seeds_line}. Baselines are deterministic: their intervals are over episodes. "
         "Statistics: rliable's IQM and stratified bootstrap (`cdrl.statistics`).",
@@ -170,9 +170,11 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
 
 
 def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
-    """Maintainer command (``cdrl ship``): exports the policies of ``runs/{ddpg,dqn}/seed_*/``
-    into ``target`` (the source tree's ``python/cdrl/pretrained/`` in an editable install) with
-    their logs, replacing what was shipped, and writes ``TRAINING.md`` there."""
+    """Maintainer command (``cdrl ship``): exports the policies of ``runs/<agent>/seed_*/`` for
+    every agent of ``pretrained.AGENTS`` that has a run there into ``target`` (the source
+    tree's ``python/cdrl/pretrained/`` in an editable install) with their logs, replacing what
+    was shipped of that agent, and rewrites ``TRAINING.md`` there (an agent without a run keeps
+    its files and its section)."""
     import datetime
     import os
     import platform
@@ -181,33 +183,49 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
 
     from cdrl.agents import checkpoint
 
+    previous = (target / "TRAINING.md").read_text(encoding="utf-8") if (target / "TRAINING.md").exists() else ""
+    kept = {name: part for part in previous.split("\n## ")[1:] for name in pretrained.AGENTS if f"(`{name}/seed_<s>.pt`)" in part}
     lines = [
         "# The shipped agents",
         "",
-        "Each agent was trained with the default command below (all its seeds as one population in one",
-        "process; every checkpoint's config is the default config), on the machine named. The files",
-        "hold the policies only (`cdrl ship`, which wrote this page).",
+        "Each agent was trained with the command below (all its seeds as one population in one",
+        "process; every checkpoint's config is the trainer's default with the options the command",
+        "names), on the machine named. The files hold the policies only (`cdrl ship`, which wrote",
+        "this page).",
         "",
     ]
-    for name, title in LEARNED.items():
+    # Every check before anything is replaced: a refused ship changes nothing.
+    plan: dict[str, tuple[list[tuple[int, Path]], dict[str, Any], str] | None] = {}
+    for name, recipe in pretrained.AGENTS.items():
         folders = agents.seed_folders(runs / name)
         if not folders:
-            raise FileNotFoundError(f"no seed_*/checkpoint.pt under {runs / name}")
+            if name not in kept:
+                raise FileNotFoundError(f"no seed_*/checkpoint.pt under {runs / name}, and no {name} shipped before")
+            plan[name] = None
+            continue
+        state = checkpoint.load(folders[0][1] / "checkpoint.pt")
+        seeds = [s for s, _ in folders]
+        listed = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
+        plan[name] = (folders, state, recipe.command(name, listed, state["config"]))
+    if all(p is None for p in plan.values()):
+        raise FileNotFoundError(f"no agent's run under {runs} (expected {', '.join(f'{runs}/{n}' for n in pretrained.AGENTS)})")
+    for name, step in plan.items():
+        if step is None:
+            lines += ["## " + kept[name].rstrip("\n"), ""]
+            continue
+        folders, state, command = step
         shutil.rmtree(target / name, ignore_errors=True)
         (target / name).mkdir(parents=True)
         for s, folder in folders:
             checkpoint.export_policy(folder / "checkpoint.pt", target / name / f"seed_{s}.pt")
             shutil.copy(folder / "log.csv", target / name / f"seed_{s}_log.csv")
-        state = checkpoint.load(folders[0][1] / "checkpoint.pt")
-        cfg = state["config"]
         seeds = [s for s, _ in folders]
-        listed = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
         lines += [
-            f"## {title} (`{name}/seed_<s>.pt`)",
+            f"## {pretrained.AGENTS[name].title} (`{name}/seed_<s>.pt`)",
             "",
-            f"- command: `cdrl train --algo {name} --scenario {cfg['scenario']} --seeds {listed} --out runs/{name}`",
-            f"- seeds {', '.join(map(str, seeds))}; per seed {state['env_steps']:,} env steps over {cfg['num_envs']} envs, "
-            f"{state['updates']:,} gradient updates",
+            f"- command: `{command}`",
+            f"- seeds {', '.join(map(str, seeds))}; per seed {state['env_steps']:,} env steps over "
+            f"{state['config']['num_envs']} envs, {state['updates']:,} gradient updates",
             f"- wall time {state['wall_s'] / 60:.1f} min for the whole population, on a machine shared with other work",
             f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}, torch {torch.__version__}",

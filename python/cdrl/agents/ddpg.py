@@ -29,6 +29,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, run_members
+from cdrl.agents.warm_start import WARM_STARTS, clone, demonstrations
 
 
 @dataclass
@@ -67,15 +68,42 @@ class DDPGConfig(TrainConfig):
     saturated sigmoid passes no gradient, and the actor would stop answering λ."""
     saturation_limit: float = 4.0
     """Pre-activation magnitude beyond which that penalty applies (sigmoid(4) ≈ 0.982)."""
+    warm_start: str | None = None
+    """A baseline (``"oa"``) cloned into the actor on training-scenario rollouts before learning
+    (``agents.warm_start``), then kept as the actor's prior; ``None``: the paper's agent, from
+    its random initialisation."""
+    warm_start_steps: int = 128_000
+    """Env steps of the baseline's rollouts per member for the warm start."""
+    warm_start_epochs: int = 8
+    """Passes over the demonstrations while cloning (minibatches of 512, Adam 1e-3)."""
+    prior_weight: float = 100.0
+    """Weight of the actor-loss term ``(a − a_prior)²`` that keeps a warm-started actor near
+    its cloned start (unused without a warm start)."""
+    critic_warmup: int = 0
+    """Env steps after ``learning_starts`` in which only the critic learns: a warm-started
+    actor would otherwise follow the gradient of an untrained critic away from its start
+    (at 10, without it, every seed fell below EA in Case I within 150 000 steps)."""
+
+    def validate(self) -> None:
+        super().validate()
+        if self.warm_start is not None and self.warm_start not in WARM_STARTS:
+            raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
+        if self.warm_start_steps < 1 or self.warm_start_epochs < 1 or self.prior_weight < 0 or self.critic_warmup < 0:
+            raise ValueError("warm_start_steps, warm_start_epochs must be positive; prior_weight, critic_warmup non-negative")
+
+
+def display_name(warm_start: str | None) -> str:
+    """The agent's name in tables: ``CDRL-DDPG``, or ``CDRL-DDPG-OA`` when warm-started from OA."""
+    return "CDRL-DDPG" if warm_start is None else f"CDRL-DDPG-{warm_start.upper()}"
 
 
 class DDPGPolicy:
     """The trained actor as a policy: dwell = actor(scaled observation) · T0."""
 
-    name = "CDRL-DDPG"
     observation = "centralized"
 
-    def __init__(self, actor: Actor, scaling: Scaling) -> None:
+    def __init__(self, actor: Actor, scaling: Scaling, name: str = "CDRL-DDPG") -> None:
+        self.name = name
         self.actor = actor.eval()
         self.scaling = scaling
         self.max_tracks = scaling.n
@@ -110,7 +138,7 @@ class DDPG:
     """CDRL-DDPG for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
     the training loop drives)."""
 
-    algo, name, observation = "ddpg", "CDRL-DDPG", "centralized"
+    algo, name, observation, action_space = "ddpg", "CDRL-DDPG", "centralized", "seconds"
     loss_names: tuple[str, ...] = ("losses/critic", "losses/actor")
 
     def __init__(self, config: DDPGConfig, members: Sequence[MemberSeeds]) -> None:
@@ -122,15 +150,25 @@ class DDPG:
         plain = build_members(members, lambda: _PlainPair(d, n))
         self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
         self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
+        self.generators = MemberGenerators(members)
+        self.name = display_name(config.warm_start)
+        self.actor_prior: BatchedMLP | None = None
+        if (baseline := config.warm_start) is not None:
+            cfg = config
+            x, y = demonstrations(baseline, cfg.scenario, members, cfg.warm_start_steps, cfg.num_envs, self.scaling)
+            self.clone_loss = clone(self.actor, x, y, self.generators, config.warm_start_epochs, 512, 1e-3)
+            self.actor_prior = copy.deepcopy(self.actor).requires_grad_(False)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_opt, self.critic_opt = Adam([self.actor], config.actor_lr), Adam([self.critic], config.critic_lr)
-        self.generators = MemberGenerators(members)
         capacity = min(config.buffer_size, config.total_steps)
         f32 = torch.float32
         self.replay = PopulationReplay(
             self.k, capacity, {"obs": ((d,), f32), "action": ((n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)}
         )
         self.td_loss = F.smooth_l1_loss if config.huber_loss else F.mse_loss
+        self.updates = 0
+        # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
+        self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
@@ -140,7 +178,7 @@ class DDPG:
         s = self._scaled(obs)
         occupied = torch.from_numpy(obs[:, : self.n] > 0).view(self.k, -1, self.n)
         e = s.shape[1]
-        if env_steps < self.config.learning_starts:
+        if env_steps < self.config.learning_starts and self.actor_prior is None:
             fraction = simplex_splits(self.generators.exponential(e, self.n + 1), occupied)
         else:
             with torch.no_grad():
@@ -175,6 +213,10 @@ class DDPG:
         # Per-member mean, summed over members: each member's gradient is its own loss's.
         critic_loss = self.td_loss(q, target, reduction="none").mean(dim=1)
         self.critic_opt.step(critic_loss.sum())
+        self.updates += 1
+        if self.updates <= self.actor_starts:
+            soft_update(self.critic_target, self.critic, cfg.tau)
+            return {"losses/critic": critic_loss.detach()}
         # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
         z = self.actor(obs)
         proposed = torch.sigmoid(z) * (obs[..., :n] > 0)
@@ -185,6 +227,10 @@ class DDPG:
             + cfg.budget_penalty * (overshoot**2).mean(dim=1)
             + cfg.saturation_penalty * (saturation**2).mean(dim=(1, 2))
         )
+        if self.actor_prior is not None:
+            with torch.no_grad():
+                prior = torch.sigmoid(self.actor_prior(obs)) * (obs[..., :n] > 0)
+            actor_loss = actor_loss + cfg.prior_weight * ((proposed - prior) ** 2).mean(dim=(1, 2))
         self.actor_opt.step(actor_loss.sum())  # the actor's parameters only: the critic stays as it is
         soft_update(self.critic_target, self.critic, cfg.tau)
         soft_update(self.actor_target, self.actor, cfg.tau)
@@ -196,12 +242,13 @@ class DDPG:
     @property
     def networks(self) -> dict[str, BatchedMLP]:
         """Every network by its checkpoint name."""
-        return {
+        nets = {
             "actor": self.actor,
             "critic": self.critic,
             "actor_target": self.actor_target,
             "critic_target": self.critic_target,
         }
+        return nets if self.actor_prior is None else nets | {"actor_prior": self.actor_prior}
 
     def member_state(self, k: int) -> dict[str, Any]:
         return {
@@ -212,6 +259,7 @@ class DDPG:
                 "critic": self.critic_opt.member_state(self.critic, k),
             },
             "generator": self.generators.get_state(k),
+            "algorithm_updates": self.updates,
         }
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
@@ -219,6 +267,7 @@ class DDPG:
         self.actor_opt.load_member_state(self.actor, k, state["optimizers"]["actor"])
         self.critic_opt.load_member_state(self.critic, k, state["optimizers"]["critic"])
         self.generators.set_state(k, state["generator"])
+        self.updates = int(state.get("algorithm_updates", 0))
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray) -> np.ndarray:
@@ -249,4 +298,4 @@ def policy_from_checkpoint(state: dict) -> DDPGPolicy:
     scaling = Scaling(**state["scaling"])
     actor = Actor(2 * scaling.n + 1, scaling.n)
     actor.load_state_dict(state["networks"]["actor"])
-    return DDPGPolicy(actor, scaling)
+    return DDPGPolicy(actor, scaling, display_name(state.get("config", {}).get("warm_start")))

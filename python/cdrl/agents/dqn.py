@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import QNetwork, soft_update
+from cdrl.agents.occupancy import LevelActions
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
@@ -55,6 +56,14 @@ class DQNConfig(TrainConfig):
     row (docs/training.md)."""
     double_q: bool = True
     """Double DQN target: the online network picks the next level, the target network values it."""
+    max_track_fraction: float | None = 0.95
+    """The agents' cap on Σ τ / T0 per slot (``agents.occupancy``): the levels' dwells are
+    scaled down to it when they sum to more, so that every slot keeps a scan. ``None``: the
+    paper's agents, whose levels the env executes as they are (a sum above T0 scaled to T0)."""
+
+    def validate(self) -> None:
+        super().validate()
+        LevelActions(1.0, 2, self.max_track_fraction)  # raises for a cap out of range
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:
@@ -63,21 +72,24 @@ def active_rows(obs: np.ndarray) -> np.ndarray:
 
 
 class DQNPolicy:
-    """The trained DQN as a policy: each active slot's greedy dwell level, 0 for empty slots."""
+    """The trained DQN as a policy: each active slot's greedy dwell level (0 for empty slots),
+    as the levels or, with the agents' cap, as capped dwell times (``agents.occupancy``)."""
 
     name = "CDRL-DQL"
     observation = "per_target"
 
-    def __init__(self, q: QNetwork, scaling: Scaling) -> None:
+    def __init__(self, q: QNetwork, scaling: Scaling, to_actions: LevelActions) -> None:
         self.q = q.eval()
         self.scaling = scaling
         self.max_tracks = scaling.n
+        self.to_actions = to_actions
+        self.action_space = to_actions.action_space
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         obs = np.asarray(observations)
         levels = self.q(torch.as_tensor(self.scaling.per_target(obs))).argmax(-1).numpy()
-        return np.where(active_rows(obs), levels, 0).astype(np.int64)
+        return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
 
 
 class DQN:
@@ -93,6 +105,8 @@ class DQN:
         self.n, self.levels = scenario.max_tracks, scenario.dwell_levels
         self.row = 2 * self.n + 2
         self.scaling = Scaling(self.n, scenario.revisit_interval_s)
+        self.to_actions = LevelActions(scenario.revisit_interval_s, self.levels, config.max_track_fraction)
+        self.action_space = self.to_actions.action_space
         plain = build_members(members, lambda: QNetwork(self.row, self.levels))
         self.q = BatchedMLP((self.row, *QNetwork.HIDDEN, self.levels), [p.net for p in plain])
         self.q_target = copy.deepcopy(self.q)
@@ -123,7 +137,7 @@ class DQN:
         random_level = (self.generators.uniform(rows, dtype=torch.float64) * self.levels).long()
         level = torch.where(active, torch.where(explore, random_level, greedy), 0)
         self._acted = (s, active, level)
-        return level.view(-1, self.n).numpy()
+        return self.to_actions(level.view(-1, self.n).numpy())
 
     def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
         assert self._acted is not None, "store() follows act()"
@@ -179,7 +193,7 @@ class DQN:
     @torch.no_grad()
     def greedy(self, obs: np.ndarray) -> np.ndarray:
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
-        return torch.where(active, self.q(self._scaled(obs)).argmax(-1), 0).view(-1, self.n).numpy()
+        return self.to_actions(torch.where(active, self.q(self._scaled(obs)).argmax(-1), 0).view(-1, self.n).numpy())
 
 
 def train(
@@ -198,4 +212,6 @@ def policy_from_checkpoint(state: dict) -> DQNPolicy:
     scaling = Scaling(**state["scaling"])
     q = QNetwork(2 * scaling.n + 2, state["levels"])
     q.load_state_dict(state["networks"]["q"])
-    return DQNPolicy(q, scaling)
+    # Checkpoints from before the cap existed hold none: their agents act as they were trained.
+    cap = state.get("config", {}).get("max_track_fraction")
+    return DQNPolicy(q, scaling, LevelActions(scaling.revisit_interval_s, state["levels"], cap))

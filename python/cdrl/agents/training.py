@@ -102,6 +102,8 @@ class Algorithm(Protocol):
     """Display name (``"CDRL-DDPG"``)."""
     observation: str
     """The env observation it reads."""
+    action_space: str
+    """The env action space its ``act`` and ``greedy`` return (``"seconds"`` or ``"levels"``)."""
     loss_names: tuple[str, ...]
     """The keys :meth:`update` returns (logged as columns from the first row on)."""
 
@@ -141,7 +143,7 @@ def held_out_evaluation(
     ``(seed, j)`` that training never uses — the same episodes for every member, all members
     in one batch of ``members × episodes`` envs. Returns each metric's per-member mean."""
     scen = scenarios.load(scenario, time={"episode_slots": slots})
-    env = RadarVectorEnv(members * episodes, scen, observation=algorithm.observation)
+    env = RadarVectorEnv(members * episodes, scen, observation=algorithm.observation, action_space=algorithm.action_space)
     obs, _ = env.reset(seed=[seed] * members)
     sums = {m: np.zeros(members) for m in TRAIN_METRICS}
     for _ in range(slots):
@@ -212,7 +214,7 @@ class TrainingRun:
         self.dirs = [Path(d) for d in dirs]
         self.scenario = scenarios.load(config.scenario)
         k, e = len(self.members), config.num_envs
-        self.env = RadarVectorEnv(k * e, self.scenario, observation=algorithm.observation)
+        self.env = RadarVectorEnv(k * e, self.scenario, observation=algorithm.observation, action_space=algorithm.action_space)
         self.obs, _ = self.env.reset(seed=[m.env for m in self.members])
         self.env_steps, self.updates, self.wall_s = 0, 0, 0.0
         if resume:

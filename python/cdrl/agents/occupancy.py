@@ -1,0 +1,57 @@
+"""How a per-target agent's dwell levels become the radar's dwell times, with a cap on the
+share of a slot that tracking may take.
+
+The env executes any request whose dwells sum to at most T0 as asked and scales a larger one
+to T0 (docs/model.md §6), so a request of T0 or more leaves no time to search. M-of-N
+initiation needs detections in consecutive scans, so a policy that books the whole slot every
+other slot leaves a new target waiting for hundreds of slots: the shortcut the miss penalty
+β allows (docs/training.md, "The scan floor"). The cap is the agent's own rule, as a radar
+scheduler reserves a search floor: it scales the dwells down proportionally whenever their sum
+exceeds ``max_track_fraction · T0``, so every slot keeps at least ``1 − max_track_fraction`` of
+T0 for the scan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdrl.envs.spaces import level_dwell_times
+
+
+def cap_track_time(dwells: np.ndarray, cap_s: float) -> np.ndarray:
+    """``dwells`` (s, ``(..., N)``) with every row whose sum exceeds ``cap_s`` (s) scaled down
+    proportionally to sum to ``cap_s``; rows within the cap are returned unchanged."""
+    total = dwells.sum(axis=-1, keepdims=True)
+    over = total > cap_s
+    return np.where(over, dwells * (cap_s / np.where(over, total, 1.0)), dwells)
+
+
+@dataclass(frozen=True)
+class LevelActions:
+    """Maps dwell levels ``(..., N)`` to the env's actions: the levels themselves without a
+    cap (an env with ``action_space="levels"``), dwell times in seconds, capped, with one."""
+
+    revisit_interval_s: float
+    """T0 (s)."""
+    levels: int
+    """Number of dwell levels L (level l is l·T0/(L−1) s)."""
+    max_track_fraction: float | None
+    """The cap on Σ τ / T0, in (0, 1]; ``None`` for none (the env's own rule)."""
+
+    def __post_init__(self) -> None:
+        cap = self.max_track_fraction
+        if cap is not None and not 0.0 < cap <= 1.0:
+            raise ValueError(f"max_track_fraction must lie in (0, 1] or be None, got {cap!r}")
+
+    @property
+    def action_space(self) -> str:
+        """The env action space these actions are for."""
+        return "levels" if self.max_track_fraction is None else "seconds"
+
+    def __call__(self, levels: np.ndarray) -> np.ndarray:
+        if self.max_track_fraction is None:
+            return levels
+        dwells = level_dwell_times(self.revisit_interval_s, self.levels)[levels]
+        return cap_track_time(dwells, self.max_track_fraction * self.revisit_interval_s)
