@@ -1,4 +1,4 @@
-"""The paper's findings, checked on every shipped seed of both agents with across-seed
+"""The paper's findings, checked on every shipped seed of every shipped agent with across-seed
 statistics (``cdrl.statistics``), against the baselines on the same episodes.
 
 Findings the shipped seeds do not show are strict expected failures whose reason records the
@@ -15,37 +15,30 @@ import pytest
 import cdrl
 from cdrl import agents, pretrained, statistics
 from cdrl.baselines import baseline
+from cdrl.policies import action_space_of
 from cdrl.reporting import CASES, MethodResults, prob_improvement
 
 EPISODES = 4
-SHIPPED = {"CDRL-DDPG": "ddpg", "CDRL-DQL": "dqn"}
+SHIPPED = {recipe.title: name for name, recipe in pretrained.AGENTS.items()}
 BUDGET_LIMIT = 0.9
 _cache: dict[tuple[str, str], MethodResults] = {}
 
 # Findings the shipped seeds do not show: (test, method, case) → the gap measured with
 # EPISODES episodes per seed (results/reproduction.md has the 10-episode figures).
-_DQL_MISSES = "CDRL-DQL leaves targets waiting for confirmation: N_miss {} against OA's {}, {} never confirmed"
 NOT_REACHED: dict[tuple[str, str, str], str] = {
-    ("beats_ea", "CDRL-DQL", "case1"): "P(CDRL-DQL > EA) = 0.50",
-    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.80",
-    ("beats_ea", "CDRL-DQL", "case3_slow"): "P(CDRL-DQL > EA) = 0.40",
-    ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.40",
-    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.50",
+    ("beats_ea", "CDRL-DQL", "case1"): "P(CDRL-DQL > EA) = 0.75",
+    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.40",
+    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.65",
     ("beats_da", "CDRL-DDPG", "case2"): "IQM −2.60e4 [−2.64e4, −2.57e4] against DA's −2.56e4: below DA",
     ("beats_da", "CDRL-DDPG", "case4"): "IQM −1.989e4 [−2.025e4, −1.961e4] against DA's −2.015e4: above, intervals overlap",
-    ("beats_da", "CDRL-DQL", "case2"): "IQM −2.64e4 [−2.70e4, −2.59e4] against DA's −2.56e4",
-    ("beats_da", "CDRL-DQL", "case4"): "IQM −2.21e4 [−2.27e4, −2.13e4] against DA's −2.015e4",
-    ("t_init", "CDRL-DQL", "case1"): "T_init 614 s against the baselines' 24.5 s",
+    ("beats_da", "CDRL-DQL", "case2"): "IQM −2.76e4 [−2.92e4, −2.69e4] against DA's −2.56e4",
+    ("beats_da", "CDRL-DQL", "case4"): "IQM −2.21e4 [−2.28e4, −2.15e4] against DA's −2.015e4",
+    ("t_init", "CDRL-DQL", "case1"): "T_init 24.55 s against the baselines' 24.5 s: level, not below",
     ("weights", "CDRL-DDPG", "case2"): "corr(w, τ) per seed 0.19 0.32 0.33 0.12 0.10 (IQM 0.21) against EA's 0.37",
-    ("weights", "CDRL-DQL", "case2"): "corr(w, τ) per seed 0.27 0.30 0.19 0.48 0.17 (IQM 0.25) against EA's 0.37",
+    ("weights", "CDRL-DQL", "case2"): "corr(w, τ) per seed 0.47 0.18 0.35 0.26 0.42 against EA's 0.37: two seeds of five above",
     ("interference", "CDRL-DDPG", "case4"): "share inside − outside per seed 0.257 0.253 0.252 0.268 0.240 against EA's 0.262",
-    ("interference", "CDRL-DQL", "case4"): "share inside − outside per seed 0.18 0.25 0.26 0.05 0.00 against EA's 0.26",
     ("no_shortcut", "CDRL-DDPG", "case3_fast"): "N_miss 0.0009 against OA's 0.0007 [0.0006, 0.0008] (a tie over 10 episodes)",
-    ("no_shortcut", "CDRL-DQL", "case1"): _DQL_MISSES.format(0.171, 0.0049, 0.20),
-    ("no_shortcut", "CDRL-DQL", "case2"): _DQL_MISSES.format(0.123, 0.0049, 0.05),
-    ("no_shortcut", "CDRL-DQL", "case3_slow"): _DQL_MISSES.format(0.208, 0.0012, 0.50),
-    ("no_shortcut", "CDRL-DQL", "case3_fast"): _DQL_MISSES.format(0.061, 0.0007, 0.20),
-    ("no_shortcut", "CDRL-DQL", "case4"): _DQL_MISSES.format(0.171, 0.0049, 0.20),
+    ("no_shortcut", "CDRL-DQL", "case3_fast"): "N_miss 0.0008 against OA's 0.0007 [0.0006, 0.0008], none unconfirmed",
 }
 
 
@@ -71,7 +64,7 @@ def params(test: str, cases: tuple[str, ...] = CASES) -> list:
     return out
 
 
-# Finding 1: both agents beat EA in every case (P(improvement) ≥ 0.9), and DA in Cases II and IV.
+# Finding 1: every agent beats EA in every case (P(improvement) ≥ 0.9), and DA in Cases II and IV.
 @pytest.mark.parametrize(("method", "case"), params("beats_ea"))
 def test_beats_equal_allocation(method: str, case: str) -> None:
     p = prob_improvement(results(method, case), results("EA", case))
@@ -167,7 +160,7 @@ def test_the_shipped_agents_load_and_act_in_bounds() -> None:
         assert len(pretrained.seeds_of(name)) >= 5
         for seed in pretrained.seeds_of(name):
             policy = agents.load(pretrained.path_of(name, seed))
-            env = cdrl.RadarVectorEnv(2, "case1", seed=0, observation=policy.observation)
+            env = cdrl.RadarVectorEnv(2, "case1", seed=0, observation=policy.observation, action_space=action_space_of(policy))
             obs, _ = env.reset(seed=0)
             for _ in range(100):
                 obs, *_ = env.step(policy.act(obs, env))
