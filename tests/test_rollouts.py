@@ -203,15 +203,19 @@ def test_the_command_line_writes_a_dataset_and_refuses_bad_input(tmp_path: Path,
 @pytest.mark.parametrize("algo", ["ddpg", "dqn"])
 def test_a_trained_agent_runs_through_the_vector_loop(algo: str) -> None:
     from cdrl import agents, pretrained
+    from cdrl.policies import action_space_of
 
     seed = pretrained.seeds_of(algo)[0]
     agent = agents.load(pretrained.path_of(algo, seed))
     b = rollouts.collect(agent, "case1", num_envs=2, slots=30, seed=0)
-    # The agent's own observation kind: DQN's per-target rows and integer dwell levels.
+    # The agent's own observation kind and action space: DQN's per-target rows; its levels as
+    # capped dwell times (the shipped agents' scan floor), integer levels without the cap.
     expected = (30, 2, 11) if algo == "ddpg" else (30, 2, 5, 12)
     assert b.observations is not None and b.observations.shape == expected
     assert b.actions is not None and b.actions.shape == (30, 2, 5)
-    assert (b.actions.dtype.kind == "i") == (algo == "dqn")
+    assert (b.actions.dtype.kind == "i") == (action_space_of(agent) == "levels")
+    if algo == "dqn":
+        assert action_space_of(agent) == "seconds" and (b.actions.sum(-1) <= 0.95 * 2.5 + 1e-9).all()
     np.testing.assert_array_equal(b.initial_observations.shape, expected[1:])
 
 
