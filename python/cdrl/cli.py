@@ -142,6 +142,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 
 _DEFAULT = object()  # an option left at the config's default
+#: ``cdrl train`` options of one trainer only: config field → that trainer.
+ALGO_OPTIONS = {"warm_start": "ddpg", "critic_warmup": "ddpg", "max_track_fraction": "dqn"}
 
 
 def _fraction_or_none(text: str) -> float | None:
@@ -176,18 +178,11 @@ def cmd_train(args: argparse.Namespace) -> None:
         config.num_envs = args.num_envs
     if args.eval_every is not None:
         config.eval_every = args.eval_every
-    if args.warm_start is not None:
-        if args.algo != "ddpg":
-            raise ValueError("--warm-start is an option of --algo ddpg")
-        config.warm_start = args.warm_start
-    if args.critic_warmup is not None:
-        if args.algo != "ddpg":
-            raise ValueError("--critic-warmup is an option of --algo ddpg")
-        config.critic_warmup = args.critic_warmup
-    if args.max_track_fraction is not _DEFAULT:
-        if args.algo != "dqn":
-            raise ValueError("--max-track-fraction is an option of --algo dqn")
-        config.max_track_fraction = args.max_track_fraction
+    for field, algo in ALGO_OPTIONS.items():
+        if (value := getattr(args, field)) is not _DEFAULT:
+            if args.algo != algo:
+                raise ValueError(f"--{field.replace('_', '-')} is an option of --algo {algo}")
+            setattr(config, field, value)
     seeds = parse_seeds(args.seeds) if args.seeds else None
     if args.resume and seeds is None:
         from cdrl.agents import seed_folders
@@ -348,14 +343,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-every", type=int, default=None, help="env steps between log rows and checkpoints (default 50 000)")
     p.add_argument(
         "--warm-start",
-        choices=["oa", "da", "ea"],
-        default=None,
+        choices=list(BASELINES),
+        default=_DEFAULT,
         help="ddpg: clone this baseline into the actor before learning and keep it as a prior (docs/training.md)",
     )
     p.add_argument(
         "--critic-warmup",
         type=int,
-        default=None,
+        default=_DEFAULT,
         metavar="STEPS",
         help="ddpg: env steps after the random/warm-start phase in which only the critic learns (default 0)",
     )
@@ -392,7 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("ship", help="maintainers: export runs/<agent>/seed_*/ as the shipped agents (source tree)")
-    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding ddpg/ and dqn/ population runs")
+    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder with one <agent>/ population run per shipped agent")
     p.set_defaults(func=cmd_ship)
 
     p = sub.add_parser("rollouts", help="a dataset of rollouts of a built-in policy (Parquet or Minari)")

@@ -195,7 +195,7 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
         "",
     ]
     # Every check before anything is replaced: a refused ship changes nothing.
-    plan: dict[str, tuple[list[tuple[int, Path]], dict[str, Any], str] | None] = {}
+    plan: dict[str, tuple[list[tuple[int, Path]], list[int], dict[str, Any], str] | None] = {}
     for name, recipe in pretrained.AGENTS.items():
         folders = agents.seed_folders(runs / name)
         if not folders:
@@ -206,20 +206,19 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
         state = checkpoint.load(folders[0][1] / "checkpoint.pt")
         seeds = [s for s, _ in folders]
         listed = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
-        plan[name] = (folders, state, recipe.command(name, listed, state["config"]))
+        plan[name] = (folders, seeds, state, recipe.command(name, listed, state["config"]))
     if all(p is None for p in plan.values()):
         raise FileNotFoundError(f"no agent's run under {runs} (expected {', '.join(f'{runs}/{n}' for n in pretrained.AGENTS)})")
     for name, step in plan.items():
         if step is None:
             lines += ["## " + kept[name].rstrip("\n"), ""]
             continue
-        folders, state, command = step
+        folders, seeds, state, command = step
         shutil.rmtree(target / name, ignore_errors=True)
         (target / name).mkdir(parents=True)
         for s, folder in folders:
             checkpoint.export_policy(folder / "checkpoint.pt", target / name / f"seed_{s}.pt")
             shutil.copy(folder / "log.csv", target / name / f"seed_{s}_log.csv")
-        seeds = [s for s, _ in folders]
         lines += [
             f"## {pretrained.AGENTS[name].title} (`{name}/seed_<s>.pt`)",
             "",

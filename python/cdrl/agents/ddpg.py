@@ -154,8 +154,8 @@ class DDPG:
         self.name = display_name(config.warm_start)
         self.actor_prior: BatchedMLP | None = None
         if (baseline := config.warm_start) is not None:
-            cfg = config
-            x, y = demonstrations(baseline, cfg.scenario, members, cfg.warm_start_steps, cfg.num_envs, self.scaling)
+            steps, envs = config.warm_start_steps, config.num_envs
+            x, y = demonstrations(baseline, config.scenario, members, steps, envs, self.scaling)
             self.clone_loss = clone(self.actor, x, y, self.generators, config.warm_start_epochs, 512, 1e-3)
             self.actor_prior = copy.deepcopy(self.actor).requires_grad_(False)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
@@ -213,9 +213,9 @@ class DDPG:
         # Per-member mean, summed over members: each member's gradient is its own loss's.
         critic_loss = self.td_loss(q, target, reduction="none").mean(dim=1)
         self.critic_opt.step(critic_loss.sum())
+        soft_update(self.critic_target, self.critic, cfg.tau)  # the actor's step reads the critic, not its target
         self.updates += 1
         if self.updates <= self.actor_starts:
-            soft_update(self.critic_target, self.critic, cfg.tau)
             return {"losses/critic": critic_loss.detach()}
         # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
         z = self.actor(obs)
@@ -232,7 +232,6 @@ class DDPG:
                 prior = torch.sigmoid(self.actor_prior(obs)) * (obs[..., :n] > 0)
             actor_loss = actor_loss + cfg.prior_weight * ((proposed - prior) ** 2).mean(dim=(1, 2))
         self.actor_opt.step(actor_loss.sum())  # the actor's parameters only: the critic stays as it is
-        soft_update(self.critic_target, self.critic, cfg.tau)
         soft_update(self.actor_target, self.actor, cfg.tau)
         return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach()}
 

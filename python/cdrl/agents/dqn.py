@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import QNetwork, soft_update
-from cdrl.agents.occupancy import LevelActions
+from cdrl.agents.occupancy import LevelActions, check_track_fraction
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
@@ -63,7 +63,7 @@ class DQNConfig(TrainConfig):
 
     def validate(self) -> None:
         super().validate()
-        LevelActions(1.0, 2, self.max_track_fraction)  # raises for a cap out of range
+        check_track_fraction(self.max_track_fraction)
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:

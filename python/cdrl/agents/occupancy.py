@@ -13,7 +13,7 @@ T0 for the scan.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,6 +28,12 @@ def cap_track_time(dwells: np.ndarray, cap_s: float) -> np.ndarray:
     return np.where(over, dwells * (cap_s / np.where(over, total, 1.0)), dwells)
 
 
+def check_track_fraction(cap: float | None) -> None:
+    """``ValueError`` unless ``cap`` is ``None`` or lies in (0, 1]."""
+    if cap is not None and not 0.0 < cap <= 1.0:
+        raise ValueError(f"max_track_fraction must lie in (0, 1] or be None, got {cap!r}")
+
+
 @dataclass(frozen=True)
 class LevelActions:
     """Maps dwell levels ``(..., N)`` to the env's actions: the levels themselves without a
@@ -39,11 +45,12 @@ class LevelActions:
     """Number of dwell levels L (level l is l·T0/(L−1) s)."""
     max_track_fraction: float | None
     """The cap on Σ τ / T0, in (0, 1]; ``None`` for none (the env's own rule)."""
+    _level_s: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        cap = self.max_track_fraction
-        if cap is not None and not 0.0 < cap <= 1.0:
-            raise ValueError(f"max_track_fraction must lie in (0, 1] or be None, got {cap!r}")
+        check_track_fraction(self.max_track_fraction)
+        # Frozen: the table of level times is set once here, not per call.
+        object.__setattr__(self, "_level_s", level_dwell_times(self.revisit_interval_s, self.levels))
 
     @property
     def action_space(self) -> str:
@@ -53,5 +60,5 @@ class LevelActions:
     def __call__(self, levels: np.ndarray) -> np.ndarray:
         if self.max_track_fraction is None:
             return levels
-        dwells = level_dwell_times(self.revisit_interval_s, self.levels)[levels]
+        dwells = self._level_s[levels]
         return cap_track_time(dwells, self.max_track_fraction * self.revisit_interval_s)

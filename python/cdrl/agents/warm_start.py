@@ -22,9 +22,10 @@ from cdrl import rollouts
 from cdrl.agents.batched import Adam, BatchedMLP
 from cdrl.agents.population import MemberGenerators, MemberSeeds
 from cdrl.agents.scaling import Scaling
+from cdrl.baselines import BASELINES
 
-#: Baselines an actor can be warm-started from (their rule, at δ = Θmax).
-WARM_STARTS = ("oa", "da", "ea")
+#: Baselines an actor can be warm-started from (their rule, at δ = Θmax): every baseline.
+WARM_STARTS = tuple(BASELINES)
 
 
 def demonstration_seed(member: MemberSeeds) -> int:
@@ -35,11 +36,9 @@ def demonstration_seed(member: MemberSeeds) -> int:
 def demonstrations(
     baseline: str, scenario: str, members: Sequence[MemberSeeds], steps: int, num_envs: int, scaling: Scaling
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """``steps`` env steps of ``baseline`` per member on ``scenario``: the scaled observations
+    """``steps`` env steps of ``baseline`` (one of :data:`WARM_STARTS`) per member on ``scenario``: the scaled observations
     it acted on ``(K, S, 2N+1)`` and its dwell fractions of T0 ``(K, S, N)`` (float32), reset
     steps (whose action the env ignores) left out and every member cut to the same count S."""
-    if baseline not in WARM_STARTS:
-        raise ValueError(f"unknown warm start {baseline!r}; expected one of {', '.join(WARM_STARTS)}")
     slots = max(1, steps // num_envs)
     xs, ys = [], []
     for m in members:
