@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import cdrl
-from cdrl import agents, pretrained, statistics
+from cdrl import agents, behaviour, pretrained, statistics
 from cdrl.baselines import baseline
 from cdrl.policies import action_space_of
 from cdrl.reporting import CASES, MethodResults, prob_improvement
@@ -34,9 +34,6 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_da", "CDRL-DQL", "case2"): "IQM −2.76e4 [−2.92e4, −2.69e4] against DA's −2.56e4",
     ("beats_da", "CDRL-DQL", "case4"): "IQM −2.21e4 [−2.28e4, −2.15e4] against DA's −2.015e4",
     ("t_init", "CDRL-DQL", "case1"): "T_init 24.55 s against the baselines' 24.5 s: level, not below",
-    ("weights", "CDRL-DDPG", "case2"): "corr(w, τ) per seed 0.19 0.32 0.33 0.12 0.10 (IQM 0.21) against EA's 0.37",
-    ("weights", "CDRL-DQL", "case2"): "corr(w, τ) per seed 0.47 0.18 0.35 0.26 0.42 against EA's 0.37: two seeds of five above",
-    ("interference", "CDRL-DDPG", "case4"): "share inside − outside per seed 0.257 0.253 0.252 0.268 0.240 against EA's 0.262",
     ("no_shortcut", "CDRL-DDPG", "case3_fast"): "N_miss 0.0009 against OA's 0.0007 [0.0006, 0.0008] (a tie over 10 episodes)",
     ("no_shortcut", "CDRL-DQL", "case3_fast"): "N_miss 0.0008 against OA's 0.0007 [0.0006, 0.0008], none unconfirmed",
 }
@@ -85,31 +82,8 @@ def test_case_i_initiation_faster_than_every_baseline(method: str, case: str) ->
     assert ours < fastest, f"{method} T_init {ours:.3g} s against the fastest baseline's {fastest:.3g} s"
 
 
-# Finding 3: behaviour, from each seed's recorded episode, against EA (majority of seeds and IQM).
-def dwell_on(r: cdrl.EvaluationResult, target: int) -> float:
-    ids = r.series["track_target_id"]
-    return float(r.series["dwell_s"][ids == target].mean())
-
-
-def weight_dwell_correlation(r: cdrl.EvaluationResult) -> float:
-    ids, w, d = r.series["track_target_id"], r.series["track_weight"], r.series["dwell_s"]
-    return float(np.corrcoef(w[ids >= 0], d[ids >= 0])[0, 1])
-
-
-def interference_preference(r: cdrl.EvaluationResult) -> float:
-    """Mean dwell share of a tracked target inside an interference region minus outside."""
-    truth, ids, d = r.series["truth_slot_id_x_y"], r.series["track_target_id"], r.series["dwell_s"]
-    regions = r.scenario_config["interference"]
-    inside, outside = [], []
-    for t, target, x, y in truth:
-        k = np.flatnonzero(ids[int(t)] == target)
-        if len(k) and d[int(t)].sum() > 0:
-            share = d[int(t), k[0]] / d[int(t)].sum()
-            hit = any(g["x_min_m"] <= x <= g["x_max_m"] and g["y_min_m"] <= y <= g["y_max_m"] for g in regions)
-            (inside if hit else outside).append(share)
-    return float(np.mean(inside) - np.mean(outside))
-
-
+# Finding 3: behaviour, from each seed's recorded episode against its own Case I (or slow-arc)
+# episode (cdrl.behaviour), more than EA's (majority of seeds and IQM).
 def assert_majority_and_iqm(per_seed: list[float], reference: float, what: str) -> None:
     wins = sum(v > reference for v in per_seed)
     iqm = statistics.iqm(np.array([per_seed]).T).mean
@@ -117,23 +91,15 @@ def assert_majority_and_iqm(per_seed: list[float], reference: float, what: str) 
     assert wins > len(per_seed) / 2 and iqm > reference, detail
 
 
-@pytest.mark.parametrize(("method", "case"), params("weights", ("case2",)))
-def test_case_ii_dwell_follows_the_weights_more_than_equal_allocation(method: str, case: str) -> None:
-    per_seed = [weight_dwell_correlation(r) for r in results(method, case).results]
-    assert_majority_and_iqm(per_seed, weight_dwell_correlation(results("EA", case).results[0]), "corr(w, τ)")
+def behaviour_of(method: str, finding: behaviour.Finding) -> list[float]:
+    pairs = zip(results(method, finding.reference).results, results(method, finding.case).results, strict=True)
+    return [finding.measure(ref, run) for ref, run in pairs]
 
 
-@pytest.mark.parametrize(("method", "case"), params("arc", ("case3_fast",)))
-def test_case_iii_more_dwell_to_the_fast_arc_target(method: str, case: str) -> None:
-    fast, slow = results(method, "case3_fast").results, results(method, "case3_slow").results
-    per_seed = [dwell_on(f, 4) - dwell_on(s, 4) for f, s in zip(fast, slow, strict=True)]
-    assert_majority_and_iqm(per_seed, 0.0, "dwell on the arc target, fast minus slow (s)")
-
-
-@pytest.mark.parametrize(("method", "case"), params("interference", ("case4",)))
-def test_case_iv_more_dwell_inside_interference_than_equal_allocation(method: str, case: str) -> None:
-    per_seed = [interference_preference(r) for r in results(method, case).results]
-    assert_majority_and_iqm(per_seed, interference_preference(results("EA", case).results[0]), "share inside − outside")
+@pytest.mark.parametrize(("method", "case"), params("behaviour", tuple(f.case for f in behaviour.FINDINGS)))
+def test_behaviour_shows_more_than_equal_allocation(method: str, case: str) -> None:
+    finding = next(f for f in behaviour.FINDINGS if f.case == case)
+    assert_majority_and_iqm(behaviour_of(method, finding), behaviour_of("EA", finding)[0], finding.title)
 
 
 # Finding 4: within the budget on average in every case.

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from cdrl import files, statistics
+from cdrl import behaviour, files, statistics
 from cdrl.evaluation import EvaluationResult
 
 CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4")
@@ -130,6 +130,38 @@ def seed_spread_table(table: dict[tuple[str, str], MethodResults], cases: Sequen
             cells = [f"{float(np.mean(table[(m, c)].results[i].per_episode['utility'])):.4g}" for c in cases]
             lines.append(f"| {m} | {s} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def behaviour_tables(table: dict[tuple[str, str], MethodResults]) -> str:
+    """The behaviour findings (:mod:`cdrl.behaviour`) of every method from each seed's recorded
+    episodes: their IQM with its interval and the seeds above EA's value, then every seed's."""
+    methods = methods_of(table)
+    findings = [f for f in behaviour.FINDINGS if all((m, c) in table for m in methods for c in (f.case, f.reference))]
+    if not findings:
+        return ""
+    values = {
+        (m, f.case): [
+            f.measure(ref, run) for ref, run in zip(table[(m, f.reference)].results, table[(m, f.case)].results, strict=True)
+        ]
+        for f in findings
+        for m in methods
+    }
+    header = "| method | " + " | ".join(f.title for f in findings) + " |\n" + "|---" * (len(findings) + 1) + "|"
+    summary, seeds = [header], [header.replace("| method |", "| method | seed |", 1) + "---|"]
+    for m in methods:
+        cells = []
+        for f in findings:
+            v = values[(m, f.case)]
+            if m in BASELINES:
+                cells.append(f"{v[0]:.3g}")
+                continue
+            ea = values[("EA", f.case)][0] if ("EA", f.case) in values else float("nan")
+            cells.append(f"{statistics.iqm(np.array([v]).T):.3g}; {sum(x > ea for x in v)} of {len(v)} seeds above EA")
+        summary.append(f"| {m} | " + " | ".join(cells) + " |")
+        if m not in BASELINES:
+            for i, s in enumerate(table[(m, findings[0].case)].seeds or []):
+                seeds.append(f"| {m} | {s} | " + " | ".join(f"{values[(m, f.case)][i]:.3g}" for f in findings) + " |")
+    return "\n".join(summary) + "\n\nEvery seed:\n\n" + "\n".join(seeds)
 
 
 def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence[str] = CASES) -> list[str]:

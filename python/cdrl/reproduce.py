@@ -28,7 +28,7 @@ from cdrl.baselines import baseline
 from cdrl.evaluation import evaluate, sweep
 from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
-from cdrl.reporting import CASES, TITLES, MethodResults, grid, report_sections, write_summary
+from cdrl.reporting import CASES, TITLES, MethodResults, behaviour_tables, grid, report_sections, write_summary
 
 log = logging.getLogger(__name__)
 
@@ -162,6 +162,9 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
         "## Utility per slot: IQM [95 % interval] (the paper's value)\n\nThe paper's Case III column is shown "
         "beside both arc speeds.\n\n" + grid(table, utility_cell),
         *report_sections(table)[1:],
+        "## Behaviour: how the dwell answers each case's feature\n\nFrom each seed's recorded episode 0, paired with "
+        "the same policy's episode 0 of the reference case (`cdrl.behaviour`: a policy blind to the feature scores 0, "
+        "EA exactly). Positive shows the paper's behaviour.\n\n" + behaviour_tables(table),
         "## Case I: track initiation time T_init (s), mean [95 % interval]\n\n" + t_init,
         "## Decision latency, Case I (µs per radar per slot, batched over episodes; the paper: 1.9 ms for the "
         "learned agents, 5.4 ms for OA)\n\n" + latency,
