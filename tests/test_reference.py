@@ -200,3 +200,15 @@ def test_statistics_agree_under_their_own_streams() -> None:
     for key in rust:
         a, b = confidence_interval(np.array(rust[key])), confidence_interval(np.array(ref[key]))
         assert a.overlaps(b), f"{key}: Rust {a} vs reference {b}"
+
+
+def test_step_by_step_with_every_episode_randomised() -> None:
+    # Both features drawn in every episode, four episodes: the draws, the weights and the
+    # interference each episode runs with agree with the reference's own implementation.
+    scenario = scenarios.load(
+        "train_randomized",
+        randomize={"asset_weights_probability": 1.0, "interference_probability": 1.0},
+        time={"episode_slots": 100},
+    )
+    seen = run_pair(scenario, 350, seed=21)
+    assert seen["confirmations"] >= 1 and seen["resets"] == 3

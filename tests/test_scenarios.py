@@ -3,6 +3,7 @@
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import cdrl
@@ -14,7 +15,7 @@ def test_every_case_file_loads(name: str) -> None:
     s = scenarios.load(name)
     assert s.name == name
     assert s.max_tracks == 5 and s.revisit_interval_s == 2.5
-    assert s.episode_slots == (2000 if name == "train" else 10_000)
+    assert s.episode_slots == (2000 if name.startswith("train") else 10_000)
 
 
 def test_case_one_is_frozen_with_five_or_six_targets() -> None:
@@ -57,3 +58,35 @@ def test_a_scenario_file_path(tmp_path: Path) -> None:
     path.write_text("[tracker]\nmax_trucks = 3\n")
     with pytest.raises(cdrl.ConfigError, match="max_trucks"):
         scenarios.load(path)
+
+
+def test_a_randomised_scenario_draws_each_episodes_features_and_reports_them() -> None:
+    env = cdrl.RadarVectorEnv(64, "train_randomized", seed=3)
+    env.reset(seed=3)
+    drawn = env.episode_features()
+    assets = [f["weights"]["asset_position_m"] for f in drawn if f["weights"]["kind"] == "asset"]
+    regions = [g for f in drawn for g in f["interference"]]
+    # Each feature in about half of the 64 episodes (p = 0.5; 5 standard deviations either way).
+    assert 12 < len(assets) < 52 and 12 < sum(bool(f["interference"]) for f in drawn) < 52
+    assert all(5000 <= np.hypot(*a) <= 15000 for a in assets)
+    assert all(2 <= g["noise_factor"] <= 10 and 5000 <= g["x_max_m"] - g["x_min_m"] <= 10000 for g in regions)
+    # The same seed draws the same features; the next episode draws new ones.
+    again = cdrl.RadarVectorEnv(64, "train_randomized", seed=3)
+    again.reset(seed=3)
+    assert again.episode_features() == drawn
+    again.reset()
+    assert again.episode_features() != drawn
+    # A scenario without [randomize] reports its own.
+    case4 = cdrl.RadarVectorEnv(1, "case4", seed=0)
+    case4.reset(seed=0)
+    assert case4.episode_features()[0]["interference"] == tomllib.loads(scenarios.path_of("case4").read_text())["interference"]
+
+
+def test_bad_randomisation_is_named() -> None:
+    for key, value, words in [
+        ("randomize.asset_weights_probability", 1.5, "must lie in \\[0, 1\\]"),
+        ("randomize.interference_regions_max", 0, "interference_regions_max"),
+        ("randomize.noise_factor_min", 20.0, "must not exceed randomize.noise_factor_max"),
+    ]:
+        with pytest.raises(cdrl.ConfigError, match=words):
+            scenarios.load("train_randomized", **{key: value})

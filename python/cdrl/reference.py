@@ -185,12 +185,36 @@ class ReferenceRadarEnv:
         self.previous_violation: float | None = None
         self.obs_cost = np.zeros(self.N)
         self.obs_dwell = np.zeros(self.N)
+        self.weights, self.regions = self._draw_features()
         sp = self.c["spawn"]
         lo, hi = sp["initial_targets_min"], sp["initial_targets_max"]
         count = min(hi, lo + int(self.noise.uniform() * (hi - lo + 1))) if hi > lo else lo
         for _ in range(count):
             self.truth.append(self._spawn(0))
         self._appear(0)
+
+    def _draw_features(self) -> tuple[dict[str, Any], list[dict[str, float]]]:
+        """The episode's weights rule and interference regions (docs/model.md §9)."""
+        r, sp = self.c["randomize"], self.c["spawn"]
+        weights, regions = self.c["weights"], self.c.get("interference", [])
+        u = self.noise.uniform
+        if r["asset_weights_probability"] > 0 and u() < r["asset_weights_probability"]:
+            rng, az = sp["range_min_m"] + (sp["range_max_m"] - sp["range_min_m"]) * u(), 2 * math.pi * u()
+            weights = {**weights, "kind": "asset", "asset_position_m": [rng * math.cos(az), rng * math.sin(az)]}
+        if r["interference_probability"] > 0 and u() < r["interference_probability"]:
+            most = r["interference_regions_max"]
+            count = min(most, 1 + int(u() * most)) if most > 1 else 1
+            regions = []
+            for _ in range(count):
+                rng, az = sp["range_max_m"] * math.sqrt(u()), 2 * math.pi * u()
+                lo, hi = r["interference_side_min_m"], r["interference_side_max_m"]
+                w, h = lo + (hi - lo) * u(), lo + (hi - lo) * u()
+                f = r["noise_factor_min"] + (r["noise_factor_max"] - r["noise_factor_min"]) * u()
+                x, y = rng * math.cos(az), rng * math.sin(az)
+                regions.append(
+                    {"x_min_m": x - w / 2, "x_max_m": x + w / 2, "y_min_m": y - h / 2, "y_max_m": y + h / 2, "noise_factor": f}
+                )
+        return weights, regions
 
     def _take_id(self) -> int:
         self.next_id += 1
@@ -343,13 +367,13 @@ class ReferenceRadarEnv:
     def _interference(self, p: np.ndarray) -> float:
         factors = [
             g["noise_factor"]
-            for g in self.c.get("interference", [])
+            for g in self.regions
             if g["x_min_m"] <= p[0] <= g["x_max_m"] and g["y_min_m"] <= p[1] <= g["y_max_m"]
         ]
         return max([1.0, *factors])
 
     def _weight(self, p: np.ndarray) -> float:
-        w = self.c["weights"]
+        w = self.weights
         if w["kind"] == "equal":
             return 1.0
         d = min(float(np.linalg.norm(p)), float(np.linalg.norm(p - np.array(w["asset_position_m"]))))

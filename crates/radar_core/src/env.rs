@@ -12,10 +12,11 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::budget::{self, DualVariable};
-use crate::config::{Deletion, DropTracked, Scenario};
+use crate::config::{Deletion, DropTracked, InterferenceRegion, Scenario, WeightsConfig};
 use crate::dynamics::Target;
 use crate::error::{ActionError, BufferError, Result};
 use crate::initiation::{Buffer, Initiator, MOfN};
+use crate::randomize::Features;
 use crate::rng::{RandomSource, StreamRng};
 use crate::scan::{Detection, ScanContext, drop_near_tracks, scan};
 use crate::tracker::{DwellContext, DwellOutcome, Track, Tracker, execute_dwell};
@@ -143,6 +144,10 @@ pub struct EnvState<R> {
 struct Sim<R> {
     rng: R,
     slot: u32,
+    /// The episode's drawn weights and regions (`[randomize]`); absent from the snapshot of a
+    /// scenario that randomises nothing, so such snapshots are as before.
+    #[serde(default, skip_serializing_if = "Features::is_scenario")]
+    features: Features,
     targets: Vec<Target>,
     next_id: u32,
     tracker: Tracker,
@@ -202,6 +207,7 @@ impl<R: RandomSource> RadarEnv<R> {
             targets: Vec::new(),
             next_id: model.first_free_id,
             slot: 0,
+            features: Features::default(),
             rng,
         };
         let mut env = Self {
@@ -339,6 +345,35 @@ impl<R: RandomSource> RadarEnv<R> {
         &self.sim.rng
     }
 
+    /// The weights rule of the current episode (the scenario's unless `[randomize]` drew one).
+    pub fn weights(&self) -> &WeightsConfig {
+        self.sim.features.weights(&self.model.scenario)
+    }
+
+    /// The interference regions of the current episode (the scenario's unless `[randomize]`
+    /// drew them).
+    pub fn interference(&self) -> &[InterferenceRegion] {
+        self.sim.features.interference(&self.model.scenario)
+    }
+
+    /// The current episode's weights rule and interference regions as TOML, in the scenario
+    /// file's form (a `[weights]` table and `[[interference]]` entries).
+    ///
+    /// # Panics
+    /// Never: both have a TOML form.
+    pub fn features_toml(&self) -> String {
+        #[derive(Serialize)]
+        struct InForce<'a> {
+            weights: &'a WeightsConfig,
+            interference: &'a [InterferenceRegion],
+        }
+        toml::to_string(&InForce {
+            weights: self.weights(),
+            interference: self.interference(),
+        })
+        .expect("weights and regions always serialise")
+    }
+
     /// Executed dwell times of the last step (s, by slot).
     pub fn executed_dwells(&self) -> &[f64] {
         &self.sim.dwell
@@ -401,10 +436,12 @@ impl<R> Sim<R> {
 impl<R: RandomSource> Sim<R> {
     /// Starts a new episode.
     ///
-    /// Draw order: the number of initial targets (one uniform, only if the scenario's range
-    /// of initial targets is not a single value), four uniforms per initial target, then
+    /// Draw order: the episode's features (none unless the scenario randomises them; see
+    /// [`Features::draw`]), the number of initial targets (one uniform, only if the scenario's
+    /// range of initial targets is not a single value), four uniforms per initial target, then
     /// slot 0's spawn try (see `Sim::advance`).
     fn restart(&mut self, model: &Model) {
+        self.features = Features::draw(&model.scenario, &mut self.rng);
         self.slot = 0;
         self.targets.clear();
         self.next_id = model.first_free_id;
@@ -480,7 +517,7 @@ impl<R: RandomSource> Sim<R> {
         self.run_scan(model, scan_time);
         self.confirm_tracks(model);
         // 4. Utility and reward priced with λ_t, then λ_{t+1}.
-        let weighted_cost = self.tracker.weigh(&s.weights);
+        let weighted_cost = self.tracker.weigh(self.features.weights(s));
         let n_miss = self.untracked_targets();
         let budget_fraction = executed / t0;
         let utility = budget::utility(weighted_cost, n_miss, s.reward.miss_penalty);
@@ -530,7 +567,7 @@ impl<R: RandomSource> Sim<R> {
             q: &model.q,
             measurement: &s.measurement,
             beam: &s.beam_misalignment,
-            regions: &s.interference,
+            regions: self.features.interference(s),
         };
         let mut rejected = 0;
         for (track, &dwell) in self.tracker.slots_mut().iter_mut().zip(&self.dwell) {
@@ -550,7 +587,7 @@ impl<R: RandomSource> Sim<R> {
         let ctx = ScanContext {
             measurement: &s.measurement,
             scan: &s.scan,
-            regions: &s.interference,
+            regions: self.features.interference(s),
         };
         self.detections.clear();
         let tracker = &self.tracker;

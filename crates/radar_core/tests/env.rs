@@ -289,3 +289,53 @@ fn observation_buffer_of_the_wrong_length_is_an_error() {
             .is_err()
     );
 }
+
+#[test]
+fn a_randomised_episode_weighs_and_measures_with_its_own_features() {
+    use radar_core::config::WeightKind;
+    use radar_core::weights::weight;
+
+    let model = common::model(common::randomized(1.0));
+    let mut env = RadarEnv::new(model.clone(), 3, 0);
+    let mut twin = RadarEnv::new(model, 3, 0);
+    let mut drawn = Vec::new();
+    for episode in 0..4 {
+        assert_eq!(
+            env.weights(),
+            twin.weights(),
+            "the same stream draws the same features"
+        );
+        assert_eq!(env.weights().kind, WeightKind::Asset);
+        assert!(!env.interference().is_empty() && env.interference().len() <= 2);
+        assert!(
+            env.scenario().interference.is_empty(),
+            "the scenario itself is unchanged"
+        );
+        drawn.push(env.weights().asset_position_m);
+        for _ in 0..60 {
+            env.step(&[0.5; 5]).unwrap();
+            twin.step(&[0.5; 5]).unwrap();
+        }
+        // Every track is weighed by the episode's rule at its estimate.
+        for track in env.tracks().iter().flatten() {
+            assert_eq!(
+                track.weight,
+                weight(env.weights(), &track.filter.position()),
+                "episode {episode}"
+            );
+        }
+        env.reset(None);
+        twin.reset(None);
+    }
+    drawn.dedup();
+    assert_eq!(drawn.len(), 4, "each episode draws its own asset");
+}
+
+#[test]
+fn without_randomisation_the_features_are_the_scenarios() {
+    let mut s = common::train();
+    s.weights.kind = radar_core::config::WeightKind::Asset;
+    let env = RadarEnv::new(common::model(s.clone()), 3, 0);
+    assert_eq!(env.weights(), &s.weights);
+    assert_eq!(env.interference(), s.interference.as_slice());
+}

@@ -218,3 +218,38 @@ fn a_state_that_does_not_fit_the_scenario_is_refused() {
         assert!(reason.contains(expected), "{key}: {reason}");
     }
 }
+
+#[test]
+fn a_randomised_batch_restores_its_episodes_features() {
+    let mut env = VecEnv::new(
+        common::model(common::randomized(0.5)),
+        M,
+        5,
+        Observation::Centralized,
+        Some(2),
+    )
+    .unwrap();
+    let mut bufs = OwnedBuffers::for_env(&env);
+    env.reset(Some(5), &mut bufs.observations).unwrap();
+    let mut rng = StreamRng::new(9, 0);
+    run(&mut env, &mut rng, 20);
+    let state = env.state();
+    let mut restored = VecEnv::new(
+        env.model().clone(),
+        M,
+        77,
+        Observation::Centralized,
+        Some(1),
+    )
+    .unwrap();
+    restored.set_state(&state).unwrap();
+    for (a, b) in env.envs().iter().zip(restored.envs()) {
+        assert_eq!(a.weights(), b.weights());
+        assert_eq!(a.interference(), b.interference());
+    }
+    let (mut r1, mut r2) = (rng.clone(), rng);
+    assert_eq!(run(&mut restored, &mut r2, 50), run(&mut env, &mut r1, 50));
+    // Some envs drew features and some did not: both kinds round-trip.
+    assert!(env.envs().iter().any(|e| !e.interference().is_empty()));
+    assert!(env.envs().iter().any(|e| e.interference().is_empty()));
+}

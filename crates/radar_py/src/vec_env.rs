@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use radar_core::baselines::{Baseline, allocate_batch};
-use radar_core::env::{Model, Observation};
+use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rollout::collect;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
@@ -243,6 +243,16 @@ impl PyVecEnv {
     /// and `first_slot` (K,).
     fn targets<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         outputs::targets_list(py, self.inner.envs())
+    }
+
+    /// Each env's current weights rule and interference regions, as TOML text (the scenario's
+    /// unless its `[randomize]` section drew them for this episode).
+    fn episode_features(&self) -> Vec<String> {
+        self.inner
+            .envs()
+            .iter()
+            .map(RadarEnv::features_toml)
+            .collect()
     }
 
     /// The slot index of every env (the next step simulates this slot).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Mapping
 from typing import Any
 
@@ -267,6 +268,13 @@ class RadarVectorEnv(VectorEnv):
     def targets(self) -> list[dict[str, np.ndarray]]:
         """Truth per env: ``id``, ``state`` (K, 4; m, m/s), ``age`` and ``first_slot`` (slots)."""
         return self._core.targets()
+
+    @guarded
+    def episode_features(self) -> list[dict[str, Any]]:
+        """Each env's current ``weights`` rule (a dict) and ``interference`` regions (a list of
+        dicts, coordinates in m), in the scenario file's form: the scenario's, unless its
+        ``[randomize]`` section drew them for this episode (docs/model.md §9)."""
+        return [tomllib.loads(text) for text in self._core.episode_features()]
 
     @guarded
     def slots(self) -> np.ndarray:

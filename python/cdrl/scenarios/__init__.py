@@ -1,7 +1,8 @@
 """Scenario files and their loader.
 
 The TOML files beside this module are the paper's scenarios (docs/model.md §7): ``train`` (the
-spawn model), ``case1`` (the frozen test episode), ``case2`` (asset weights), ``case3_slow`` and
+spawn model), ``train_randomized`` (the spawn model with random weights and interference
+regions per episode, docs/model.md §9), ``case1`` (the frozen test episode), ``case2`` (asset weights), ``case3_slow`` and
 ``case3_fast`` (arc target, beam misalignment) and ``case4`` (interference regions). They are
 read by the Rust loader, which validates every field.
 """
@@ -18,7 +19,7 @@ from cdrl._core import ConfigError, Scenario
 __all__ = ["NAMES", "Scenario", "load", "path_of"]
 
 _HERE = Path(__file__).parent
-NAMES: tuple[str, ...] = ("train", "case1", "case2", "case3_slow", "case3_fast", "case4")
+NAMES: tuple[str, ...] = ("train", "train_randomized", "case1", "case2", "case3_slow", "case3_fast", "case4")
 
 
 def path_of(name: str) -> Path:

@@ -68,7 +68,7 @@ pub fn forecasts<R: RandomSource>(env: &RadarEnv<R>, out: &mut Vec<Option<Foreca
             Forecast {
                 range_m: p.norm(),
                 weight: t.weight,
-                noise_factor: interference_factor(&s.interference, &p),
+                noise_factor: interference_factor(env.interference(), &p),
             }
         })
     }));

@@ -46,6 +46,8 @@ pub struct Scenario {
     pub targets: Vec<ScriptedTarget>,
     /// Targets on a circular arc around the radar (Case III).
     pub arc_targets: Vec<ArcTarget>,
+    /// Per-episode random weights and interference regions (a training distribution).
+    pub randomize: RandomizeConfig,
 }
 
 /// Slot length and episode length.
@@ -385,6 +387,46 @@ pub struct InterferenceRegion {
     pub noise_factor: f64,
 }
 
+/// Per-episode randomisation of the features Cases II and IV add to the spawn model: a
+/// training distribution that shows weights above 1 and interference (docs/model.md §9). Each
+/// reset draws the episode's weights rule and regions; everything else stays the scenario's.
+/// With both probabilities 0 (the default) nothing is drawn and episodes are the scenario's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RandomizeConfig {
+    /// Probability that an episode's weights follow the asset rule (`weights.kind = "asset"`
+    /// with the scenario's other weight settings) around an asset at a random position, range
+    /// uniform on the spawn annulus and azimuth uniform. Default 0.
+    pub asset_weights_probability: f64,
+    /// Probability that an episode has interference regions (replacing the scenario's).
+    /// Default 0.
+    pub interference_probability: f64,
+    /// Most regions in such an episode: 1 to this many, uniformly. Default 2.
+    pub interference_regions_max: u32,
+    /// Shortest side of a region (m); each side is uniform between the bounds. Default 5000.
+    pub interference_side_min_m: f64,
+    /// Longest side of a region (m). Default 10000.
+    pub interference_side_max_m: f64,
+    /// Smallest noise factor of a region (uniform between the bounds). Default 2.
+    pub noise_factor_min: f64,
+    /// Largest noise factor of a region. Default 10.
+    pub noise_factor_max: f64,
+}
+
+impl Default for RandomizeConfig {
+    fn default() -> Self {
+        Self {
+            asset_weights_probability: 0.0,
+            interference_probability: 0.0,
+            interference_regions_max: 2,
+            interference_side_min_m: 5000.0,
+            interference_side_max_m: 10_000.0,
+            noise_factor_min: 2.0,
+            noise_factor_max: 10.0,
+        }
+    }
+}
+
 /// Utility and budget constraint (paper, "Problem Formulation").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -509,6 +551,8 @@ pub const MAX_INITIAL_TARGETS: u32 = 1000;
 /// Upper bound on `initiation.max_buffers`: association is cubic in the buffer count, and the
 /// buffers are preallocated.
 pub const MAX_BUFFERS: u32 = 1024;
+/// Upper bound on `randomize.interference_regions_max`.
+pub const MAX_RANDOM_REGIONS: u32 = 64;
 /// Upper bound on `action.dwell_levels` (a DQN head has one output per level).
 pub const MAX_DWELL_LEVELS: u32 = 1024;
 /// Upper bound on `scan.n_pulses` (the detection table is built per pulse count).

@@ -70,6 +70,7 @@ impl Scenario {
             self.beam_misalignment.exponent,
         )?;
         self.validate_interference()?;
+        self.validate_randomize()?;
 
         let r = &self.reward;
         non_negative("reward.miss_penalty", r.miss_penalty)?;
@@ -208,6 +209,49 @@ impl Scenario {
                 ));
             }
             positive(&field("noise_factor"), region.noise_factor)?;
+        }
+        Ok(())
+    }
+
+    fn validate_randomize(&self) -> Result<(), ConfigError> {
+        let r = &self.randomize;
+        probability(
+            "randomize.asset_weights_probability",
+            r.asset_weights_probability,
+        )?;
+        probability(
+            "randomize.interference_probability",
+            r.interference_probability,
+        )?;
+        within(
+            "randomize.interference_regions_max",
+            r.interference_regions_max,
+            1,
+            MAX_RANDOM_REGIONS,
+        )?;
+        positive(
+            "randomize.interference_side_min_m",
+            r.interference_side_min_m,
+        )?;
+        positive(
+            "randomize.interference_side_max_m",
+            r.interference_side_max_m,
+        )?;
+        if r.interference_side_min_m > r.interference_side_max_m {
+            return Err(ConfigError::invalid(
+                "randomize.interference_side_min_m",
+                r.interference_side_min_m,
+                "must not exceed randomize.interference_side_max_m",
+            ));
+        }
+        positive("randomize.noise_factor_min", r.noise_factor_min)?;
+        positive("randomize.noise_factor_max", r.noise_factor_max)?;
+        if r.noise_factor_min > r.noise_factor_max {
+            return Err(ConfigError::invalid(
+                "randomize.noise_factor_min",
+                r.noise_factor_min,
+                "must not exceed randomize.noise_factor_max",
+            ));
         }
         Ok(())
     }

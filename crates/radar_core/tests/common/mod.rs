@@ -36,3 +36,11 @@ pub fn scripted(count: usize) -> Scenario {
 pub fn model(s: Scenario) -> Arc<Model> {
     Model::new(s).expect("valid scenario")
 }
+
+/// The train scenario with both features of `[randomize]` drawn with probability `p`.
+pub fn randomized(p: f64) -> Scenario {
+    let mut s = train();
+    s.randomize.asset_weights_probability = p;
+    s.randomize.interference_probability = p;
+    s
+}
