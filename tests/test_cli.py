@@ -52,6 +52,9 @@ def test_bad_policy_and_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[s
         (["evaluate", "--policy", "ea", "--num-envs", "0", "--out", str(tmp_path)], "num_envs must be at least 1"),
         (["evaluate", "--policy", "ea", "--episodes", "-1", "--out", str(tmp_path)], "episodes must be at least 1"),
         (["evaluate", "--policy", "ea", "--seed", "-1", "--slots", "5", "--out", str(tmp_path)], "seed"),
+        (["train", "--algo", "dqn", "--warm-start", "oa", "--out", str(tmp_path)], "--warm-start is an option of --algo ddpg"),
+        (["train", "--algo", "ddpg", "--max-track-fraction", "0.9", "--out", str(tmp_path)], "is an option of --algo dqn"),
+        (["train", "--algo", "dqn", "--max-track-fraction", "1.5", "--out", str(tmp_path)], "max_track_fraction"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             main(argv)
@@ -106,3 +109,11 @@ def test_train_a_population_then_evaluate_and_plot_its_seeds(tmp_path: Path, cap
         main(["train", "--algo", "dqn", "--steps", "960", "--num-envs", "8", "--resume", str(run)])
     assert exit_info.value.code == 2
     assert "already at 1280 env steps" in capsys.readouterr().err
+
+
+def test_an_unparsable_option_value_is_argparses_usage_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--algo", "dqn", "--max-track-fraction", "lots", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "expected a number in (0, 1] or 'none', got 'lots'" in err.splitlines()[-1] and "Traceback" not in err
