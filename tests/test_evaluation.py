@@ -95,3 +95,26 @@ def test_bad_arguments() -> None:
         evaluate(EqualAllocation(), "case1", episodes=0)
     with pytest.raises(cdrl.ConfigError):
         evaluate(EqualAllocation(), "case7")
+
+
+def test_the_recorded_episode_keeps_the_features_a_randomised_scenario_drew(tmp_path: Path) -> None:
+    from cdrl.plots import plot_result
+
+    scen = scenarios.load(
+        "train_randomized",
+        randomize={"asset_weights_probability": 1.0, "interference_probability": 1.0},
+        time={"episode_slots": 60},
+    )
+    r = cdrl.evaluate(OptimizationAllocation(), scen, episodes=2, seed=4, progress=False)
+    env = cdrl.RadarVectorEnv(2, scen, seed=4)
+    env.reset(seed=4)
+    assert r.episode_features == env.episode_features()[0] == r.recorded_features
+    assert r.recorded_features["weights"]["kind"] == "asset" and r.recorded_features["interference"]
+    assert not r.scenario_config["interference"]  # the scenario itself has none
+    again = EvaluationResult.load(r.save(tmp_path / "r"))
+    assert again.recorded_features == r.recorded_features
+    assert any(p.name.endswith("_weights.png") for p in plot_result(again, tmp_path / "figures"))
+    # Without [randomize]: nothing extra is stored, and the scenario's own features are in force.
+    case4 = cdrl.evaluate(EqualAllocation(), "case4", episodes=1, progress=False, time={"episode_slots": 30})
+    assert case4.episode_features == {}
+    assert case4.recorded_features["interference"] == case4.scenario_config["interference"]

@@ -124,7 +124,7 @@ def inside_interference(result: EvaluationResult) -> np.ndarray:
     ``evaluation.TRUTH_EVERY`` slots) or the track is empty or false."""
     ser = _recorded(result, "the Case IV run")
     ids = ser["track_target_id"]
-    regions = result.scenario_config.get("interference", [])
+    regions = result.recorded_features["interference"]
     inside = np.full(ids.shape, np.nan)
     for t, target, x, y in ser["truth_slot_id_x_y"]:
         t, target = int(t), int(target)

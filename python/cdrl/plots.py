@@ -58,9 +58,9 @@ def _truth_by_target(result: EvaluationResult) -> dict[int, np.ndarray]:
 def plot_trajectories(result: EvaluationResult, path: str | Path) -> Path:
     """Target trajectories around the radar, with the asset (Case II) and the interference
     regions (Case IV) when the scenario has them."""
-    cfg = result.scenario_config
+    cfg = result.recorded_features
     fig, ax = plt.subplots(figsize=(6, 6))
-    for region, color in zip(cfg.get("interference", []), ("tab:red", "gold", "tab:purple", "tab:brown"), strict=False):
+    for region, color in zip(cfg["interference"], ("tab:red", "gold", "tab:purple", "tab:brown"), strict=False):
         w, h = region["x_max_m"] - region["x_min_m"], region["y_max_m"] - region["y_min_m"]
         ax.add_patch(
             Rectangle(
@@ -76,7 +76,7 @@ def plot_trajectories(result: EvaluationResult, path: str | Path) -> Path:
         (line,) = ax.plot(rows[:, 2] / 1e3, rows[:, 3] / 1e3, label=f"target {target}")
         ax.plot(rows[0, 2] / 1e3, rows[0, 3] / 1e3, "o", color=line.get_color())
     ax.plot(0, 0, "k^", markersize=10, label="radar")
-    if cfg.get("weights", {}).get("kind") == "asset":
+    if cfg["weights"].get("kind") == "asset":
         asset = cfg["weights"]["asset_position_m"]
         ax.plot(asset[0] / 1e3, asset[1] / 1e3, "ks", markersize=9, label="asset")
     ax.add_patch(plt.Circle((0, 0), 20.0, fill=False, linestyle=":", color="gray"))
@@ -181,7 +181,7 @@ def plot_result(result: EvaluationResult, directory: str | Path) -> list[Path]:
     if "truth_slot_id_x_y" in result.series:
         paths += [plot_trajectories(result, d / f"{result.scenario}_trajectories.png")]
         paths += [plot_distances(result, d / f"{result.scenario}_distances.png")]
-    if result.scenario_config.get("weights", {}).get("kind") == "asset":
+    if result.recorded_features["weights"].get("kind") == "asset":
         paths.append(plot_weights(result, d / f"{stem}_weights.png"))
     return paths
 

@@ -49,6 +49,9 @@ class EvaluationResult:
     per_episode: dict[str, np.ndarray]
     series: dict[str, np.ndarray] = field(default_factory=dict)
     scenario_toml: str = ""
+    episode_features: dict[str, Any] = field(default_factory=dict)
+    """The recorded episode's ``weights`` and ``interference`` when the scenario drew them
+    (``[randomize]``, docs/model.md §9); empty when they are the scenario's."""
 
     @property
     def episodes(self) -> int:
@@ -64,6 +67,15 @@ class EvaluationResult:
     def scenario_config(self) -> dict[str, Any]:
         """The evaluated scenario as a dict (every field, defaults included)."""
         return tomllib.loads(self.scenario_toml) if self.scenario_toml else {}
+
+    @property
+    def recorded_features(self) -> dict[str, Any]:
+        """The ``weights`` rule and ``interference`` regions the recorded episode ran with: the
+        drawn ones of a randomised scenario, else the scenario's."""
+        if self.episode_features:
+            return self.episode_features
+        cfg = self.scenario_config
+        return {"weights": cfg.get("weights", {}), "interference": cfg.get("interference", [])}
 
     def save(self, directory: str | Path) -> Path:
         """Writes ``result.json`` and ``series.npz`` into ``directory``."""
@@ -83,6 +95,7 @@ class EvaluationResult:
             "per_episode": {k: [_json_float(x) for x in v] for k, v in self.per_episode.items()},
             "aggregate": {k: i.as_dict() for k, i in self.aggregate.items()},
             "scenario_toml": self.scenario_toml,
+            "episode_features": self.episode_features,
         }
         files.write_npz(out / "series.npz", self.series)
         files.write_text(out / "result.json", json.dumps(meta, indent=1))
@@ -111,4 +124,5 @@ class EvaluationResult:
             },
             series=series,
             scenario_toml=meta.get("scenario_toml", ""),
+            episode_features=meta.get("episode_features", {}),
         )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+import tomllib
 from typing import Any
 
 import numpy as np
@@ -88,6 +89,7 @@ def evaluate(
     batch = min(episodes, num_envs or 64)
     per_episode: dict[str, list[float]] = {k: [] for k in PER_EPISODE_KEYS}
     series: dict[str, np.ndarray] = {}
+    features: dict[str, Any] = {}
     latency: list[float] = []
     done = 0
     bar = tqdm(
@@ -99,12 +101,12 @@ def evaluate(
     )
     for b in range(math.ceil(episodes / batch)):
         m = min(batch, episodes - done)
-        stats, recorded, seconds = _run_batch(policy, scen, m, seed + b, record_series and b == 0, bar)
+        stats, recorded, seconds, drawn = _run_batch(policy, scen, m, seed + b, record_series and b == 0, bar)
         latency.append(seconds / (scen.episode_slots * m) * 1e6)
         for k in PER_EPISODE_KEYS:
             per_episode[k].extend(stats[k])
         if recorded is not None:
-            series = recorded
+            series, features = recorded, drawn
         done += m
     bar.close()
     return EvaluationResult(
@@ -119,16 +121,18 @@ def evaluate(
         per_episode={k: np.asarray(v, dtype=np.float64) for k, v in per_episode.items()},
         series=series,
         scenario_toml=scen.to_toml(),
+        episode_features=features,
     )
 
 
 def _run_batch(
     policy: Policy, scen: Scenario, m: int, seed: int, record: bool, bar: tqdm
-) -> tuple[dict[str, list[float]], dict[str, np.ndarray] | None, float]:
-    """One batch of ``m`` episodes; returns per-episode metrics, env 0's series, and the
-    seconds spent in the policy."""
+) -> tuple[dict[str, list[float]], dict[str, np.ndarray] | None, float, dict[str, Any]]:
+    """One batch of ``m`` episodes; returns per-episode metrics, env 0's series, the seconds
+    spent in the policy, and env 0's drawn features (empty unless the scenario randomises)."""
     env = RadarVectorEnv(m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy))
     obs, _ = env.reset(seed=seed)
+    drawn = env.episode_features()[0] if record and _randomises(scen) else {}
     slots, n, t0 = scen.episode_slots, scen.max_tracks, scen.revisit_interval_s
     sums = {k: np.zeros(m) for k in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}
     lam_min, lam_max = np.full(m, np.inf), np.full(m, -np.inf)
@@ -180,4 +184,9 @@ def _run_batch(
         "confirmed_targets": [float(len(c)) for c in confirmed],
         "never_confirmed": [float(len(s - c)) for s, c in zip(seen, confirmed, strict=True)],
     }
-    return stats, (recorder.result() if recorder else None), policy_seconds
+    return stats, (recorder.result() if recorder else None), policy_seconds, drawn
+
+
+def _randomises(scen: Scenario) -> bool:
+    r = tomllib.loads(scen.to_toml())["randomize"]
+    return r["asset_weights_probability"] > 0 or r["interference_probability"] > 0
