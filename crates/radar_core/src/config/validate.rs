@@ -104,29 +104,26 @@ impl Scenario {
         probability("spawn.probability", s.probability)?;
         non_negative("spawn.range_min_m", s.range_min_m)?;
         positive("spawn.range_max_m", s.range_max_m)?;
-        if s.range_min_m > s.range_max_m {
-            return Err(ConfigError::invalid(
-                "spawn.range_min_m",
-                s.range_min_m,
-                "must not exceed spawn.range_max_m",
-            ));
-        }
+        not_above(
+            "spawn.range_min_m",
+            s.range_min_m,
+            "spawn.range_max_m",
+            s.range_max_m,
+        )?;
         non_negative("spawn.speed_min_mps", s.speed_min_mps)?;
         non_negative("spawn.speed_max_mps", s.speed_max_mps)?;
-        if s.speed_min_mps > s.speed_max_mps {
-            return Err(ConfigError::invalid(
-                "spawn.speed_min_mps",
-                s.speed_min_mps,
-                "must not exceed spawn.speed_max_mps",
-            ));
-        }
-        if s.initial_targets_min > s.initial_targets_max {
-            return Err(ConfigError::invalid(
-                "spawn.initial_targets_min",
-                s.initial_targets_min,
-                "must not exceed spawn.initial_targets_max",
-            ));
-        }
+        not_above(
+            "spawn.speed_min_mps",
+            s.speed_min_mps,
+            "spawn.speed_max_mps",
+            s.speed_max_mps,
+        )?;
+        not_above(
+            "spawn.initial_targets_min",
+            s.initial_targets_min,
+            "spawn.initial_targets_max",
+            s.initial_targets_max,
+        )?;
         within(
             "spawn.initial_targets_max",
             s.initial_targets_max,
@@ -237,22 +234,20 @@ impl Scenario {
             "randomize.interference_side_max_m",
             r.interference_side_max_m,
         )?;
-        if r.interference_side_min_m > r.interference_side_max_m {
-            return Err(ConfigError::invalid(
-                "randomize.interference_side_min_m",
-                r.interference_side_min_m,
-                "must not exceed randomize.interference_side_max_m",
-            ));
-        }
+        not_above(
+            "randomize.interference_side_min_m",
+            r.interference_side_min_m,
+            "randomize.interference_side_max_m",
+            r.interference_side_max_m,
+        )?;
         positive("randomize.noise_factor_min", r.noise_factor_min)?;
         positive("randomize.noise_factor_max", r.noise_factor_max)?;
-        if r.noise_factor_min > r.noise_factor_max {
-            return Err(ConfigError::invalid(
-                "randomize.noise_factor_min",
-                r.noise_factor_min,
-                "must not exceed randomize.noise_factor_max",
-            ));
-        }
+        not_above(
+            "randomize.noise_factor_min",
+            r.noise_factor_min,
+            "randomize.noise_factor_max",
+            r.noise_factor_max,
+        )?;
         Ok(())
     }
 
@@ -296,6 +291,23 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// A lower bound `lo` (field `field`) that must not exceed its upper bound `hi` (`upper`).
+fn not_above<T: PartialOrd + std::fmt::Display + Copy>(
+    field: &str,
+    lo: T,
+    upper: &str,
+    hi: T,
+) -> Result<(), ConfigError> {
+    if lo > hi {
+        return Err(ConfigError::invalid(
+            field,
+            lo,
+            &format!("must not exceed {upper}"),
+        ));
+    }
+    Ok(())
 }
 
 fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
