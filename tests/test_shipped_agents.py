@@ -92,8 +92,7 @@ def assert_majority_and_iqm(per_seed: list[float], reference: float, what: str) 
 
 
 def behaviour_of(method: str, finding: behaviour.Finding) -> list[float]:
-    pairs = zip(results(method, finding.reference).results, results(method, finding.case).results, strict=True)
-    return [finding.measure(ref, run) for ref, run in pairs]
+    return finding.per_seed(results(method, finding.reference).results, results(method, finding.case).results)
 
 
 @pytest.mark.parametrize(("method", "case"), params("behaviour", tuple(f.case for f in behaviour.FINDINGS)))

@@ -13,13 +13,13 @@ Why paired and within the slot: the plain correlation of weight and dwell over a
 in how many tracks share the slot, since a target tracked alone gets the whole budget. That is
 what equal allocation (EA) scores on (0.37 in Case II, more than OA's 0.27; docs/findings.md):
 it measures the track count, not the allocation. Paired and within the slot, a policy that
-ignores the feature scores exactly 0, EA does by construction, and OA's answer to the weights
-is 0.93.
+ignores the feature scores 0 (EA exactly, by construction), and OA's answer to the weights is
+0.93.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -163,6 +163,13 @@ class Finding:
     reference: str
     title: str
     measure: Callable[[EvaluationResult, EvaluationResult], float]
+
+    def per_seed(self, references: Sequence[EvaluationResult], runs: Sequence[EvaluationResult]) -> list[float]:
+        """The measure of every seed: ``references[i]`` and ``runs[i]`` are seed i's runs of
+        :attr:`reference` and :attr:`case`."""
+        if len(references) != len(runs):
+            raise ValueError(f"{len(references)} runs of {self.reference} against {len(runs)} of {self.case}")
+        return [self.measure(ref, run) for ref, run in zip(references, runs, strict=True)]
 
 
 FINDINGS = (

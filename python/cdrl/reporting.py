@@ -140,11 +140,7 @@ def behaviour_tables(table: dict[tuple[str, str], MethodResults]) -> str:
     if not findings:
         return ""
     values = {
-        (m, f.case): [
-            f.measure(ref, run) for ref, run in zip(table[(m, f.reference)].results, table[(m, f.case)].results, strict=True)
-        ]
-        for f in findings
-        for m in methods
+        (m, f.case): f.per_seed(table[(m, f.reference)].results, table[(m, f.case)].results) for f in findings for m in methods
     }
     header = "| method | " + " | ".join(f.title for f in findings) + " |\n" + "|---" * (len(findings) + 1) + "|"
     summary, seeds = [header], [header.replace("| method |", "| method | seed |", 1) + "---|"]
