@@ -320,6 +320,11 @@ impl<R: RandomSource> RadarEnv<R> {
         self.sim.initiator.buffers()
     }
 
+    /// The number of tentative initiation buffers ([`Initiator::tentative`]).
+    pub fn tentative_buffers(&self) -> usize {
+        self.sim.initiator.tentative()
+    }
+
     /// Tracks confirmed in the last step.
     pub fn confirmations(&self) -> &[Confirmation] {
         &self.sim.confirmations

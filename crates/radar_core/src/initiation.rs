@@ -252,6 +252,15 @@ impl Initiator {
         &self.buffers
     }
 
+    /// Buffers still being confirmed: every buffer but the confirmed ones that wait for a
+    /// free track slot (what more scan time can still help).
+    pub fn tentative(&self) -> usize {
+        self.buffers
+            .iter()
+            .filter(|b| b.queue_ticket.is_none())
+            .count()
+    }
+
     /// One scan: associate `detections` (already without tracked targets) to the buffers by
     /// GNN, append V or X, judge every buffer, then open buffers for unassigned detections
     /// while fewer than `max_buffers` exist.
@@ -426,6 +435,8 @@ mod tests {
         );
         assert_eq!(pool.buffers().len(), 3);
         assert!(pool.has_confirmed());
+        // Target 1's VVV waits for a track slot; target 2's VV and the false alarm's V do not.
+        assert_eq!(pool.tentative(), 2);
         pool.scan(&[det(0.0, 8002.0, Some(2))], 3);
         let first = pool.pop_confirmed().unwrap();
         assert_eq!(first.target_id, Some(1));

@@ -255,6 +255,19 @@ impl PyVecEnv {
             .collect()
     }
 
+    /// The number of tentative initiation buffers of every env: detections the radar is still
+    /// confirming (a confirmed buffer waiting for a free track slot does not count).
+    fn tentative_buffers<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .envs()
+                .iter()
+                .map(|e| e.tentative_buffers() as i64)
+                .collect(),
+        )
+    }
+
     /// The slot index of every env (the next step simulates this slot).
     fn slots<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
         PyArray1::from_vec(

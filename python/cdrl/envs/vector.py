@@ -277,6 +277,13 @@ class RadarVectorEnv(VectorEnv):
         return [tomllib.loads(text) for text in self._core.episode_features()]
 
     @guarded
+    def tentative_buffers(self) -> np.ndarray:
+        """Each env's number of tentative initiation buffers (docs/model.md §5): detections the
+        radar is still confirming. A false alarm opens one too; the radar cannot tell them
+        apart. A confirmed buffer waiting for a free track slot does not count."""
+        return self._core.tentative_buffers()
+
+    @guarded
     def slots(self) -> np.ndarray:
         """Each env's current slot index."""
         return self._core.slots()
