@@ -1,7 +1,7 @@
 """The ``cdrl`` command line: train, evaluate, reproduce, sweep, compare, plot.
 
 cdrl reproduce [--seeds K] [--train]            the paper's comparison, across seeds (results/)
-cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials)
+cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; or dqn, cem-oa)
 cdrl tune --algo ddpg --space S.toml --out DIR  hyperparameter search on Ray Tune
 cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), saved and summarised
 cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
@@ -37,7 +37,7 @@ SUMMARY_ROWS = (
 
 def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
     """The policies a command-line name stands for, with their training seeds: a baseline
-    (``ea``, ``da``, ``oa``; no seed), a shipped agent (``ddpg``, ``dqn``: every shipped seed),
+    (``ea``, ``da``, ``oa``; no seed), a shipped agent (``ddpg``, ``dqn``, ``cem_oa``: every shipped seed),
     a population run folder (every ``seed_*/``) or a checkpoint path."""
     from cdrl import agents, pretrained
 
@@ -50,7 +50,8 @@ def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Po
             return [(None, agents.load(spec))]
         return list(agents.load_seeds(Path(spec)))
     raise ValueError(
-        f"unknown policy {spec!r}: expected one of {', '.join(BASELINES)}, ddpg, dqn, a run folder or a checkpoint path"
+        f"unknown policy {spec!r}: expected one of {', '.join([*BASELINES, *pretrained.AGENTS])}, "
+        "a run folder or a checkpoint path"
     )
 
 
@@ -156,8 +157,31 @@ def _fraction_or_none(text: str) -> float | None:
         raise argparse.ArgumentTypeError(f"expected a number in (0, 1] or 'none', got {text!r}") from None
 
 
+def train_cem_oa(args: argparse.Namespace, out: Path) -> None:
+    """``cdrl train --algo cem-oa``: the search of CEM-OA's rule (``cdrl.agents.cem_oa``)."""
+    from cdrl.agents import cem_oa
+    from cdrl.agents.population import parse_seeds
+
+    named = (("steps", args.steps), ("eval-every", args.eval_every), ("resume", args.resume))
+    given = [f"--{flag}" for flag, value in named if value]
+    given += [f"--{f.replace('_', '-')}" for f in ALGO_OPTIONS if getattr(args, f) is not _DEFAULT]
+    given += ["--ray"] * args.ray + ["--tensorboard"] * args.tensorboard
+    if given:
+        takes = "--scenario, --seed(s), --num-envs, --out"
+        raise ValueError(f"{', '.join(given)}: not an option of --algo cem-oa (it takes {takes})")
+    config = cem_oa.CemOaConfig(seed=args.seed)
+    if args.scenario is not None:
+        config.scenario = args.scenario
+    if args.num_envs is not None:
+        config.num_envs = args.num_envs
+    seeds = parse_seeds(args.seeds) if args.seeds else None
+    paths = cem_oa.train(config, out, seeds=seeds)
+    print(f"checkpoints: {', '.join(str(p) for p in paths)}")
+    print(f"evaluate with `cdrl evaluate --policy {out if seeds else paths[0]}`; learning curves: `cdrl plot {paths[0].parent}`")
+
+
 def cmd_train(args: argparse.Namespace) -> None:
-    from cdrl.agents import ddpg, dqn, sb3
+    from cdrl.agents import cem_oa, ddpg, dqn, sb3
     from cdrl.agents.population import parse_seeds
 
     out = args.resume or args.out
@@ -166,12 +190,17 @@ def cmd_train(args: argparse.Namespace) -> None:
     if args.algo in sb3.ALGOS:
         if args.seeds or args.resume or args.ray:
             raise ValueError("--seeds, --resume and --ray are for the cdrl trainers (ddpg, dqn), not SB3")
-        path = sb3.train(args.algo, args.scenario, args.steps or 100_000, args.seed, out, progress=True)
+        path = sb3.train(args.algo, args.scenario or "train", args.steps or 100_000, args.seed, out, progress=True)
         print(f"checkpoint: {path}\nevaluate it with `cdrl evaluate --policy {path}`")
+        return
+    if args.algo == cem_oa.ALGO:
+        train_cem_oa(args, out)
         return
     module = {"ddpg": ddpg, "dqn": dqn}[args.algo]
     config = module.DDPGConfig() if args.algo == "ddpg" else module.DQNConfig()
-    config.scenario, config.seed, config.tensorboard = args.scenario, args.seed, args.tensorboard
+    config.seed, config.tensorboard = args.seed, args.tensorboard
+    if args.scenario is not None:
+        config.scenario = args.scenario
     if args.steps is not None:
         config.total_steps = args.steps
     if args.num_envs is not None:
@@ -308,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--policy",
         required=True,
-        help="ea, da, oa, ddpg or dqn (every shipped seed), a run folder (every seed_*/ in it) or a checkpoint path",
+        help="ea, da, oa, ddpg, dqn or cem_oa (every shipped seed), a run folder (every seed_*/ in it) or a checkpoint path",
     )
     p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--track-fraction", type=float, default=0.9, help="baselines' tracking budget δ (fraction of T0)")
@@ -328,9 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, 10)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL (one seed or a population) or an SB3 algorithm")
-    p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "sb3-td3", "sb3-sac", "sb3-ddpg"])
-    p.add_argument("--scenario", default="train")
+    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL, CEM-OA (one seed or several) or an SB3 algorithm")
+    p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "cem-oa", "sb3-td3", "sb3-sac", "sb3-ddpg"])
+    p.add_argument("--scenario", default=None, help="training scenario (default: train; cem-oa: train_long)")
     p.add_argument("--steps", type=int, default=None, help="env steps per seed (default: the algorithm's config)")
     p.add_argument("--seed", type=int, default=0, help="the seed of a single run (written to --out)")
     p.add_argument(
@@ -339,7 +368,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="several seeds, e.g. 0-9 or 0,3,5-7: trained as one population "
         "(or as Ray Tune trials with --ray), seed s written to OUT/seed_s/",
     )
-    p.add_argument("--num-envs", type=int, default=None, help="envs per seed (default: the algorithm's config)")
+    p.add_argument(
+        "--num-envs",
+        type=int,
+        default=None,
+        help="envs per seed (cem-oa: episodes per candidate; default: the algorithm's config)",
+    )
     p.add_argument("--eval-every", type=int, default=None, help="env steps between log rows and checkpoints (default 50 000)")
     p.add_argument(
         "--warm-start",

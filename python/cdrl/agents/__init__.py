@@ -1,11 +1,12 @@
 """The constrained deep-RL agents: CDRL-DQL (shared per-target DQN) and CDRL-DDPG (one
 centralized agent), trained one seed at a time or as a population of seeds in one process
 (``agents.training``), their shared pieces (batched networks, replay, seeds, checkpoints,
-logs), and stable-baselines3 training on the same env.
+logs), stable-baselines3 training on the same env, and CEM-OA (``agents.cem_oa``: OA with a
+learned per-slot tracking fraction, our row beyond the paper).
 
 ``cdrl.agents.load(path)`` turns any checkpoint into a policy for :func:`cdrl.evaluate`;
 ``cdrl.agents.load_seeds(path)`` loads every seed of a population run (``path/seed_*/``) or of a
-shipped agent (``"ddpg"``, ``"dqn"``).
+shipped agent (``"ddpg"``, ``"dqn"``, ``"cem_oa"``).
 """
 
 from __future__ import annotations
@@ -27,9 +28,11 @@ def load(path: str | Path) -> Policy:
         from cdrl.agents.sb3 import load_policy
 
         return load_policy(p)
-    from cdrl.agents import checkpoint, ddpg, dqn
+    from cdrl.agents import cem_oa, checkpoint, ddpg, dqn
 
     state = checkpoint.load(p)
+    if state["algo"] == cem_oa.ALGO:
+        return cem_oa.policy_from_checkpoint(state)
     if state["algo"] == "ddpg":
         return ddpg.policy_from_checkpoint(state)
     if state["algo"] == "dqn":
@@ -48,7 +51,7 @@ def seed_folders(path: str | Path) -> list[tuple[int, Path]]:
 
 
 def load_seeds(spec: str | Path) -> list[tuple[int, Policy]]:
-    """Every seed's policy: a shipped agent's name (``"ddpg"``, ``"dqn"``), a population run
+    """Every seed's policy: a shipped agent's name (``"ddpg"``, ``"dqn"``, ``"cem_oa"``), a population run
     folder (``seed_*/checkpoint.pt``), or a single checkpoint (its own seed)."""
     from cdrl import pretrained
     from cdrl.agents import checkpoint

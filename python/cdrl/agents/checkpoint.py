@@ -69,7 +69,7 @@ def load(path: str | Path) -> dict[str, Any]:
     return data
 
 
-POLICY_KEYS = {"ddpg": ("actor",), "dqn": ("q",)}
+POLICY_KEYS = {"ddpg": ("actor",), "dqn": ("q",), "cem-oa": ()}
 
 
 def export_policy(source: str | Path, target: str | Path) -> Path:

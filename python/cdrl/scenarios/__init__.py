@@ -19,7 +19,7 @@ from cdrl._core import ConfigError, Scenario
 __all__ = ["NAMES", "Scenario", "load", "path_of"]
 
 _HERE = Path(__file__).parent
-NAMES: tuple[str, ...] = ("train", "train_randomized", "case1", "case2", "case3_slow", "case3_fast", "case4")
+NAMES: tuple[str, ...] = ("train", "train_randomized", "train_long", "case1", "case2", "case3_slow", "case3_fast", "case4")
 
 
 def path_of(name: str) -> Path:

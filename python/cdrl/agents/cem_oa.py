@@ -1,0 +1,285 @@
+"""CEM-OA: OA's split between the tracks, with each slot's tracking fraction δ chosen by a
+three-parameter rule whose parameters the cross-entropy method learns (docs/training.md,
+"CEM-OA").
+
+OA spends δ = Θmax of every slot that holds a track and nothing of a slot that holds none, so
+the budget an empty slot leaves is lost, and the scan gets the same 1 − Θmax of T0 whether the
+radar is confirming a new target or not. The rule changes both, with what the radar knows:
+
+* **A budget bank.** Every slot pays ``Θmax − Σ τ / T0`` into the env's bank (an empty slot
+  pays Θmax). A slot with no tentative buffer tracks with ``δ = min(cap, Θmax + bank / H)``:
+  the bank is spent over about ``H`` slots, never borrowed from. With ``bank ≥ 0`` throughout,
+  the episode's mean budget ``Σ_t Σ τ / (T T0) = Θmax − bank_T / T`` never exceeds Θmax:
+  the constraint holds by construction, in any scenario.
+* **Scan while confirming.** While the radar holds a tentative initiation buffer (a detection it
+  is confirming, ``RadarVectorEnv.tentative_buffers``), the slot tracks with
+  ``δ = min(tentative_fraction, Θmax)`` and leaves the rest to the scan, whose longer beams raise
+  the detection probability that the M-of-N confirmation waits on.
+
+The parameters are learned on ``train_long`` (the paper's spawn model over test-length episodes),
+never on a case file: each generation draws ``population`` candidates from a diagonal Gaussian
+over an unconstrained vector ``z`` (mapped into :data:`BOUNDS` by a logistic), runs each on the
+same ``num_envs`` fresh episodes as OA (common random numbers) and refits the Gaussian to the
+``elites`` best. A candidate is *feasible* when its mean N_miss is no worse than OA's on the
+same episodes (the shortcut of finding 5 is not a gain); feasible candidates rank above
+infeasible ones, feasible ones by utility, infeasible ones by their N_miss excess. The budget
+needs no penalty: the bank keeps it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from tqdm import tqdm
+
+from cdrl import scenarios
+from cdrl.agents import checkpoint
+from cdrl.agents.logging import RunLogger
+from cdrl.agents.population import member_seeds
+from cdrl.envs.vector import RadarVectorEnv
+
+if TYPE_CHECKING:
+    from cdrl._core import Scenario
+
+ALGO = "cem-oa"
+NAME = "CEM-OA"
+#: The learned parameters and the interval the search maps each into.
+BOUNDS: dict[str, tuple[float, float]] = {
+    "tentative_fraction": (0.3, 0.9),
+    "cap": (0.9, 1.0),
+    "log10_horizon_slots": (1.0, 4.0),
+}
+
+
+@dataclass(frozen=True)
+class BankRule:
+    """The three numbers of CEM-OA's per-slot tracking fraction (see the module docs)."""
+
+    tentative_fraction: float
+    """δ (fraction of T0) while a tentative buffer exists; above Θmax it acts as Θmax."""
+    cap: float
+    """The most δ a slot may track with when the bank is full, in [0, 1]."""
+    horizon_slots: float
+    """Slots over which the bank is spent (H > 0): ``δ = Θmax + bank / H``."""
+
+    def __post_init__(self) -> None:
+        for name in ("tentative_fraction", "cap"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+                raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
+        if not (isinstance(self.horizon_slots, (int, float)) and math.isfinite(self.horizon_slots) and self.horizon_slots > 0):
+            raise ValueError(f"horizon_slots must be a positive number of slots, got {self.horizon_slots!r}")
+
+    @classmethod
+    def from_search(cls, z: np.ndarray) -> BankRule:
+        """The rule of the search's unconstrained vector ``z`` (one entry per :data:`BOUNDS`)."""
+        (t_lo, t_hi), (c_lo, c_hi), (h_lo, h_hi) = BOUNDS.values()
+        s = 1.0 / (1.0 + np.exp(-np.asarray(z, dtype=np.float64)))
+        horizon = 10 ** (h_lo + (h_hi - h_lo) * s[2])
+        return cls(float(t_lo + (t_hi - t_lo) * s[0]), float(c_lo + (c_hi - c_lo) * s[1]), float(horizon))
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+#: OA itself as a rule: δ = Θmax always (a full bank is never spent above Θmax).
+OA_RULE = BankRule(tentative_fraction=0.9, cap=0.9, horizon_slots=1.0)
+
+
+class CemOaPolicy:
+    """OA's dwells with a per-env tracking fraction from a :class:`BankRule` (one rule for every
+    env, or one per env, which is how the search runs a whole generation in one batch).
+
+    The policy keeps each env's bank between calls and empties it where an env starts an episode
+    (``env.slots() == 0``), so one instance serves any number of episodes in sequence."""
+
+    observation = "centralized"
+    action_space = "seconds"
+
+    def __init__(self, rules: BankRule | Sequence[BankRule], name: str = NAME) -> None:
+        listed = [rules] if isinstance(rules, BankRule) else list(rules)
+        if not listed:
+            raise ValueError("CemOaPolicy needs at least one rule")
+        self.rules = listed
+        self._name = name
+        self._tentative = np.array([r.tentative_fraction for r in listed])
+        self._cap = np.array([r.cap for r in listed])
+        self._horizon = np.array([r.horizon_slots for r in listed])
+        self._bank: np.ndarray | None = None
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def bank(self) -> np.ndarray | None:
+        """Each env's saved budget: Σ (Θmax − Σ τ / T0) over its episode so far (fractions of T0), or
+        ``None`` before the first slot."""
+        return self._bank
+
+    def track_fractions(self, env: RadarVectorEnv) -> np.ndarray:
+        """Each env's δ for its next slot (fraction of T0), from its bank and buffers."""
+        m = env.num_envs
+        if len(self.rules) not in (1, m):
+            raise ValueError(f"{len(self.rules)} rules for {m} envs: give one rule, or one per env")
+        if self._bank is None or self._bank.shape != (m,):
+            self._bank = np.zeros(m)
+        self._bank[env.slots() == 0] = 0.0
+        limit = env.scenario.budget_limit
+        spend = np.clip(limit + self._bank / self._horizon, 0.0, np.maximum(self._cap, 0.0))
+        confirming = env.tentative_buffers() > 0
+        # Never above Θmax while confirming, nor above the bank's Θmax + bank / H: the bank stays ≥ 0.
+        return np.where(confirming, np.minimum(np.minimum(self._tentative, limit), spend), spend)
+
+    def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
+        """OA's dwell times (s), shape ``(num_envs, N)``, at this slot's δ; pays the slot into the bank."""
+        actions = env.baseline_actions("oa", self.track_fractions(env))
+        assert self._bank is not None
+        self._bank += env.scenario.budget_limit - actions.sum(axis=1) / env.scenario.revisit_interval_s
+        return actions
+
+
+@dataclass
+class CemOaConfig:
+    """The cross-entropy search of CEM-OA's rule (see the module docs)."""
+
+    scenario: str = "train_long"
+    """Training scenario (name or .toml path); never a case file."""
+    seed: int = 0
+    """Base seed of a single run (a population names its members' seeds instead)."""
+    generations: int = 12
+    """Refits of the search distribution."""
+    population: int = 16
+    """Candidates per generation (the first is the search mean itself)."""
+    elites: int = 4
+    """Candidates the distribution is refitted to."""
+    num_envs: int = 48
+    """Episodes per candidate and generation (the same episodes for every candidate and OA)."""
+    initial_std: float = 1.5
+    """Standard deviation of the first generation, in the search's unconstrained coordinates."""
+    min_std: float = 0.1
+    """Added to every refitted standard deviation, so the search never collapses early."""
+    eval_episodes: int = 16
+    """Held-out episodes on which each generation's search mean is logged."""
+    eval_seed: int = 10_000
+    """Seed of the held-out episodes (the same for every generation and seed)."""
+
+    def validate(self) -> None:
+        """Raises ``ValueError`` naming the first field out of range."""
+        for name in ("generations", "population", "elites", "num_envs", "eval_episodes"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.elites > self.population:
+            raise ValueError(f"elites ({self.elites}) must not exceed population ({self.population})")
+        if not (self.initial_std > 0 and self.min_std >= 0):
+            raise ValueError("initial_std must be positive and min_std non-negative")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def run_rules(scen: Scenario, rules: Sequence[BankRule], episodes: int, seed: int) -> dict[str, np.ndarray]:
+    """Every rule on the same ``episodes`` episodes of ``scen`` (seed ``seed``), in one batch:
+    each rule's mean utility, tracking cost, N_miss, budget and λ per slot, shape ``(len(rules),)``."""
+    k = len(rules)
+    env = RadarVectorEnv(k * episodes, scen, seed=seed)
+    obs, _ = env.reset(seed=[seed] * k)
+    policy = CemOaPolicy([r for r in rules for _ in range(episodes)])
+    keys = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
+    sums = {key: np.zeros(k * episodes) for key in keys}
+    for _ in range(scen.episode_slots):
+        obs, _, _, _, info = env.step(policy.act(obs, env))
+        for key in keys:
+            sums[key] += info[key]
+    return {key: (v / scen.episode_slots).reshape(k, episodes).mean(axis=1) for key, v in sums.items()}
+
+
+def rank(res: dict[str, np.ndarray], reference_n_miss: float) -> np.ndarray:
+    """Scores that order candidates as the module docs say: feasible (N_miss ≤ the reference's)
+    by utility, every feasible one above every infeasible one, those by their N_miss excess."""
+    excess = res["n_miss"] - reference_n_miss
+    feasible = excess <= 0
+    worst = float(np.min(res["utility"])) if len(res["utility"]) else 0.0
+    return np.where(feasible, res["utility"], worst - 1.0 - 1e9 * excess)
+
+
+def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> Path:
+    """One seed's search; writes ``out/checkpoint.pt`` (the rule of the final search mean) and
+    ``out/log.csv`` (one row per generation); returns the checkpoint."""
+    config.validate()
+    scen = scenarios.load(config.scenario)
+    seeds = member_seeds(seed)
+    rng = np.random.default_rng(seeds.env)
+    dim = len(BOUNDS)
+    mean, std = np.zeros(dim), np.full(dim, config.initial_std)
+    logger = RunLogger(out)
+    start = time.perf_counter()
+    slots = 0
+    bar = tqdm(range(config.generations), desc=f"CEM-OA seed {seed}", unit="generation", disable=not progress)
+    for g in bar:
+        z = mean + std * rng.standard_normal((config.population, dim))
+        z[0] = mean
+        rules = [BankRule.from_search(row) for row in z]
+        episode_seed = int(rng.integers(2**31))
+        res = run_rules(scen, [*rules, OA_RULE], config.num_envs, episode_seed)
+        oa = {k: float(v[-1]) for k, v in res.items()}
+        cand = {k: v[:-1] for k, v in res.items()}
+        order = np.argsort(rank(cand, oa["n_miss"]))
+        elite = z[order[-config.elites :]]
+        mean, std = elite.mean(axis=0), elite.std(axis=0) + config.min_std
+        slots += (config.population + 1) * config.num_envs * scen.episode_slots
+        final = BankRule.from_search(mean)
+        ev = run_rules(scen, [final, OA_RULE], config.eval_episodes, config.eval_seed)
+        row = {
+            "env_steps": float((g + 1) * config.num_envs * scen.episode_slots),
+            "updates": float(g + 1),
+            "wall_s": time.perf_counter() - start,
+            **{f"train_{k}": float(v[0]) for k, v in cand.items()},
+            "train_oa_utility": oa["utility"],
+            "train_oa_n_miss": oa["n_miss"],
+            "feasible": float(np.sum(cand["n_miss"] <= oa["n_miss"])),
+            **{f"rule_{k}": v for k, v in final.to_dict().items()},
+            **{f"eval_{'lambda_mean' if k == 'lagrange_multiplier' else k}": float(v[0]) for k, v in ev.items()},
+            "eval_oa_utility": float(ev["utility"][1]),
+            "eval_oa_n_miss": float(ev["n_miss"][1]),
+        }
+        logger.log(row)
+        bar.set_postfix(held_out_vs_oa=f"{(row['eval_utility'] - row['eval_oa_utility']) / abs(row['eval_oa_utility']):+.2%}")
+    logger.close()
+    final = BankRule.from_search(mean)
+    state = {
+        "algo": ALGO,
+        "seed": seed,
+        "config": config.to_dict(),
+        "rule": final.to_dict(),
+        "networks": {},
+        "env_steps": config.generations * config.num_envs * scen.episode_slots,
+        "simulated_slots": slots,
+        "updates": config.generations,
+        "wall_s": time.perf_counter() - start,
+    }
+    return checkpoint.save(out / "checkpoint.pt", state)
+
+
+def train(config: CemOaConfig, out: str | Path, seeds: Sequence[int] | None = None, progress: bool = True) -> list[Path]:
+    """Searches CEM-OA's rule for ``seeds`` (default ``[config.seed]``, written to ``out/``;
+    several seeds are written to ``out/seed_s/``, one after the other); returns the checkpoints."""
+    config.validate()
+    chosen = [config.seed] if seeds is None else list(seeds)
+    root = Path(out)
+    return [
+        search(dataclasses.replace(config, seed=s), s, root if seeds is None else root / f"seed_{s}", progress) for s in chosen
+    ]
+
+
+def policy_from_checkpoint(state: dict[str, Any]) -> CemOaPolicy:
+    """The policy of a CEM-OA checkpoint."""
+    return CemOaPolicy(BankRule(**state["rule"]))
