@@ -53,12 +53,8 @@ def learned_agents(train: bool, seeds: int | None, runs: Path) -> dict[str, list
     out: dict[str, list[tuple[int, Policy, Path]]] = {}
     for name in LEARNED:
         if train:
-            from cdrl.agents import ddpg, dqn
-
-            recipe = pretrained.AGENTS[name]
             count = seeds or DEFAULT_TRAIN_SEEDS
-            trainer = ddpg.train if recipe.algo == "ddpg" else dqn.train
-            paths = trainer(recipe.config(), runs / name, seeds=list(range(count)))
+            paths = pretrained.AGENTS[name].train(runs / name, list(range(count)))
             out[name] = [(s, agents.load(p), p.parent / "log.csv") for s, p in enumerate(paths)]
         else:
             shipped = pretrained.seeds_of(name)
@@ -172,6 +168,17 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
     return "\n\n".join(sections) + "\n"
 
 
+def _effort(state: dict[str, Any]) -> str:
+    """What training one seed took, in the trainer's own units."""
+    c = state["config"]
+    if state["algo"] == "cem-oa":
+        return (
+            f"{state['updates']} generations of {c['population']} candidates and OA on {c['num_envs']} episodes each "
+            f"({state['simulated_slots']:,} simulated slots)"
+        )
+    return f"{state['env_steps']:,} env steps over {c['num_envs']} envs, {state['updates']:,} gradient updates"
+
+
 def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
     """Maintainer command (``cdrl ship``): exports the policies of ``runs/<agent>/seed_*/`` for
     every agent of ``pretrained.AGENTS`` that has a run there into ``target`` (the source
@@ -226,9 +233,10 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
             f"## {pretrained.AGENTS[name].title} (`{name}/seed_<s>.pt`)",
             "",
             f"- command: `{command}`",
-            f"- seeds {', '.join(map(str, seeds))}; per seed {state['env_steps']:,} env steps over "
-            f"{state['config']['num_envs']} envs, {state['updates']:,} gradient updates",
-            f"- wall time {state['wall_s'] / 60:.1f} min for the whole population, on a machine shared with other work",
+            f"- seeds {', '.join(map(str, seeds))}; per seed {_effort(state)}",
+            f"- wall time {state['wall_s'] / 60:.1f} min "
+            f"{'per seed (the seeds one after the other)' if state['algo'] == 'cem-oa' else 'for the whole population'}, "
+            "on a machine shared with other work",
             f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}, torch {torch.__version__}",
             f"- date: {datetime.date.today().isoformat()}",

@@ -1,7 +1,7 @@
 """The shipped CDRL agents: several training seeds of each (see ``TRAINING.md`` beside this file
 for how they were trained). ``<name>/seed_<s>.pt`` is seed s of the agent :data:`AGENTS` names
-(``ddpg``: CDRL-DDPG, ``dqn``: CDRL-DQL), each with
-its training log ``seed_<s>_log.csv``; the files hold the policy only
+(``ddpg``: CDRL-DDPG, ``dqn``: CDRL-DQL, ``cem_oa``: CEM-OA, our extra row beyond the paper),
+each with its training log ``seed_<s>_log.csv``; the files hold the policy only
 (``agents.checkpoint.export_policy``)."""
 
 from __future__ import annotations
@@ -22,15 +22,23 @@ class Recipe:
     title: str
     """Its name in tables."""
     algo: str
-    """The trainer (``"ddpg"`` or ``"dqn"``)."""
+    """The trainer (``"ddpg"``, ``"dqn"`` or ``"cem-oa"``)."""
     options: dict[str, Any] = field(default_factory=dict)
     """Config fields beyond the trainer's defaults."""
 
     def config(self) -> Any:
         """The trainer's config with :attr:`options` set."""
-        from cdrl.agents import ddpg, dqn
+        from cdrl.agents import cem_oa, ddpg, dqn
 
-        return (ddpg.DDPGConfig if self.algo == "ddpg" else dqn.DQNConfig)(**self.options)
+        configs = {"ddpg": ddpg.DDPGConfig, "dqn": dqn.DQNConfig, cem_oa.ALGO: cem_oa.CemOaConfig}
+        return configs[self.algo](**self.options)
+
+    def train(self, out: Path, seeds: list[int]) -> list[Path]:
+        """Trains ``seeds`` of this recipe into ``out/seed_<s>/``; returns the checkpoints."""
+        from cdrl.agents import cem_oa, ddpg, dqn
+
+        trainers: dict[str, Any] = {"ddpg": ddpg.train, "dqn": dqn.train, cem_oa.ALGO: cem_oa.train}
+        return trainers[self.algo](self.config(), out, seeds=seeds)
 
     def command(self, name: str, seeds: str, config: dict[str, Any]) -> str:
         """The ``cdrl train`` command line that trained ``config`` (a checkpoint's) into
@@ -63,6 +71,7 @@ UNRECORDED = ("seed", "tensorboard")
 AGENTS = {
     "ddpg": Recipe("CDRL-DDPG", "ddpg"),
     "dqn": Recipe("CDRL-DQL", "dqn"),
+    "cem_oa": Recipe("CEM-OA", "cem-oa"),
 }
 
 
