@@ -15,7 +15,7 @@ def test_every_case_file_loads(name: str) -> None:
     s = scenarios.load(name)
     assert s.name == name
     assert s.max_tracks == 5 and s.revisit_interval_s == 2.5
-    assert s.episode_slots == (2000 if name.startswith("train") else 10_000)
+    assert s.episode_slots == (2000 if name in ("train", "train_randomized") else 10_000)
 
 
 def test_case_one_is_frozen_with_five_or_six_targets() -> None:

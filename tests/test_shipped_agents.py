@@ -36,6 +36,19 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("t_init", "CDRL-DQL", "case1"): "T_init 24.55 s against the baselines' 24.5 s: level, not below",
     ("no_shortcut", "CDRL-DDPG", "case3_fast"): "N_miss 0.0009 against OA's 0.0007 [0.0006, 0.0008] (a tie over 10 episodes)",
     ("no_shortcut", "CDRL-DQL", "case3_fast"): "N_miss 0.0008 against OA's 0.0007 [0.0006, 0.0008], none unconfirmed",
+    ("beats_oa", "CDRL-DDPG", "case1"): "IQM −1.907e4 against OA's −1.834e4 (−4.0 %)",
+    ("beats_oa", "CDRL-DDPG", "case2"): "IQM −2.602e4 against OA's −2.518e4 (−3.3 %)",
+    ("beats_oa", "CDRL-DDPG", "case3_slow"): "IQM −1.195e4 against OA's −1.136e4 (−5.2 %)",
+    ("beats_oa", "CDRL-DDPG", "case3_fast"): "IQM −1.330e4 against OA's −1.265e4 (−5.1 %)",
+    ("beats_oa", "CDRL-DDPG", "case4"): "IQM −1.989e4 against OA's −1.921e4 (−3.5 %)",
+    ("beats_oa", "CDRL-DQL", "case1"): "IQM −2.131e4 against OA's −1.834e4 (−16 %)",
+    ("beats_oa", "CDRL-DQL", "case2"): "IQM −2.762e4 against OA's −2.518e4 (−9.7 %)",
+    ("beats_oa", "CDRL-DQL", "case3_slow"): "IQM −1.318e4 against OA's −1.136e4 (−16 %)",
+    ("beats_oa", "CDRL-DQL", "case3_fast"): "IQM −1.438e4 against OA's −1.265e4 (−14 %)",
+    ("beats_oa", "CDRL-DQL", "case4"): "IQM −2.209e4 against OA's −1.921e4 (−15 %)",
+    # CEM-OA's bank only fills in empty slots, and Case III's arc targets fill every slot: level.
+    ("beats_oa", "CEM-OA", "case3_slow"): "IQM −11348.4 [−11349.7, −11347.2] against OA's −11359.7 [−11377.7, −11342.4]: overlap",
+    ("beats_oa", "CEM-OA", "case3_fast"): "IQM −12650.9 [−12651.9, −12649.7] against OA's −12649.9 [−12652.6, −12646.2]: level",
 }
 
 
@@ -118,6 +131,14 @@ def test_no_more_missed_targets_than_optimization_allocation(method: str, case: 
     limit = oa_miss.high if np.isfinite(oa_miss.high) else oa_miss.mean
     detail = f"{method} N_miss {n_miss:.4f} (OA {oa_miss}), never confirmed {never:.2f} (OA {oa_never:.2f})"
     assert n_miss <= limit and never <= oa_never, detail
+
+
+# Finding 6, beyond the paper: at or above OA in every case, intervals apart or touching (the
+# lower end of the agent's interval at or above the upper end of OA's), under finding 5.
+@pytest.mark.parametrize(("method", "case"), params("beats_oa"))
+def test_at_or_above_optimization_allocation(method: str, case: str) -> None:
+    ours, oa = results(method, case).utility_iqm(), results("OA", case).utility_iqm()
+    assert ours.low >= oa.high, f"{method} IQM {ours:.6g} against OA {oa:.6g} on {case}"
 
 
 def test_the_shipped_agents_load_and_act_in_bounds() -> None:

@@ -402,7 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tensorboard", action="store_true", help="also write TensorBoard scalars")
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA on Cases I-IV")
+    p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA (and CEM-OA) on Cases I-IV")
     p.add_argument("--train", action="store_true", help="retrain every shipped agent first (runs/<agent>), --seeds seeds each")
     p.add_argument(
         "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"

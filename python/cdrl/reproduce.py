@@ -1,5 +1,5 @@
 """``cdrl reproduce``: the paper's comparison of CDRL-DDPG, CDRL-DQL, EA, DA and OA, with every
-learned number an across-seed statistic.
+learned number an across-seed statistic, and CEM-OA (``agents.cem_oa``) as our extra row.
 
 Every shipped seed of each learned agent (or the first ``seeds`` of them) and every baseline
 runs on every case file for ``episodes`` seeded episodes (episode 0 is the frozen case
@@ -146,9 +146,13 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
         return ours if paper is None else f"{ours} ({paper:.3g})"
 
     case1 = {k: v for k, v in table.items() if k[1] == "case1"}
-    t_init = grid(
-        case1, lambda mr: f"{mr.side('t_init_s'):.3g} (paper {PAPER_T_INIT_S.get(mr.method, float('nan')):.3g})", ("case1",)
-    )
+
+    def t_init_cell(mr: MethodResults) -> str:
+        paper = PAPER_T_INIT_S.get(mr.method)
+        ours = format(mr.side("t_init_s"), ".3g")
+        return ours if paper is None else f"{ours} (paper {paper:.3g})"
+
+    t_init = grid(case1, t_init_cell, ("case1",))
     latency = grid(case1, lambda mr: f"{np.mean([r.decision_latency_us for r in mr.results]):.3g}", ("case1",))
     sections = [
         f"# Reproduction: {', '.join(LEARNED.values())}, EA, DA and OA",
