@@ -43,6 +43,7 @@ from cdrl import scenarios
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import member_seeds
+from cdrl.agents.training import check_positive_integers
 from cdrl.envs.vector import RadarVectorEnv
 
 if TYPE_CHECKING:
@@ -173,10 +174,7 @@ class CemOaConfig:
 
     def validate(self) -> None:
         """Raises ``ValueError`` naming the first field out of range."""
-        for name in ("generations", "population", "elites", "num_envs", "eval_episodes"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        check_positive_integers(self, ("generations", "population", "elites", "num_envs", "eval_episodes"))
         if self.elites > self.population:
             raise ValueError(f"elites ({self.elites}) must not exceed population ({self.population})")
         if not (self.initial_std > 0 and self.min_std >= 0):

@@ -42,6 +42,15 @@ from cdrl.envs.vector import RadarVectorEnv
 TRAIN_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
 
 
+def check_positive_integers(config: Any, names: Sequence[str]) -> None:
+    """Raises ``ValueError`` naming the first field of ``config`` in ``names`` that is not a
+    positive integer (a bool is not one)."""
+    for name in names:
+        value = getattr(config, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+
 @dataclass
 class TrainConfig:
     """What both trainers share: scenario, seed, collection, replay and evaluation."""
@@ -79,11 +88,7 @@ class TrainConfig:
 
     def validate(self) -> None:
         """Raises ``ValueError`` naming the first field out of range."""
-        positive = ("total_steps", "num_envs", "eval_every", "eval_episodes", "eval_slots", "buffer_size")
-        for name in positive:
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        check_positive_integers(self, ("total_steps", "num_envs", "eval_every", "eval_episodes", "eval_slots", "buffer_size"))
         if self.updates_per_step < 0 or self.learning_starts < 0:
             raise ValueError("updates_per_step and learning_starts must be non-negative")
         if not 0.0 <= self.gamma < 1.0:
