@@ -39,6 +39,7 @@ def test_a_rule_out_of_range_is_an_error_naming_the_field() -> None:
         ({"tentative_fraction": 1.2, "cap": 0.95, "horizon_slots": 10.0}, "tentative_fraction"),
         ({"tentative_fraction": 0.5, "cap": -0.1, "horizon_slots": 10.0}, "cap"),
         ({"tentative_fraction": 0.5, "cap": 0.95, "horizon_slots": 0.0}, "horizon_slots"),
+        ({"tentative_fraction": 0.5, "cap": 0.95, "horizon_slots": 0.5}, "horizon_slots"),  # would borrow
         ({"tentative_fraction": 0.5, "cap": 0.95, "horizon_slots": math.inf}, "horizon_slots"),
     ):
         with pytest.raises(ValueError, match=field):

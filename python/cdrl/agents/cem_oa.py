@@ -68,15 +68,17 @@ class BankRule:
     cap: float
     """The most δ a slot may track with when the bank is full, in [0, 1]."""
     horizon_slots: float
-    """Slots over which the bank is spent (H > 0): ``δ = Θmax + bank / H``."""
+    """Slots over which the bank is spent (H ≥ 1): ``δ = Θmax + bank / H``. Below one slot, a
+    slot would spend more than the bank holds."""
 
     def __post_init__(self) -> None:
         for name in ("tentative_fraction", "cap"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
                 raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
-        if not (isinstance(self.horizon_slots, (int, float)) and math.isfinite(self.horizon_slots) and self.horizon_slots > 0):
-            raise ValueError(f"horizon_slots must be a positive number of slots, got {self.horizon_slots!r}")
+        h = self.horizon_slots
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h >= 1.0):
+            raise ValueError(f"horizon_slots must be a finite number of slots ≥ 1, got {h!r}")
 
     @classmethod
     def from_search(cls, z: np.ndarray) -> BankRule:
@@ -134,7 +136,7 @@ class CemOaPolicy:
             self._bank = np.zeros(m)
         self._bank[env.slots() == 0] = 0.0
         limit = env.scenario.budget_limit
-        spend = np.clip(limit + self._bank / self._horizon, 0.0, np.maximum(self._cap, 0.0))
+        spend = np.clip(limit + self._bank / self._horizon, 0.0, self._cap)
         confirming = env.tentative_buffers() > 0
         # Never above Θmax while confirming, nor above the bank's Θmax + bank / H: the bank stays ≥ 0.
         return np.where(confirming, np.minimum(np.minimum(self._tentative, limit), spend), spend)
