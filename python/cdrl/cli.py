@@ -181,7 +181,7 @@ def train_cem_oa(args: argparse.Namespace, out: Path) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> None:
-    from cdrl.agents import cem_oa, ddpg, dqn, sb3
+    from cdrl.agents import cem_oa, sb3, trainers
     from cdrl.agents.population import parse_seeds
 
     out = args.resume or args.out
@@ -196,8 +196,8 @@ def cmd_train(args: argparse.Namespace) -> None:
     if args.algo == cem_oa.ALGO:
         train_cem_oa(args, out)
         return
-    module = {"ddpg": ddpg, "dqn": dqn}[args.algo]
-    config = module.DDPGConfig() if args.algo == "ddpg" else module.DQNConfig()
+    trainer = trainers()[args.algo]
+    config = trainer.config()
     config.seed, config.tensorboard = args.seed, args.tensorboard
     if args.scenario is not None:
         config.scenario = args.scenario
@@ -222,7 +222,7 @@ def cmd_train(args: argparse.Namespace) -> None:
 
         paths = train_seeds_on_ray(args.algo, config, seeds or [args.seed], out, resume=bool(args.resume), address=args.address)
     else:
-        paths = module.train(config, out, seeds=seeds, resume=bool(args.resume))
+        paths = trainer.train(config, out, seeds=seeds, resume=bool(args.resume))
     where = out if seeds else paths[0]
     print(f"checkpoints: {', '.join(str(p) for p in paths)}")
     print(f"evaluate with `cdrl evaluate --policy {where}`; learning curves: `cdrl plot {paths[0].parent}`")
@@ -283,10 +283,10 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 
 def cmd_tune(args: argparse.Namespace) -> None:
-    from cdrl.agents import ddpg, dqn
+    from cdrl.agents import trainers
     from cdrl.agents.sweeps import tune_hyperparameters
 
-    config = ddpg.DDPGConfig() if args.algo == "ddpg" else dqn.DQNConfig()
+    config = trainers()[args.algo].config()
     config.scenario = args.scenario
     if args.steps is not None:
         config.total_steps = args.steps

@@ -172,15 +172,22 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
     return "\n\n".join(sections) + "\n"
 
 
-def _effort(state: dict[str, Any]) -> str:
-    """What training one seed took, in the trainer's own units."""
-    c = state["config"]
-    if state["algo"] == "cem-oa":
-        return (
+def _effort(state: dict[str, Any], seeds: list[int]) -> list[str]:
+    """TRAINING.md's lines on what training took, in the trainer's own units."""
+    c, minutes = state["config"], state["wall_s"] / 60
+    if state["algo"] == "cem-oa":  # seeds searched one after the other
+        work = (
             f"{state['updates']} generations of {c['population']} candidates and OA on {c['num_envs']} episodes each "
             f"({state['simulated_slots']:,} simulated slots)"
         )
-    return f"{state['env_steps']:,} env steps over {c['num_envs']} envs, {state['updates']:,} gradient updates"
+        wall = f"{minutes:.1f} min per seed (the seeds one after the other)"
+    else:
+        work = f"{state['env_steps']:,} env steps over {c['num_envs']} envs, {state['updates']:,} gradient updates"
+        wall = f"{minutes:.1f} min for the whole population"
+    return [
+        f"- seeds {', '.join(map(str, seeds))}; per seed {work}",
+        f"- wall time {wall}, on a machine shared with other work",
+    ]
 
 
 def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
@@ -237,10 +244,7 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
             f"## {pretrained.AGENTS[name].title} (`{name}/seed_<s>.pt`)",
             "",
             f"- command: `{command}`",
-            f"- seeds {', '.join(map(str, seeds))}; per seed {_effort(state)}",
-            f"- wall time {state['wall_s'] / 60:.1f} min "
-            f"{'per seed (the seeds one after the other)' if state['algo'] == 'cem-oa' else 'for the whole population'}, "
-            "on a machine shared with other work",
+            *_effort(state, seeds),
             f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}, torch {torch.__version__}",
             f"- date: {datetime.date.today().isoformat()}",

@@ -12,9 +12,35 @@ shipped agent (``"ddpg"``, ``"dqn"``, ``"cem_oa"``).
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cdrl.policies import Policy
+
+
+@dataclass(frozen=True)
+class Trainer:
+    """What one cdrl trainer provides, under the name its checkpoints store (``state["algo"]``)."""
+
+    config: Callable[..., Any]
+    """Its config class (fields as keyword arguments)."""
+    train: Callable[..., list[Path]]
+    """``train(config, out, seeds=...)``: trains and returns the checkpoints."""
+    policy: Callable[[dict[str, Any]], Policy]
+    """The policy of a loaded checkpoint."""
+
+
+def trainers() -> dict[str, Trainer]:
+    """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
+    from cdrl.agents import cem_oa, ddpg, dqn
+
+    return {
+        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint),
+        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint),
+        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint),
+    }
 
 
 def load(path: str | Path) -> Policy:
@@ -28,16 +54,13 @@ def load(path: str | Path) -> Policy:
         from cdrl.agents.sb3 import load_policy
 
         return load_policy(p)
-    from cdrl.agents import cem_oa, checkpoint, ddpg, dqn
+    from cdrl.agents import checkpoint
 
     state = checkpoint.load(p)
-    if state["algo"] == cem_oa.ALGO:
-        return cem_oa.policy_from_checkpoint(state)
-    if state["algo"] == "ddpg":
-        return ddpg.policy_from_checkpoint(state)
-    if state["algo"] == "dqn":
-        return dqn.policy_from_checkpoint(state)
-    raise checkpoint.CheckpointError(f"{p}: unknown algorithm {state['algo']!r}")
+    known = trainers()
+    if state["algo"] not in known:
+        raise checkpoint.CheckpointError(f"{p}: unknown algorithm {state['algo']!r}")
+    return known[state["algo"]].policy(state)
 
 
 def seed_folders(path: str | Path) -> list[tuple[int, Path]]:

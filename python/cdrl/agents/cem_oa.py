@@ -222,7 +222,6 @@ def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> 
     mean, std = np.zeros(dim), np.full(dim, config.initial_std)
     logger = RunLogger(out)
     start = time.perf_counter()
-    slots = 0
     bar = tqdm(range(config.generations), desc=f"CEM-OA seed {seed}", unit="generation", disable=not progress)
     for g in bar:
         z = mean + std * rng.standard_normal((config.population, dim))
@@ -235,7 +234,6 @@ def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> 
         order = np.argsort(rank(cand, oa["n_miss"]))
         elite = z[order[-config.elites :]]
         mean, std = elite.mean(axis=0), elite.std(axis=0) + config.min_std
-        slots += (config.population + 1) * config.num_envs * scen.episode_slots
         final = BankRule.from_search(mean)
         ev = run_rules(scen, [final, OA_RULE], config.eval_episodes, config.eval_seed)
         row = {
@@ -254,7 +252,6 @@ def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> 
         logger.log(row)
         bar.set_postfix(held_out_vs_oa=f"{(row['eval_utility'] - row['eval_oa_utility']) / abs(row['eval_oa_utility']):+.2%}")
     logger.close()
-    final = BankRule.from_search(mean)
     state = {
         "algo": ALGO,
         "seed": seed,
@@ -262,7 +259,7 @@ def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> 
         "rule": final.to_dict(),
         "networks": {},
         "env_steps": config.generations * config.num_envs * scen.episode_slots,
-        "simulated_slots": slots,
+        "simulated_slots": config.generations * (config.population + 1) * config.num_envs * scen.episode_slots,
         "updates": config.generations,
         "wall_s": time.perf_counter() - start,
     }

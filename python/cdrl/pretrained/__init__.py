@@ -28,17 +28,15 @@ class Recipe:
 
     def config(self) -> Any:
         """The trainer's config with :attr:`options` set."""
-        from cdrl.agents import cem_oa, ddpg, dqn
+        from cdrl.agents import trainers
 
-        configs = {"ddpg": ddpg.DDPGConfig, "dqn": dqn.DQNConfig, cem_oa.ALGO: cem_oa.CemOaConfig}
-        return configs[self.algo](**self.options)
+        return trainers()[self.algo].config(**self.options)
 
     def train(self, out: Path, seeds: list[int]) -> list[Path]:
         """Trains ``seeds`` of this recipe into ``out/seed_<s>/``; returns the checkpoints."""
-        from cdrl.agents import cem_oa, ddpg, dqn
+        from cdrl.agents import trainers
 
-        trainers: dict[str, Any] = {"ddpg": ddpg.train, "dqn": dqn.train, cem_oa.ALGO: cem_oa.train}
-        return trainers[self.algo](self.config(), out, seeds=seeds)
+        return trainers()[self.algo].train(self.config(), out, seeds=seeds)
 
     def command(self, name: str, seeds: str, config: dict[str, Any]) -> str:
         """The ``cdrl train`` command line that trained ``config`` (a checkpoint's) into
