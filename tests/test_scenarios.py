@@ -76,7 +76,10 @@ def test_a_randomised_scenario_draws_each_episodes_features_and_reports_them() -
     assert again.episode_features() == drawn
     again.reset()
     assert again.episode_features() != drawn
-    # A scenario without [randomize] reports its own.
+    # A scenario without [randomize] reports its own, and says that it draws nothing; one
+    # probability above 0 is enough to draw.
+    assert scenarios.load("train_randomized").randomizes and not scenarios.load("case4").randomizes
+    assert scenarios.load("train", **{"randomize.interference_probability": 0.1}).randomizes
     case4 = cdrl.RadarVectorEnv(1, "case4", seed=0)
     case4.reset(seed=0)
     assert case4.episode_features()[0]["interference"] == tomllib.loads(scenarios.path_of("case4").read_text())["interference"]

@@ -78,6 +78,12 @@ impl PyScenario {
         self.inner.dual.initial
     }
 
+    /// Whether episodes draw their own weights or interference regions (`[randomize]`).
+    #[getter]
+    fn randomizes(&self) -> bool {
+        self.inner.randomize.draws_anything()
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, max_tracks={}, episode_slots={})",

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from typing import Any
 
 import numpy as np
@@ -132,7 +131,7 @@ def _run_batch(
     spent in the policy, and env 0's drawn features (empty unless the scenario randomises)."""
     env = RadarVectorEnv(m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy))
     obs, _ = env.reset(seed=seed)
-    drawn = env.episode_features()[0] if record and _randomises(scen) else {}
+    drawn = env.episode_features()[0] if record and scen.randomizes else {}
     slots, n, t0 = scen.episode_slots, scen.max_tracks, scen.revisit_interval_s
     sums = {k: np.zeros(m) for k in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}
     lam_min, lam_max = np.full(m, np.inf), np.full(m, -np.inf)
@@ -185,8 +184,3 @@ def _run_batch(
         "never_confirmed": [float(len(s - c)) for s, c in zip(seen, confirmed, strict=True)],
     }
     return stats, (recorder.result() if recorder else None), policy_seconds, drawn
-
-
-def _randomises(scen: Scenario) -> bool:
-    r = tomllib.loads(scen.to_toml())["randomize"]
-    return r["asset_weights_probability"] > 0 or r["interference_probability"] > 0

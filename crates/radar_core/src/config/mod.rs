@@ -413,6 +413,14 @@ pub struct RandomizeConfig {
     pub noise_factor_max: f64,
 }
 
+impl RandomizeConfig {
+    /// Whether an episode may draw a feature of its own (some probability above 0); where not,
+    /// every episode runs with the scenario's weights and regions.
+    pub fn draws_anything(&self) -> bool {
+        self.asset_weights_probability > 0.0 || self.interference_probability > 0.0
+    }
+}
+
 impl Default for RandomizeConfig {
     fn default() -> Self {
         Self {
