@@ -173,6 +173,22 @@ def test_bad_checkpoints_fail_clearly_and_never_run_code(tmp_path: Path) -> None
         checkpoint.load(tmp_path / "evil.pt")
     assert not (tmp_path / "pwned").exists()
     assert pickle  # (imported for the reducer protocol above)
+    # A readable checkpoint whose content this version's trainer does not write: named, not a
+    # KeyError or TypeError from deep inside the policy's constructor.
+    state = checkpoint.load(path)
+    for changed in {
+        "no algo": {k: v for k, v in state.items() if k != "algo"},
+        "no networks": {k: v for k, v in state.items() if k != "networks"},
+        "cem-oa without a rule": {"algo": "cem-oa"},
+        "cem-oa rule of another version": {"algo": "cem-oa", "rule": {"cap": 0.95, "price": 1.0}},
+    }.values():
+        checkpoint.save(tmp_path / "odd.pt", changed)
+        with pytest.raises(checkpoint.CheckpointError, match=r"odd\.pt"):
+            agents.load(tmp_path / "odd.pt")
+    checkpoint.save(tmp_path / "seedless.pt", {k: v for k, v in state.items() if k != "seed"})
+    with pytest.raises(checkpoint.CheckpointError, match="names no seed"):
+        agents.load_seeds(tmp_path / "seedless.pt")
+    assert [s for s, _ in agents.load_seeds(path)] == [state["seed"]]
 
 
 def test_a_failed_save_keeps_the_previous_checkpoint(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

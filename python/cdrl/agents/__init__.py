@@ -58,9 +58,15 @@ def load(path: str | Path) -> Policy:
 
     state = checkpoint.load(p)
     known = trainers()
-    if state["algo"] not in known:
-        raise checkpoint.CheckpointError(f"{p}: unknown algorithm {state['algo']!r}")
-    return known[state["algo"]].policy(state)
+    algo = state.get("algo")
+    if algo not in known:
+        raise checkpoint.CheckpointError(f"{p}: unknown algorithm {algo!r}")
+    try:
+        return known[algo].policy(state)
+    except (KeyError, TypeError, ValueError, RuntimeError) as e:
+        # A readable file whose content is not what this version's trainer writes (another
+        # version's fields, a hand-edited rule): name the file, not the missing key's line.
+        raise checkpoint.CheckpointError(f"{p}: not a {algo} checkpoint this version can read ({type(e).__name__}: {e})") from e
 
 
 def seed_folders(path: str | Path) -> list[tuple[int, Path]]:
@@ -85,5 +91,8 @@ def load_seeds(spec: str | Path) -> list[tuple[int, Policy]]:
     if folders:
         return [(s, load(d)) for s, d in folders]
     p = Path(spec)
-    state = checkpoint.load(p / "checkpoint.pt" if p.is_dir() else p)
-    return [(int(state["seed"]), load(p))]
+    file = p / "checkpoint.pt" if p.is_dir() else p
+    seed = checkpoint.load(file).get("seed")
+    if not isinstance(seed, int):
+        raise checkpoint.CheckpointError(f"{file}: names no seed (an integer 'seed' entry)")
+    return [(seed, load(p))]
