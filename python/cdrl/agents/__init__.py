@@ -30,6 +30,8 @@ class Trainer:
     """``train(config, out, seeds=...)``: trains and returns the checkpoints."""
     policy: Callable[[dict[str, Any]], Policy]
     """The policy of a loaded checkpoint."""
+    acting_networks: tuple[str, ...]
+    """The checkpoint's networks a policy file keeps (``checkpoint.export_policy``)."""
 
 
 def trainers() -> dict[str, Trainer]:
@@ -37,9 +39,9 @@ def trainers() -> dict[str, Trainer]:
     from cdrl.agents import cem_oa, ddpg, dqn
 
     return {
-        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint),
-        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint),
-        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint),
+        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",)),
+        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",)),
+        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, ()),
     }
 
 
@@ -56,17 +58,32 @@ def load(path: str | Path) -> Policy:
         return load_policy(p)
     from cdrl.agents import checkpoint
 
-    state = checkpoint.load(p)
+    return _policy(checkpoint.load(p), p)
+
+
+def trainer_of(state: dict[str, Any], path: str | Path) -> Trainer:
+    """The trainer that wrote checkpoint ``state`` (read from ``path``)."""
+    from cdrl.agents import checkpoint
+
     known = trainers()
-    algo = state.get("algo")
-    if algo not in known:
-        raise checkpoint.CheckpointError(f"{p}: unknown algorithm {algo!r}")
+    if state["algo"] not in known:
+        raise checkpoint.CheckpointError(f"{path}: unknown algorithm {state['algo']!r}")
+    return known[state["algo"]]
+
+
+def _policy(state: dict[str, Any], path: Path) -> Policy:
+    """The policy of checkpoint ``state``, read from ``path``."""
+    from cdrl.agents import checkpoint
+
+    trainer = trainer_of(state, path)
     try:
-        return known[algo].policy(state)
+        return trainer.policy(state)
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         # A readable file whose content is not what this version's trainer writes (another
         # version's fields, a hand-edited rule): name the file, not the missing key's line.
-        raise checkpoint.CheckpointError(f"{p}: not a {algo} checkpoint this version can read ({type(e).__name__}: {e})") from e
+        raise checkpoint.CheckpointError(
+            f"{path}: not a {state['algo']} checkpoint this version can read ({type(e).__name__}: {e})"
+        ) from e
 
 
 def seed_folders(path: str | Path) -> list[tuple[int, Path]]:
@@ -92,7 +109,8 @@ def load_seeds(spec: str | Path) -> list[tuple[int, Policy]]:
         return [(s, load(d)) for s, d in folders]
     p = Path(spec)
     file = p / "checkpoint.pt" if p.is_dir() else p
-    seed = checkpoint.load(file).get("seed")
+    state = checkpoint.load(file)
+    seed = state.get("seed")
     if not isinstance(seed, int):
         raise checkpoint.CheckpointError(f"{file}: names no seed (an integer 'seed' entry)")
-    return [(seed, load(p))]
+    return [(seed, _policy(state, file))]

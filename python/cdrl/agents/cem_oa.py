@@ -43,7 +43,7 @@ from cdrl import scenarios
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import member_seeds
-from cdrl.agents.training import check_positive_integers
+from cdrl.agents.training import TRAIN_METRICS, check_positive_integers
 from cdrl.envs.vector import RadarVectorEnv
 
 if TYPE_CHECKING:
@@ -193,11 +193,10 @@ def run_rules(scen: Scenario, rules: Sequence[BankRule], episodes: int, seed: in
     env = RadarVectorEnv(k * episodes, scen, seed=seed)
     obs, _ = env.reset(seed=[seed] * k)
     policy = CemOaPolicy([r for r in rules for _ in range(episodes)])
-    keys = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
-    sums = {key: np.zeros(k * episodes) for key in keys}
+    sums = {key: np.zeros(k * episodes) for key in TRAIN_METRICS}
     for _ in range(scen.episode_slots):
         obs, _, _, _, info = env.step(policy.act(obs, env))
-        for key in keys:
+        for key in TRAIN_METRICS:
             sums[key] += info[key]
     return {key: (v / scen.episode_slots).reshape(k, episodes).mean(axis=1) for key, v in sums.items()}
 

@@ -69,18 +69,15 @@ def load(path: str | Path) -> dict[str, Any]:
     return data
 
 
-POLICY_KEYS = {"ddpg": ("actor",), "dqn": ("q",), "cem-oa": ()}
-
-
 def export_policy(source: str | Path, target: str | Path) -> Path:
     """Writes the policy part of training checkpoint ``source`` to ``target``: the acting
     network, scaling and provenance (config, seed, counters), without critics, target networks,
     optimizer moments or generator state. A policy file evaluates like its training checkpoint
     but cannot resume training."""
+    from cdrl.agents import trainer_of
+
     state = load(source)
-    keep = POLICY_KEYS.get(state["algo"])
-    if keep is None:
-        raise CheckpointError(f"{source}: unknown algorithm {state['algo']!r}")
+    keep = trainer_of(state, source).acting_networks
     policy = {k: v for k, v in state.items() if k not in ("networks", "optimizers", "generator")}
     policy["networks"] = {k: state["networks"][k] for k in keep}
     policy["policy_only"] = True
