@@ -1,9 +1,10 @@
 """A 1000-step rollout of EA, DA and OA on every scenario, hashed: refactors of the simulator
 must leave every bit of it unchanged. The pinned digest was computed before the architecture
 rework (step-output table, roles moved out of the slot, generic batch) and after it, with the
-same result. It depends on the platform's libm (transcendental functions): this is the digest
-of x86-64 Linux with glibc, the machines the project's CI runs on; elsewhere the test is
-skipped rather than failed."""
+same result; it was re-pinned once since, when the case calibration rewrote the case files
+(docs/case-calibration.md). It depends on the platform's libm (transcendental functions): this
+is the digest of x86-64 Linux with glibc, the machines the project's CI runs on; elsewhere the
+test is skipped rather than failed."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ KEYS = (
     "resets",
     "cost",
 )
-DIGEST = "fd9d82e0c1dff52f8a471b63e43ca68ea02e902c5772233d5190ed61efb20d42"
+DIGEST = "9a444680b1834a02935f0be2d6651ed71b6f638a03e41cecc2e986032eac0911"
 
 
 @pytest.mark.skipif(

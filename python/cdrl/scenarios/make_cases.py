@@ -1,84 +1,106 @@
-"""Draws Case I's test episode once from the spawn model and freezes it into case files.
+"""Writes the case files from a frozen episode and Case III's arc.
 
-Run from the repository root::
+The case files are generated, never edited by hand: ``calibrate_cases.py`` chooses the frozen
+test episode (a draw of the spawn model, refined inside the model's ranges) and Case III's arc,
+then calls :func:`write_cases`, which writes
+
+- ``case1.toml`` (equal weights), ``case2.toml`` (asset weights) and ``case4.toml``
+  (interference regions), which share the episode's targets;
+- ``case3_slow.toml`` and ``case3_fast.toml``, the paper's targets 3 and 5 and the arc target 4
+  at the calibrated radius and span, differing only in the arc's angular rate.
+
+Run from the repository root to rewrite the files from the committed calibration record
+(``case_calibration.json`` beside this file), without searching again::
 
     python python/cdrl/scenarios/make_cases.py
-
-It searches seeds 0, 1, 2, ... of ``numpy.random.default_rng`` for the first 10 000-slot
-episode of the paper's spawn model (a try every 100 slots with probability 0.03; range
-U[5, 15] km, azimuth U[0, 2π), speed U[0.5, 2] m/s, heading U[0, 2π)) that, like the paper's
-Fig. "Case I: Trajectories of the targets", holds 5 or 6 targets, starts with one target
-alone for 1500 to 2800 slots (while it still lives), and has every target stay inside 20 km for most of its life.
-It writes ``case1.toml`` and the two cases that share its targets, ``case2.toml`` (asset
-weights) and ``case4.toml`` (interference regions). The chosen seed is written into each file.
 """
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from cdrl import files
+
+HERE = Path(__file__).parent
+RECORD = HERE / "case_calibration.json"
 SLOTS = 10_000
-T0 = 2.5
-MAX_AGE = 3000
-EXIT_RANGE = 20_000.0
+#: The paper's arc rates (rad/s), slow and fast.
+ARC_RATES = {"case3_slow": 0.005, "case3_fast": 0.5}
+T0_S = 2.5
 
 
-def draw(seed: int) -> list[dict[str, float]]:
-    """One episode of the spawn model: appearance slot, position (m) and velocity (m/s)."""
+@dataclass(frozen=True)
+class Spawn:
+    """One target in the spawn model's own coordinates (docs/model.md §2): the slot it appears
+    (a multiple of 100), its range (m) and azimuth (rad) there, its speed (m/s) and heading (rad)."""
+
+    appear_slot: int
+    range_m: float
+    azimuth_rad: float
+    speed_mps: float
+    heading_rad: float
+
+    def target(self) -> dict[str, Any]:
+        """The ``[[targets]]`` entry: appearance slot, position (m) and velocity (m/s)."""
+        return {
+            "appear_slot": int(self.appear_slot),
+            "position_m": [self.range_m * math.cos(self.azimuth_rad), self.range_m * math.sin(self.azimuth_rad)],
+            "velocity_mps": [self.speed_mps * math.cos(self.heading_rad), self.speed_mps * math.sin(self.heading_rad)],
+        }
+
+
+@dataclass(frozen=True)
+class Arc:
+    """Case III's arc target: radius (m) around the radar, swept back and forth between
+    ``centre_rad ± half_span_rad`` starting at the centre."""
+
+    radius_m: float
+    half_span_rad: float
+    centre_rad: float = 3 * math.pi / 4
+
+    def gate_m(self) -> float:
+        """The initiation gate both Case III files use: the fast arc target's path in one
+        revisit interval (ω T0 R, capped by the span it sweeps), plus 4 %, rounded up to 100 m,
+        so that the two files differ only in the arc speed (docs/model-decisions.md)."""
+        path = self.radius_m * min(ARC_RATES["case3_fast"] * T0_S, 2 * self.half_span_rad)
+        return math.ceil(1.04 * path / 100.0) * 100.0
+
+
+def draw(seed: int) -> list[Spawn]:
+    """One 10 000-slot episode of the spawn model from ``numpy.random.default_rng(seed)``: a
+    try every 100 slots with probability 0.03; range U[5, 15] km, azimuth U[0, 2π), speed
+    U[0.5, 2] m/s, heading U[0, 2π)."""
     rng = np.random.default_rng(seed)
-    targets = []
+    out = []
     for slot in range(0, SLOTS, 100):
         if rng.random() < 0.03:
             r, az = rng.uniform(5000.0, 15000.0), rng.uniform(0.0, 2 * math.pi)
             v, heading = rng.uniform(0.5, 2.0), rng.uniform(0.0, 2 * math.pi)
-            targets.append(
-                {
-                    "appear_slot": slot,
-                    "x": r * math.cos(az),
-                    "y": r * math.sin(az),
-                    "vx": v * math.cos(heading),
-                    "vy": v * math.sin(heading),
-                }
-            )
-    return targets
+            out.append(Spawn(slot, r, az, v, heading))
+    return out
 
 
-def lifetime(t: dict[str, float]) -> int:
-    """Slots the target lives: until its age exceeds 3000 or its range exceeds 20 km."""
-    for age in range(MAX_AGE + 1):
-        x, y = t["x"] + t["vx"] * T0 * age, t["y"] + t["vy"] * T0 * age
-        if math.hypot(x, y) > EXIT_RANGE or t["appear_slot"] + age >= SLOTS:
-            return age
-    return MAX_AGE + 1
-
-
-def acceptable(targets: list[dict[str, float]]) -> bool:
-    if not 5 <= len(targets) <= 6:
-        return False
-    first, second = targets[0], targets[1]
-    gap = second["appear_slot"] - first["appear_slot"]
-    alone = first["appear_slot"] <= 300 and 1500 <= gap <= 2800
-    return alone and all(lifetime(t) >= 1500 for t in targets)
-
-
-def targets_toml(targets: list[dict[str, float]]) -> str:
+def targets_toml(targets: Sequence[Mapping[str, Any]]) -> str:
     blocks = []
     for t in targets:
+        (x, y), (vx, vy) = t["position_m"], t["velocity_mps"]
         blocks.append(
-            "[[targets]]\n"
-            f"appear_slot = {int(t['appear_slot'])}\n"
-            f"position_m = [{t['x']:.3f}, {t['y']:.3f}]\n"
-            f"velocity_mps = [{t['vx']:.6f}, {t['vy']:.6f}]\n"
+            f"[[targets]]\nappear_slot = {int(t['appear_slot'])}\n"
+            f"position_m = [{x:.3f}, {y:.3f}]\nvelocity_mps = [{vx:.6f}, {vy:.6f}]\n"
         )
     return "\n".join(blocks)
 
 
 HEADER = """# {title}
-# Generated by python/cdrl/scenarios/make_cases.py (numpy default_rng seed {seed}); do not edit
-# the target list by hand.
+# Generated by python/cdrl/scenarios/make_cases.py from case_calibration.json ({provenance});
+# do not edit by hand: docs/case-calibration.md says how the episode was chosen.
 name = "{name}"
 
 [time]
@@ -88,7 +110,7 @@ episode_slots = 10000
 enabled = false
 """
 
-EXTRA = {
+FROZEN = {
     "case1": ("Case I: equal weights, the frozen test episode.", ""),
     "case2": (
         "Case II: Case I's targets, weights rise near the radar or the asset at (2500, -10000) m.",
@@ -101,15 +123,103 @@ EXTRA = {
     ),
 }
 
+CASE3 = """# Case III: maneuvering targets and beam misalignment (docs/model.md §7), {speed} arc target
+# (omega = {rate} rad/s). Target 4 circles the radar at {radius_km:.3f} km between azimuths
+# {lo_deg:.2f}° and {hi_deg:.2f}°, reversing at the limits (radius and span calibrated:
+# docs/case-calibration.md); targets 3 and 5 move at constant velocity. All three are exempt from
+# the 3000-slot age limit, as in the paper's 10 000-slot figures.
+# Generated by python/cdrl/scenarios/make_cases.py from case_calibration.json; do not edit by hand.
+name = "{name}"
+
+[time]
+episode_slots = 10000
+
+[spawn]
+enabled = false
+
+# The fast arc target moves up to {gate_km:.1f} km between scans, beyond docs/model.md's 100 m
+# initiation gate; the gate is sized for it in both files, so that the two differ only in the
+# arc target's speed.
+[initiation]
+gate_m = {gate_m:.1f}
+
+[beam_misalignment]
+enabled = true
+exponent = 2.0
+
+[[targets]]
+id = 3
+appear_slot = 2000
+position_m = [8000.0, 5000.0]
+velocity_mps = [1.0, -0.2]
+max_age_slots = 10000
+
+[[targets]]
+id = 5
+appear_slot = 7000
+position_m = [-6000.0, -4000.0]
+velocity_mps = [0.8, 0.0]
+max_age_slots = 10000
+
+[[arc_targets]]
+id = 4
+appear_slot = 0
+radius_m = {radius_m!r}
+azimuth_rad = {centre!r}
+angular_rate_radps = {rate}
+azimuth_min_rad = {lo!r}
+azimuth_max_rad = {hi!r}
+max_age_slots = 10000
+"""
+
+
+def case_texts(targets: Sequence[Spawn], arc: Arc, provenance: str = "calibrated") -> dict[str, str]:
+    """The text of every case file, by scenario name."""
+    entries = [s.target() for s in targets]
+    texts = {
+        name: HEADER.format(title=title, provenance=provenance, name=name) + extra + "\n" + targets_toml(entries)
+        for name, (title, extra) in FROZEN.items()
+    }
+    lo, hi = arc.centre_rad - arc.half_span_rad, arc.centre_rad + arc.half_span_rad
+    for name, rate in ARC_RATES.items():
+        texts[name] = CASE3.format(
+            speed="slow" if rate < 0.1 else "fast",
+            rate=rate,
+            radius_km=arc.radius_m / 1e3,
+            radius_m=round(arc.radius_m, 3),
+            lo_deg=math.degrees(lo),
+            hi_deg=math.degrees(hi),
+            gate_km=arc.gate_m() / 1.04e3,
+            gate_m=arc.gate_m(),
+            centre=arc.centre_rad,
+            lo=lo,
+            hi=hi,
+            name=name,
+        )
+    return texts
+
+
+def read_record(path: Path = RECORD) -> tuple[list[Spawn], Arc, dict[str, Any]]:
+    """The committed calibration: the episode's targets, the arc and the rest of the record."""
+    record = json.loads(path.read_text(encoding="utf-8"))
+    targets = [Spawn(**t) for t in record["targets"]]
+    return targets, Arc(**record["arc"]), record
+
+
+def write_cases(targets: Sequence[Spawn], arc: Arc, provenance: str, out: Path = HERE) -> list[Path]:
+    """Writes every case file into ``out`` (atomically, one file at a time)."""
+    paths = []
+    for name, text in case_texts(targets, arc, provenance).items():
+        path = out / f"{name}.toml"
+        files.write_text(path, text)
+        paths.append(path)
+    return paths
+
 
 def main() -> None:
-    seed = next(s for s in range(100_000) if acceptable(draw(s)))
-    targets = draw(seed)
-    here = Path(__file__).parent
-    for name, (title, extra) in EXTRA.items():
-        text = HEADER.format(title=title, seed=seed, name=name) + extra + "\n" + targets_toml(targets)
-        (here / f"{name}.toml").write_text(text)
-    print(f"seed {seed}: {len(targets)} targets at slots {[t['appear_slot'] for t in targets]}")
+    targets, arc, record = read_record()
+    for path in write_cases(targets, arc, record["provenance"]):
+        print(path)
 
 
 if __name__ == "__main__":

@@ -138,8 +138,8 @@ impl Default for SpawnConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeasurementConfig {
-    /// Reference SNR `SNR0` (linear). Default 2.66 (4.25 dB), calibrated on the paper's Case I
-    /// table (`docs/snr0-calibration.md`); 1 (0 dB) is the uncalibrated override.
+    /// Reference SNR `SNR0` (linear). Default 2.66 (4.25 dB), held by the case calibration on the
+    /// paper's baseline Table (`docs/case-calibration.md`); 1 (0 dB) is the uncalibrated override.
     pub snr0: f64,
     /// Reference range `r0` (m). Default 3000.
     pub reference_range_m: f64,

@@ -1,0 +1,311 @@
+"""``docs/case-calibration.md`` and its figure, from the committed calibration record.
+
+``calibrate_cases.py --write`` calls :func:`write`; so can anyone, without searching again::
+
+    python -c "from pathlib import Path; from cdrl.scenarios import calibration_report; calibration_report.write(Path('docs'))"
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from cdrl import files
+from cdrl.scenarios import make_cases, narrative
+
+CASES = (("case1", "Case I"), ("case2", "Case II"), ("case3_slow", "Case III (slow)"), ("case4", "Case IV"))
+RULES = ("EA", "DA", "OA")
+FIGURE = "figures/case-calibration-trajectories.png"
+
+
+def _off(ours: float, paper: float) -> str:
+    return f"{100 * (ours / paper - 1):+.1f} %"
+
+
+def _figure(record: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    targets = [make_cases.Spawn(**t) for t in record["targets"]]
+    arc = make_cases.Arc(**record["arc"])
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 5.2))
+    for box, factor, colour in ((narrative.REGION_1, 7, "tab:red"), (narrative.REGION_2, 10, "gold")):
+        ax.add_patch(
+            Rectangle((box[0], box[2]), box[1] - box[0], box[3] - box[2], color=colour, alpha=0.18, label=f"Case IV ×{factor}")
+        )
+    for centre, label in (((0.0, 0.0), "radar zone (10 km)"), (narrative.ASSET_M, "asset zone (10 km)")):
+        ax.add_patch(Circle(centre, narrative.ZONE_M, fill=False, ls="--", lw=0.8, color="grey"))
+        ax.annotate(label, centre, textcoords="offset points", xytext=(4, -10), fontsize=7, color="grey")
+    ax.plot(*narrative.ASSET_M, "ks", ms=5)
+    ax.plot(0, 0, "k^", ms=7)
+    for k, t in enumerate(targets, start=1):
+        tr = narrative.trajectory(t.target())
+        ax.plot(tr.xy[:, 0], tr.xy[:, 1], lw=1.6, label=f"target {k}: slots {tr.first}–{tr.first + len(tr.xy) - 1}")
+        ax.plot(*tr.xy[0], "o", color=ax.lines[-1].get_color(), ms=4)
+    ax.set_title("Cases I, II, IV: the frozen episode (dot: appearance)")
+    ax.set_aspect("equal")
+    ax.set_xlim(-20e3, 20e3)
+    ax.set_ylim(-20e3, 20e3)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7, loc="upper right")
+    lo, hi = arc.centre_rad - arc.half_span_rad, arc.centre_rad + arc.half_span_rad
+    th = [lo + (hi - lo) * i / 200 for i in range(201)]
+    bx.plot([arc.radius_m * math.cos(a) for a in th], [arc.radius_m * math.sin(a) for a in th], lw=2, label="target 4 (arc)")
+    for number, spec in ((3, ((8000.0, 5000.0), (1.0, -0.2), 2000)), (5, ((-6000.0, -4000.0), (0.8, 0.0), 7000))):
+        p, v, first = spec
+        tr = narrative.trajectory({"appear_slot": first, "position_m": p, "velocity_mps": v, "max_age_slots": 10_000})
+        bx.plot(tr.xy[:, 0], tr.xy[:, 1], lw=1.6, label=f"target {number}")
+    bx.plot(0, 0, "k^", ms=7)
+    bx.set_title(f"Case III: arc at {arc.radius_m / 1e3:.2f} km, {math.degrees(lo):.0f}°–{math.degrees(hi):.0f}°")
+    bx.set_aspect("equal")
+    bx.set_xlim(-20e3, 20e3)
+    bx.set_ylim(-20e3, 20e3)
+    bx.set_xlabel("x (m)")
+    bx.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def markdown(record: dict[str, Any]) -> str:
+    """The page's text."""
+    paper, before, after = record["paper"], record["before"]["cells"], record["cells"]
+    worst = max(abs(after[c][r] / paper[c][r] - 1) for c, _ in CASES for r in RULES)
+    targets = [make_cases.Spawn(**t) for t in record["targets"]]
+    drawn = [make_cases.Spawn(**t) for t in record["drawn_targets"]]
+    arc = make_cases.Arc(**record["arc"])
+    checks = narrative.checks([t.target() for t in targets])
+    search = record["search"]
+    lines = [
+        "# Case calibration: the frozen episode, SNR0 and Case III's arc",
+        "",
+        "Written by `python python/cdrl/scenarios/calibrate_cases.py --write` from its record",
+        "`python/cdrl/scenarios/case_calibration.json`; `python python/cdrl/scenarios/make_cases.py`",
+        "rewrites the case files from that record without searching again.",
+        "",
+        "The paper fixes the spawn model, the asset and its weights, the interference regions, Case III's",
+        "targets 3 and 5 and the arc rates, and every Table 2 parameter. It does not give three things:",
+        "which draw of the spawn model its frozen test episode is (Cases I, II and IV share it), the",
+        "tracking SNR0, and the radius and span of Case III's arc. These are chosen so that the",
+        "**baselines** EA, DA and OA (δ = 0.9) reproduce the paper's Table \"Comparison of Achieved",
+        'Utility Function Values". No learned agent is evaluated during the calibration: the agents',
+        "are tested on these cases, and fitting the cases to them would be training on the test.",
+        "",
+        "## The Table, before and after (utility per slot, 10 episodes, seed 0)",
+        "",
+        f"Worst cell after calibration: {100 * worst:.1f} % from the paper's value. "
+        f"Before: the numpy-seed-600 draw, SNR0 {record['before']['snr0']:g}, a 10 km arc.",
+        "",
+        "| case | method | paper | before | off | after | off |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for case, label in CASES:
+        for r in RULES:
+            p, b, a = paper[case][r], before[case][r], after[case][r]
+            lines.append(f"| {label} | {r} | {p:.3g} | {b:.4g} | {_off(b, p)} | {a:.4g} | {_off(a, p)} |")
+    fast_b, fast_a = before["case3_fast"], after["case3_fast"]
+    lines += [
+        "",
+        "Case III with the fast arc target (ω = 0.5 rad/s, the same arc), reported beside the fitted slow "
+        "case: before "
+        + ", ".join(f"{r} {fast_b[r]:.4g}" for r in RULES)
+        + "; after "
+        + ", ".join(f"{r} {fast_a[r]:.4g}" for r in RULES)
+        + ".",
+        "",
+        "Orderings (the paper's: OA best in every case; DA above EA in Cases I–III and slightly below",
+        "it in Case IV): "
+        + (
+            "all hold after calibration."
+            if not _breaks(after)
+            else "broken after calibration: " + "; ".join(_breaks(after)) + "."
+        ),
+        "",
+        "## What the fixed parameters allow",
+        "",
+        "EA and DA allocate by track count and estimated range alone, so in Cases II and IV they",
+        "execute the same dwells as in Case I, and each case's excess over Case I is what the weights",
+        "and the noise factors do to the same tracks. The ratio of the two excesses is a property of",
+        "where the targets go, which the draw controls:",
+        "",
+        "| method | paper: (II − I) / I | ours | paper: (IV − I) / I | ours | paper: (IV − I) / (II − I) | ours |",
+        "|---|---|---|---|---|---|---|",
+        *(_excess_row(r, paper, after) for r in RULES),
+        "",
+        "Case II's weight is at least 5 anywhere within 10 km of the radar or the asset, and both",
+        "interference regions lie almost wholly inside those zones (only slivers of region 1 near",
+        "x = 10 km and of region 2's corner near (−5, 10) km lie outside both), so a track that pays",
+        "the noise factor 7 or 10 (a cost about 4–8× higher: the steady-state cost grows as the",
+        "noise variance to the power 0.75–0.9) also pays a weight of 5–10 in Case II. A track's",
+        "(IV − I) / (II − I) is therefore at most about 1.4–1.7 (region 2 at a zone's edge: noise ×10,",
+        "weight 5) and below 1 deeper inside a zone; the paper's 1.8–1.9 is beyond any track. The",
+        "account adds to Case II on top: target 3 stays inside the radar's zone for its whole life",
+        "and target 5 in the asset's, while only parts of their paths cross a region. The search",
+        f"reached {_excess_ratio(after, 'EA'):.2f} (EA); a wider search may find more, not past the cap",
+        "(the draw's landscape is rugged: a restart at CMA step 1.0 found nothing better than stage 4's",
+        "best in 476 evaluations). Case III's EA/OA",
+        "ratio is capped too: OA gives the two-target stretches' far target almost the whole δT0",
+        "where EA gives it half, and its cost falls only as τ^−0.8 there, so EA pays at most",
+        "2^0.8 ≈ 1.74× OA on those stretches and the same as OA while the arc target is alone",
+        f"(slots 0–1999): ours is {after['case3_slow']['EA'] / after['case3_slow']['OA']:.2f}, "
+        f"the paper's {paper['case3_slow']['EA'] / paper['case3_slow']['OA']:.2f}.",
+        "",
+        "## Which Case III the Table describes",
+        "",
+        "The Table has one Case III column; the paper tests two arc speeds, but only with CDRL-DDPG",
+        '("We tested the proposed CDRL-DDPG framework in two scenarios"), while the Table also lists',
+        "CDRL-DQL and the baselines. The slow target (ω = 0.005 rad/s) is the case's plain",
+        "configuration and the fast one its second test of the DDPG agent, so the column is fitted",
+        "with the slow file. The fast file shares the arc (radius, span, initiation gate) and differs",
+        "only in ω; its numbers are reported, not fitted, and the search only requires that it stays",
+        "a tracking problem (each baseline within 3× its slow cost, where a too-wide span lets the",
+        "CV-EKF diverge: ~1e13 per slot at an 81° half-span and 5 km).",
+        "",
+        "## The calibrated values",
+        "",
+        f"- **SNR0 = {record['snr0']:g} ({10 * math.log10(record['snr0']):.2f} dB)**, the default of "
+        "`measurement.snr0`" + _snr0_story(record) + ".",
+        f"- **Case III's arc:** radius {arc.radius_m:.1f} m, azimuths "
+        f"{math.degrees(arc.centre_rad - arc.half_span_rad):.2f}°–{math.degrees(arc.centre_rad + arc.half_span_rad):.2f}° "
+        f"(centred on 135°, starting there), initiation gate {arc.gate_m():.0f} m in both files.",
+        f"- **The frozen episode:** numpy seed {record['seed']} of the spawn model "
+        f"({search['admissible_draws']} admissible draws among seeds 0–{search['seeds'] - 1}: 5 or 6 targets, "
+        "targets 1 and 2 present from the start), refined by CMA-ES inside the spawn model's ranges:",
+        "",
+        "| target | drawn: slot, range, azimuth, speed, heading | calibrated |",
+        "|---|---|---|",
+    ]
+    for k, (d, t) in enumerate(zip(drawn, targets, strict=False), start=1):
+        lines.append(f"| {k} | {_spawn(d)} | {_spawn(t)} |")
+    lines += [
+        "",
+        "## The paper's account of the episode, checked",
+        "",
+        "`cdrl.scenarios.narrative` turns the paper's description of its episode into checks on the",
+        "true trajectories, and",
+        "`tests/test_case_narrative.py` holds the case files to every one (the search adds twice",
+        "the account's shortfall, `narrative.shortfall`, to its loss).",
+        "",
+        "| check | holds | measured |",
+        "|---|---|---|",
+        *(f"| `{c.name}` | {'yes' if c.holds else '**no**'} | {c.measured} |" for c in checks),
+        "",
+        f"![The calibrated cases' trajectories]({FIGURE})",
+        "",
+        "## The search",
+        "",
+        "1. **Case III first** (`--arc-stage` "
+        + _stage(search["arc_stage"])
+        + "): its cells depend on SNR0 and the arc alone, so CMA-ES moves log SNR0, the radius and the "
+        "half-span on them; three cells and three numbers pin SNR0, which the draw, with its 25–30 "
+        "numbers, could absorb at any value.",
+        f"2. **The seed search:** {search['admissible_draws']} admissible draws among numpy seeds "
+        f"0–{search['seeds'] - 1}; the {len(search['candidates'])} least broken, each moved until the "
+        "account holds (CMA-ES on the account's shortfall alone, no simulation), scored on Cases I, II "
+        "and IV at that SNR0: " + ", ".join(f"seed {s} ({b} broken) {f:.3f}" for f, s, b in search["candidates"]) + ".",
+        "3. **The draw** (`--draw-stage` "
+        + _stage(search["draw_stage"])
+        + "): CMA-ES on the best candidate's targets, inside the spawn model's ranges, on Cases I, II and IV.",
+        "4. **Everything together** (`--all-stage` "
+        + _stage(search["all_stage"])
+        + "), on all the cells. SNR0 is then rounded to four digits "
+        + f"({search['snr0_after_all_stage']:.6g} → {record['snr0']:g}), the value the code's default holds."
+        if "snr0_after_all_stage" in search
+        else "), on all the cells.",
+        "5. **The draw again** (`--final-stage` "
+        + _stage(search["final_stage"])
+        + "), around stage 4's best at the rounded SNR0, with a larger population; it keeps the start "
+        f"unless it finds better (search loss {search['loss']:.5f}). CMA seeds {search['cma_seed']}–"
+        f"{search['cma_seed'] + 3}.",
+        *(_refinement(k, r) for k, r in enumerate(search.get("refinements", []), start=6)),
+        "",
+        "The loss is the mean over the cells of log(ours / paper)², plus a hinge on each broken "
+        "ordering, twice the account's shortfall (`narrative.shortfall`) and a penalty when the fast "
+        "Case III diverges.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _excess_ratio(cells: dict[str, dict[str, float]], rule: str) -> float:
+    i, ii, iv = (cells[k][rule] for k in ("case1", "case2", "case4"))
+    return (iv - i) / (ii - i)
+
+
+def _excess_row(rule: str, paper: dict[str, dict[str, float]], ours: dict[str, dict[str, float]]) -> str:
+    def ratios(c: dict[str, dict[str, float]]) -> tuple[float, float, float]:
+        i, ii, iv = (c[k][rule] for k in ("case1", "case2", "case4"))
+        return (ii - i) / i, (iv - i) / i, (iv - i) / (ii - i)
+
+    p, o = ratios(paper), ratios(ours)
+    return f"| {rule} | {p[0]:.2f} | {o[0]:.2f} | {p[1]:.2f} | {o[1]:.2f} | {p[2]:.2f} | {o[2]:.2f} |"
+
+
+def _snr0_story(record: dict[str, Any]) -> str:
+    held = [r for r in record["search"].get("refinements", []) if "snr0" in r]
+    if not held:
+        return f" (before: {record['before']['snr0']:g})"
+    r = held[-1]
+    return (
+        f": the joint fit (stages 1–5 below) moved it to {r['from_snr0']:g}. Held at {r['snr0']:g} instead "
+        f"(stage {6 + record['search']['refinements'].index(r)}: the arc refitted, the draw searched again), "
+        f"the 12 cells' loss is {cell_loss_of(record['cells']):.4f} against {r['from_loss']:.4f} at "
+        f"{r['from_snr0']:g} (10 episodes): Case III's EA moves away from the paper's value and its OA "
+        "towards it, and the misfit between Cases II and IV, which no SNR0 can change since it scales "
+        "every case alike, dominates both. SNR0 keeps the value the shipped agents were trained at; "
+        f"{r['from_snr0']:g} with the agents retrained is the next step (about an hour of training on "
+        "a 2-core host without AVX-512)"
+    )
+
+
+def cell_loss_of(cells: dict[str, dict[str, float]]) -> float:
+    """The mean squared log-ratio of the 12 fitted cells, from a record's cells."""
+    from cdrl.scenarios.calibrate_cases import PAPER
+
+    return float(sum(math.log(cells[c][r.upper()] / v) ** 2 for (c, r), v in PAPER.items()) / len(PAPER))
+
+
+def _refinement(k: int, r: dict[str, Any]) -> str:
+    held = f"SNR0 held at {r['snr0']:g} (the arc refitted first, `--arc-stage` {_stage(r['arc_stage'])}), " if "snr0" in r else ""
+    return (
+        f"{k}. **Again from the record** (`--from-record`{' --snr0 ' + format(r['snr0'], 'g') if 'snr0' in r else ''}): "
+        f"{held}the draw searched with `--final-stage` {_stage(r['final_stage'])}, CMA seed {r['cma_seed']}; "
+        f"search loss {r['loss']:.5f}."
+    )
+
+
+def _stage(spec: list[float]) -> str:
+    episodes, sigma, evals, *popsize = spec
+    population = f", population {int(popsize[0])}" if popsize and popsize[0] else ""
+    return f"{int(evals)} evaluations of {int(episodes)} episodes, initial step {sigma:g}{population}"
+
+
+def _spawn(t: make_cases.Spawn) -> str:
+    return (
+        f"{t.appear_slot}, {t.range_m / 1e3:.2f} km, {math.degrees(t.azimuth_rad):.1f}°, "
+        f"{t.speed_mps:.2f} m/s, {math.degrees(t.heading_rad):.1f}°"
+    )
+
+
+def _breaks(cells: dict[str, dict[str, float]]) -> list[str]:
+    from cdrl.scenarios.calibrate_cases import order_breaks
+
+    return order_breaks({(c, r.lower()): v for c, row in cells.items() for r, v in row.items()})
+
+
+def write(docs: Path) -> Path:
+    """Writes ``docs/case-calibration.md`` and its figure from the committed record."""
+    _, _, record = make_cases.read_record()
+    _figure(record, docs / FIGURE)
+    path = docs / "case-calibration.md"
+    files.write_text(path, markdown(record))
+    return path

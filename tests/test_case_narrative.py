@@ -1,0 +1,113 @@
+"""The case files against the paper's account of its test episode and against their record.
+
+Cases I, II and IV share one frozen episode chosen by ``calibrate_cases.py``; the paper
+describes its own episode in words (``cdrl.scenarios.narrative``), and every sentence must hold
+of ours. The files are generated from ``case_calibration.json``, SNR0's default is the record's,
+and the checks' trajectory model is the simulator's truth.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import cdrl
+from cdrl.scenarios import calibrate_cases, make_cases, narrative
+
+FROZEN = ("case1", "case2", "case4")
+
+
+def _targets(name: str) -> list[dict]:
+    return tomllib.loads(cdrl.scenarios.path_of(name).read_text(encoding="utf-8"))["targets"]
+
+
+@pytest.mark.parametrize("check", [c.name for c in narrative.checks(_targets("case1"))])
+def test_every_sentence_of_the_papers_account_holds_of_the_frozen_episode(check: str) -> None:
+    result = {c.name: c for c in narrative.checks(_targets("case1"))}[check]
+    assert result.holds, result.measured
+
+
+def test_cases_one_two_and_four_share_the_episode_and_target_five_starts_near_the_asset() -> None:
+    first = _targets("case1")
+    assert all(_targets(c) == first for c in FROZEN) and 5 <= len(first) <= 6
+    fifth = sorted(first, key=lambda t: t["appear_slot"])[4]
+    assert math.dist(fifth["position_m"], narrative.ASSET_M) <= 10_000.0
+    for t in first:  # inside the spawn model's ranges (docs/model.md §2)
+        r, _, v, _ = narrative.spawn_coordinates(t)
+        assert t["appear_slot"] % 100 == 0 and 5000.0 - 1e-3 <= r <= 15000.0 + 1e-3 and 0.5 - 1e-6 <= v <= 2.0 + 1e-6
+
+
+def test_the_case_files_are_the_records_and_snr0_is_its_default() -> None:
+    targets, arc, record = make_cases.read_record()
+    for name, text in make_cases.case_texts(targets, arc, record["provenance"]).items():
+        assert cdrl.scenarios.path_of(name).read_text(encoding="utf-8") == text, f"{name}.toml is not generated from the record"
+    snr0 = tomllib.loads(cdrl.scenarios.load("train").to_toml())["measurement"]["snr0"]
+    assert snr0 == pytest.approx(record["snr0"], rel=1e-12)
+
+
+def test_the_narrative_trajectories_are_the_simulators_truth() -> None:
+    env = cdrl.RadarVectorEnv(1, "case1", seed=0)
+    env.reset()
+    expected = {k: narrative.trajectory(t) for k, t in enumerate(_targets("case1"))}
+    for slot in range(6000):
+        truth = env.targets()[0]
+        if slot % 500 == 0:
+            alive = sorted(
+                (tr.xy[slot - tr.first] for tr in expected.values() if tr.first <= slot < tr.first + len(tr.xy)), key=tuple
+            )
+            got = sorted(truth["state"][:, :2], key=tuple)
+            assert len(got) == len(alive), f"slot {slot}"
+            np.testing.assert_allclose(np.array(got).reshape(-1, 2), np.array(alive).reshape(-1, 2), atol=1e-6)
+        env.step(env.baseline_actions("ea", 0.9))
+
+
+def _record_cells() -> dict[tuple[str, str], float]:
+    _, _, record = make_cases.read_record()
+    return {(c, r.lower()): v for c, row in record["cells"].items() for r, v in row.items()}
+
+
+def test_the_records_cells_keep_the_papers_orderings() -> None:
+    assert calibrate_cases.order_breaks(_record_cells()) == []
+
+
+# Cells the calibration does not bring within 10 % of the paper's Table: (case, rule) → the
+# measured gap (docs/case-calibration.md, "What the fixed parameters allow", says why).
+NOT_WITHIN_TEN_PERCENT = {
+    ("case1", "da"): "DA −2.200e4 against the paper's −1.94e4 (+13.4 %)",
+    ("case1", "oa"): "OA −2.143e4 against the paper's −1.82e4 (+17.7 %)",
+    ("case2", "ea"): "EA −4.645e4 against the paper's −4.10e4 (+13.3 %): Case II's weights cost more than the paper's",
+    ("case2", "da"): "DA −4.641e4 against the paper's −3.90e4 (+19.0 %)",
+    ("case2", "oa"): "OA −4.402e4 against the paper's −3.59e4 (+22.6 %)",
+    ("case3_slow", "ea"): "EA −1.142e4 against the paper's −1.37e4 (−16.7 %): Case III's EA/OA is capped near 1.7",
+    ("case4", "ea"): "EA −3.795e4 against the paper's −5.57e4 (−31.9 %): the interference costs less than the paper's",
+    ("case4", "da"): "DA −3.803e4 against the paper's −5.59e4 (−32.0 %)",
+    ("case4", "oa"): "OA −3.651e4 against the paper's −5.05e4 (−27.7 %)",
+}
+
+
+@pytest.mark.parametrize(
+    "cell",
+    [
+        pytest.param(k, id=f"{k[0]}-{k[1]}", marks=[pytest.mark.xfail(strict=True, reason=NOT_WITHIN_TEN_PERCENT[k])])
+        if k in NOT_WITHIN_TEN_PERCENT
+        else pytest.param(k, id=f"{k[0]}-{k[1]}")
+        for k in calibrate_cases.PAPER
+    ],
+)
+def test_a_baseline_cell_is_within_ten_percent_of_the_papers(cell: tuple[str, str]) -> None:
+    ours, paper = _record_cells()[cell], calibrate_cases.PAPER[cell]
+    assert abs(ours / paper - 1) <= 0.10, f"{cell}: {ours:.4g} against {paper:.4g}"
+
+
+def test_the_record_reproduces() -> None:
+    """The record's cells are what the case files give now (two of its ten episodes)."""
+    targets, arc, record = make_cases.read_record()
+    got = calibrate_cases.utilities(targets, record["snr0"], arc, 2, ("case1", "case4"))
+    ten = calibrate_cases.utilities(targets, record["snr0"], arc, 10, ("case1",))
+    for (case, rule), v in ten.items():
+        assert v == pytest.approx(record["cells"][case][rule.upper()], rel=1e-9)
+    for (case, rule), v in got.items():
+        assert v == pytest.approx(record["cells"][case][rule.upper()], rel=0.15)
