@@ -94,10 +94,18 @@ def test_a_feature_blind_allocation_scores_zero_and_the_optimal_one_responds(run
     assert i.correlation > 0.5 and i.slope > 0 and i.slots > 100
 
 
-def test_the_pooled_correlation_ranks_equal_allocation_above_the_optimum(runs: dict) -> None:
+def test_the_pooled_correlation_ranks_equal_allocation_above_the_optimum() -> None:
     """Why the measure is paired and within the slot: over all slots, the correlation of weight
-    and dwell is higher for EA than for OA, because it measures how many tracks share a slot."""
-    assert pooled_correlation(runs[("ea", "case2")]) > pooled_correlation(runs[("oa", "case2")]) + 0.05
+    and dwell can rank EA above OA, because it measures how many tracks share a slot. Shown on
+    the episode that made the case (numpy seed 600's draw, the Case II of docs/findings.md's
+    table, before the case calibration), whose lone early target carries a high weight."""
+    from cdrl._core import Scenario
+    from cdrl.scenarios import calibrate_cases, make_cases
+
+    text = make_cases.case_texts(make_cases.draw(calibrate_cases.BEFORE_SEED), calibrate_cases.BEFORE_ARC)["case2"]
+    scen = Scenario.from_toml(text, [])
+    ea, oa = (cdrl.evaluate(baseline(m), scen, episodes=1, progress=False) for m in ("ea", "oa"))
+    assert pooled_correlation(ea) > pooled_correlation(oa) + 0.05
 
 
 def test_the_report_lists_each_finding_whose_cases_it_holds(runs: dict) -> None:
@@ -110,5 +118,6 @@ def test_the_report_lists_each_finding_whose_cases_it_holds(runs: dict) -> None:
     text = behaviour_tables(table)
     assert "Case II" in text and "Case IV" not in text and "Case III" not in text
     assert "1 of 2 seeds above EA" in text
-    assert "| X | 0 | 0.93 |" in text and "| X | 1 | 0 |" in text
+    oa = behaviour.weight_response(runs[("oa", "case1")], runs[("oa", "case2")]).correlation
+    assert f"| X | 0 | {oa:.3g} |" in text and "| X | 1 | 0 |" in text
     assert behaviour_tables({k: v for k, v in table.items() if k[1] == "case1"}) == ""
