@@ -163,10 +163,20 @@ def test_a_minari_dataset_loads_with_its_spaces_and_the_parquet_arrays(tmp_path:
     assert header["shards"] == 2 and header["policy"] == "oa" and "[reward]" in header["scenario_toml"]
     episodes = list(ds.iterate_episodes())
     assert [e.observations.shape for e in episodes] == [(61, 11)] * 5
-    # Parquet rows are shard by shard, each round by round and env by env: the same episodes.
-    actions = np.concatenate([e.actions for e in episodes])
-    assert _digest(actions) == _digest(cols["action"])
-    np.testing.assert_array_equal(np.concatenate([e.infos["utility"][1:] for e in episodes]), cols["utility"])
+    # Parquet rows are shard by shard and, within a shard, slot by slot and env by env; Minari
+    # holds whole episodes. Regroup the rows into episodes (shard, env, episode) and compare the
+    # two as sets (before the case calibration every action of these 60 slots was 0, and a
+    # row-order comparison passed without comparing anything).
+    shard = np.repeat(np.arange(2), [n * 60 for n in header["shard_episodes"]])
+    keys = np.stack([shard, np.asarray(cols["env"]), np.asarray(cols["episode"])], axis=1)
+    groups = [np.flatnonzero((keys == k).all(axis=1)) for k in np.unique(keys, axis=0)]
+
+    def as_set(arrays: list[np.ndarray]) -> list[bytes]:
+        return sorted(np.ascontiguousarray(a).tobytes() for a in arrays)
+
+    assert np.abs(cols["action"]).sum() > 0
+    assert as_set([e.actions for e in episodes]) == as_set([np.asarray(cols["action"])[g] for g in groups])
+    assert as_set([e.infos["utility"][1:] for e in episodes]) == as_set([np.asarray(cols["utility"])[g] for g in groups])
     for e in episodes:
         assert e.truncations[-1] and not e.truncations[:-1].any() and not e.terminations.any()
 

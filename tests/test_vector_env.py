@@ -1,5 +1,7 @@
 """The native gymnasium VectorEnv: spaces, NEXT_STEP autoreset, seeding, threads, errors."""
 
+import tomllib
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -133,7 +135,8 @@ def test_inspection(short_train: cdrl.Scenario) -> None:
     np.testing.assert_array_equal(cov, cov.T)
     assert np.linalg.eigvalsh(cov).min() > 0
     truth = env.targets()[0]
-    assert list(truth["id"]) == [1] and truth["state"].shape == (1, 4) and truth["age"][0] == 150 - 100
+    first = min(t["appear_slot"] for t in tomllib.loads(cdrl.scenarios.path_of("case1").read_text())["targets"])
+    assert list(truth["id"]) == [1] and truth["state"].shape == (1, 4) and truth["age"][0] == 150 - first
     assert np.linalg.norm(truth["state"][0, :2] - tracks["state"][0, 0, :2]) < 200.0
 
 
