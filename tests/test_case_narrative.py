@@ -65,8 +65,7 @@ def test_the_narrative_trajectories_are_the_simulators_truth() -> None:
 
 
 def _record_cells() -> dict[tuple[str, str], float]:
-    _, _, record = make_cases.read_record()
-    return {(c, r.lower()): v for c, row in record["cells"].items() for r, v in row.items()}
+    return calibrate_cases.cells_of_json(make_cases.read_record()[2]["cells"])
 
 
 def test_the_records_cells_keep_the_papers_orderings() -> None:

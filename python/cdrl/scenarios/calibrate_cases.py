@@ -294,6 +294,11 @@ def refine(
     return ordered(targets), s, a, best[0]
 
 
+def cells_of_json(cells: dict[str, dict[str, float]]) -> dict[tuple[str, str], float]:
+    """A record's ``{case: {RULE: utility}}`` cells keyed ``(case, rule)``, as the search keys them."""
+    return {(c, r.lower()): v for c, row in cells.items() for r, v in row.items()}
+
+
 def _cells_json(cells: dict[tuple[str, str], float]) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for (case, rule), v in cells.items():
@@ -366,8 +371,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         snr0 = record["snr0"]
         if args.snr0 is not None and args.snr0 != snr0:
             # SNR0 held at another value: the arc first (Case III's cells move with SNR0), then the draw.
-            before_cells = {(c, r.lower()): v for c, row in record["cells"].items() for r, v in row.items()}
-            entry |= {"snr0": args.snr0, "from_snr0": snr0, "from_loss": cell_loss(before_cells), "arc_stage": args.arc_stage}
+            from_loss = cell_loss(cells_of_json(record["cells"]))
+            entry |= {"snr0": args.snr0, "from_snr0": snr0, "from_loss": from_loss, "arc_stage": args.arc_stage}
             targets, snr0, arc, _ = stage("arc", targets, args.snr0, arc, seed + 1 - args.cma_seed)
         targets, snr0, arc, f = stage("final", targets, snr0, arc, seed - args.cma_seed)
         done.append(entry | {"loss": f})

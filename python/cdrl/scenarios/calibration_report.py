@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from cdrl import files
-from cdrl.scenarios import make_cases, narrative
+from cdrl.scenarios import calibrate_cases, make_cases, narrative
 
 CASES = (("case1", "Case I"), ("case2", "Case II"), ("case3_slow", "Case III (slow)"), ("case4", "Case IV"))
 RULES = ("EA", "DA", "OA")
@@ -258,20 +258,13 @@ def _snr0_story(record: dict[str, Any]) -> str:
     return (
         f": the joint fit (stages 1–5 below) moved it to {r['from_snr0']:g}. Held at {r['snr0']:g} instead "
         f"(stage {6 + record['search']['refinements'].index(r)}: the arc refitted, the draw searched again), "
-        f"the 12 cells' loss is {cell_loss_of(record['cells']):.4f} against {r['from_loss']:.4f} at "
+        f"the 12 cells' loss is {_loss(record['cells']):.4f} against {r['from_loss']:.4f} at "
         f"{r['from_snr0']:g} (10 episodes): Case III's EA moves away from the paper's value and its OA "
         "towards it, and the misfit between Cases II and IV, which no SNR0 can change since it scales "
         "every case alike, dominates both. SNR0 keeps the value the shipped agents were trained at; "
         f"{r['from_snr0']:g} with the agents retrained is the next step (about an hour of training on "
         "a 2-core host without AVX-512)"
     )
-
-
-def cell_loss_of(cells: dict[str, dict[str, float]]) -> float:
-    """The mean squared log-ratio of the 12 fitted cells, from a record's cells."""
-    from cdrl.scenarios.calibrate_cases import PAPER
-
-    return float(sum(math.log(cells[c][r.upper()] / v) ** 2 for (c, r), v in PAPER.items()) / len(PAPER))
 
 
 def _refinement(k: int, r: dict[str, Any]) -> str:
@@ -296,10 +289,12 @@ def _spawn(t: make_cases.Spawn) -> str:
     )
 
 
-def _breaks(cells: dict[str, dict[str, float]]) -> list[str]:
-    from cdrl.scenarios.calibrate_cases import order_breaks
+def _loss(cells: dict[str, dict[str, float]]) -> float:
+    return calibrate_cases.cell_loss(calibrate_cases.cells_of_json(cells))
 
-    return order_breaks({(c, r.lower()): v for c, row in cells.items() for r, v in row.items()})
+
+def _breaks(cells: dict[str, dict[str, float]]) -> list[str]:
+    return calibrate_cases.order_breaks(calibrate_cases.cells_of_json(cells))
 
 
 def write(docs: Path) -> Path:

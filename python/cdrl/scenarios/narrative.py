@@ -187,11 +187,6 @@ def _region(t: Trajectory, box: tuple[float, float, float, float]) -> tuple[floa
     return -1.0 - float(np.hypot(dx, dy).min()) / 1e3, "never in the region"
 
 
-def holds(targets: Sequence[Mapping[str, Any]], episode_slots: int = 10_000) -> bool:
-    """Whether every check holds."""
-    return all(c.holds for c in checks(targets, episode_slots))
-
-
 def violation(targets: Sequence[Mapping[str, Any]], episode_slots: int = 10_000) -> int:
     """How many checks fail (0 when the account holds)."""
     return sum(not c.holds for c in checks(targets, episode_slots))
