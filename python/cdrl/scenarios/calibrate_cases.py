@@ -22,6 +22,11 @@ cases to them would be training on the test.
    (5–85°). Loss: the mean over the 12 cells of log(ours / paper)², plus a hinge on each of the
    paper's orderings (OA best in every case; DA above EA except in Case IV, where the paper has
    DA slightly below EA) and one unit per broken sentence of the account.
+   ``--band 10`` scores only each cell's misfit beyond 10 % (the issue's bar) instead. Tried
+   once from the record (``--from-record --snr0 2.66 --with-arc --band 10 --arc-stage
+   4:0.5:200 --final-stage 4:0.5:1500:28``, 2026-12-17): the search traded Case II (+26 to
+   +36 %) for Case IV (−21 to −27 %) and a 5.6 km arc, and left 2 cells within 10 % against the
+   record's 3 (mean squared log-ratio 0.0468 against 0.0473); not adopted.
 3. **Writing.** ``case_calibration.json`` (the record), the case files (``make_cases``) and
    ``docs/case-calibration.md`` with the trajectory figure.
 
@@ -144,9 +149,25 @@ def utilities(
     return out
 
 
-def cell_loss(cells: dict[tuple[str, str], float]) -> float:
-    """Mean squared log-ratio of ours to the paper's over the fitted cells present in ``cells``."""
-    return float(np.mean([math.log(cells[k] / PAPER[k]) ** 2 for k in PAPER if k in cells]))
+def cell_loss(cells: dict[tuple[str, str], float], band: float = 0.0) -> float:
+    """Mean squared log-ratio of ours to the paper's over the fitted cells present in ``cells``;
+    with ``band`` > 0 only the part of each |log-ratio| beyond ``band`` counts (a cell inside
+    the band costs nothing)."""
+    return float(np.mean([max(0.0, abs(math.log(cells[k] / PAPER[k])) - band) ** 2 for k in PAPER if k in cells]))
+
+
+#: With a band, the plain loss's share of the search objective: it only breaks ties between
+#: fits with the same cells outside the band, towards the paper's values.
+BAND_TIE_BREAK = 0.1
+
+
+def search_loss(cells: dict[tuple[str, str], float], band: float) -> float:
+    """The cells' part of the search objective: the plain loss, or (``band`` > 0, a log-ratio)
+    the loss beyond the band plus :data:`BAND_TIE_BREAK` of the plain one. The issue's bar is a
+    band (every cell within 10 %), which a mean of squares trades away for many cells near it."""
+    if band <= 0.0:
+        return cell_loss(cells)
+    return cell_loss(cells, band) + BAND_TIE_BREAK * cell_loss(cells)
 
 
 def order_breaks(cells: dict[tuple[str, str], float]) -> list[str]:
@@ -192,14 +213,14 @@ BLOCKS = {
 
 
 def loss(
-    targets: Sequence[Spawn], snr0: float, arc: Arc, episodes: int, cases: Sequence[str] = REPORTED
+    targets: Sequence[Spawn], snr0: float, arc: Arc, episodes: int, cases: Sequence[str] = REPORTED, band: float = 0.0
 ) -> tuple[float, dict[tuple[str, str], float]]:
     """The search's objective on ``cases`` and the cells behind it (the paper's account is
-    scored only with the cases that share the draw)."""
+    scored only with the cases that share the draw; ``band`` as in :func:`search_loss`)."""
     frozen = any(c in cases for c in BLOCKS["draw"][1])
     short = narrative.shortfall([t.target() for t in ordered(targets)]) if frozen else 0.0
     cells = utilities(targets, snr0, arc, episodes, cases)
-    value = cell_loss(cells) + ORDER_PENALTY * _order_hinge(cells) + NARRATIVE_PENALTY * short + fast_penalty(cells)
+    value = search_loss(cells, band) + ORDER_PENALTY * _order_hinge(cells) + NARRATIVE_PENALTY * short + fast_penalty(cells)
     return value, cells
 
 
@@ -258,6 +279,7 @@ def refine(
     seed: int,
     log: Any,
     hold_snr0: bool = False,
+    band: float = 0.0,
 ) -> tuple[list[Spawn], float, Arc, float]:
     """CMA-ES on ``block``'s coordinates from the start point, the others held; returns the
     best targets, SNR0, arc and loss seen."""
@@ -277,14 +299,14 @@ def refine(
     options = {"CMA_stds": _stds(n)[free], "seed": seed + 1, "maxfevals": evals, "verbose": -9, "tolfun": 1e-6}
     es = cma.CMAEvolutionStrategy(full[free], sigma, options | ({"popsize": popsize} if popsize else {}))
     # The start point competes too: a restart that finds nothing better keeps it.
-    best = (loss(*decode(full, n), episodes, cases)[0], full)
+    best = (loss(*decode(full, n), episodes, cases, band)[0], full)
     t_start = time.time()
     while not es.stop():
         zs = es.ask()
         fs = []
         for z in zs:
             x = embed(z)
-            f, _ = loss(*decode(x, n), episodes, cases)
+            f, _ = loss(*decode(x, n), episodes, cases, band)
             fs.append(f)
             if f < best[0]:
                 best = (f, x)
@@ -343,12 +365,23 @@ def main(argv: Sequence[str] | None = None) -> None:
     p.add_argument("--cma-seed", type=int, default=0)
     p.add_argument("--snr0", type=float, default=None, help="hold SNR0 at this value (linear) instead of fitting it")
     p.add_argument(
+        "--band",
+        type=float,
+        default=0.0,
+        help="percent: score only each cell's misfit beyond this band (the issue's bar is 10); "
+        "default 0, the mean squared log-ratio",
+    )
+    p.add_argument("--with-arc", action="store_true", help="with --from-record: refit the arc (the arc stage) before the draw")
+    p.add_argument(
         "--from-record",
         action="store_true",
         help="search the draw again from the committed record (the final stage's options) and add it to the record's refinements",
     )
     p.add_argument("--write", action="store_true", help="write the record, the case files and the docs page")
     args = p.parse_args(argv)
+    if not 0.0 <= args.band < 100.0:
+        p.error(f"--band is a percentage in [0, 100), got {args.band}")
+    band = math.log1p(args.band / 100.0)
 
     def log(msg: str) -> None:
         print(msg, flush=True)
@@ -358,7 +391,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         if spec[2] == 0:
             return targets, snr0, arc, math.nan
         log(f"stage {name}: {spec[2]} evaluations of {spec[0]} episodes, step {spec[1]:g}")
-        return refine(STAGE_BLOCK[name], targets, snr0, arc, spec, args.cma_seed + k, log, args.snr0 is not None)
+        return refine(STAGE_BLOCK[name], targets, snr0, arc, spec, args.cma_seed + k, log, args.snr0 is not None, band)
 
     before = utilities(make_cases.draw(BEFORE_SEED), BEFORE_SNR0, BEFORE_ARC, 10, REPORTED)
     log(f"before: loss {cell_loss(before):.4f}")
@@ -368,8 +401,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         done = record["search"].setdefault("refinements", [])
         seed = args.cma_seed + 4 + 2 * len(done)
         entry: dict[str, Any] = {"final_stage": args.final_stage, "cma_seed": seed}
+        entry |= {"band_percent": args.band} if args.band else {}
         snr0 = record["snr0"]
-        if args.snr0 is not None and args.snr0 != snr0:
+        if args.with_arc and (args.snr0 is None or args.snr0 == snr0):
+            entry |= {"arc_stage": args.arc_stage}
+            targets, snr0, arc, _ = stage("arc", targets, snr0, arc, seed + 1 - args.cma_seed)
+        elif args.snr0 is not None and args.snr0 != snr0:
             # SNR0 held at another value: the arc first (Case III's cells move with SNR0), then the draw.
             from_loss = cell_loss(cells_of_json(record["cells"]))
             entry |= {"snr0": args.snr0, "from_snr0": snr0, "from_loss": from_loss, "arc_stage": args.arc_stage}
