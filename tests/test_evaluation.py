@@ -9,7 +9,8 @@ import pytest
 import cdrl
 from cdrl import scenarios
 from cdrl.baselines import EqualAllocation, OptimizationAllocation
-from cdrl.evaluation import EvaluationResult, SweepResult, confidence_interval, evaluate, sweep
+from cdrl.evaluation import EvaluationResult, SweepResult, confidence_interval, evaluate, evaluate_members, sweep
+from cdrl.policies import stack
 
 
 def test_metrics_agree_with_a_hand_rolled_loop() -> None:
@@ -118,3 +119,45 @@ def test_the_recorded_episode_keeps_the_features_a_randomised_scenario_drew(tmp_
     case4 = cdrl.evaluate(EqualAllocation(), "case4", episodes=1, progress=False, time={"episode_slots": 30})
     assert case4.episode_features == {}
     assert case4.recorded_features["interference"] == case4.scenario_config["interference"]
+
+
+def _assert_same_runs(alone: EvaluationResult, together: EvaluationResult, rtol: float) -> None:
+    assert alone.policy == together.policy
+    for key, values in alone.per_episode.items():
+        np.testing.assert_allclose(together.per_episode[key], values, rtol=rtol, err_msg=key)
+    assert alone.series.keys() == together.series.keys()
+    for key, values in alone.series.items():
+        np.testing.assert_allclose(together.series[key], values, rtol=rtol, atol=rtol * np.abs(values).max(), err_msg=key)
+
+
+def test_members_side_by_side_get_the_episodes_they_get_alone() -> None:
+    """Baselines at several δ, and a method's seeds, on one env: each member's episodes are
+    the ones it runs alone (the baselines bit for bit; the stacked networks to the rounding of
+    a batched matmul), including the recorded episode and a batch split (num_envs = 2 of 3)."""
+    from cdrl import agents, pretrained
+
+    scen = scenarios.load("case2", time={"episode_slots": 300})
+    rules = [EqualAllocation(0.5), OptimizationAllocation(), EqualAllocation()]
+    together = evaluate_members(rules, scen, episodes=3, seed=5, num_envs=2, progress=False)
+    for policy, run in zip(rules, together, strict=True):
+        _assert_same_runs(evaluate(policy, scen, episodes=3, seed=5, num_envs=2, progress=False), run, rtol=0.0)
+    for name in ("ddpg", "dqn", "cem_oa"):
+        seeds = pretrained.seeds_of(name)[:3]
+        policies = [agents.load(pretrained.path_of(name, s)) for s in seeds]
+        together = evaluate_members(policies, scen, episodes=3, seed=5, progress=False)
+        for policy, run in zip(policies, together, strict=True):
+            _assert_same_runs(evaluate(policy, scen, episodes=3, seed=5, progress=False), run, rtol=1e-5)
+
+
+def test_members_that_do_not_stack_run_one_after_another() -> None:
+    from cdrl import agents, pretrained
+
+    scen = scenarios.load("case1", time={"episode_slots": 50})
+    ddpg = agents.load(pretrained.path_of("ddpg", 0))
+    mixed = [OptimizationAllocation(), ddpg]
+    assert stack(mixed, 2) is None
+    runs = evaluate_members(mixed, scen, episodes=2, seed=1, progress=False)
+    assert [r.policy for r in runs] == ["OA", ddpg.name]
+    _assert_same_runs(evaluate(ddpg, scen, episodes=2, seed=1, progress=False), runs[1], rtol=0.0)
+    with pytest.raises(ValueError, match="no policies"):
+        evaluate_members([], scen)

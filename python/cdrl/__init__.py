@@ -12,9 +12,19 @@ import gymnasium as gym
 from cdrl._core import ActionError, ConfigError, Scenario
 from cdrl._core import __version__ as __version__
 from cdrl.envs import RadarEnv, RadarVectorEnv
-from cdrl.evaluation import EvaluationResult, evaluate
+from cdrl.evaluation import EvaluationResult, evaluate, evaluate_members
 
-__all__ = ["ActionError", "ConfigError", "EvaluationResult", "RadarEnv", "RadarVectorEnv", "Scenario", "__version__", "evaluate"]
+__all__ = [
+    "ActionError",
+    "ConfigError",
+    "EvaluationResult",
+    "RadarEnv",
+    "RadarVectorEnv",
+    "Scenario",
+    "__version__",
+    "evaluate",
+    "evaluate_members",
+]
 
 if "cdrl/Radar-v0" not in gym.registry:
     gym.register(

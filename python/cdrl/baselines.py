@@ -11,7 +11,8 @@ With no track, every rule leaves the whole slot to the scan.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -43,6 +44,44 @@ class _Baseline:
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
         """Dwell times (s), shape ``(num_envs, N)``, for every env's next slot."""
         return env.baseline_actions(self.rule, self.track_fraction)
+
+    @classmethod
+    def stacked(cls, members: list[_Baseline], envs_each: int) -> _StackedBaselines:
+        """Any baselines at any δ on one env (:func:`cdrl.policies.stack`)."""
+        return _StackedBaselines(
+            tuple(m.rule for m in members), np.repeat([m.track_fraction for m in members], envs_each), envs_each
+        )
+
+
+@dataclass(frozen=True)
+class _StackedBaselines:
+    """Baselines side by side on one env: member ``k`` (rule ``rules[k]``) on envs
+    ``[k·E, (k + 1)·E)``; ``fractions`` is every env's δ. Each rule runs once per slot for
+    the envs of its members (the core returns every env's row; the others' rows are dropped)."""
+
+    rules: tuple[str, ...]
+    fractions: np.ndarray
+    envs_each: int
+    seconds: dict[str, float] = field(default_factory=dict)
+    """Seconds spent in each rule so far (the evaluation's decision latency per member)."""
+    name: ClassVar[str] = "baselines"
+    observation: ClassVar[str] = "centralized"
+
+    def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
+        out = np.empty((env.num_envs, env.scenario.max_tracks))
+        rows = np.repeat(np.array(self.rules), self.envs_each)
+        for rule in dict.fromkeys(self.rules):
+            start = time.perf_counter()
+            mine = rows == rule
+            # δ = 0 elsewhere: OA's search is skipped for the rows that are dropped (3× faster).
+            out[mine] = env.baseline_actions(rule, np.where(mine, self.fractions, 0.0))[mine]
+            self.seconds[rule] = self.seconds.get(rule, 0.0) + time.perf_counter() - start
+        return out
+
+    def member_seconds(self) -> list[float]:
+        """Each member's share of the time spent deciding: its rule's time over the members
+        that use that rule."""
+        return [self.seconds.get(r, 0.0) / self.rules.count(r) for r in self.rules]
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ the policies and evaluation use.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import torch
 from torch import nn
@@ -56,6 +56,22 @@ class BatchedMLP(nn.Module):
             if i < last:
                 x = torch.relu(x)
         return x
+
+    def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
+        """The forward pass with the parameters captured as plain tensors, for inference: the
+        same arithmetic without a ``ParameterList`` lookup per layer and call (a third of a
+        small network's evaluation time)."""
+        layers = tuple((w.detach(), b.detach()) for w, b in zip(self.weights, self.biases, strict=True))
+        last = len(layers) - 1
+
+        def forward(x: torch.Tensor) -> torch.Tensor:
+            for i, (w, b) in enumerate(layers):
+                x = torch.baddbmm(b, x, w)
+                if i < last:
+                    x = torch.relu(x)
+            return x
+
+        return forward
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member ``k``'s parameters as the state dict of a plain ``mlp(sizes)``."""

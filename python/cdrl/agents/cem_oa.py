@@ -121,6 +121,14 @@ class CemOaPolicy:
     def name(self) -> str:
         return self._name
 
+    @classmethod
+    def stacked(cls, members: list[CemOaPolicy], envs_each: int) -> CemOaPolicy | None:
+        """One policy with every member's rule on its own envs (:func:`cdrl.policies.stack`);
+        ``None`` when a member already holds one rule per env."""
+        if any(len(m.rules) != 1 for m in members):
+            return None
+        return cls([m.rules[0] for m in members for _ in range(envs_each)], name=f"{members[0].name} (stacked)")
+
     @property
     def bank(self) -> np.ndarray | None:
         """Each env's saved budget: Σ (Θmax − Σ τ / T0) over its episode so far (fractions of T0), or

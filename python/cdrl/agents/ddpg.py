@@ -24,7 +24,7 @@ import torch.nn.functional as F
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.networks import Actor, Critic, soft_update
+from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
@@ -112,6 +112,35 @@ class DDPGPolicy:
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         s = torch.as_tensor(self.scaling.ddpg(np.asarray(observations)))
         return self.actor(s).numpy().astype(np.float64) * self.scaling.revisit_interval_s
+
+    @classmethod
+    def stacked(cls, members: list[DDPGPolicy], envs_each: int) -> StackedDDPGPolicy | None:
+        """The members' actors as one batched network (:func:`cdrl.policies.stack`); ``None``
+        unless they share the scaling and the layer sizes."""
+        sizes = {layer_sizes(m.actor.net) for m in members}
+        if len({m.scaling for m in members}) != 1 or len(sizes) != 1:
+            return None
+        return StackedDDPGPolicy(BatchedMLP(sizes.pop(), [m.actor.net for m in members]).eval(), members[0].scaling, envs_each)
+
+
+class StackedDDPGPolicy:
+    """K actors on one env of K·E radars (member k on envs ``[k·E, (k + 1)·E)``), one batched
+    forward pass per slot."""
+
+    name = "CDRL-DDPG (stacked)"
+    observation = "centralized"
+
+    def __init__(self, actors: BatchedMLP, scaling: Scaling, envs_each: int) -> None:
+        self.members, self.scaling, self.envs_each = actors.members, scaling, envs_each
+        self.max_tracks = scaling.n
+        self._forward = actors.frozen()
+
+    @torch.inference_mode()
+    def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
+        s = torch.from_numpy(self.scaling.ddpg(np.asarray(observations)))
+        k = self.members
+        fractions = torch.sigmoid(self._forward(s.view(k, self.envs_each, -1))).reshape(k * self.envs_each, -1)
+        return fractions.numpy().astype(np.float64) * self.scaling.revisit_interval_s
 
 
 def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:

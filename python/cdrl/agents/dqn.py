@@ -24,7 +24,7 @@ import torch.nn.functional as F
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.networks import QNetwork, soft_update
+from cdrl.agents.networks import QNetwork, layer_sizes, soft_update
 from cdrl.agents.occupancy import LevelActions, check_track_fraction
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -89,6 +89,37 @@ class DQNPolicy:
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         obs = np.asarray(observations)
         levels = self.q(torch.as_tensor(self.scaling.per_target(obs))).argmax(-1).numpy()
+        return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
+
+    @classmethod
+    def stacked(cls, members: list[DQNPolicy], envs_each: int) -> StackedDQNPolicy | None:
+        """The members' Q-networks as one batched network (:func:`cdrl.policies.stack`);
+        ``None`` unless they share the scaling, the level actions and the layer sizes."""
+        sizes = {layer_sizes(m.q.net) for m in members}
+        if len({m.scaling for m in members}) != 1 or len({m.to_actions for m in members}) != 1 or len(sizes) != 1:
+            return None
+        q = BatchedMLP(sizes.pop(), [m.q.net for m in members]).eval()
+        return StackedDQNPolicy(q, members[0].scaling, members[0].to_actions, envs_each)
+
+
+class StackedDQNPolicy:
+    """K Q-networks on one env of K·E radars (member k on envs ``[k·E, (k + 1)·E)``), one
+    batched forward pass per slot for every member's per-target agents."""
+
+    name = "CDRL-DQL (stacked)"
+    observation = "per_target"
+
+    def __init__(self, q: BatchedMLP, scaling: Scaling, to_actions: LevelActions, envs_each: int) -> None:
+        self.members, self.scaling, self.to_actions, self.envs_each = q.members, scaling, to_actions, envs_each
+        self._q = q.frozen()
+        self.max_tracks = scaling.n
+        self.action_space = to_actions.action_space
+
+    @torch.inference_mode()
+    def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
+        obs = np.asarray(observations)
+        s = torch.from_numpy(self.scaling.per_target(obs)).view(self.members, -1, obs.shape[-1])
+        levels = self._q(s).argmax(-1).reshape(obs.shape[:2]).numpy()
         return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
 
 

@@ -16,6 +16,12 @@ def mlp(sizes: list[int]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def layer_sizes(net: nn.Sequential) -> tuple[int, ...]:
+    """The layer widths of an :func:`mlp` (input first): what :func:`mlp` was given."""
+    linears = [m for m in net if isinstance(m, nn.Linear)]
+    return (linears[0].in_features, *(m.out_features for m in linears))
+
+
 class QNetwork(nn.Module):
     """One DQN shared by every per-target agent: (2N+2) → 64 → 64 → L Q-values."""
 

@@ -3,7 +3,9 @@
 ``evaluate(policy, "case1", episodes=10, seed=0)`` runs ``episodes`` full episodes in one batch
 (episode ``k`` is env ``k`` of a ``RadarVectorEnv`` seeded with ``seed``, i.e. random stream
 ``(seed, k)``; batches of more than ``num_envs`` episodes use ``seed + b`` for batch ``b``).
-Episode 0 is the *recorded* episode: its per-slot time series are kept for plots. For the
+``evaluate_members(policies, ...)`` runs several policies (a method's seeds, or the baselines)
+on the same episodes side by side in one vector env, one batched decision per slot for all of
+them (``cdrl.policies.stack``). Episode 0 is the *recorded* episode: its per-slot time series are kept for plots. For the
 case files (scripted targets) the episodes differ only in their detection and measurement
 noise, so episode 0 is the frozen case episode and the others give confidence intervals.
 
@@ -23,7 +25,7 @@ Four concerns, one module each: :mod:`~cdrl.evaluation.intervals` (confidence in
 
 from cdrl.evaluation.intervals import Interval, confidence_interval
 from cdrl.evaluation.result import FORMAT_VERSION, PER_EPISODE_KEYS, EvaluationResult
-from cdrl.evaluation.runner import TRUTH_EVERY, evaluate
+from cdrl.evaluation.runner import TRUTH_EVERY, evaluate, evaluate_members
 from cdrl.evaluation.sweep import SWEEP_METRICS, SweepResult, sweep
 
 __all__ = [
@@ -36,5 +38,6 @@ __all__ = [
     "SweepResult",
     "confidence_interval",
     "evaluate",
+    "evaluate_members",
     "sweep",
 ]

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 import time
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -13,7 +16,7 @@ from cdrl import scenarios
 from cdrl._core import Scenario
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.evaluation.result import PER_EPISODE_KEYS, EvaluationResult
-from cdrl.policies import Policy, action_space_of
+from cdrl.policies import Policy, action_space_of, stack
 
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
 
@@ -24,45 +27,52 @@ def _ddpg_part(obs: np.ndarray) -> np.ndarray:
 
 
 class _Recorder:
-    """Collects the per-slot time series of env 0."""
+    """Collects the per-slot time series of some envs (each member's episode 0), one slice
+    assignment per series and slot for all of them."""
 
-    def __init__(self, slots: int, n: int) -> None:
+    def __init__(self, slots: int, n: int, envs: list[int]) -> None:
+        self.envs = np.asarray(envs)
+        k = len(envs)
         self.arrays: dict[str, np.ndarray] = {
-            "dwell_s": np.zeros((slots, n), np.float32),
-            "track_cost": np.zeros((slots, n), np.float32),
-            "track_weight": np.zeros((slots, n), np.float32),
-            "track_range_m": np.zeros((slots, n), np.float32),
-            "track_target_id": np.full((slots, n), -1, np.int32),
-            "scan_time_s": np.zeros(slots, np.float32),
-            "utility": np.zeros(slots, np.float64),
-            "tracking_cost": np.zeros(slots, np.float64),
-            "n_miss": np.zeros(slots, np.int16),
-            "lagrange_multiplier": np.zeros(slots, np.float64),
-            "budget_fraction": np.zeros(slots, np.float32),
+            "dwell_s": np.zeros((slots, k, n), np.float32),
+            "track_cost": np.zeros((slots, k, n), np.float32),
+            "track_weight": np.zeros((slots, k, n), np.float32),
+            "track_range_m": np.zeros((slots, k, n), np.float32),
+            "track_target_id": np.full((slots, k, n), -1, np.int32),
+            "scan_time_s": np.zeros((slots, k), np.float32),
+            "utility": np.zeros((slots, k), np.float64),
+            "tracking_cost": np.zeros((slots, k), np.float64),
+            "n_miss": np.zeros((slots, k), np.int16),
+            "lagrange_multiplier": np.zeros((slots, k), np.float64),
+            "budget_fraction": np.zeros((slots, k), np.float32),
         }
-        self.truth: list[np.ndarray] = []
+        self.truth: list[list[np.ndarray]] = [[] for _ in envs]
 
-    def record(self, t: int, env: RadarVectorEnv, obs: np.ndarray, info: dict[str, np.ndarray], t0: float) -> None:
-        a = self.arrays
-        n = a["dwell_s"].shape[1]
-        a["dwell_s"][t] = _ddpg_part(obs)[0, n : 2 * n]
-        tracks = env.tracks()
-        a["track_cost"][t] = tracks["cost"][0]
-        a["track_weight"][t] = tracks["weight"][0]
-        a["track_range_m"][t] = np.hypot(tracks["state"][0, :, 0], tracks["state"][0, :, 1]) * tracks["active"][0]
-        a["track_target_id"][t] = tracks["target_id"][0]
+    def record(self, t: int, tracks: dict[str, np.ndarray], obs: np.ndarray, info: dict[str, np.ndarray], t0: float) -> None:
+        a, e = self.arrays, self.envs
+        n = a["dwell_s"].shape[2]
+        a["dwell_s"][t] = _ddpg_part(obs)[e, n : 2 * n]
+        a["track_cost"][t] = tracks["cost"][e]
+        a["track_weight"][t] = tracks["weight"][e]
+        a["track_range_m"][t] = np.hypot(tracks["state"][e, :, 0], tracks["state"][e, :, 1]) * tracks["active"][e]
+        a["track_target_id"][t] = tracks["target_id"][e]
         for key in ("utility", "tracking_cost", "n_miss", "lagrange_multiplier", "budget_fraction"):
-            a[key][t] = info[key][0]
-        a["scan_time_s"][t] = t0 * (1.0 - info["budget_fraction"][0])
+            a[key][t] = info[key][e]
+        a["scan_time_s"][t] = t0 * (1.0 - info["budget_fraction"][e])
 
-    def record_truth(self, t: int, truth: dict[str, np.ndarray]) -> None:
-        if len(truth["id"]):
-            rows = np.column_stack([np.full(len(truth["id"]), t), truth["id"], truth["state"][:, 0], truth["state"][:, 1]])
-            self.truth.append(rows)
+    def record_truth(self, t: int, truth: list[dict[str, np.ndarray]]) -> None:
+        for rows, e in zip(self.truth, self.envs.tolist(), strict=True):
+            mine = truth[e]
+            if len(mine["id"]):
+                rows.append(np.column_stack([np.full(len(mine["id"]), t), mine["id"], mine["state"][:, 0], mine["state"][:, 1]]))
 
-    def result(self) -> dict[str, np.ndarray]:
-        truth = np.concatenate(self.truth) if self.truth else np.zeros((0, 4))
-        return {**self.arrays, "truth_slot_id_x_y": truth.astype(np.float64)}
+    def result(self, i: int) -> dict[str, np.ndarray]:
+        """The series of the ``i``-th recorded env."""
+        truth = np.concatenate(self.truth[i]) if self.truth[i] else np.zeros((0, 4))
+        return {
+            **{k: np.ascontiguousarray(v[:, i]) for k, v in self.arrays.items()},
+            "truth_slot_id_x_y": truth.astype(np.float64),
+        }
 
 
 def evaluate(
@@ -76,70 +86,150 @@ def evaluate(
     **overrides: Any,
 ) -> EvaluationResult:
     """Runs ``episodes`` full episodes of ``policy`` on ``scenario`` (see the module docs)."""
+    return evaluate_members([policy], scenario, episodes, seed, num_envs, record_series, progress, **overrides)[0]
+
+
+def evaluate_members(
+    policies: Sequence[Policy],
+    scenario: str | Scenario = "case1",
+    episodes: int = 10,
+    seed: int = 0,
+    num_envs: int | None = None,
+    record_series: bool = True,
+    progress: bool = True,
+    **overrides: Any,
+) -> list[EvaluationResult]:
+    """:func:`evaluate` for each of ``policies`` (the seeds of a method, or several baselines),
+    on the same episodes: member ``k``'s episode ``e`` is exactly the episode ``e`` it would
+    get alone. Members that stack (:func:`cdrl.policies.stack`) run side by side in one vector
+    env of ``members × num_envs`` radars with one batched decision per slot; any others run one
+    after another. ``num_envs`` is the episodes per member and batch (default up to 64)."""
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
-    scen = scenarios.load(scenario, **overrides)
-    tracks = getattr(policy, "max_tracks", scen.max_tracks)
-    if tracks != scen.max_tracks:
-        where = scen.name or "the scenario"
-        raise ValueError(f"{policy.name} was trained for {tracks} track slots; {where} has {scen.max_tracks}")
+    if not policies:
+        raise ValueError("no policies to evaluate")
     if num_envs is not None and num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+    scen = scenarios.load(scenario, **overrides)
+    for policy in policies:
+        tracks = getattr(policy, "max_tracks", scen.max_tracks)
+        if tracks != scen.max_tracks:
+            where = scen.name or "the scenario"
+            raise ValueError(f"{policy.name} was trained for {tracks} track slots; {where} has {scen.max_tracks}")
     batch = min(episodes, num_envs or 64)
-    per_episode: dict[str, list[float]] = {k: [] for k in PER_EPISODE_KEYS}
-    series: dict[str, np.ndarray] = {}
-    features: dict[str, Any] = {}
-    latency: list[float] = []
-    done = 0
+    together = stack(policies, batch)
+    groups = [list(policies)] if together is not None else [[p] for p in policies]
+    names = " + ".join(dict.fromkeys(p.name for p in policies))
     bar = tqdm(
-        total=episodes * scen.episode_slots,
-        desc=f"{scen.name or 'scenario'} / {policy.name}",
+        total=episodes * scen.episode_slots * len(policies),
+        desc=f"{scen.name or 'scenario'} / {names}",
         unit="slot",
         disable=not progress,
         leave=False,
     )
+    out = []
+    with _torch_threads(1):
+        for group in groups:
+            acting = group[0] if together is None else together
+            out += _evaluate_group(group, acting, scen, scen.name or str(scenario), episodes, batch, seed, record_series, bar)
+    bar.close()
+    return out
+
+
+@contextlib.contextmanager
+def _torch_threads(count: int) -> Iterator[None]:
+    """torch's intra-op threads held at ``count`` (if torch is loaded; restored after). A
+    policy's forward pass here is a few small matmuls per slot, for which a second thread
+    only adds synchronisation: 1 thread ran the shipped DDPG seeds 3.7× faster than 2 on a
+    2-core host with another job running."""
+    torch = sys.modules.get("torch")
+    if torch is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def _evaluate_group(
+    members: list[Policy],
+    acting: Policy,
+    scen: Scenario,
+    label: str,
+    episodes: int,
+    batch: int,
+    seed: int,
+    record_series: bool,
+    bar: tqdm,
+) -> list[EvaluationResult]:
+    """``episodes`` episodes of each of ``members``, ``acting`` deciding for all of them."""
+    k = len(members)
+    per_episode: list[dict[str, list[float]]] = [{key: [] for key in PER_EPISODE_KEYS} for _ in members]
+    series: list[dict[str, np.ndarray]] = [{} for _ in members]
+    features: list[dict[str, Any]] = [{} for _ in members]
+    latency: list[np.ndarray] = []
+    done = 0
     for b in range(math.ceil(episodes / batch)):
         m = min(batch, episodes - done)
-        stats, recorded, seconds, drawn = _run_batch(policy, scen, m, seed + b, record_series and b == 0, bar)
-        latency.append(seconds / (scen.episode_slots * m) * 1e6)
-        for k in PER_EPISODE_KEYS:
-            per_episode[k].extend(stats[k])
-        if recorded is not None:
-            series, features = recorded, drawn
+        if m != batch and k > 1:
+            acting = stack(members, m) or acting
+        # µs per radar and slot: each member's own share where the stacked policy times its
+        # members apart (the baselines, whose rules cost very differently), else the batch's.
+        split = getattr(acting, "member_seconds", None)
+        timed = split if callable(split) else lambda: np.zeros(k)
+        before = np.asarray(timed(), dtype=np.float64)
+        stats, recorded, seconds, drawn = _run_batch(acting, scen, k, m, seed + b, record_series and b == 0, bar)
+        per_member = np.asarray(timed(), dtype=np.float64) - before if callable(split) else np.full(k, seconds / k)
+        latency.append(per_member / (scen.episode_slots * m) * 1e6)
+        for i in range(k):
+            for key in PER_EPISODE_KEYS:
+                per_episode[i][key].extend(stats[key][i * m : (i + 1) * m])
+            if recorded is not None:
+                series[i], features[i] = recorded[i], drawn[i]
         done += m
-    bar.close()
-    return EvaluationResult(
-        policy=policy.name,
-        scenario=scen.name or str(scenario),
-        seed=seed,
-        slots=scen.episode_slots,
-        revisit_interval_s=scen.revisit_interval_s,
-        budget_limit=scen.budget_limit,
-        track_fraction=getattr(policy, "track_fraction", None),
-        decision_latency_us=float(np.mean(latency)),
-        per_episode={k: np.asarray(v, dtype=np.float64) for k, v in per_episode.items()},
-        series=series,
-        scenario_toml=scen.to_toml(),
-        episode_features=features,
-    )
+    return [
+        EvaluationResult(
+            policy=policy.name,
+            scenario=label,
+            seed=seed,
+            slots=scen.episode_slots,
+            revisit_interval_s=scen.revisit_interval_s,
+            budget_limit=scen.budget_limit,
+            track_fraction=getattr(policy, "track_fraction", None),
+            decision_latency_us=float(np.mean([batch[i] for batch in latency])),
+            per_episode={key: np.asarray(v, dtype=np.float64) for key, v in per_episode[i].items()},
+            series=series[i],
+            scenario_toml=scen.to_toml(),
+            episode_features=features[i],
+        )
+        for i, policy in enumerate(members)
+    ]
 
 
 def _run_batch(
-    policy: Policy, scen: Scenario, m: int, seed: int, record: bool, bar: tqdm
-) -> tuple[dict[str, list[float]], dict[str, np.ndarray] | None, float, dict[str, Any]]:
-    """One batch of ``m`` episodes; returns per-episode metrics, env 0's series, the seconds
-    spent in the policy, and env 0's drawn features (empty unless the scenario randomises)."""
-    env = RadarVectorEnv(m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy))
-    obs, _ = env.reset(seed=seed)
-    drawn = env.episode_features()[0] if record and scen.randomizes else {}
+    policy: Policy, scen: Scenario, k: int, m: int, seed: int, record: bool, bar: tqdm
+) -> tuple[dict[str, list[float]], list[dict[str, np.ndarray]] | None, float, list[dict[str, Any]]]:
+    """One batch of ``m`` episodes for each of ``k`` members (member ``i`` on envs
+    ``[i·m, (i + 1)·m)``, each group on the streams of ``seed``); returns per-env metrics, each
+    member's episode-0 series, the seconds spent in the policy, and each member's episode-0
+    drawn features (empty unless the scenario randomises)."""
+    env = RadarVectorEnv(k * m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy))
+    obs, _ = env.reset(seed=[seed] * k)
+    firsts = [i * m for i in range(k)]
+    features = env.episode_features() if record and scen.randomizes else None
+    drawn = [features[e] if features else {} for e in firsts]
     slots, n, t0 = scen.episode_slots, scen.max_tracks, scen.revisit_interval_s
-    sums = {k: np.zeros(m) for k in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}
-    lam_min, lam_max = np.full(m, np.inf), np.full(m, -np.inf)
-    over_budget = np.zeros(m)
-    init_slots: list[list[int]] = [[] for _ in range(m)]
-    confirmed: list[set[int]] = [set() for _ in range(m)]
-    seen: list[set[int]] = [set() for _ in range(m)]
-    recorder = _Recorder(slots, n) if record else None
+    envs = k * m
+    sums = {key: np.zeros(envs) for key in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}
+    lam_min, lam_max = np.full(envs, np.inf), np.full(envs, -np.inf)
+    over_budget = np.zeros(envs)
+    init_slots: list[list[int]] = [[] for _ in range(envs)]
+    confirmed: list[set[int]] = [set() for _ in range(envs)]
+    seen: list[set[int]] = [set() for _ in range(envs)]
+    recorder = _Recorder(slots, n, firsts) if record else None
     policy_seconds = 0.0
     for t in range(slots):
         if t % TRUTH_EVERY == 0 or t == slots - 1:
@@ -147,13 +237,13 @@ def _run_batch(
             for e, tr in enumerate(truth):
                 seen[e].update(int(i) for i in tr["id"])
             if recorder is not None:
-                recorder.record_truth(t, truth[0])
+                recorder.record_truth(t, truth)
         start = time.perf_counter()
         actions = policy.act(obs, env)
         policy_seconds += time.perf_counter() - start
         obs, _, _, _, info = env.step(actions)
-        for k, total in sums.items():
-            total += info[k]
+        for key, total in sums.items():
+            total += info[key]
         over_budget += info["budget_fraction"] > scen.budget_limit + 1e-9
         lam_min = np.minimum(lam_min, info["lagrange_multiplier"])
         lam_max = np.maximum(lam_max, info["lagrange_multiplier"])
@@ -164,9 +254,9 @@ def _run_batch(
                         confirmed[e].add(int(target))
                         init_slots[e].append(int(init))
         if recorder is not None:
-            recorder.record(t, env, obs, info, t0)
-        bar.update(m)
-    means = {k: v / slots for k, v in sums.items()}
+            recorder.record(t, env.tracks(), obs, info, t0)
+        bar.update(envs)
+    means = {key: v / slots for key, v in sums.items()}
     t_init = np.array([np.mean(s) if s else np.nan for s in init_slots])
     stats = {
         "utility": list(means["utility"]),
@@ -183,4 +273,4 @@ def _run_batch(
         "confirmed_targets": [float(len(c)) for c in confirmed],
         "never_confirmed": [float(len(s - c)) for s, c in zip(seen, confirmed, strict=True)],
     }
-    return stats, (recorder.result() if recorder else None), policy_seconds, drawn
+    return stats, (None if recorder is None else [recorder.result(i) for i in range(k)]), policy_seconds, drawn
