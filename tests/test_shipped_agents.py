@@ -62,12 +62,16 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
 def results(method: str, case: str) -> MethodResults:
     if (method, case) not in _cache:
         if method in SHIPPED:
-            members = [(s, agents.load(pretrained.path_of(SHIPPED[method], s))) for s in pretrained.seeds_of(SHIPPED[method])]
+            seeds = pretrained.seeds_of(SHIPPED[method])
+            policies = [agents.load(pretrained.path_of(SHIPPED[method], s)) for s in seeds]
+            # The seeds side by side on one env (the same episodes as one run each).
+            runs = cdrl.evaluate_members(policies, case, episodes=EPISODES, seed=0, progress=False)
+            _cache[(method, case)] = MethodResults(method, case, runs, list(seeds))
         else:
-            members = [(None, baseline(method.lower()))]
-        runs = [cdrl.evaluate(p, case, episodes=EPISODES, seed=0, progress=False) for _, p in members]
-        seeds = None if method not in SHIPPED else [s for s, _ in members]
-        _cache[(method, case)] = MethodResults(method, case, runs, seeds)
+            names = ("EA", "DA", "OA")
+            runs = cdrl.evaluate_members([baseline(b.lower()) for b in names], case, episodes=EPISODES, seed=0, progress=False)
+            for name, run in zip(names, runs, strict=True):
+                _cache[(name, case)] = MethodResults(name, case, [run], None)
     return _cache[(method, case)]
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 from cdrl import files, reporting, scenarios
 from cdrl.baselines import BASELINES, baseline
-from cdrl.evaluation import EvaluationResult, SweepResult, evaluate, sweep
+from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
 from cdrl.policies import Policy
 
@@ -73,14 +73,14 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     from cdrl.reporting import MethodResults, report_sections
 
     members = load_policies(args.policy, args.track_fraction)
-    results = []
-    for seed, policy in members:
-        result = evaluate(
-            policy, args.scenario, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs, **_overrides(args)
-        )
+    # Every seed on the same episodes, side by side in one env.
+    policies = [policy for _, policy in members]
+    results = evaluate_members(
+        policies, args.scenario, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs, **_overrides(args)
+    )
+    for (seed, _), result in zip(members, results, strict=True):
         suffix = "" if seed is None else f"_seed{seed}"
         out = result.save(args.out / f"{result.scenario}_{result.policy}{suffix}")
-        results.append(result)
     if len(results) == 1:
         print(summary_table(results))
         print(f"\nsaved to {out} (plot it with `cdrl plot {out}`)")
@@ -108,8 +108,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
     table: dict[tuple[str, str], MethodResults] = {}
     for case in args.cases:
-        for rule in ("ea", "da", "oa"):
-            r = evaluate(baseline(rule, args.track_fraction), case, episodes=args.episodes, seed=args.seed, **_overrides(args))
+        rules = [baseline(rule, args.track_fraction) for rule in ("ea", "da", "oa")]
+        for r in evaluate_members(rules, case, episodes=args.episodes, seed=args.seed, **_overrides(args)):
             r.save(args.out / "runs" / f"{case}_{r.policy}")
             table[(r.policy, case)] = MethodResults(r.policy, case, [r])
         per_case = [table[(p, case)].results[0] for p in ("EA", "DA", "OA")]

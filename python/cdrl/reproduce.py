@@ -25,7 +25,7 @@ from tqdm import tqdm
 from cdrl import agents, files, pretrained, statistics
 from cdrl.agents.logging import read_log
 from cdrl.baselines import baseline
-from cdrl.evaluation import evaluate, sweep
+from cdrl.evaluation import evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
 from cdrl.reporting import CASES, TITLES, MethodResults, behaviour_tables, grid, report_sections, write_summary
@@ -73,16 +73,29 @@ def evaluate_methods(
     out: Path,
     **overrides: Any,
 ) -> dict[tuple[str, str], MethodResults]:
-    """Every method (every seed of it) on every case; saves each run under ``out/runs``."""
+    """Every method (every seed of it) on every case; saves each run under ``out/runs``.
+
+    The seeds of a learned method run side by side on one vector env per case, and so do the
+    baselines (:func:`cdrl.evaluation.evaluate_members`): the same episodes as one run each."""
     table: dict[tuple[str, str], MethodResults] = {}
-    jobs = [(case, name, s, p) for case in cases for name, members in methods.items() for s, p in members]
-    for case, name, s, policy in tqdm(jobs, desc="reproduce", unit="run"):
-        r = evaluate(policy, case, episodes=episodes, seed=seed, progress=False, **overrides)
-        r.save(out / "runs" / (f"{case}_{name}" if s is None else f"{case}_{name}_seed{s}"))
-        mr = table.setdefault((name, case), MethodResults(name, case, [], None if s is None else []))
-        mr.results.append(r)
-        if s is not None and mr.seeds is not None:
-            mr.seeds.append(s)
+    learned = {name: members for name, members in methods.items() if members[0][0] is not None}
+    single = [(name, members[0][1]) for name, members in methods.items() if members[0][0] is None]
+    jobs: list[tuple[list[str], list[int | None], list[Policy]]] = [
+        ([name] * len(members), [s for s, _ in members], [p for _, p in members]) for name, members in learned.items()
+    ]
+    if single:
+        jobs.append(([name for name, _ in single], [None] * len(single), [p for _, p in single]))
+    with tqdm(total=len(cases) * sum(len(p) for _, _, p in jobs), desc="reproduce", unit="run") as bar:
+        for case in cases:
+            for names, seeds, policies in jobs:
+                runs = evaluate_members(policies, case, episodes=episodes, seed=seed, progress=False, **overrides)
+                for name, s, r in zip(names, seeds, runs, strict=True):
+                    r.save(out / "runs" / (f"{case}_{name}" if s is None else f"{case}_{name}_seed{s}"))
+                    mr = table.setdefault((name, case), MethodResults(name, case, [], None if s is None else []))
+                    mr.results.append(r)
+                    if s is not None and mr.seeds is not None:
+                        mr.seeds.append(s)
+                bar.update(len(policies))
     return table
 
 
@@ -166,8 +179,9 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
         "the same policy's episode 0 of the reference case (`cdrl.behaviour`: a policy blind to the feature scores 0, "
         "EA exactly). Positive shows the paper's behaviour.\n\n" + behaviour_tables(table),
         "## Case I: track initiation time T_init (s), mean [95 % interval]\n\n" + t_init,
-        "## Decision latency, Case I (µs per radar per slot, batched over episodes; the paper: 1.9 ms for the "
-        "learned agents, 5.4 ms for OA)\n\n" + latency,
+        "## Decision latency, Case I (µs per radar per slot, batched over seeds and episodes; the paper: 1.9 ms "
+        "for the learned agents, 5.4 ms for OA)\n\nThe baselines run side by side and each rule's call returns the "
+        "other baselines' rows too, so theirs is an upper bound; `benches/bench_latency.py` times each alone.\n\n" + latency,
     ]
     return "\n\n".join(sections) + "\n"
 

@@ -147,15 +147,16 @@ def tune_hyperparameters(
 
     def trainable(params: dict[str, Any]) -> None:
         from cdrl import agents, statistics
-        from cdrl.evaluation import evaluate
+        from cdrl.evaluation import evaluate_members
 
         cfg = dataclasses.replace(config, torch_threads=1, **params)
         trial_dir = Path(tune.get_context().get_trial_dir())
         paths = _module(algo).train(cfg, trial_dir, seeds=seeds, progress=False)
-        scores = []
-        for p in paths:
-            r = evaluate(agents.load(p), cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False)
-            scores.append(r.per_episode["utility"])
+        policies = [agents.load(p) for p in paths]
+        runs = evaluate_members(
+            policies, cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False
+        )
+        scores = [r.per_episode["utility"] for r in runs]
         import numpy as np
 
         tune.report({"utility_iqm": statistics.iqm(np.stack(scores)).mean})

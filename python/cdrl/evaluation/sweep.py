@@ -9,12 +9,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from cdrl import files, scenarios
 from cdrl._core import Scenario
 from cdrl.evaluation.result import FORMAT_VERSION
-from cdrl.evaluation.runner import evaluate
+from cdrl.evaluation.runner import evaluate_members
 
 
 @dataclass
@@ -73,8 +72,10 @@ def sweep(
     scen = scenarios.load(scenario, **overrides)
     metrics: dict[str, dict[str, list[list[float]]]] = {}
     jobs = [(rule, f) for rule in rules for f in fractions]
-    for rule, f in tqdm(jobs, desc="δ sweep", disable=not progress):
-        result = evaluate(baseline(rule, f), scen, episodes=episodes, seed=seed, record_series=False, progress=False)
+    # Every (rule, δ) side by side in one vector env: one env step per slot for all of them.
+    policies = [baseline(rule, f) for rule, f in jobs]
+    results = evaluate_members(policies, scen, episodes=episodes, seed=seed, record_series=False, progress=progress)
+    for (rule, _), result in zip(jobs, results, strict=True):
         agg = result.aggregate
         for key in SWEEP_METRICS:
             i = agg[key]
