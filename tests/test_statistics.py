@@ -28,6 +28,45 @@ def test_iqm_is_the_mean_of_the_middle_half() -> None:
     assert np.random.random() == before  # noqa: NPY002
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (2, 3), (5, 4), (5, 10), (10, 1), (3, 7)])
+def test_the_interquartile_mean_is_rliables(shape: tuple[int, int]) -> None:
+    rng = np.random.default_rng(sum(shape))
+    for _ in range(50):
+        scores = rng.standard_t(2, size=shape) * 1e4  # heavy tails: the trimming matters
+        assert statistics.interquartile_mean(scores) == pytest.approx(metrics.aggregate_iqm(scores), rel=1e-12, abs=1e-9)
+
+
+def _rliable_interval(m: np.ndarray, statistic) -> np.ndarray:
+    """rliable's own stratified percentile bootstrap, replicate by replicate, under the seed
+    ``statistics`` uses."""
+    from rliable.library import StratifiedBootstrap
+
+    np.random.seed(statistics.BOOTSTRAP_SEED)  # noqa: NPY002
+    bootstrap = StratifiedBootstrap(m)
+    return np.asarray(bootstrap.conf_int(statistic, reps=statistics.BOOTSTRAP_REPS, size=0.95, method="percentile"))
+
+
+@pytest.mark.parametrize("shape", [(5, 10), (2, 3), (10, 1)])
+def test_the_vectorised_bootstrap_is_rliables(shape: tuple[int, int]) -> None:
+    rng = np.random.default_rng(7)
+    m = rng.standard_t(3, size=shape) * 1e3
+    ours = statistics.iqm(m)
+    low, high = _rliable_interval(statistics.as_matrix(m), lambda x: np.array([metrics.aggregate_iqm(x)]))[:, 0]
+    assert (ours.low, ours.high) == pytest.approx((low, high), rel=1e-12)
+    # The mean, with NaN scores (T_init of an episode that confirmed nothing) ignored.
+    m[0, 0] = np.nan
+    ours = statistics.mean(m)
+    low, high = _rliable_interval(statistics.as_matrix(m), lambda x: np.array([np.nanmean(x)]))[:, 0]
+    assert (ours.low, ours.high) == pytest.approx((low, high), rel=1e-12)
+    # The performance profile's band.
+    taus = np.linspace(-2e3, 2e3, 9)
+    _, band = statistics.performance_profile({"x": m[:, 1:] if shape[1] > 1 else m}, taus)["x"]
+    x = statistics.as_matrix(m[:, 1:] if shape[1] > 1 else m)
+    if x.shape[0] > 1 and np.isfinite(x).all():
+        expected = _rliable_interval(x, lambda y: (y.reshape(-1, 1) > taus).mean(axis=0))
+        np.testing.assert_allclose(band, expected, rtol=1e-12)
+
+
 def test_probability_of_improvement_by_hand() -> None:
     x = np.array([[1.0, 5.0], [3.0, 7.0]])  # 2 runs × 2 episodes
     y = np.array([[2.0, 7.0]])  # a baseline: one run

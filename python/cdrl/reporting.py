@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,11 @@ class MethodResults:
     case: str
     results: list[EvaluationResult]
     seeds: list[int] | None = None
+    # Bootstrapped estimates by (statistic, key, the results' identities): a report and
+    # summary.json ask for the same ones several times, and each is 2000 bootstrap replicates.
+    _estimates: dict[tuple[str, str, tuple[int, ...]], statistics.Estimate] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     def scores(self, key: str = "utility") -> np.ndarray:
         """``(runs, episodes)`` per-episode values of ``key``."""
@@ -55,10 +60,17 @@ class MethodResults:
         return self.results[0].episodes
 
     def utility_iqm(self) -> statistics.Estimate:
-        return statistics.iqm(self.scores())
+        return self._estimate("iqm", "utility")
 
     def side(self, key: str) -> statistics.Estimate:
-        return statistics.mean(self.scores(key))
+        return self._estimate("mean", key)
+
+    def _estimate(self, statistic: str, key: str) -> statistics.Estimate:
+        at = (statistic, key, tuple(id(r) for r in self.results))
+        if at not in self._estimates:
+            compute = statistics.iqm if statistic == "iqm" else statistics.mean
+            self._estimates[at] = compute(self.scores(key))
+        return self._estimates[at]
 
 
 def prob_improvement(x: MethodResults, y: MethodResults) -> float:

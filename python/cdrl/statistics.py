@@ -67,46 +67,70 @@ def as_matrix(scores: np.ndarray) -> np.ndarray:
 def iqm(scores: np.ndarray) -> Estimate:
     """Interquartile mean of ``scores`` ``(runs, episodes)`` with its stratified-bootstrap
     95 % interval (see the module docs)."""
-    from rliable import metrics
+    return _bootstrap(scores, _iqm_of_replicates)
 
-    return _bootstrap(scores, metrics.aggregate_iqm)
+
+def interquartile_mean(scores: np.ndarray) -> float:
+    """rliable's ``aggregate_iqm`` (scipy's ``trim_mean`` at 25 % over all scores), written out
+    so that the bootstrap can take it over all replicates at once (:func:`_interval`);
+    ``tests/test_statistics.py`` holds it equal to rliable's."""
+    return float(_iqm_of_replicates(np.asarray(scores, dtype=np.float64)[None])[0, 0])
+
+
+def _iqm_of_replicates(samples: np.ndarray) -> np.ndarray:
+    """The interquartile mean of each replicate ``samples[r]`` (any shape), as ``(reps, 1)``."""
+    v = np.sort(samples.reshape(samples.shape[0], -1), axis=1)
+    cut = int(0.25 * v.shape[1])
+    return v[:, cut : v.shape[1] - cut].mean(axis=1, keepdims=True)
 
 
 def mean(scores: np.ndarray) -> Estimate:
     """Mean (ignoring NaNs: T_init of an episode without confirmations) with the same bootstrap."""
-
-    def nanmean(x: np.ndarray) -> float:
-        return float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
-
-    return _bootstrap(scores, nanmean)
+    return _bootstrap(scores, _nanmean_of_replicates)
 
 
-def _bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], float]) -> Estimate:
+def _nanmean_of_replicates(samples: np.ndarray) -> np.ndarray:
+    """The mean of each replicate's finite scores, as ``(reps, 1)`` (NaN where none is finite)."""
+    flat = samples.reshape(samples.shape[0], -1)
+    finite = np.isfinite(flat)
+    count = finite.sum(axis=1, keepdims=True)
+    total = np.where(finite, flat, 0.0).sum(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def _bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray]) -> Estimate:
     m = as_matrix(scores)
     if not np.isfinite(m).any():
         return Estimate(math.nan, math.nan, math.nan)
-    point = float(statistic(m))
+    point = float(statistic(m[None])[0, 0])
     if m.shape[0] < 2:
         return Estimate(point, math.nan, math.nan)
-    low, high = _interval(m, lambda x: np.array([statistic(x)]))[:, 0]
+    low, high = _interval(m, statistic)[:, 0]
     return Estimate(point, float(low), float(high))
 
 
 def _interval(m: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
-    """rliable's stratified percentile bootstrap of ``statistic`` (``(2, outputs)``: low, high).
+    """rliable's stratified percentile bootstrap (``StratifiedBootstrap(m).conf_int(...,
+    method="percentile")``) of ``statistic``, which maps replicates ``(reps, runs, episodes)``
+    to ``(reps, outputs)``; returns ``(2, outputs)``: low, high.
 
-    rliable draws its resampling indices from numpy's legacy global generator (its
-    ``random_state`` argument does not reach them), so the global generator is seeded for the
-    call and restored after it: the same scores give the same interval in every run."""
-    from rliable.library import StratifiedBootstrap
-
+    rliable resamples the runs within every episode, drawing each replicate's indices with
+    ``np.random.choice`` from numpy's legacy global generator, and arch evaluates the statistic
+    once per replicate in a Python loop (0.2 s an interval, some 250 intervals a report). Here
+    all replicates' indices come from one call on the same generator, seeded the same way —
+    the same numbers in the same order — and the statistic runs once on all of them:
+    ``tests/test_statistics.py`` holds the intervals equal to rliable's. The global generator
+    is seeded for the call and restored after it: the same scores give the same interval in
+    every run."""
     saved = np.random.get_state()  # noqa: NPY002
     np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
     try:
-        bootstrap = StratifiedBootstrap(m)
-        return np.asarray(bootstrap.conf_int(statistic, reps=BOOTSTRAP_REPS, size=0.95, method="percentile"))
+        rows = np.random.choice(m.shape[0], (BOOTSTRAP_REPS, *m.shape), replace=True)  # noqa: NPY002
     finally:
         np.random.set_state(saved)  # noqa: NPY002
+    values = statistic(m[rows, np.arange(m.shape[1])])
+    return np.stack([np.percentile(values, 2.5, axis=0), np.percentile(values, 97.5, axis=0)])
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
@@ -125,12 +149,12 @@ def performance_profile(scores: dict[str, np.ndarray], thresholds: np.ndarray) -
     band ``(2, T)`` (a single run's band is its point)."""
     taus = np.asarray(thresholds, dtype=np.float64)
 
-    def profile(x: np.ndarray) -> np.ndarray:
-        return (x.reshape(-1, 1) > taus).mean(axis=0)
+    def profile(samples: np.ndarray) -> np.ndarray:
+        return (samples.reshape(samples.shape[0], -1, 1) > taus).mean(axis=1)
 
     out = {}
     for name, raw in scores.items():
         m = as_matrix(raw)
-        points = profile(m)
+        points = profile(m[None])[0]
         out[name] = (points, _interval(m, profile) if m.shape[0] > 1 else np.stack([points, points]))
     return out
