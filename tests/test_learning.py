@@ -1,13 +1,15 @@
-"""A short training run learns: after about a minute and a half of training (400 000 env steps,
-half the default, the first 50 000 random), CDRL-DDPG beats equal allocation on held-out
-episodes of its training scenario: the mean paired gain over 8 episodes is two standard errors
-above 0 (seed 0: 5.5e3 per slot on average, about 0 on four of the 8), spending at most
-Θmax + 0.02 (0.914 measured: λ is still settling). Measured and not used: on 6 held-out
-`train_long` episodes the gain is heavy-tailed (6.8e3 on average, 3.3e4 on one episode, about
-0 on three), 1.3 standard errors from 0. On the pre-calibration Case I, at 400 000 steps seed 0
-scored −2.02e4 against EA's −2.15e4; on the calibrated Case I it is level with EA (−2.293e4
-against −2.299e4), and a test case is the shipped agents' to be measured on, not a learning
-test's."""
+"""A short training run learns: after about two minutes of training (300 000 env steps, 3/8 of
+the default, the first 50 000 random), CDRL-DDPG beats equal allocation on held-out episodes
+of its training scenario: the mean paired gain over 8 episodes is two standard errors above 0
+(seed 0: 5.4e3 per slot on average, bound 1.8e3; about 0 on three of the 8), spending at most
+Θmax + 0.02 (0.902 measured: λ is still settling). The smallest budget that shows it: at
+200 000 steps seed 0 is below EA on these episodes (−6.2e3 on average); at 400 000 (the
+test's earlier budget) the gain was 5.5e3 with a bound of 866. Measured and not used: on 6
+held-out `train_long` episodes the gain at 400 000 steps is heavy-tailed (6.8e3 on average,
+3.3e4 on one episode, about 0 on three), 1.3 standard errors from 0. On the pre-calibration
+Case I, at 400 000 steps seed 0 scored −2.02e4 against EA's −2.15e4; on the calibrated Case I
+it is level with EA (−2.293e4 against −2.299e4), and a test case is the shipped agents' to be
+measured on, not a learning test's."""
 
 from pathlib import Path
 
@@ -22,7 +24,7 @@ from cdrl.baselines import EqualAllocation
 
 @pytest.mark.slow
 def test_short_ddpg_training_beats_equal_allocation(tmp_path: Path) -> None:
-    config = ddpg.DDPGConfig(total_steps=400_000, eval_every=80_000, eval_slots=200)
+    config = ddpg.DDPGConfig(total_steps=300_000, eval_every=60_000, eval_slots=200)
     [path] = ddpg.train(config, tmp_path / "ddpg", progress=False)
     policy = agents.load(path)
     # Held-out streams (training draws SeedSequence-derived ones), 8 episodes of 2000 slots;
@@ -34,6 +36,6 @@ def test_short_ddpg_training_beats_equal_allocation(tmp_path: Path) -> None:
     gain = learned.per_episode["utility"] - equal.per_episode["utility"]
     # The mean paired gain, two standard errors clear of 0 (its one-sided ~97.5 % bound).
     assert gain.mean() - 2 * gain.std(ddof=1) / np.sqrt(len(gain)) > 0, gain
-    # Half the training: on these busy episodes (a track in almost every slot) λ has not yet
-    # brought the spend to Θmax (0.914 measured); the shipped agents' budget is finding 4's.
+    # Short training: on these busy episodes (a track in almost every slot) λ has not yet
+    # brought the spend to Θmax (0.902 measured); the shipped agents' budget is finding 4's.
     assert learned.aggregate["budget_fraction"].mean <= 0.9 + 0.02
