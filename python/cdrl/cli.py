@@ -128,7 +128,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
     for key, label, fmt in SUMMARY_ROWS:
         sections.append(f"## {label}\n\n{grid(table, aggregate(key, fmt), CASES)}\n")
     latency = grid(table, lambda mr: f"{mr.results[0].decision_latency_us:.3g}", CASES)
-    sections.append(f"## decision latency (µs per radar per slot, batched over episodes)\n\n{latency}\n")
+    heading = "## decision latency (µs per radar per slot, batched over episodes, the baselines side by side: an upper bound)"
+    sections.append(f"{heading}\n\n{latency}\n")
     if args.sweep_episodes > 0:
         sw = sweep("case1", episodes=args.sweep_episodes, seed=args.seed, **_overrides(args))
         sw.save(args.out / "sweep_case1.json")
