@@ -105,3 +105,16 @@ def test_torchrl_wraps_the_native_vector_env(mode: AutoresetMode) -> None:
     assert rollout["next", "truncated"].sum() >= 8 * 3  # episodes of 30 slots ended and restarted
     if mode == AutoresetMode.SAME_STEP:  # torchrl reads the infos in this mode
         assert not rollout["next", "n_miss"].dtype.is_floating_point
+
+
+def test_torchrl_opens_the_registered_env_by_name() -> None:
+    # torchrl's GymEnv passes frameskip= and, on the TypeError any Python function would raise
+    # for an unknown keyword, retries without it; the scenario's sections stay overrides.
+    torchrl_envs = pytest.importorskip("torchrl.envs")
+    from torchrl.envs.utils import check_env_specs
+
+    env = torchrl_envs.GymEnv("cdrl/Radar-v0", time={"episode_slots": 20})
+    check_env_specs(env)
+    rollout = env.rollout(50, break_when_any_done=False)
+    assert rollout.batch_size == (50,)
+    assert rollout["next", "truncated"].sum() >= 2

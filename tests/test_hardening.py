@@ -116,6 +116,27 @@ def test_unclear_actions_become_action_errors() -> None:
     levels = cdrl.RadarVectorEnv(2, "train", seed=0, observation="per_target")
     with pytest.raises(cdrl.ActionError, match="18446744073709551615"):
         levels.step(np.full((2, 5), 2**64 - 1, dtype=np.uint64))
+    single = cdrl.RadarEnv(seed=0)
+    single.reset(seed=0)
+    with pytest.raises(cdrl.ActionError, match=r"shape \(1, 5\)"):
+        single.step([[1, 2], 3, 0, 0, 0])  # ragged: numpy's own error would be a ValueError
+    single.step(np.zeros(5))  # and nothing was lost
+
+
+@pytest.mark.parametrize("make", [cdrl.RadarEnv, lambda **kw: cdrl.RadarVectorEnv(2, **kw)])
+def test_keywords_that_name_no_scenario_section_are_type_errors(make) -> None:  # type: ignore[no-untyped-def]
+    # As for any Python function; torchrl's GymEnv passes frameskip and retries without it on
+    # exactly this message. Sections (and dotted section.field keys) stay overrides.
+    with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
+        make(frameskip=1)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'episode_slots'"):
+        make(episode_slots=30)
+    assert make(time={"episode_slots": 30}).scenario.episode_slots == 30
+    assert make(**{"time.episode_slots": 31}).scenario.episode_slots == 31
+    with pytest.raises(cdrl.ConfigError, match="episode_slotz"):
+        make(time={"episode_slotz": 30})
+    with pytest.raises(TypeError, match="frameskip"):
+        gym.make("cdrl/Radar-v0", frameskip=1)
 
 
 @pytest.mark.parametrize("make", [lambda: cdrl.RadarVectorEnv(2, "train", seed=0), lambda: cdrl.RadarEnv(seed=0)])

@@ -141,6 +141,19 @@ def test_a_parquet_dataset_round_trips_and_regenerates_from_its_header(tmp_path:
     )
     _, cols2 = rollouts.read_parquet(again)
     assert _digest(*cols.values()) == _digest(*cols2.values())
+    # Arrow's own readers open the folder without cdrl: the header's name starts with "_".
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(folder)
+    assert table.num_rows == 360 and "observation" in table.column_names
+    np.testing.assert_array_equal(table.column("env").to_numpy(), cols["env"])
+    import pandas as pd
+
+    frame = pd.read_parquet(folder)
+    assert len(frame) == 360 and (frame["env"].to_numpy() == cols["env"]).all()
+    # A dataset written before the rename (header "dataset.json") still reads.
+    (folder / rollouts.datasets.HEADER_FILE).rename(folder / "dataset.json")
+    assert rollouts.read_parquet(folder)[0] == header
     with pytest.raises(ValueError, match="already holds"):
         rollouts.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
 
@@ -179,6 +192,15 @@ def test_a_minari_dataset_loads_with_its_spaces_and_the_parquet_arrays(tmp_path:
     assert as_set([e.infos["utility"][1:] for e in episodes]) == as_set([np.asarray(cols["utility"])[g] for g in groups])
     for e in episodes:
         assert e.truncations[-1] and not e.truncations[:-1].any() and not e.terminations.any()
+    # The env that made the data comes back (Minari's recover_environment, which d3rlpy's
+    # get_minari uses too): the registered env with the whole scenario and its episode length.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        recovered = ds.recover_environment()
+    assert recovered.spec is not None and recovered.spec.max_episode_steps == 60
+    assert recovered.unwrapped.scenario.to_toml() == cdrl.scenarios.load("case2", **SHORT).to_toml()
+    obs, _ = recovered.reset(seed=1)
+    assert obs.shape == (11,) and recovered.step(np.zeros(5))[0].shape == (11,)
 
 
 @pytest.mark.slow

@@ -25,7 +25,9 @@ class RadarEnv(gym.Env):
     ``noise=(uniforms, normals)`` replays those draws instead of a seeded random stream (in
     the order documented in :mod:`cdrl.reference`), so that another implementation driven by
     the same sequence can be compared step by step. ``action_space`` as for
-    :class:`cdrl.RadarVectorEnv`.
+    :class:`cdrl.RadarVectorEnv`. ``scenario_toml`` is a whole scenario as TOML text, used
+    instead of ``scenario`` (what :func:`env_spec` stores, so that a dataset's env spec,
+    which holds JSON, rebuilds the scenario that made it).
     """
 
     # gymnasium declares metadata per instance, so it cannot be a ClassVar here.
@@ -38,9 +40,13 @@ class RadarEnv(gym.Env):
         observation: str = "centralized",
         noise: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
         action_space: str | None = None,
+        scenario_toml: str | None = None,
         **overrides: Any,
     ) -> None:
         check_observation(observation)
+        scenarios.check_keywords("RadarEnv", overrides)
+        if scenario_toml is not None:
+            scenario = Scenario.from_toml(scenario_toml)
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = canonical_observation(observation)
         self.action_kind = action_kind(observation, action_space)
@@ -77,7 +83,7 @@ class RadarEnv(gym.Env):
 
     @guarded
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = check_actions(np.asarray(action)[None], 1, self.scenario.max_tracks, self.discrete)
+        a = check_actions([action], 1, self.scenario.max_tracks, self.discrete)
         if self._symmetric:
             a = dwell_times(a, self.scenario)
         out = self._core.step_levels(a) if self.discrete else self._core.step(a)
@@ -133,3 +139,15 @@ class RadarEnv(gym.Env):
         """Marks the env closed: later calls raise :class:`cdrl.envs.guard.ClosedEnvError`."""
         self.closed = True
         super().close()
+
+
+def env_spec(scenario: Scenario, observation: str = "centralized") -> gym.envs.registration.EnvSpec:
+    """The registered ``cdrl/Radar-v0`` spec with JSON keyword arguments that rebuild
+    ``scenario`` (its whole TOML) and ``max_episode_steps`` its episode length: what a dataset
+    stores so that ``gym.make(spec)`` (Minari's ``recover_environment``, d3rlpy) gives back
+    the env that made it."""
+    import dataclasses
+
+    base = gym.spec("cdrl/Radar-v0")
+    kwargs = {"scenario_toml": scenario.to_toml(), "observation": canonical_observation(observation)}
+    return dataclasses.replace(base, kwargs=kwargs, max_episode_steps=int(scenario.episode_slots))

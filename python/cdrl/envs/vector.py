@@ -125,6 +125,7 @@ class RadarVectorEnv(VectorEnv):
             not isinstance(num_threads, (int, np.integer)) or isinstance(num_threads, bool) or not 1 <= num_threads <= MAX_THREADS
         ):
             raise ValueError(f"num_threads must be None or an integer in [1, {MAX_THREADS}], got {num_threads!r}")
+        scenarios.check_keywords("RadarVectorEnv", overrides)
         self.scenario = scenarios.load(scenario, **overrides)
         self.observation = canonical_observation(observation)
         self.action_kind = action_kind(observation, action_space)

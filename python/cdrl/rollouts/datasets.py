@@ -25,12 +25,17 @@ import numpy.typing as npt
 from cdrl import files, scenarios
 from cdrl._core import Scenario
 from cdrl._core import __version__ as core_version
+from cdrl.envs.single import env_spec
 from cdrl.envs.spaces import action_space, observation_space
 from cdrl.rollouts.collect import PolicySpec, RolloutBatch, iter_collect, policy_name
 from cdrl.rollouts.episodes import INFO_COLUMNS, Episode, Transitions, episodes, episodes_per_env, slots_for
 
 FORMATS = ("parquet", "minari")
-HEADER_FILE = "dataset.json"
+# The leading underscore keeps the header out of what Arrow (pyarrow, pandas) reads as the
+# dataset's files: it skips names starting with "_" or ".", so read_table(folder) works.
+HEADER_FILE = "_dataset.json"
+#: The header's name in datasets written before it had the underscore (still read).
+LEGACY_HEADER_FILE = "dataset.json"
 FORMAT_NAME = "cdrl rollouts 1"
 
 
@@ -195,6 +200,7 @@ def _write_minari_shard(
                     dataset = minari.create_dataset_from_buffers(
                         _shard_id(dataset_id, shard, spec.shards),
                         group,
+                        env=env_spec(scenario),
                         observation_space=observation_space(scenario, "centralized"),
                         action_space=_float64(action_space(scenario, "centralized")),
                         algorithm_name=spec.policy,
@@ -230,7 +236,7 @@ def write_dataset(
     """Collects ``episodes`` whole episodes (default ``num_envs``) of ``policy`` (a built-in
     name: ``ea``, ``da``, ``oa``, ``random``) and writes them to ``out``.
 
-    ``format="parquet"``: ``out/dataset.json`` (the header) and ``out/part-SSS-PPPPP.parquet``,
+    ``format="parquet"``: ``out/_dataset.json`` (the header, a name Arrow's readers skip) and ``out/part-SSS-PPPPP.parquet``,
     one row per transition. ``format="minari"``: ``out`` is Minari's datasets root, so that
     ``MINARI_DATASETS_PATH=out`` and ``minari.load_dataset(dataset_id)`` loads it (default id
     ``cdrl/<scenario>/<policy>-v0``). ``shards`` splits the work into independently seeded
@@ -350,6 +356,8 @@ def read_parquet(path: str | Path) -> tuple[dict[str, Any], dict[str, npt.NDArra
 
     folder = Path(path)
     header_file = folder / HEADER_FILE
+    if not header_file.exists() and (folder / LEGACY_HEADER_FILE).exists():
+        header_file = folder / LEGACY_HEADER_FILE
     if not header_file.exists():
         raise FileNotFoundError(f"no {HEADER_FILE} in {folder}: not a cdrl Parquet dataset (or not finished)")
     header = json.loads(header_file.read_text())

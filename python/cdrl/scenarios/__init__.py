@@ -9,14 +9,17 @@ read by the Rust loader, which validates every field.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from cdrl._core import ConfigError, Scenario
 
-__all__ = ["NAMES", "Scenario", "load", "path_of"]
+__all__ = ["NAMES", "Scenario", "check_keywords", "load", "path_of", "sections"]
 
 _HERE = Path(__file__).parent
 NAMES: tuple[str, ...] = ("train", "train_randomized", "train_long", "case1", "case2", "case3_slow", "case3_fast", "case4")
@@ -27,6 +30,26 @@ def path_of(name: str) -> Path:
     if name not in NAMES:
         raise ConfigError(f"unknown scenario {name!r}; expected one of {', '.join(NAMES)} or a path to a .toml file")
     return _HERE / f"{name}.toml"
+
+
+@functools.cache
+def sections() -> frozenset[str]:
+    """The scenario file's top-level sections (``time``, ``measurement``, ...): the names an
+    env's keyword overrides may use."""
+    return frozenset(tomllib.loads(load("train").to_toml()))
+
+
+def check_keywords(owner: str, overrides: Mapping[str, Any]) -> None:
+    """``TypeError`` for a keyword argument of ``owner`` that names no scenario section (a
+    section, or ``section.field``, is an override): an env is called like any Python function,
+    and tools that probe keywords (torchrl passes ``frameskip`` and retries without it on
+    exactly this error) must see the error Python would raise."""
+    for name in overrides:
+        if name.split(".", 1)[0] not in sections():
+            raise TypeError(
+                f"{owner}() got an unexpected keyword argument {name!r} "
+                f"(keyword overrides name scenario sections: {', '.join(sorted(sections()))})"
+            )
 
 
 def _literal(value: Any) -> str:
