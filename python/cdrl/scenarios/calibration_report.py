@@ -218,7 +218,8 @@ def markdown(record: dict[str, Any]) -> str:
         "4. **Everything together** (`--all-stage` "
         + _stage(search["all_stage"])
         + "), on all the cells. SNR0 is then rounded to four digits "
-        + f"({search['snr0_after_all_stage']:.6g} → {record['snr0']:g}), the value the code's default holds."
+        + f"({search['snr0_after_all_stage']:.6g} → {float(format(search['snr0_after_all_stage'], '.4g')):g}), "
+        "the precision the code's default holds."
         if "snr0_after_all_stage" in search
         else "), on all the cells.",
         "5. **The draw again** (`--final-stage` "
