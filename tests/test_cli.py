@@ -8,6 +8,15 @@ import pytest
 from cdrl.cli import main
 
 
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    import cdrl
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"cdrl {cdrl.__version__}"
+
+
 def test_help(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exit_info:
         main(["--help"])

@@ -326,6 +326,9 @@ def cmd_rollouts(args: argparse.Namespace) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cdrl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from cdrl import __version__
+
+    parser.add_argument("--version", action="version", version=f"cdrl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def common(p: argparse.ArgumentParser, episodes: int) -> None:
