@@ -53,7 +53,7 @@ class _Baseline:
         )
 
 
-@dataclass(frozen=True)
+@dataclass
 class _StackedBaselines:
     """Baselines side by side on one env: member ``k`` (rule ``rules[k]``) on envs
     ``[k·E, (k + 1)·E)``; ``fractions`` is every env's δ. Each rule runs once per slot for
@@ -67,14 +67,17 @@ class _StackedBaselines:
     name: ClassVar[str] = "baselines"
     observation: ClassVar[str] = "centralized"
 
+    def __post_init__(self) -> None:
+        # Per rule, once: its envs and every env's δ for its call, 0 on the others' rows
+        # (OA's search is skipped for the rows that are dropped: 3× faster).
+        rows = np.repeat(np.array(self.rules), self.envs_each)
+        self._calls = [(rule, rows == rule, np.where(rows == rule, self.fractions, 0.0)) for rule in dict.fromkeys(self.rules)]
+
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
         out = np.empty((env.num_envs, env.scenario.max_tracks))
-        rows = np.repeat(np.array(self.rules), self.envs_each)
-        for rule in dict.fromkeys(self.rules):
+        for rule, mine, fractions in self._calls:
             start = time.perf_counter()
-            mine = rows == rule
-            # δ = 0 elsewhere: OA's search is skipped for the rows that are dropped (3× faster).
-            out[mine] = env.baseline_actions(rule, np.where(mine, self.fractions, 0.0))[mine]
+            out[mine] = env.baseline_actions(rule, fractions)[mine]
             self.seconds[rule] = self.seconds.get(rule, 0.0) + time.perf_counter() - start
         return out
 

@@ -15,6 +15,7 @@ the policies and evaluation use.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 
 import torch
@@ -50,28 +51,14 @@ class BatchedMLP(nn.Module):
         return int(self.weights[0].shape[0])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = torch.baddbmm(b, x, w)
-            if i < last:
-                x = torch.relu(x)
-        return x
+        return _layers_forward(list(zip(self.weights, self.biases, strict=True)), x)
 
     def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
         """The forward pass with the parameters captured as plain tensors, for inference: the
         same arithmetic without a ``ParameterList`` lookup per layer and call (a third of a
         small network's evaluation time)."""
-        layers = tuple((w.detach(), b.detach()) for w, b in zip(self.weights, self.biases, strict=True))
-        last = len(layers) - 1
-
-        def forward(x: torch.Tensor) -> torch.Tensor:
-            for i, (w, b) in enumerate(layers):
-                x = torch.baddbmm(b, x, w)
-                if i < last:
-                    x = torch.relu(x)
-            return x
-
-        return forward
+        layers = [(w.detach(), b.detach()) for w, b in zip(self.weights, self.biases, strict=True)]
+        return functools.partial(_layers_forward, layers)
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member ``k``'s parameters as the state dict of a plain ``mlp(sizes)``."""
@@ -83,6 +70,16 @@ class BatchedMLP(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             w[k].copy_(state[f"{2 * i}.weight"].T)
             b[k, 0].copy_(state[f"{2 * i}.bias"])
+
+
+def _layers_forward(layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor) -> torch.Tensor:
+    """``(K, B, in) → (K, B, out)`` through ``(weight, bias)`` layers, ReLU between them."""
+    last = len(layers) - 1
+    for i, (w, b) in enumerate(layers):
+        x = torch.baddbmm(b, x, w)
+        if i < last:
+            x = torch.relu(x)
+    return x
 
 
 def member_networks(nets: dict[str, BatchedMLP], k: int) -> dict[str, dict[str, torch.Tensor]]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -146,8 +147,6 @@ def env_spec(scenario: Scenario, observation: str = "centralized") -> gym.envs.r
     ``scenario`` (its whole TOML) and ``max_episode_steps`` its episode length: what a dataset
     stores so that ``gym.make(spec)`` (Minari's ``recover_environment``, d3rlpy) gives back
     the env that made it."""
-    import dataclasses
-
     base = gym.spec("cdrl/Radar-v0")
     kwargs = {"scenario_toml": scenario.to_toml(), "observation": canonical_observation(observation)}
     return dataclasses.replace(base, kwargs=kwargs, max_episode_steps=int(scenario.episode_slots))

@@ -6,7 +6,7 @@ import contextlib
 import math
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -178,11 +178,10 @@ def _evaluate_group(
             acting = stack(members, m) or acting
         # µs per radar and slot: each member's own share where the stacked policy times its
         # members apart (the baselines, whose rules cost very differently), else the batch's.
-        split = getattr(acting, "member_seconds", None)
-        timed = split if callable(split) else lambda: np.zeros(k)
-        before = np.asarray(timed(), dtype=np.float64)
+        split: Callable[[], list[float]] | None = getattr(acting, "member_seconds", None)
+        before = np.asarray(split()) if split else 0.0
         stats, recorded, seconds, drawn = _run_batch(acting, scen, k, m, seed + b, record_series and b == 0, bar)
-        per_member = np.asarray(timed(), dtype=np.float64) - before if callable(split) else np.full(k, seconds / k)
+        per_member = np.asarray(split()) - before if split else np.full(k, seconds / k)
         latency.append(per_member / (scen.episode_slots * m) * 1e6)
         for i in range(k):
             for key in PER_EPISODE_KEYS:
@@ -199,7 +198,7 @@ def _evaluate_group(
             revisit_interval_s=scen.revisit_interval_s,
             budget_limit=scen.budget_limit,
             track_fraction=getattr(policy, "track_fraction", None),
-            decision_latency_us=float(np.mean([batch[i] for batch in latency])),
+            decision_latency_us=float(np.mean([row[i] for row in latency])),
             per_episode={key: np.asarray(v, dtype=np.float64) for key, v in per_episode[i].items()},
             series=series[i],
             scenario_toml=scen.to_toml(),
