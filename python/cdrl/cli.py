@@ -145,7 +145,13 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 _DEFAULT = object()  # an option left at the config's default
 #: ``cdrl train`` options of one trainer only: config field → that trainer.
-ALGO_OPTIONS = {"warm_start": "ddpg", "critic_warmup": "ddpg", "max_track_fraction": "dqn"}
+#: Options of some trainers only: the field and the ``--algo`` values that take it.
+ALGO_OPTIONS = {
+    "warm_start": ("ddpg",),
+    "critic_warmup": ("ddpg", "res-ddpg"),
+    "max_track_fraction": ("dqn",),
+    "base": ("res-ddpg",),
+}
 
 
 def _fraction_or_none(text: str) -> float | None:
@@ -208,10 +214,10 @@ def cmd_train(args: argparse.Namespace) -> None:
         config.num_envs = args.num_envs
     if args.eval_every is not None:
         config.eval_every = args.eval_every
-    for field, algo in ALGO_OPTIONS.items():
+    for field, algos in ALGO_OPTIONS.items():
         if (value := getattr(args, field)) is not _DEFAULT:
-            if args.algo != algo:
-                raise ValueError(f"--{field.replace('_', '-')} is an option of --algo {algo}")
+            if args.algo not in algos:
+                raise ValueError(f"--{field.replace('_', '-')} is an option of --algo {' and '.join(algos)}")
             setattr(config, field, value)
     seeds = parse_seeds(args.seeds) if args.seeds else None
     if args.resume and seeds is None:
@@ -362,8 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL, CEM-OA (one seed or several) or an SB3 algorithm")
-    p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "cem-oa", "sb3-td3", "sb3-sac", "sb3-ddpg"])
-    p.add_argument("--scenario", default=None, help="training scenario (default: train; cem-oa: train_long)")
+    p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "cem-oa", "res-ddpg", "sb3-td3", "sb3-sac", "sb3-ddpg"])
+    p.add_argument("--scenario", default=None, help="training scenario (default: train; cem-oa, res-ddpg: train_long)")
     p.add_argument("--steps", type=int, default=None, help="env steps per seed (default: the algorithm's config)")
     p.add_argument("--seed", type=int, default=0, help="the seed of a single run (written to --out)")
     p.add_argument(
@@ -390,7 +396,15 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=_DEFAULT,
         metavar="STEPS",
-        help="ddpg: env steps after the random/warm-start phase in which only the critic learns (default 0)",
+        help="ddpg, res-ddpg: env steps after the random/warm-start phase in which only the critic learns "
+        "(default: ddpg 0, res-ddpg 60 000)",
+    )
+    p.add_argument(
+        "--base",
+        default=_DEFAULT,
+        metavar="AGENT|DIR",
+        help="res-ddpg: the CEM-OA rules it corrects, a shipped agent (cem_oa, the default) or a run folder "
+        "(seed s corrects its seed_s)",
     )
     p.add_argument(
         "--max-track-fraction",

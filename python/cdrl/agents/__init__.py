@@ -36,12 +36,13 @@ class Trainer:
 
 def trainers() -> dict[str, Trainer]:
     """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
-    from cdrl.agents import cem_oa, ddpg, dqn
+    from cdrl.agents import cem_oa, ddpg, dqn, residual
 
     return {
         "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",)),
         "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",)),
         cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, ()),
+        residual.ALGO: Trainer(residual.ResidualConfig, residual.train, residual.policy_from_checkpoint, ("actor",)),
     }
 
 

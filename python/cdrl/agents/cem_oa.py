@@ -149,11 +149,16 @@ class CemOaPolicy:
         # Never above Θmax while confirming, nor above the bank's Θmax + bank / H: the bank stays ≥ 0.
         return np.where(confirming, np.minimum(np.minimum(self._tentative, limit), spend), spend)
 
+    def pay(self, env: RadarVectorEnv, actions: np.ndarray) -> None:
+        """Pays the slot whose dwells (s, ``(num_envs, N)``) are ``actions`` into the bank:
+        ``Θmax − Σ τ / T0`` per env. Follows :meth:`track_fractions` for the same slot."""
+        assert self._bank is not None, "pay() follows track_fractions()"
+        self._bank += env.scenario.budget_limit - np.asarray(actions).sum(axis=1) / env.scenario.revisit_interval_s
+
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
         """OA's dwell times (s), shape ``(num_envs, N)``, at this slot's δ; pays the slot into the bank."""
         actions = env.baseline_actions("oa", self.track_fractions(env))
-        assert self._bank is not None
-        self._bank += env.scenario.budget_limit - actions.sum(axis=1) / env.scenario.revisit_interval_s
+        self.pay(env, actions)
         return actions
 
 

@@ -203,7 +203,7 @@ class DDPG:
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(self.scaling.ddpg(obs)).view(self.k, -1, 2 * self.n + 1)
 
-    def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
+    def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
         s = self._scaled(obs)
         occupied = torch.from_numpy(obs[:, : self.n] > 0).view(self.k, -1, self.n)
         e = s.shape[1]
@@ -217,12 +217,14 @@ class DDPG:
         self._acted = (s, occupied, fraction)
         return fraction.reshape(-1, self.n).double().numpy() * self.t0
 
-    def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
+    def store(
+        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+    ) -> None:
         # Only after act(): the scaled observation, occupancy and fractions are the ones it used.
         assert self._acted is not None, "store() follows act()"
         s, occupied, fraction = self._acted
         # A NEXT_STEP reset step (its action ignored) is not a transition.
-        keep = torch.from_numpy(~resets).view(self.k, -1)
+        keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
         executed = executed_fractions_t(fraction, occupied).float()
         self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs))
@@ -298,7 +300,7 @@ class DDPG:
         self.updates = int(state.get("algorithm_updates", 0))
 
     @torch.no_grad()
-    def greedy(self, obs: np.ndarray) -> np.ndarray:
+    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
         return torch.sigmoid(self.actor(self._scaled(obs))).reshape(-1, self.n).double().numpy() * self.t0
 
 

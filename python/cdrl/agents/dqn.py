@@ -158,7 +158,7 @@ class DQN:
         cfg = self.config
         return linear_schedule(cfg.epsilon_start, cfg.epsilon, cfg.exploration_fraction, env_steps / cfg.total_steps)
 
-    def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
+    def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
         s = self._scaled(obs)
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
         rows = s.shape[1]
@@ -170,11 +170,13 @@ class DQN:
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())
 
-    def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
+    def store(
+        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+    ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
         # One transition per active agent with the shared reward, not across a reset step.
-        keep = active & torch.from_numpy(~resets).repeat_interleave(self.n).view(self.k, -1)
+        keep = active & torch.from_numpy(~infos["resets"]).repeat_interleave(self.n).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).repeat_interleave(self.n).view(self.k, -1)
         self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(next_obs))
 
@@ -222,7 +224,7 @@ class DQN:
         self.updates = int(state["algorithm_updates"])
 
     @torch.no_grad()
-    def greedy(self, obs: np.ndarray) -> np.ndarray:
+    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
         return self.to_actions(torch.where(active, self.q(self._scaled(obs)).argmax(-1), 0).view(-1, self.n).numpy())
 

@@ -112,12 +112,18 @@ class Algorithm(Protocol):
     loss_names: tuple[str, ...]
     """The keys :meth:`update` returns (logged as columns from the first row on)."""
 
-    def act(self, obs: np.ndarray, env_steps: int) -> np.ndarray:
-        """Actions for all ``K × num_envs`` envs (member-major), exploring."""
+    def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv) -> np.ndarray:
+        """Actions for all ``K × num_envs`` envs of ``env`` (member-major), exploring. ``env``
+        is there for what the radar knows beyond the observation (its buffers, a baseline's
+        dwells); the paper's agents read only ``obs``."""
         ...
 
-    def store(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, resets: np.ndarray) -> None:
-        """Stores the vector step's transitions (``resets`` marks NEXT_STEP reset steps)."""
+    def store(
+        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+    ) -> None:
+        """Stores the vector step's transitions (``infos["resets"]`` marks NEXT_STEP reset steps;
+        ``infos`` holds every step output, e.g. the utility of a trainer that does not learn
+        from the λ-priced reward)."""
         ...
 
     def update(self) -> dict[str, torch.Tensor]:
@@ -136,8 +142,9 @@ class Algorithm(Protocol):
         """Restores what :meth:`member_state` returned."""
         ...
 
-    def greedy(self, obs: np.ndarray) -> np.ndarray:
-        """Every member's greedy actions (no exploration) for ``K × E`` envs, member-major."""
+    def greedy(self, obs: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
+        """Every member's greedy actions (no exploration) for the ``K × E`` envs of ``env``,
+        member-major."""
         ...
 
 
@@ -152,7 +159,7 @@ def held_out_evaluation(
     obs, _ = env.reset(seed=[seed] * members)
     sums = {m: np.zeros(members) for m in TRAIN_METRICS}
     for _ in range(slots):
-        obs, _, _, _, infos = env.step(algorithm.greedy(obs))
+        obs, _, _, _, infos = env.step(algorithm.greedy(obs, env))
         for m in TRAIN_METRICS:
             sums[m] += infos[m].reshape(members, episodes).mean(axis=1)
     names = {"lagrange_multiplier": "lambda_mean"}
@@ -272,9 +279,9 @@ class TrainingRun:
         try:
             while self.env_steps < cfg.total_steps:
                 # Act, step every env, store the transitions.
-                actions = algo.act(self.obs, self.env_steps)
+                actions = algo.act(self.obs, self.env_steps, self.env)
                 next_obs, rewards, _terminations, _truncations, infos = self.env.step(actions)
-                algo.store(self.obs, actions, rewards, next_obs, infos["resets"])
+                algo.store(self.obs, actions, rewards, next_obs, infos)
                 self.obs = next_obs
                 self.env_steps += e
                 steps_since += 1

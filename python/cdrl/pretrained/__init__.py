@@ -61,6 +61,7 @@ TRAIN_OPTIONS = {
     "warm_start": "warm-start",
     "critic_warmup": "critic-warmup",
     "max_track_fraction": "max-track-fraction",
+    "base": "base",
 }
 #: Config fields that do not change what is learned.
 UNRECORDED = ("seed", "tensorboard")
