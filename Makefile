@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: run test lint rust-test py-test build bench venv
+.PHONY: run test lint docs rust-test py-test build bench venv
 
 run: build
 	$(PY) -m cdrl reproduce --out results
@@ -31,6 +31,13 @@ lint: build
 	$(VENV)/bin/ruff format --check python tests benches
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest cdrl._core
+	$(MAKE) docs
+
+# The API references, warnings as errors: the Python one from the docstrings into site/
+# (mkdocs.yml), the Rust crates' into target/doc/.
+docs: $(DEPS)
+	$(VENV)/bin/mkdocs build --strict -q
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
 
 rust-test:
 	cargo test --workspace

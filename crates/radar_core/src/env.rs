@@ -231,7 +231,7 @@ impl<R: RandomSource> RadarEnv<R> {
         })
     }
 
-    /// Starts a new episode on the current random stream (see [`Sim::restart`] for the draws).
+    /// Starts a new episode on the current random stream (`Sim::restart` documents the draws).
     pub fn restart(&mut self) {
         self.sim.restart(&self.model);
     }

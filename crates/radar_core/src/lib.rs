@@ -35,7 +35,7 @@
 //! One module per concept: [`config`] (the scenario), [`dynamics`] (truth), [`measurement`],
 //! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`scan`],
 //! [`initiation`] (M-of-N buffers), [`tracker`], [`weights`], [`budget`] (utility, reward, λ),
-//! [`model`] (a validated scenario and its tables), [`randomize`] (per-episode features), [`env`] (one radar), [`outputs`] (what a step returns), [`vec_env`] (many, in parallel), [`snapshot`] (env state as bytes), [`rollout`] (many slots under a built-in policy in one call) and [`baselines`] (EA, DA, OA).
+//! [`model`] (a validated scenario and its tables), [`randomize`] (per-episode features), [`env`](mod@env) (one radar), [`outputs`] (what a step returns), [`vec_env`] (many, in parallel), [`snapshot`] (env state as bytes), [`rollout`] (many slots under a built-in policy in one call) and [`baselines`] (EA, DA, OA).
 
 pub mod association;
 pub mod baselines;

@@ -1,6 +1,6 @@
 //! What a step returns: the one table of step outputs.
 //!
-//! Every output is declared once, in the [`step_outputs!`] table below, with its element type
+//! Every output is declared once, in the `step_outputs!` table below, with its element type
 //! and its width per env; the table generates the borrowed buffers a step writes into
 //! ([`StepBuffers`]), the owned ones ([`OwnedBuffers`]), their length checks and splitting,
 //! the list of names and widths ([`STEP_OUTPUTS`]) and the conversion into typed columns

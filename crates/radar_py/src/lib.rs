@@ -1,5 +1,5 @@
 //! `cdrl._core`: the Python face of `radar_core`. Every class is a thin wrapper, one file each;
-//! all logic lives in `radar_core`, and errors cross the boundary through [`errors`].
+//! all logic lives in `radar_core`, and errors cross the boundary through the `errors` module.
 
 // PyO3 extracts arguments (numpy borrows, vectors) by value.
 #![allow(clippy::needless_pass_by_value)]
