@@ -255,7 +255,7 @@ def test_dataset_arguments_are_checked_before_anything_runs(tmp_path: Path) -> N
     base = {"num_envs": 2, "progress": False, **SHORT}
     with pytest.raises(ValueError, match="unknown format"):
         rollouts.write_dataset(tmp_path / "a", "oa", "case1", format="csv", **base)
-    with pytest.raises(ValueError, match="built-in policies"):
+    with pytest.raises(ValueError, match="policies a header can name"):
         rollouts.write_dataset(tmp_path / "a", baseline("oa"), "case1", **base)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="at least shards"):
         rollouts.write_dataset(tmp_path / "a", "oa", "case1", episodes=1, shards=2, **base)
@@ -267,3 +267,36 @@ def test_dataset_arguments_are_checked_before_anything_runs(tmp_path: Path) -> N
         rollouts.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
     with pytest.raises(FileNotFoundError, match=r"dataset\.json"):
         rollouts.read_parquet(tmp_path)
+
+
+def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The DQN agents' data: one (N, 2N+2) row block per transition, each agent's row its own cost
+    # then the centralized vector, and the agent's actions as it sends them to the env (the
+    # shipped CDRL-DQL's levels pass its scan-floor cap, so they arrive as dwell seconds).
+    from cdrl import agents, pretrained
+
+    kwargs = {"num_envs": 2, "episodes": 2, "seed": 1, "progress": False, **SHORT}
+    pq = rollouts.write_dataset(tmp_path / "pq", "dqn:0", "case1", **kwargs)
+    header, cols = rollouts.read_parquet(pq)
+    assert header["policy"] == "dqn:0" and header["observation"] == "per_target"
+    obs = np.asarray(cols["observation"])
+    assert obs.shape == (2 * 60, 5, 12)
+    np.testing.assert_array_equal(obs[:, :, 0], obs[:, 0, 1:6])  # agent n's own cost is slot n's
+    np.testing.assert_array_equal(obs[:, :, 1:], np.broadcast_to(obs[:, :1, 1:], obs[:, :, 1:].shape))
+    # The same arrays as collecting with the agent directly (the header regenerates the data).
+    policy = agents.load(pretrained.path_of("dqn", 0))
+    direct = rollouts.collect(policy, "case1", num_envs=2, slots=60, seed=rollouts.shard_seeds(1, 1)[0], **SHORT)
+    assert direct.actions is not None and np.abs(direct.actions).sum() > 0
+    np.testing.assert_array_equal(np.asarray(cols["action"]), direct.actions.reshape(-1, 5))
+    minari = pytest.importorskip("minari")
+    rollouts.write_dataset(tmp_path / "minari", "dqn:0", "case1", format="minari", **kwargs)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        ds = minari.load_dataset("cdrl/case1/dqn-seed0-v0")
+        recovered = ds.recover_environment()
+    assert ds.observation_space.shape == (5, 12) and next(ds.iterate_episodes()).observations.shape == (61, 5, 12)
+    assert recovered.unwrapped.observation == "per_target"
+    for bad in ("dqn:99", "ppo:0", "dqn:x"):
+        with pytest.raises(ValueError, match=r"dataset policy|shipped seeds"):
+            rollouts.write_dataset(tmp_path / bad.replace(":", "_"), bad, "case1", **kwargs)

@@ -442,8 +442,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", type=Path, default=Path("runs"), help="folder with one <agent>/ population run per shipped agent")
     p.set_defaults(func=cmd_ship)
 
-    p = sub.add_parser("rollouts", help="a dataset of rollouts of a built-in policy (Parquet or Minari)")
-    p.add_argument("--policy", required=True, choices=[*BASELINES, "random"], help="ea, da, oa (at --track-fraction) or random")
+    p = sub.add_parser("rollouts", help="a dataset of rollouts of a built-in policy or a shipped agent (Parquet or Minari)")
+    p.add_argument(
+        "--policy",
+        required=True,
+        help="ea, da, oa (at --track-fraction), random, or a shipped agent's seed such as dqn:0 "
+        "(its own observation and actions: per-target rows for the DQN agents)",
+    )
     p.add_argument("--scenario", default="train", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--num-envs", type=int, default=1024, help="envs stepped together (default 1024)")
     p.add_argument("--slots", type=int, default=2000, help="slots per call into the core, the chunk size (default 2000)")

@@ -142,11 +142,15 @@ class RadarEnv(gym.Env):
         super().close()
 
 
-def env_spec(scenario: Scenario, observation: str = "centralized") -> gym.envs.registration.EnvSpec:
+def env_spec(
+    scenario: Scenario, observation: str = "centralized", action_space: str | None = None
+) -> gym.envs.registration.EnvSpec:
     """The registered ``cdrl/Radar-v0`` spec with JSON keyword arguments that rebuild
-    ``scenario`` (its whole TOML) and ``max_episode_steps`` its episode length: what a dataset
-    stores so that ``gym.make(spec)`` (Minari's ``recover_environment``, d3rlpy) gives back
-    the env that made it."""
+    ``scenario`` (its whole TOML), the observation and the action space, and
+    ``max_episode_steps`` its episode length: what a dataset stores so that ``gym.make(spec)``
+    (Minari's ``recover_environment``, d3rlpy) gives back the env that made it."""
     base = gym.spec("cdrl/Radar-v0")
     kwargs = {"scenario_toml": scenario.to_toml(), "observation": canonical_observation(observation)}
+    if action_space is not None:
+        kwargs["action_space"] = action_space
     return dataclasses.replace(base, kwargs=kwargs, max_episode_steps=int(scenario.episode_slots))

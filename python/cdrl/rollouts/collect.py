@@ -28,6 +28,8 @@ FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "
 #: Episode metrics kept per finished episode (means per slot, ``length`` in slots).
 EPISODE_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "reward")
 DEFAULT_MAX_BYTES = 256 << 20
+#: The policies the core runs by name.
+BUILT_IN = (*BASELINES, "random")
 
 
 @dataclass(frozen=True)
@@ -161,7 +163,7 @@ def _core_policy(policy: PolicySpec, env: RadarVectorEnv, seed: int, track_fract
             return RolloutPolicy.baseline(name, fractions)
         if name == "random":
             return _core_policy(Uniform(), env, seed, track_fraction)
-        raise ValueError(f"unknown policy {policy!r}; expected one of {', '.join(BASELINES)}, random, or a Policy object")
+        raise ValueError(f"unknown policy {policy!r}; expected one of {', '.join(BUILT_IN)}, or a Policy object")
     if isinstance(policy, _Baseline):
         return RolloutPolicy.baseline(policy.rule, np.array([policy.track_fraction]))
     if isinstance(policy, Constant):

@@ -26,8 +26,9 @@ from cdrl import files, scenarios
 from cdrl._core import Scenario
 from cdrl._core import __version__ as core_version
 from cdrl.envs.single import env_spec
-from cdrl.envs.spaces import action_space, observation_space
-from cdrl.rollouts.collect import PolicySpec, RolloutBatch, iter_collect, policy_name
+from cdrl.envs.spaces import action_space, canonical_observation, observation_space
+from cdrl.policies import Policy, action_space_of
+from cdrl.rollouts.collect import BUILT_IN, PolicySpec, RolloutBatch, iter_collect
 from cdrl.rollouts.episodes import INFO_COLUMNS, Episode, Transitions, episodes, episodes_per_env, slots_for
 
 FORMATS = ("parquet", "minari")
@@ -37,6 +38,27 @@ HEADER_FILE = "_dataset.json"
 #: The header's name in datasets written before it had the underscore (still read).
 LEGACY_HEADER_FILE = "dataset.json"
 FORMAT_NAME = "cdrl rollouts 1"
+
+
+def resolve_policy(name: str) -> PolicySpec:
+    """The policy a dataset header names: a built-in (``ea``, ``da``, ``oa``, ``random``) as
+    itself, or ``<agent>:<seed>``, a shipped agent's seed (``dqn:0``: CDRL-DQL's seed 0, whose
+    data are per-target observations and dwell levels), loaded from the package. Only names a
+    header can regenerate from are datasets' policies: any other ``Policy`` goes to
+    :func:`cdrl.rollouts.collect`."""
+    from cdrl import agents, pretrained
+
+    if name.lower() in BUILT_IN:
+        return name.lower()
+    agent, sep, seed = name.partition(":")
+    if sep and agent in pretrained.AGENTS and seed.isdigit():
+        if int(seed) not in pretrained.seeds_of(agent):
+            raise ValueError(f"{name!r}: shipped seeds of {agent} are {pretrained.seeds_of(agent)}")
+        return agents.load(pretrained.path_of(agent, int(seed)))
+    shipped = ", ".join(f"{a}:<seed>" for a in pretrained.AGENTS)
+    raise ValueError(
+        f"unknown dataset policy {name!r}; expected one of {', '.join(BUILT_IN)} or a shipped agent's seed ({shipped})"
+    )
 
 
 def shard_seeds(seed: int, shards: int) -> list[int]:
@@ -57,6 +79,10 @@ class DatasetSpec:
     shards: int = 1
     track_fraction: float = 0.9
     chunk: int | None = None
+    observation: str = "centralized"
+    """The observation the policy reads and the data hold (``per_target`` for the DQN agents)."""
+    action_space: str = "seconds"
+    """Its actions: dwell times (s) or dwell ``levels``."""
 
     def header(self) -> dict[str, Any]:
         return {
@@ -90,8 +116,9 @@ def _shard_batches(spec: DatasetSpec, shard: int, progress: Callable[[int], None
     slots = slots_for(count, spec.num_envs, scenario.episode_slots)
     # Env m runs stream (seed, m) whatever the batch size, so envs that would contribute no
     # episode are left out without changing the others.
+    policy = resolve_policy(spec.policy)
     for batch in iter_collect(
-        spec.policy, scenario, _active_envs(spec, count), slots, seed, track_fraction=spec.track_fraction, chunk=spec.chunk
+        policy, scenario, _active_envs(spec, count), slots, seed, track_fraction=spec.track_fraction, chunk=spec.chunk
     ):
         if progress is not None:
             progress(batch.slots)
@@ -165,11 +192,16 @@ def _buffer(episode: Episode, index: int) -> Any:
     )
 
 
-def _float64(space: Any) -> Any:
-    """The env's action box with float64 entries: the dwell times the core executed, unrounded."""
+def _spaces(spec: DatasetSpec) -> tuple[Any, Any]:
+    """The dataset's observation and action spaces; dwell times as a float64 box (the dwells the
+    core executed, unrounded; the env declares float32), levels as the env's ``MultiDiscrete``."""
     import gymnasium as gym
 
-    return gym.spaces.Box(space.low.astype(np.float64), space.high.astype(np.float64), dtype=np.float64)
+    scenario = spec.scenario()
+    actions = action_space(scenario, spec.observation, spec.action_space)
+    if isinstance(actions, gym.spaces.Box):
+        actions = gym.spaces.Box(actions.low.astype(np.float64), actions.high.astype(np.float64), dtype=np.float64)
+    return observation_space(scenario, spec.observation), actions
 
 
 def _shard_id(dataset_id: str, shard: int, shards: int) -> str:
@@ -197,12 +229,13 @@ def _write_minari_shard(
             written += 1
             if len(group) == 64 or written == count:
                 if dataset is None:
+                    obs_space, act_space = _spaces(spec)
                     dataset = minari.create_dataset_from_buffers(
                         _shard_id(dataset_id, shard, spec.shards),
                         group,
-                        env=env_spec(scenario),
-                        observation_space=observation_space(scenario, "centralized"),
-                        action_space=_float64(action_space(scenario, "centralized")),
+                        env=env_spec(scenario, spec.observation, spec.action_space),
+                        observation_space=obs_space,
+                        action_space=act_space,
                         algorithm_name=spec.policy,
                         description=f"cdrl rollouts of {spec.policy} (header under the 'cdrl' key)",
                         data_format="hdf5",
@@ -234,7 +267,9 @@ def write_dataset(
     **overrides: Any,
 ) -> Path:
     """Collects ``episodes`` whole episodes (default ``num_envs``) of ``policy`` (a built-in
-    name: ``ea``, ``da``, ``oa``, ``random``) and writes them to ``out``.
+    name: ``ea``, ``da``, ``oa``, ``random``, or a shipped agent's seed such as ``dqn:0``,
+    :func:`resolve_policy`) and writes them to ``out``, in the observation and action space the
+    policy acts in (the DQN agents': per-target rows and dwell levels).
 
     ``format="parquet"``: ``out/_dataset.json`` (the header, a name Arrow's readers skip) and ``out/part-SSS-PPPPP.parquet``,
     one row per transition. ``format="minari"``: ``out`` is Minari's datasets root, so that
@@ -246,7 +281,11 @@ def write_dataset(
     if format not in FORMATS:
         raise ValueError(f"unknown format {format!r}; expected one of {', '.join(FORMATS)}")
     if not isinstance(policy, str):
-        raise ValueError("datasets are written for the built-in policies (ea, da, oa, random); collect() takes any policy")
+        raise ValueError(
+            "datasets are written for policies a header can name (ea, da, oa, random, or a shipped agent's seed "
+            "such as dqn:0); collect() takes any policy"
+        )
+    resolved = resolve_policy(policy)
     if not isinstance(shards, int) or shards < 1:
         raise ValueError(f"shards must be a positive integer, got {shards!r}")
     s = scenarios.load(scenario, **overrides)
@@ -254,8 +293,9 @@ def write_dataset(
     if not isinstance(count, int) or count < shards:
         raise ValueError(f"episodes must be an integer of at least shards = {shards}, got {episodes!r}")
     name = scenario if isinstance(scenario, str) and not str(scenario).endswith(".toml") else "custom"
+    learned = resolved if isinstance(resolved, Policy) and not isinstance(resolved, str) else None
     spec = DatasetSpec(
-        policy=policy_name(policy),
+        policy=policy.lower(),
         scenario_toml=s.to_toml(),
         num_envs=num_envs,
         episodes=count,
@@ -263,9 +303,11 @@ def write_dataset(
         shards=shards,
         track_fraction=track_fraction,
         chunk=chunk,
+        observation="centralized" if learned is None else canonical_observation(learned.observation),
+        action_space="seconds" if learned is None else action_space_of(learned),
     )
     out = Path(out)
-    dataset_id = dataset_id or f"cdrl/{name}/{spec.policy}-v0"
+    dataset_id = dataset_id or f"cdrl/{name}/{spec.policy.replace(':', '-seed')}-v0"
     folder = out if format == "parquet" else out / dataset_id
     if format == "parquet":
         if out.exists() and any(out.glob("part-*.parquet")):
@@ -363,7 +405,7 @@ def read_parquet(path: str | Path) -> tuple[dict[str, Any], dict[str, npt.NDArra
     header = json.loads(header_file.read_text())
     spec = DatasetSpec.from_header(header)
     table = pads.dataset(sorted(folder.glob("part-*.parquet")), format="parquet").to_table()
-    obs_shape = observation_space(spec.scenario(), "centralized").shape
+    obs_shape = observation_space(spec.scenario(), spec.observation).shape
     out: dict[str, npt.NDArray[Any]] = {}
     for name in table.column_names:
         col = table.column(name).combine_chunks()
