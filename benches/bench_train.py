@@ -35,9 +35,9 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
     )
     obs, _ = env.reset(seed=[m.env for m in seeds])
     for _ in range(400):  # fill the replay buffers past a batch
-        a = agent.act(obs, 0)
+        a = agent.act(obs, 0, env)
         nxt, r, _, _, info = env.step(a)
-        agent.store(obs, a, r, nxt, info["resets"])
+        agent.store(obs, a, r, nxt, info)
         obs = nxt
     # Sample from a full buffer, as late in training: random rows of a buffer of hundreds of MB
     # miss the caches, which a nearly empty one would hide. Writing materialises every page.
@@ -49,11 +49,11 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
         t = dict.fromkeys(parts, 0.0)
         for _ in range(steps):
             t0 = time.perf_counter()
-            a = agent.act(obs, 10**12)
+            a = agent.act(obs, 10**12, env)
             t1 = time.perf_counter()
             nxt, r, _, _, info = env.step(a)
             t2 = time.perf_counter()
-            agent.store(obs, a, r, nxt, info["resets"])
+            agent.store(obs, a, r, nxt, info)
             t3 = time.perf_counter()
             for _ in range(config.updates_per_step):
                 agent.update()
