@@ -31,7 +31,7 @@ def test_soft_and_hard_target_updates() -> None:
 def test_scaling() -> None:
     s = Scaling(5, 2.5)
     obs = np.array([[np.e - 1, 0, 0, 0, 0, 2.5, 0, 0, 0, 1.25, 5000.0]])
-    out = s.ddpg(obs)
+    out = s.centralized(obs)
     assert out.dtype == np.float32
     np.testing.assert_allclose(out[0, [0, 5, 9, 10]], [1 / 12, 1.0, 0.5, np.log1p(0.5)], rtol=1e-6)
     assert s.reward(np.array([-2e4]))[0] == pytest.approx(-2.0)

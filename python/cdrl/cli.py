@@ -151,7 +151,16 @@ ALGO_OPTIONS = {
     "critic_warmup": ("ddpg", "res-ddpg"),
     "max_track_fraction": ("dqn",),
     "base": ("res-ddpg",),
+    "observe_confirming": ("ddpg",),
 }
+
+
+def _yes_no(text: str) -> bool:
+    """``true``/``yes``/``1`` → ``True``, ``false``/``no``/``0`` → ``False`` (any case)."""
+    value = {"true": True, "yes": True, "1": True, "false": False, "no": False, "0": False}.get(text.lower())
+    if value is None:
+        raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+    return value
 
 
 def _fraction_or_none(text: str) -> float | None:
@@ -398,6 +407,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="STEPS",
         help="ddpg, res-ddpg: env steps after the random/warm-start phase in which only the critic learns "
         "(default: ddpg 0, res-ddpg 60 000)",
+    )
+    p.add_argument(
+        "--observe-confirming",
+        type=_yes_no,
+        default=_DEFAULT,
+        metavar="true|false",
+        help="ddpg: also observe whether the radar is confirming a detection (beyond the paper; default false)",
     )
     p.add_argument(
         "--base",

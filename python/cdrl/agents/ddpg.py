@@ -83,18 +83,39 @@ class DDPGConfig(TrainConfig):
     """Env steps after ``learning_starts`` in which only the critic learns: a warm-started
     actor would otherwise follow the gradient of an untrained critic away from its start
     (at 10, without it, every seed fell below EA in Case I within 150 000 steps)."""
+    observe_confirming: bool = False
+    """Beyond the paper: append to the observation whether the radar holds a tentative
+    initiation buffer (a detection it is confirming, ``RadarVectorEnv.tentative_buffers``), the
+    signal CEM-OA scans more on (docs/training.md, "An extended observation")."""
 
     def validate(self) -> None:
         super().validate()
         if self.warm_start is not None and self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
+        if self.warm_start is not None and self.observe_confirming:
+            raise ValueError("warm_start clones from the paper's observation; it does not combine with observe_confirming")
         if self.warm_start_steps < 1 or self.warm_start_epochs < 1 or self.prior_weight < 0 or self.critic_warmup < 0:
             raise ValueError("warm_start_steps, warm_start_epochs must be positive; prior_weight, critic_warmup non-negative")
 
 
-def display_name(warm_start: str | None) -> str:
-    """The agent's name in tables: ``CDRL-DDPG``, or ``CDRL-DDPG-OA`` when warm-started from OA."""
-    return "CDRL-DDPG" if warm_start is None else f"CDRL-DDPG-{warm_start.upper()}"
+def display_name(warm_start: str | None, observe_confirming: bool = False) -> str:
+    """The agent's name in tables: ``CDRL-DDPG``, ``CDRL-DDPG-OA`` when warm-started from OA,
+    ``+C`` when it observes the confirmation signal."""
+    name = "CDRL-DDPG" if warm_start is None else f"CDRL-DDPG-{warm_start.upper()}"
+    return f"{name}+C" if observe_confirming else name
+
+
+def features(obs: np.ndarray, env: Any, scaling: Scaling, confirming: bool) -> np.ndarray:
+    """The actor's and critic's input for the centralized observations ``obs`` of ``env``: the
+    scaled observation, plus a last column 1.0 where the radar is confirming a detection when
+    ``confirming`` (float32, ``(num_envs, 2N+1[+1])``)."""
+    scaled = scaling.centralized(np.asarray(obs))
+    if not confirming:
+        return scaled
+    if env is None:
+        raise ValueError("an agent that observes the confirmation signal needs the env it acts in")
+    flag = (env.tentative_buffers() > 0).astype(np.float32)[:, None]
+    return np.concatenate([scaled, flag], axis=1)
 
 
 class DDPGPolicy:
@@ -102,15 +123,16 @@ class DDPGPolicy:
 
     observation = "centralized"
 
-    def __init__(self, actor: Actor, scaling: Scaling, name: str = "CDRL-DDPG") -> None:
+    def __init__(self, actor: Actor, scaling: Scaling, name: str = "CDRL-DDPG", confirming: bool = False) -> None:
         self.name = name
         self.actor = actor.eval()
         self.scaling = scaling
         self.max_tracks = scaling.n
+        self.confirming = confirming
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
-        s = torch.as_tensor(self.scaling.ddpg(np.asarray(observations)))
+        s = torch.as_tensor(features(observations, env, self.scaling, self.confirming))
         return self.actor(s).numpy().astype(np.float64) * self.scaling.revisit_interval_s
 
     @classmethod
@@ -118,9 +140,10 @@ class DDPGPolicy:
         """The members' actors as one batched network (:func:`cdrl.policies.stack`); ``None``
         unless they share the scaling and the layer sizes."""
         sizes = {layer_sizes(m.actor.net) for m in members}
-        if len({m.scaling for m in members}) != 1 or len(sizes) != 1:
+        if len({(m.scaling, m.confirming) for m in members}) != 1 or len(sizes) != 1:
             return None
-        return StackedDDPGPolicy(BatchedMLP(sizes.pop(), [m.actor.net for m in members]).eval(), members[0].scaling, envs_each)
+        actors = BatchedMLP(sizes.pop(), [m.actor.net for m in members]).eval()
+        return StackedDDPGPolicy(actors, members[0].scaling, envs_each, members[0].confirming)
 
 
 class StackedDDPGPolicy:
@@ -130,14 +153,15 @@ class StackedDDPGPolicy:
     name = "CDRL-DDPG (stacked)"
     observation = "centralized"
 
-    def __init__(self, actors: BatchedMLP, scaling: Scaling, envs_each: int) -> None:
+    def __init__(self, actors: BatchedMLP, scaling: Scaling, envs_each: int, confirming: bool = False) -> None:
         self.members, self.scaling, self.envs_each = actors.members, scaling, envs_each
         self.max_tracks = scaling.n
+        self.confirming = confirming
         self._forward = actors.frozen()
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
-        s = torch.from_numpy(self.scaling.ddpg(np.asarray(observations)))
+        s = torch.from_numpy(features(observations, env, self.scaling, self.confirming))
         k = self.members
         fractions = torch.sigmoid(self._forward(s.view(k, self.envs_each, -1))).reshape(k * self.envs_each, -1)
         return fractions.numpy().astype(np.float64) * self.scaling.revisit_interval_s
@@ -175,12 +199,13 @@ class DDPG:
         self.config, self.k = config, len(members)
         self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
         self.scaling = Scaling(self.n, self.t0)
-        d, n = 2 * self.n + 1, self.n
+        d, n = 2 * self.n + 1 + int(config.observe_confirming), self.n
+        self.d = d
         plain = build_members(members, lambda: _PlainPair(d, n))
         self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
         self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
         self.generators = MemberGenerators(members)
-        self.name = display_name(config.warm_start)
+        self.name = display_name(config.warm_start, config.observe_confirming)
         self.actor_prior: BatchedMLP | None = None
         if (baseline := config.warm_start) is not None:
             steps, envs = config.warm_start_steps, config.num_envs
@@ -199,12 +224,14 @@ class DDPG:
         # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
         self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._env: Any = None
 
-    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
-        return torch.from_numpy(self.scaling.ddpg(obs)).view(self.k, -1, 2 * self.n + 1)
+    def _scaled(self, obs: np.ndarray, env: Any) -> torch.Tensor:
+        return torch.from_numpy(features(obs, env, self.scaling, self.config.observe_confirming)).view(self.k, -1, self.d)
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
-        s = self._scaled(obs)
+        self._env = env
+        s = self._scaled(obs, env)
         occupied = torch.from_numpy(obs[:, : self.n] > 0).view(self.k, -1, self.n)
         e = s.shape[1]
         if env_steps < self.config.learning_starts and self.actor_prior is None:
@@ -227,7 +254,8 @@ class DDPG:
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
         executed = executed_fractions_t(fraction, occupied).float()
-        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs))
+        # The env is at the next state now: its confirmation signal is the next observation's.
+        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, self._env))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, n, gens = self.config, self.n, self.generators
@@ -301,7 +329,7 @@ class DDPG:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        return torch.sigmoid(self.actor(self._scaled(obs))).reshape(-1, self.n).double().numpy() * self.t0
+        return torch.sigmoid(self.actor(self._scaled(obs, env))).reshape(-1, self.n).double().numpy() * self.t0
 
 
 class _PlainPair(torch.nn.Module):
@@ -326,6 +354,8 @@ def train(
 
 def policy_from_checkpoint(state: dict) -> DDPGPolicy:
     scaling = Scaling(**state["scaling"])
-    actor = Actor(2 * scaling.n + 1, scaling.n)
+    config = state.get("config", {})
+    confirming = bool(config.get("observe_confirming", False))
+    actor = Actor(2 * scaling.n + 1 + int(confirming), scaling.n)
     actor.load_state_dict(state["networks"]["actor"])
-    return DDPGPolicy(actor, scaling, display_name(state.get("config", {}).get("warm_start")))
+    return DDPGPolicy(actor, scaling, display_name(config.get("warm_start"), confirming), confirming)

@@ -29,8 +29,8 @@ class Scaling:
     lambda_scale: float = 1e4
     reward_scale: float = 1e4
 
-    def ddpg(self, obs: np.ndarray) -> np.ndarray:
-        """Scales DDPG observations ``(..., 2N+1)`` → float32."""
+    def centralized(self, obs: np.ndarray) -> np.ndarray:
+        """Scales centralized observations ``(..., 2N+1)`` (what the DDPG agent reads) → float32."""
         n = self.n
         out = np.empty(obs.shape, dtype=np.float32)
         out[..., :n] = np.log1p(obs[..., :n]) / self.cost_log_scale
@@ -42,7 +42,7 @@ class Scaling:
         """Scales per-target observations ``(..., N, 2N+2)`` → float32."""
         out = np.empty(obs.shape, dtype=np.float32)
         out[..., 0] = np.log1p(obs[..., 0]) / self.cost_log_scale
-        out[..., 1:] = self.ddpg(obs[..., 1:])
+        out[..., 1:] = self.centralized(obs[..., 1:])
         return out
 
     def reward(self, reward: np.ndarray) -> np.ndarray:

@@ -46,7 +46,7 @@ def demonstrations(
         assert b.observations is not None and b.actions is not None and b.resets is not None  # recorded by default
         seen = np.concatenate([b.initial_observations[None], b.observations[:-1]])  # what each action answered
         keep = ~b.resets.reshape(-1)
-        xs.append(scaling.ddpg(seen.reshape(-1, seen.shape[-1]))[keep])
+        xs.append(scaling.centralized(seen.reshape(-1, seen.shape[-1]))[keep])
         ys.append((b.actions.reshape(-1, b.actions.shape[-1]) / scaling.revisit_interval_s).astype(np.float32)[keep])
     count = min(len(x) for x in xs)
     return torch.from_numpy(np.stack([x[:count] for x in xs])), torch.from_numpy(np.stack([y[:count] for y in ys]))

@@ -21,7 +21,7 @@ from cdrl.policies import Policy, action_space_of, stack
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
 
 
-def _ddpg_part(obs: np.ndarray) -> np.ndarray:
+def _centralized_part(obs: np.ndarray) -> np.ndarray:
     """The (num_envs, 2N+1) DDPG vector of either observation kind."""
     return obs[:, 0, 1:] if obs.ndim == 3 else obs
 
@@ -51,7 +51,7 @@ class _Recorder:
     def record(self, t: int, tracks: dict[str, np.ndarray], obs: np.ndarray, info: dict[str, np.ndarray], t0: float) -> None:
         a, e = self.arrays, self.envs
         n = a["dwell_s"].shape[2]
-        a["dwell_s"][t] = _ddpg_part(obs)[e, n : 2 * n]
+        a["dwell_s"][t] = _centralized_part(obs)[e, n : 2 * n]
         a["track_cost"][t] = tracks["cost"][e]
         a["track_weight"][t] = tracks["weight"][e]
         a["track_range_m"][t] = np.hypot(tracks["state"][e, :, 0], tracks["state"][e, :, 1]) * tracks["active"][e]

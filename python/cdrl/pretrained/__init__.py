@@ -62,6 +62,7 @@ TRAIN_OPTIONS = {
     "critic_warmup": "critic-warmup",
     "max_track_fraction": "max-track-fraction",
     "base": "base",
+    "observe_confirming": "observe-confirming",
 }
 #: Config fields that do not change what is learned.
 UNRECORDED = ("seed", "tensorboard")
