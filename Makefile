@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: run test lint docs rust-test py-test build bench venv
+.PHONY: run test test-floor lint docs rust-test py-test build bench venv
 
 run: build
 	$(PY) -m cdrl reproduce --out results
@@ -38,6 +38,15 @@ lint: build
 docs: $(DEPS)
 	$(VENV)/bin/mkdocs build --strict -q
 	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
+
+# The Python suite on the lowest versions of the main dependencies that pyproject.toml declares
+# (ci/floor-constraints.txt), in its own venv; the clients whose tests skip without them
+# (RLlib, torchrl) are not installed there.
+test-floor:
+	test -x .venv-floor/bin/python || python3 -m venv .venv-floor
+	.venv-floor/bin/python -m pip install --progress-bar off -q -c ci/floor-constraints.txt -e . "pytest>=8" \
+		"pytest-xdist>=3.5" "hypothesis>=6.100" "cma>=3.2" "pyarrow>=15" "minari>=0.5,<0.6" "h5py>=3.10" "maturin>=1.5,<2"
+	.venv-floor/bin/python -m pytest
 
 rust-test:
 	cargo test --workspace
