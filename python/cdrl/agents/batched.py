@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import torch
 from torch import nn
@@ -184,3 +185,26 @@ class Adam:
         load_member_view(net, k, self.exp_avg_sq[s], saved["exp_avg_sq"])
         for t in self.steps:
             t.fill_(float(saved["step"]))
+
+
+def actor_critic_state(algo: Any, k: int) -> dict[str, Any]:
+    """Member ``k``'s part of an actor-critic population's checkpoint (DDPG, RES-DDPG): every
+    network of ``algo.networks``, both optimizers' moments, its generator and the update count."""
+    return {
+        "networks": member_networks(algo.networks, k),
+        "optimizers": {
+            "actor": algo.actor_opt.member_state(algo.actor, k),
+            "critic": algo.critic_opt.member_state(algo.critic, k),
+        },
+        "generator": algo.generators.get_state(k),
+        "algorithm_updates": algo.updates,
+    }
+
+
+def load_actor_critic_state(algo: Any, k: int, state: dict[str, Any]) -> None:
+    """The inverse of :func:`actor_critic_state`."""
+    load_member_networks(algo.networks, k, state["networks"])
+    algo.actor_opt.load_member_state(algo.actor, k, state["optimizers"]["actor"])
+    algo.critic_opt.load_member_state(algo.critic, k, state["optimizers"]["critic"])
+    algo.generators.set_state(k, state["generator"])
+    algo.updates = int(state.get("algorithm_updates", 0))

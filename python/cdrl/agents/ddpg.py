@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from cdrl import scenarios
-from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -309,23 +309,10 @@ class DDPG:
         return nets if self.actor_prior is None else nets | {"actor_prior": self.actor_prior}
 
     def member_state(self, k: int) -> dict[str, Any]:
-        return {
-            "scaling": self.scaling.to_dict(),
-            "networks": member_networks(self.networks, k),
-            "optimizers": {
-                "actor": self.actor_opt.member_state(self.actor, k),
-                "critic": self.critic_opt.member_state(self.critic, k),
-            },
-            "generator": self.generators.get_state(k),
-            "algorithm_updates": self.updates,
-        }
+        return {"scaling": self.scaling.to_dict(), **actor_critic_state(self, k)}
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
-        load_member_networks(self.networks, k, state["networks"])
-        self.actor_opt.load_member_state(self.actor, k, state["optimizers"]["actor"])
-        self.critic_opt.load_member_state(self.critic, k, state["optimizers"]["critic"])
-        self.generators.set_state(k, state["generator"])
-        self.updates = int(state.get("algorithm_updates", 0))
+        load_actor_critic_state(self, k, state)
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:

@@ -38,7 +38,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from cdrl import scenarios
-from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state, load_member_networks
 from cdrl.agents.cem_oa import BankRule, CemOaPolicy
 from cdrl.agents.networks import mlp, soft_update
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
@@ -404,25 +404,11 @@ class Residual:
         }
 
     def member_state(self, k: int) -> dict[str, Any]:
-        return {
-            "scaling": self.scaling.to_dict(),
-            "bounds": self.bound.to_dict(),
-            "rule": self.rules[k].to_dict(),
-            "networks": member_networks(self.networks, k),
-            "optimizers": {
-                "actor": self.actor_opt.member_state(self.actor, k),
-                "critic": self.critic_opt.member_state(self.critic, k),
-            },
-            "generator": self.generators.get_state(k),
-            "algorithm_updates": self.updates,
-        }
+        own = {"scaling": self.scaling.to_dict(), "bounds": self.bound.to_dict(), "rule": self.rules[k].to_dict()}
+        return own | actor_critic_state(self, k)
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
-        load_member_networks(self.networks, k, state["networks"])
-        self.actor_opt.load_member_state(self.actor, k, state["optimizers"]["actor"])
-        self.critic_opt.load_member_state(self.critic, k, state["optimizers"]["critic"])
-        self.generators.set_state(k, state["generator"])
-        self.updates = int(state.get("algorithm_updates", 0))
+        load_actor_critic_state(self, k, state)
 
     def greedy(self, obs: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
         # The policy reads the live actors (frozen() shares their storage) and keeps its own banks.
