@@ -37,7 +37,7 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
     for _ in range(400):  # fill the replay buffers past a batch
         a = agent.act(obs, 0, env)
         nxt, r, _, _, info = env.step(a)
-        agent.store(obs, a, r, nxt, info)
+        agent.store(obs, a, r, nxt, info, env)
         obs = nxt
     # Sample from a full buffer, as late in training: random rows of a buffer of hundreds of MB
     # miss the caches, which a nearly empty one would hide. Writing materialises every page.
@@ -53,7 +53,7 @@ def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]
             t1 = time.perf_counter()
             nxt, r, _, _, info = env.step(a)
             t2 = time.perf_counter()
-            agent.store(obs, a, r, nxt, info)
+            agent.store(obs, a, r, nxt, info, env)
             t3 = time.perf_counter()
             for _ in range(config.updates_per_step):
                 agent.update()

@@ -224,13 +224,11 @@ class DDPG:
         # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
         self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
-        self._env: Any = None
 
     def _scaled(self, obs: np.ndarray, env: Any) -> torch.Tensor:
         return torch.from_numpy(features(obs, env, self.scaling, self.config.observe_confirming)).view(self.k, -1, self.d)
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
-        self._env = env
         s = self._scaled(obs, env)
         occupied = torch.from_numpy(obs[:, : self.n] > 0).view(self.k, -1, self.n)
         e = s.shape[1]
@@ -245,7 +243,13 @@ class DDPG:
         return fraction.reshape(-1, self.n).double().numpy() * self.t0
 
     def store(
-        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        infos: dict[str, Any],
+        env: object = None,
     ) -> None:
         # Only after act(): the scaled observation, occupancy and fractions are the ones it used.
         assert self._acted is not None, "store() follows act()"
@@ -254,8 +258,8 @@ class DDPG:
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
         executed = executed_fractions_t(fraction, occupied).float()
-        # The env is at the next state now: its confirmation signal is the next observation's.
-        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, self._env))
+        # The env is at the next state: its confirmation signal is the next observation's.
+        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, env))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, n, gens = self.config, self.n, self.generators

@@ -171,7 +171,13 @@ class DQN:
         return self.to_actions(level.view(-1, self.n).numpy())
 
     def store(
-        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        infos: dict[str, Any],
+        env: object = None,
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted

@@ -99,7 +99,7 @@ class BaseSlot:
 
 def observe(obs: np.ndarray, env: RadarVectorEnv, base: CemOaPolicy, scaling: Scaling, bounds: Bounds) -> BaseSlot:
     """The base's slot and the actor's features for the centralized observations ``obs`` of ``env``."""
-    n, t0 = scaling.n, scaling.revisit_interval_s
+    n = scaling.n
     fraction = base.track_fractions(env)
     dwell = env.baseline_actions("oa", fraction)
     total = dwell.sum(axis=1, keepdims=True)
@@ -107,8 +107,7 @@ def observe(obs: np.ndarray, env: RadarVectorEnv, base: CemOaPolicy, scaling: Sc
     bank = base.bank
     assert bank is not None  # track_fractions sized it
     features = np.empty((obs.shape[0], feature_size(n)), dtype=np.float32)
-    features[:, :n] = np.log1p(obs[:, :n]) / scaling.cost_log_scale
-    features[:, n : 2 * n] = obs[:, n : 2 * n] / t0
+    features[:, : 2 * n] = scaling.centralized(obs)[:, : 2 * n]  # the costs and dwells, scaled as every agent sees them
     features[:, 2 * n : 3 * n] = share
     features[:, 3 * n] = fraction
     features[:, 3 * n + 1] = np.log1p(bank) / BANK_LOG_SCALE
@@ -317,7 +316,6 @@ class Residual:
         self._slot: tuple[np.ndarray, BaseSlot] | None = None  # the observation it was computed for, and it
         self._acted: tuple[BaseSlot, torch.Tensor] | None = None
         self._greedy: ResidualPolicy | None = None
-        self._env: RadarVectorEnv | None = None
 
     def _base(self, env: RadarVectorEnv) -> CemOaPolicy:
         if self._train_base is None:
@@ -341,16 +339,20 @@ class Residual:
         actions = dwells(slot, correction.reshape(-1, self.n + 1).double().numpy(), self.bound, self.t0)
         self._base(env).pay(env, actions)
         self._acted = (slot, correction)
-        self._env = env
         return actions
 
     def store(
-        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        infos: dict[str, Any],
+        env: RadarVectorEnv,
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         slot, correction = self._acted
-        assert self._env is not None
-        nxt = observe(next_obs, self._env, self._base(self._env), self.scaling, self.bound)
+        nxt = observe(next_obs, env, self._base(env), self.scaling, self.bound)
         self._slot = (next_obs, nxt)
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         # The utility (or its tracking part), not the λ-priced reward: the bank keeps the budget

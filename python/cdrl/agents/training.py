@@ -119,11 +119,18 @@ class Algorithm(Protocol):
         ...
 
     def store(
-        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, next_obs: np.ndarray, infos: dict[str, Any]
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        infos: dict[str, Any],
+        env: RadarVectorEnv,
     ) -> None:
         """Stores the vector step's transitions (``infos["resets"]`` marks NEXT_STEP reset steps;
         ``infos`` holds every step output, e.g. the utility of a trainer that does not learn
-        from the λ-priced reward)."""
+        from the λ-priced reward). ``env`` is at ``next_obs``'s state: what the radar knows there
+        beyond the observation."""
         ...
 
     def update(self) -> dict[str, torch.Tensor]:
@@ -281,7 +288,7 @@ class TrainingRun:
                 # Act, step every env, store the transitions.
                 actions = algo.act(self.obs, self.env_steps, self.env)
                 next_obs, rewards, _terminations, _truncations, infos = self.env.step(actions)
-                algo.store(self.obs, actions, rewards, next_obs, infos)
+                algo.store(self.obs, actions, rewards, next_obs, infos, self.env)
                 self.obs = next_obs
                 self.env_steps += e
                 steps_since += 1
