@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 import cdrl
+from cdrl._core import Scenario
+from cdrl.rollouts import collect
 from cdrl.scenarios import calibrate_cases, make_cases, narrative
 
 FROZEN = ("case1", "case2", "case4")
@@ -110,3 +112,40 @@ def test_the_record_reproduces() -> None:
         assert v == pytest.approx(record["cells"][case][rule.upper()], rel=1e-9)
     for (case, rule), v in got.items():
         assert v == pytest.approx(record["cells"][case][rule.upper()], rel=0.15)
+
+
+def test_the_excess_by_target_adds_up_to_each_cases_tracking_cost() -> None:
+    """The report's attribution (a Python loop over ``VecEnv.tracks()``, by true target) runs the
+    episodes the core's own rollout runs: it sums to the mean weighted tracking cost that rollout
+    reports for each case. And a target whose true path keeps at least 1 km from both zones and
+    both regions adds nothing to Cases II and IV: EA's dwells follow the track count alone."""
+    from cdrl.scenarios import calibration_report
+
+    targets, arc, record = make_cases.read_record()
+    by_target = calibration_report.excess_by_target(record, "ea", episodes=2)
+    texts = make_cases.case_texts(targets, arc)
+    totals = []
+    for case in ("case1", "case2", "case4"):
+        scenario = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(record["snr0"])))])
+        batch = collect("ea", scenario, num_envs=2, slots=scenario.episode_slots, seed=0, record=("infos",))
+        totals.append(float(np.mean(batch.infos["tracking_cost"])))
+    one, two, four = (sum(v[i] for v in by_target.values()) for i in range(3))
+    assert one == pytest.approx(totals[0], rel=1e-9)
+    assert one + two == pytest.approx(totals[1], rel=1e-9)
+    assert one + four == pytest.approx(totals[2], rel=1e-9)
+    assert set(by_target) <= set(range(len(targets) + 1))
+    clear = []
+    for k, t in enumerate(targets, start=1):
+        xy = narrative.trajectory(t.target()).xy
+        r = np.hypot(xy[:, 0], xy[:, 1])
+        d = np.hypot(xy[:, 0] - narrative.ASSET_M[0], xy[:, 1] - narrative.ASSET_M[1])
+        boxes = [
+            (xy[:, 0] >= b[0] - 1e3) & (xy[:, 0] <= b[1] + 1e3) & (xy[:, 1] >= b[2] - 1e3) & (xy[:, 1] <= b[3] + 1e3)
+            for b in (narrative.REGION_1, narrative.REGION_2)
+        ]
+        if r.min() > 11e3 and d.min() > 11e3 and not any(b.any() for b in boxes):
+            clear.append(k)
+    assert clear, "the record has no target clear of the zones and regions to check"
+    for k in clear:
+        assert by_target[k][1] == pytest.approx(0.0, abs=1e-6 * by_target[k][0])
+        assert by_target[k][2] == pytest.approx(0.0, abs=1e-6 * by_target[k][0])

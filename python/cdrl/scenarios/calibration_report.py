@@ -12,12 +12,65 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cdrl import files
 from cdrl.scenarios import calibrate_cases, make_cases, narrative
 
 CASES = (("case1", "Case I"), ("case2", "Case II"), ("case3_slow", "Case III (slow)"), ("case4", "Case IV"))
 RULES = ("EA", "DA", "OA")
 FIGURE = "figures/case-calibration-trajectories.png"
+
+
+#: Case IV's interference that Case II does not weigh: region 2's corner beyond 10 km of the radar
+#: (and of the asset), r in (10, 11.18] km near (−5, 10) km, where a track pays the noise factor 10
+#: at weight 1.
+def outside_zones(xy: np.ndarray) -> np.ndarray:
+    """Which positions (m, shape (k, 2)) have Case II's weight 1: beyond 10 km of the radar and the asset."""
+    r = np.hypot(xy[:, 0], xy[:, 1])
+    d = np.hypot(xy[:, 0] - narrative.ASSET_M[0], xy[:, 1] - narrative.ASSET_M[1])
+    return (r > narrative.ZONE_M) & (d > narrative.ZONE_M)
+
+
+def excess_by_target(record: dict[str, Any], rule: str = "ea", episodes: int = 4) -> dict[int, tuple[float, float, float]]:
+    """Where Cases II and IV's excess over Case I comes from: for each target of the frozen episode
+    (numbered by appearance, 0 for false tracks), its tracks' weighted cost (m², per slot, mean
+    over ``episodes`` episodes of seed 0 under ``rule`` at δ = 0.9) in Case I, and what Cases II
+    and IV add to it. The columns sum to the cases' mean tracking costs (the missed-target term,
+    the same in the three cases, is not in them)."""
+    from cdrl._core import Scenario, VecEnv
+
+    targets = [make_cases.Spawn(**t) for t in record["targets"]]
+    texts = make_cases.case_texts(targets, make_cases.Arc(**record["arc"]))
+    per_case: dict[str, dict[int, float]] = {}
+    for case in ("case1", "case2", "case4"):
+        scenario = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(record["snr0"])))])
+        env = VecEnv(scenario, episodes, seed=0, observation="centralized", num_threads=1)
+        env.reset(0)
+        fractions = np.full(episodes, 0.9)
+        sums: dict[int, float] = {}
+        before: dict[str, np.ndarray] | None = None
+        for _ in range(scenario.episode_slots):
+            out = env.step(env.baseline_actions(rule, fractions))
+            tr = env.tracks()
+            wc = np.where(tr["active"], tr["cost"] * tr["weight"], 0.0)
+            for k in np.unique(tr["target_id"][tr["active"]]):
+                sums[int(k)] = sums.get(int(k), 0.0) + float(wc[tr["target_id"] == k].sum())
+            # A track deleted in this slot (its target gone) was costed before it went: the
+            # slot's tracking cost holds it, ``tracks()`` no longer does.
+            left = np.asarray(out["tracking_cost"]) - wc.sum(axis=1)
+            for e in np.flatnonzero(np.abs(left) > 1e-9 * np.maximum(1.0, np.abs(out["tracking_cost"]))):
+                assert before is not None, "a slot's cost not held by its tracks, and no track before it"
+                gone = before["active"][e] & ~np.isin(before["target_id"][e], tr["target_id"][e][tr["active"][e]])
+                assert gone.any(), "a slot's cost not held by its tracks, and no track deleted in it"
+                shares = before["wc"][e][gone] / before["wc"][e][gone].sum()
+                for k, share in zip(before["target_id"][e][gone], shares, strict=True):
+                    sums[int(k)] = sums.get(int(k), 0.0) + float(left[e] * share)
+            before = {"active": tr["active"], "target_id": tr["target_id"], "wc": wc}
+        per_case[case] = {k: v / (episodes * scenario.episode_slots) for k, v in sums.items()}
+    ids = sorted(set().union(*per_case.values()))
+    one, two, four = (per_case[c] for c in ("case1", "case2", "case4"))
+    return {max(k, 0): (one.get(k, 0.0), two.get(k, 0.0) - one.get(k, 0.0), four.get(k, 0.0) - one.get(k, 0.0)) for k in ids}
 
 
 def _off(ours: float, paper: float) -> str:
@@ -142,18 +195,42 @@ def markdown(record: dict[str, Any]) -> str:
         *(_excess_row(r, paper, after) for r in RULES),
         "",
         "Case II's weight is at least 5 anywhere within 10 km of the radar or the asset, and both",
-        "interference regions lie almost wholly inside those zones (only slivers of region 1 near",
-        "x = 10 km and of region 2's corner near (−5, 10) km lie outside both), so a track that pays",
-        "the noise factor 7 or 10 (a cost about 4–8× higher: the steady-state cost grows as the",
-        "noise variance to the power 0.75–0.9) also pays a weight of 5–10 in Case II. A track's",
-        "(IV − I) / (II − I) is therefore at most about 1.4–1.7 (region 2 at a zone's edge: noise ×10,",
-        "weight 5) and below 1 deeper inside a zone; the paper's 1.8–1.9 is beyond any track. The",
-        "account adds to Case II on top: target 3 stays inside the radar's zone for its whole life",
-        "and target 5 in the asset's, while only parts of their paths cross a region. The search",
-        f"reached {_excess_ratio(after, 'EA'):.2f} (EA); a wider search may find more, not past the cap",
+        "interference regions lie mostly inside those zones, so most interfered track-slots are weighted",
+        "too: a track paying the noise factor 7 or 10 (a cost about 4–8× higher: the steady-state cost",
+        "grows as the noise variance to the power 0.75–0.9) inside a zone adds to Case IV at most about",
+        "1.3–1.7× what it adds to Case II (region 2 at a zone's edge: noise ×10, weight 5), and less",
+        "deeper inside. The exception is region 2's corner beyond 10 km of the radar (ranges 10–11.2 km",
+        "near (−5, 10) km; region 1's part outside both zones is a sliver near (10, −2) km): a track",
+        "there pays the noise factor 10 at weight 1 and adds to Case IV alone, about 5× its Case I cost.",
+        "Where the record's excess comes from, by target (EA, "
+        f"{EXCESS_EPISODES} episodes, weighted tracking cost per slot; the true path's slots inside each region",
+        "and inside the unweighted corner):",
+        "",
+        "| target | Case I | II − I | IV − I | range (km) | mean weight | region 1 | region 2 | interfered at weight 1 |",
+        "|---|---|---|---|---|---|---|---|---|",
+        *_excess_table(record),
+        "",
+        "Two things bind the fit, not the geometry of the regions. Target 5, which the account keeps",
+        "within 10 km of the asset, is one of the costliest tracks when its path there lies far from the",
+        "radar, and at a weight of 5–10 it carries most of Case II's excess; brought to the radar's side",
+        "of the asset it would shed most of that excess, but Case I's cost and Case IV's excess with it.",
+        "And the cost Case I needs comes most cheaply from far tracks outside the zones, which is where",
+        "DA gains on EA, in every case alike, against the paper's DA slightly below EA in Case IV.",
+        "Tried from the record with SNR0 held (2026-12-17, not adopted): target 6 moved onto a path",
+        "through region 2's unweighted corner (tangent to the 10.3 km circle at 110°, 0.5 m/s) and the",
+        "draw searched again (CMA-ES, 1200 evaluations, step 0.3, population 28): that target's Case IV",
+        "excess rose to 7.4e3 per slot with none in Case II, but the search, keeping the orderings,",
+        "ended at a 10-episode loss of 0.0532 against the record's 0.0473 (Case I 19–29 % cheap, Case II",
+        "11–14 % and Case IV 25–31 % off). With target 1 moved as well, onto a 13.5–16 km pass outside",
+        "both zones, Case I came within 7 % and the loss to 0.038 (4 episodes), but DA 2.8 % better than",
+        "EA in Case IV (the paper's is 0.4 % worse); from there CMA-ES at steps 0.3 and 0.1 (1000 and",
+        "700 evaluations) returned to the record's kind of draw (0.0531) or kept that ordering broken",
+        "(0.0455). The search",
+        f"reached {_excess_ratio(after, 'EA'):.2f} for EA's (IV − I) / (II − I) in the record",
         "(the draw's landscape is rugged: a restart at CMA step 1.0 found nothing better than stage 4's",
-        "best in 476 evaluations). Case III's EA/OA",
-        "ratio is capped too: OA gives the two-target stretches' far target almost the whole δT0",
+        "best in 476 evaluations).",
+        "",
+        "Case III's EA/OA ratio is capped: OA gives the two-target stretches' far target almost the whole δT0",
         "where EA gives it half, and its cost falls only as τ^−0.8 there, so EA pays at most",
         "2^0.8 ≈ 1.74× OA on those stretches and the same as OA while the arc target is alone",
         f"(slots 0–1999): ours is {after['case3_slow']['EA'] / after['case3_slow']['OA']:.2f}, "
@@ -235,6 +312,32 @@ def markdown(record: dict[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+#: Episodes of :func:`excess_by_target` in the report.
+EXCESS_EPISODES = 4
+
+
+def _excess_table(record: dict[str, Any]) -> list[str]:
+    rows = []
+    trajectories = [narrative.trajectory(make_cases.Spawn(**t).target()) for t in record["targets"]]
+    for k, (one, two, four) in excess_by_target(record, "ea", EXCESS_EPISODES).items():
+        if k == 0:
+            rows.append(f"| false tracks | {one:.0f} | {two:.0f} | {four:.0f} | | | | | |")
+            continue
+        tr = trajectories[k - 1]
+        r = tr.range_m() / 1e3
+        outside = outside_zones(tr.xy)
+        unweighted = sum(int(np.count_nonzero(_in(tr.xy, box) & outside)) for box in (narrative.REGION_1, narrative.REGION_2))
+        rows.append(
+            f"| {k} | {one:.0f} | {two:.0f} | {four:.0f} | {r.min():.1f}–{r.max():.1f} | {tr.weight().mean():.2f} | "
+            f"{tr.slots_in(narrative.REGION_1)} | {tr.slots_in(narrative.REGION_2)} | {unweighted} |"
+        )
+    return rows
+
+
+def _in(xy: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
+    return (xy[:, 0] >= box[0]) & (xy[:, 0] <= box[1]) & (xy[:, 1] >= box[2]) & (xy[:, 1] <= box[3])
 
 
 def _excess_ratio(cells: dict[str, dict[str, float]], rule: str) -> float:
