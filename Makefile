@@ -13,9 +13,12 @@ run: build
 
 test: lint rust-test py-test
 
-$(DEPS): pyproject.toml
+# The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
+# would run a second release build through maturin's backend; ci/requirements.py says more).
+$(DEPS): pyproject.toml ci/requirements.py
 	test -x $(PY) || python3 -m venv $(VENV)
-	$(PY) -m pip install --progress-bar off -q -e ".[dev]"
+	$(PY) ci/requirements.py dev > $(VENV)/requirements-dev.txt
+	$(PY) -m pip install --progress-bar off -q -r $(VENV)/requirements-dev.txt
 	touch $(DEPS)
 
 venv: $(DEPS)
@@ -27,8 +30,8 @@ build: $(DEPS)
 lint: build
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(VENV)/bin/ruff check python tests benches
-	$(VENV)/bin/ruff format --check python tests benches
+	$(VENV)/bin/ruff check python tests benches ci
+	$(VENV)/bin/ruff format --check python tests benches ci
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest cdrl._core
 	$(MAKE) docs
