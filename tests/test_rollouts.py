@@ -297,6 +297,41 @@ def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypat
         recovered = ds.recover_environment()
     assert ds.observation_space.shape == (5, 12) and next(ds.iterate_episodes()).observations.shape == (61, 5, 12)
     assert recovered.unwrapped.observation == "per_target"
-    for bad in ("dqn:99", "ppo:0", "dqn:x"):
-        with pytest.raises(ValueError, match=r"dataset policy|shipped seeds"):
+    for bad in ("dqn:99", "ppo:0", "dqn:x", "dqn:0:seconds", "ddpg:0:levels"):
+        with pytest.raises(ValueError, match=r"dataset policy|shipped seeds|acts in dwell levels"):
             rollouts.write_dataset(tmp_path / bad.replace(":", "_"), bad, "case1", **kwargs)
+
+
+def test_a_dqn_seeds_levels_give_a_multidiscrete_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The paper's DQN action space: each agent's greedy level itself, which the env turns into
+    # dwell times (level l is l·T0/(L−1) s); the shipped agent's cap is off, so its sum may pass T0.
+    import gymnasium as gym
+
+    from cdrl import agents, pretrained
+    from cdrl.agents.dqn import DQNPolicy
+    from cdrl.agents.occupancy import LevelActions
+
+    kwargs = {"num_envs": 2, "episodes": 2, "seed": 1, "progress": False, **SHORT}
+    pq = rollouts.write_dataset(tmp_path / "pq", "dqn:0:levels", "case1", **kwargs)
+    header, cols = rollouts.read_parquet(pq)
+    assert header["policy"] == "dqn:0:levels" and header["action_space"] == "levels"
+    actions = np.asarray(cols["action"])
+    assert actions.shape == (2 * 60, 5) and actions.dtype.kind == "i"
+    assert actions.min() >= 0 and actions.max() <= 10 and actions.sum() > 0
+    shipped = agents.load(pretrained.path_of("dqn", 0))
+    assert isinstance(shipped, DQNPolicy)
+    uncapped = DQNPolicy(shipped.q, shipped.scaling, LevelActions(2.5, 11, None))
+    direct = rollouts.collect(uncapped, "case1", num_envs=2, slots=60, seed=rollouts.shard_seeds(1, 1)[0], **SHORT)
+    assert direct.actions is not None
+    np.testing.assert_array_equal(actions, direct.actions.reshape(-1, 5))
+    minari = pytest.importorskip("minari")
+    rollouts.write_dataset(tmp_path / "minari", "dqn:0:levels", "case1", format="minari", **kwargs)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        ds = minari.load_dataset("cdrl/case1/dqn-seed0-levels-v0")
+        recovered = ds.recover_environment()
+    assert ds.action_space == gym.spaces.MultiDiscrete([11] * 5)
+    assert recovered.action_space == ds.action_space
+    episode = next(ds.iterate_episodes())
+    np.testing.assert_array_equal(episode.actions, direct.actions[:, 0])

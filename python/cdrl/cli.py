@@ -463,7 +463,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         required=True,
         help="ea, da, oa (at --track-fraction), random, or a shipped agent's seed such as dqn:0 "
-        "(its own observation and actions: per-target rows for the DQN agents)",
+        "(its own observation and actions: per-target rows for the DQN agents), or dqn:0:levels "
+        "(a DQN seed's greedy dwell levels as the actions, without its scan-floor cap)",
     )
     p.add_argument("--scenario", default="train", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--num-envs", type=int, default=1024, help="envs stepped together (default 1024)")

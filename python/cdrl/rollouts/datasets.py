@@ -42,23 +42,40 @@ FORMAT_NAME = "cdrl rollouts 1"
 
 def resolve_policy(name: str) -> PolicySpec:
     """The policy a dataset header names: a built-in (``ea``, ``da``, ``oa``, ``random``) as
-    itself, or ``<agent>:<seed>``, a shipped agent's seed (``dqn:0``: CDRL-DQL's seed 0, whose
-    data are per-target observations and dwell levels), loaded from the package. Only names a
-    header can regenerate from are datasets' policies: any other ``Policy`` goes to
+    itself, or ``<agent>:<seed>``, a shipped agent's seed loaded from the package, acting as it
+    was shipped (``dqn:0``: CDRL-DQL's seed 0, per-target observations, its greedy levels sent as
+    dwell times under its scan-floor cap), or ``<agent>:<seed>:levels`` for a DQN agent's seed
+    sending its greedy levels themselves (the paper's action space, ``MultiDiscrete``; the env
+    applies its own rule to a sum above T0, so the rollout is not the capped agent's). Only
+    names a header can regenerate from are datasets' policies: any other ``Policy`` goes to
     :func:`cdrl.rollouts.collect`."""
     from cdrl import agents, pretrained
+    from cdrl.agents.dqn import DQNPolicy
 
     if name.lower() in BUILT_IN:
         return name.lower()
-    agent, sep, seed = name.partition(":")
-    if sep and agent in pretrained.AGENTS and seed.isdigit():
+    agent, sep, rest = name.partition(":")
+    seed, _, variant = rest.partition(":")
+    if sep and agent in pretrained.AGENTS and seed.isdigit() and variant in ("", "levels"):
         if int(seed) not in pretrained.seeds_of(agent):
             raise ValueError(f"{name!r}: shipped seeds of {agent} are {pretrained.seeds_of(agent)}")
-        return agents.load(pretrained.path_of(agent, int(seed)))
+        policy = agents.load(pretrained.path_of(agent, int(seed)))
+        if variant:
+            if not isinstance(policy, DQNPolicy):
+                raise ValueError(f"{name!r}: only a DQN agent's seed acts in dwell levels; {agent} sends dwell times")
+            policy = DQNPolicy(policy.q, policy.scaling, dataclasses.replace(policy.to_actions, max_track_fraction=None))
+        return policy
     shipped = ", ".join(f"{a}:<seed>" for a in pretrained.AGENTS)
     raise ValueError(
-        f"unknown dataset policy {name!r}; expected one of {', '.join(BUILT_IN)} or a shipped agent's seed ({shipped})"
+        f"unknown dataset policy {name!r}; expected one of {', '.join(BUILT_IN)}, a shipped agent's seed ({shipped}) "
+        "or a DQN seed's levels (dqn:<seed>:levels)"
     )
+
+
+def _id_stem(policy: str) -> str:
+    """A Minari id's policy part: ``oa``, ``dqn-seed0``, ``dqn-seed0-levels``."""
+    agent, sep, rest = policy.partition(":")
+    return f"{agent}-seed{rest.replace(':', '-')}" if sep else policy
 
 
 def shard_seeds(seed: int, shards: int) -> list[int]:
@@ -269,7 +286,7 @@ def write_dataset(
     """Collects ``episodes`` whole episodes (default ``num_envs``) of ``policy`` (a built-in
     name: ``ea``, ``da``, ``oa``, ``random``, or a shipped agent's seed such as ``dqn:0``,
     :func:`resolve_policy`) and writes them to ``out``, in the observation and action space the
-    policy acts in (the DQN agents': per-target rows and dwell levels).
+    policy acts in (the DQN agents': per-target rows; dwell levels for ``dqn:<seed>:levels``).
 
     ``format="parquet"``: ``out/_dataset.json`` (the header, a name Arrow's readers skip) and ``out/part-SSS-PPPPP.parquet``,
     one row per transition. ``format="minari"``: ``out`` is Minari's datasets root, so that
@@ -282,8 +299,8 @@ def write_dataset(
         raise ValueError(f"unknown format {format!r}; expected one of {', '.join(FORMATS)}")
     if not isinstance(policy, str):
         raise ValueError(
-            "datasets are written for policies a header can name (ea, da, oa, random, or a shipped agent's seed "
-            "such as dqn:0); collect() takes any policy"
+            "datasets are written for policies a header can name (ea, da, oa, random, a shipped agent's seed "
+            "such as dqn:0, or dqn:0:levels); collect() takes any policy"
         )
     resolved = resolve_policy(policy)
     if not isinstance(shards, int) or shards < 1:
@@ -307,7 +324,7 @@ def write_dataset(
         action_space="seconds" if learned is None else action_space_of(learned),
     )
     out = Path(out)
-    dataset_id = dataset_id or f"cdrl/{name}/{spec.policy.replace(':', '-seed')}-v0"
+    dataset_id = dataset_id or f"cdrl/{name}/{_id_stem(spec.policy)}-v0"
     folder = out if format == "parquet" else out / dataset_id
     if format == "parquet":
         if out.exists() and any(out.glob("part-*.parquet")):
