@@ -25,7 +25,7 @@ venv: $(DEPS)
 
 # Rebuilds the extension in place after any Rust change (a no-op for cargo otherwise).
 build: $(DEPS)
-	$(VENV)/bin/maturin develop --release -q
+	PIP_QUIET=1 $(VENV)/bin/maturin develop --release -q
 
 lint: build
 	cargo fmt --all -- --check

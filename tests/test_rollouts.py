@@ -335,3 +335,23 @@ def test_a_dqn_seeds_levels_give_a_multidiscrete_dataset(tmp_path: Path, monkeyp
     assert recovered.action_space == ds.action_space
     episode = next(ds.iterate_episodes())
     np.testing.assert_array_equal(episode.actions, direct.actions[:, 0])
+
+
+def test_the_policy_loops_metric_means_are_the_cores_episode_means() -> None:
+    # rollouts.loop.run, the loop evaluation, training and CEM-OA share, averages the slot
+    # metrics of a whole episode as the core's own rollout does; the per-member reduction sums
+    # the members' means slot by slot.
+    from cdrl.rollouts import loop
+
+    scen = cdrl.scenarios.load("case2", **SHORT)
+    env = cdrl.RadarVectorEnv(4, scen, seed=3)
+    obs, _ = env.reset(seed=3)
+    sums, members = loop.MetricSums(4), loop.MetricSums(4, reduce=lambda v: v.reshape(2, 2).mean(axis=1))
+    decided: list[int] = []
+    last = loop.run(InPython("da", 0.9).act, env, obs, 60, observers=(sums, members), before=lambda t, e: decided.append(t))
+    assert decided == list(range(60)) and sums.slots == 60 and last.shape == obs.shape
+    core = rollouts.collect("da", scen, num_envs=4, slots=60, seed=3, record=())
+    for m in ("utility", "tracking_cost", "n_miss", "budget_fraction"):
+        np.testing.assert_allclose(sums.means()[m], core.episodes[m], rtol=1e-12, err_msg=m)
+    np.testing.assert_allclose(members.means()["utility"], sums.means()["utility"].reshape(2, 2).mean(axis=1), rtol=1e-12)
+    assert set(sums.means()) == set(loop.SLOT_METRICS) and loop.reported("lagrange_multiplier") == "lambda_mean"

@@ -43,8 +43,9 @@ from cdrl import scenarios
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import member_seeds
-from cdrl.agents.training import TRAIN_METRICS, check_positive_integers
+from cdrl.agents.training import check_positive_integers
 from cdrl.envs.vector import RadarVectorEnv
+from cdrl.rollouts.loop import MetricSums, reported, run
 
 if TYPE_CHECKING:
     from cdrl._core import Scenario
@@ -206,12 +207,9 @@ def run_rules(scen: Scenario, rules: Sequence[BankRule], episodes: int, seed: in
     env = RadarVectorEnv(k * episodes, scen, seed=seed)
     obs, _ = env.reset(seed=[seed] * k)
     policy = CemOaPolicy([r for r in rules for _ in range(episodes)])
-    sums = {key: np.zeros(k * episodes) for key in TRAIN_METRICS}
-    for _ in range(scen.episode_slots):
-        obs, _, _, _, info = env.step(policy.act(obs, env))
-        for key in TRAIN_METRICS:
-            sums[key] += info[key]
-    return {key: (v / scen.episode_slots).reshape(k, episodes).mean(axis=1) for key, v in sums.items()}
+    sums = MetricSums(k * episodes)
+    run(policy.act, env, obs, scen.episode_slots, observers=(sums,))
+    return {key: v.reshape(k, episodes).mean(axis=1) for key, v in sums.means().items()}
 
 
 def rank(res: dict[str, np.ndarray], reference_n_miss: float) -> np.ndarray:
@@ -257,7 +255,7 @@ def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> 
             "train_oa_n_miss": oa["n_miss"],
             "feasible": float(np.sum(cand["n_miss"] <= oa["n_miss"])),
             **{f"rule_{k}": v for k, v in final.to_dict().items()},
-            **{f"eval_{'lambda_mean' if k == 'lagrange_multiplier' else k}": float(v[0]) for k, v in ev.items()},
+            **{f"eval_{reported(k)}": float(v[0]) for k, v in ev.items()},
             "eval_oa_utility": float(ev["utility"][1]),
             "eval_oa_n_miss": float(ev["n_miss"][1]),
         }

@@ -38,8 +38,7 @@ from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import MemberSeeds, member_seeds
 from cdrl.envs.vector import RadarVectorEnv
-
-TRAIN_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")
+from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, reported, run
 
 
 def check_positive_integers(config: Any, names: Sequence[str]) -> None:
@@ -164,13 +163,9 @@ def held_out_evaluation(
     scen = scenarios.load(scenario, time={"episode_slots": slots})
     env = RadarVectorEnv(members * episodes, scen, observation=algorithm.observation, action_space=algorithm.action_space)
     obs, _ = env.reset(seed=[seed] * members)
-    sums = {m: np.zeros(members) for m in TRAIN_METRICS}
-    for _ in range(slots):
-        obs, _, _, _, infos = env.step(algorithm.greedy(obs, env))
-        for m in TRAIN_METRICS:
-            sums[m] += infos[m].reshape(members, episodes).mean(axis=1)
-    names = {"lagrange_multiplier": "lambda_mean"}
-    return {f"eval_{names.get(m, m)}": v / slots for m, v in sums.items()}
+    sums = MetricSums(members * episodes, reduce=lambda v: v.reshape(members, episodes).mean(axis=1))
+    run(algorithm.greedy, env, obs, slots, observers=(sums,))
+    return {f"eval_{reported(m)}": v for m, v in sums.means().items()}
 
 
 def linear_schedule(start: float, end: float, fraction: float, progress: float) -> float:
@@ -278,7 +273,7 @@ class TrainingRun:
         loggers = [RunLogger(d, cfg.tensorboard) for d in self.dirs]
         started = time.perf_counter() - self.wall_s
         next_log = (self.env_steps // cfg.eval_every + 1) * cfg.eval_every
-        sums = {m: np.zeros(k) for m in TRAIN_METRICS}
+        sums = {m: np.zeros(k) for m in SLOT_METRICS}
         loss_sums: dict[str, torch.Tensor] = {}
         steps_since, updates_since = 0, 0
         title = algo.name if k == 1 else f"{algo.name} ×{k}"
@@ -292,7 +287,7 @@ class TrainingRun:
                 self.obs = next_obs
                 self.env_steps += e
                 steps_since += 1
-                for m in TRAIN_METRICS:
+                for m in SLOT_METRICS:
                     sums[m] += infos[m].reshape(k, e).mean(axis=1)
                 bar.update(e)
                 # Learn.
@@ -325,7 +320,7 @@ class TrainingRun:
                         budget=f"{np.mean(train['train_budget_fraction']):.3f}",
                     )
                     self._save_all()
-                    sums = {m: np.zeros(k) for m in TRAIN_METRICS}
+                    sums = {m: np.zeros(k) for m in SLOT_METRICS}
                     loss_sums, steps_since, updates_since = {}, 0, 0
         except KeyboardInterrupt:
             raise TrainingInterrupted(self._written, self.env_steps) from None

@@ -17,6 +17,7 @@ from cdrl._core import Scenario
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.evaluation.result import PER_EPISODE_KEYS, EvaluationResult
 from cdrl.policies import Policy, action_space_of, stack
+from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, Step, reported, run
 
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
 
@@ -56,7 +57,7 @@ class _Recorder:
         a["track_weight"][t] = tracks["weight"][e]
         a["track_range_m"][t] = np.hypot(tracks["state"][e, :, 0], tracks["state"][e, :, 1]) * tracks["active"][e]
         a["track_target_id"][t] = tracks["target_id"][e]
-        for key in ("utility", "tracking_cost", "n_miss", "lagrange_multiplier", "budget_fraction"):
+        for key in SLOT_METRICS:
             a[key][t] = info[key][e]
         a["scan_time_s"][t] = t0 * (1.0 - info["budget_fraction"][e])
 
@@ -208,6 +209,43 @@ def _evaluate_group(
     ]
 
 
+class _EpisodeStats:
+    """What an evaluation keeps from every slot beyond the metric sums: slots over the budget,
+    the multiplier's range, each target's initiation time at its first confirmation."""
+
+    def __init__(self, envs: int, budget_limit: float) -> None:
+        self.budget_limit = budget_limit
+        self.over_budget = np.zeros(envs)
+        self.lam_min, self.lam_max = np.full(envs, np.inf), np.full(envs, -np.inf)
+        self.init_slots: list[list[int]] = [[] for _ in range(envs)]
+        self.confirmed: list[set[int]] = [set() for _ in range(envs)]
+
+    def __call__(self, step: Step, env: RadarVectorEnv) -> None:
+        info = step.infos
+        self.over_budget += info["budget_fraction"] > self.budget_limit + 1e-9
+        self.lam_min = np.minimum(self.lam_min, info["lagrange_multiplier"])
+        self.lam_max = np.maximum(self.lam_max, info["lagrange_multiplier"])
+        if info["confirmations"].any():
+            for e in np.flatnonzero(info["confirmations"]).tolist():
+                for target, init in zip(info["confirmed_target_id"][e], info["confirmed_initiation_slots"][e], strict=True):
+                    if target >= 0 and init >= 0 and int(target) not in self.confirmed[e]:
+                        self.confirmed[e].add(int(target))
+                        self.init_slots[e].append(int(init))
+
+
+class _Timed:
+    """A policy's ``act`` that adds up the seconds spent in it."""
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy, self.seconds = policy, 0.0
+
+    def __call__(self, obs: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
+        start = time.perf_counter()
+        actions = self.policy.act(obs, env)
+        self.seconds += time.perf_counter() - start
+        return actions
+
+
 def _run_batch(
     policy: Policy, scen: Scenario, k: int, m: int, seed: int, record: bool, bar: tqdm
 ) -> tuple[dict[str, list[float]], list[dict[str, np.ndarray]] | None, float, list[dict[str, Any]]]:
@@ -222,54 +260,36 @@ def _run_batch(
     drawn = [features[e] if features else {} for e in firsts]
     slots, n, t0 = scen.episode_slots, scen.max_tracks, scen.revisit_interval_s
     envs = k * m
-    sums = {key: np.zeros(envs) for key in ("utility", "tracking_cost", "n_miss", "budget_fraction", "lagrange_multiplier")}
-    lam_min, lam_max = np.full(envs, np.inf), np.full(envs, -np.inf)
-    over_budget = np.zeros(envs)
-    init_slots: list[list[int]] = [[] for _ in range(envs)]
-    confirmed: list[set[int]] = [set() for _ in range(envs)]
+    sums, stats = MetricSums(envs), _EpisodeStats(envs, scen.budget_limit)
     seen: list[set[int]] = [set() for _ in range(envs)]
     recorder = _Recorder(slots, n, firsts) if record else None
-    policy_seconds = 0.0
-    for t in range(slots):
+
+    def truth(t: int, env: RadarVectorEnv) -> None:
         if t % TRUTH_EVERY == 0 or t == slots - 1:
-            truth = env.targets()
-            for e, tr in enumerate(truth):
+            targets = env.targets()
+            for e, tr in enumerate(targets):
                 seen[e].update(int(i) for i in tr["id"])
             if recorder is not None:
-                recorder.record_truth(t, truth)
-        start = time.perf_counter()
-        actions = policy.act(obs, env)
-        policy_seconds += time.perf_counter() - start
-        obs, _, _, _, info = env.step(actions)
-        for key, total in sums.items():
-            total += info[key]
-        over_budget += info["budget_fraction"] > scen.budget_limit + 1e-9
-        lam_min = np.minimum(lam_min, info["lagrange_multiplier"])
-        lam_max = np.maximum(lam_max, info["lagrange_multiplier"])
-        if info["confirmations"].any():
-            for e in np.flatnonzero(info["confirmations"]).tolist():
-                for target, init in zip(info["confirmed_target_id"][e], info["confirmed_initiation_slots"][e], strict=True):
-                    if target >= 0 and init >= 0 and int(target) not in confirmed[e]:
-                        confirmed[e].add(int(target))
-                        init_slots[e].append(int(init))
+                recorder.record_truth(t, targets)
+
+    def series(step: Step, env: RadarVectorEnv) -> None:
         if recorder is not None:
-            recorder.record(t, env.tracks(), obs, info, t0)
+            recorder.record(step.t, env.tracks(), step.observations, step.infos, t0)
         bar.update(envs)
-    means = {key: v / slots for key, v in sums.items()}
-    t_init = np.array([np.mean(s) if s else np.nan for s in init_slots])
-    stats = {
-        "utility": list(means["utility"]),
-        "tracking_cost": list(means["tracking_cost"]),
-        "n_miss": list(means["n_miss"]),
-        "budget_fraction": list(means["budget_fraction"]),
+
+    timed = _Timed(policy)
+    run(timed, env, obs, slots, observers=(sums, stats, series), before=truth)
+    means = sums.means()
+    t_init = np.array([np.mean(s) if s else np.nan for s in stats.init_slots])
+    out = {reported(key): list(v) for key, v in means.items()}
+    out |= {
         "budget_violation": list(np.maximum(0.0, means["budget_fraction"] - scen.budget_limit)),
-        "over_budget_rate": list(over_budget / slots),
-        "lambda_mean": list(means["lagrange_multiplier"]),
-        "lambda_min": list(lam_min),
-        "lambda_max": list(lam_max),
+        "over_budget_rate": list(stats.over_budget / slots),
+        "lambda_min": list(stats.lam_min),
+        "lambda_max": list(stats.lam_max),
         "t_init_slots": list(t_init),
         "t_init_s": list(t_init * t0),
-        "confirmed_targets": [float(len(c)) for c in confirmed],
-        "never_confirmed": [float(len(s - c)) for s, c in zip(seen, confirmed, strict=True)],
+        "confirmed_targets": [float(len(c)) for c in stats.confirmed],
+        "never_confirmed": [float(len(s - c)) for s, c in zip(seen, stats.confirmed, strict=True)],
     }
-    return stats, (None if recorder is None else [recorder.result(i) for i in range(k)]), policy_seconds, drawn
+    return out, (None if recorder is None else [recorder.result(i) for i in range(k)]), timed.seconds, drawn

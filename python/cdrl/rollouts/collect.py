@@ -22,6 +22,7 @@ from cdrl.baselines import BASELINES, _Baseline
 from cdrl.envs.spaces import canonical_observation
 from cdrl.envs.vector import INFO_KEYS, RadarVectorEnv, infos_of
 from cdrl.policies import Policy, action_space_of
+from cdrl.rollouts.loop import Stacked, run
 
 #: What a batch can hold; ``record`` picks from these.
 FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "resets", "infos")
@@ -258,15 +259,9 @@ def iter_collect(
 
 def _python_loop(policy: Policy, env: RadarVectorEnv, obs: np.ndarray, slots: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """``slots`` steps of ``policy`` through the vector env, stacked like the core's output."""
-    actions, steps = [], []
-    for _ in range(slots):
-        a = np.asarray(policy.act(obs, env))
-        o, r, term, trunc, info = env.step(a)
-        actions.append(a)
-        steps.append({"observations": o, "rewards": r, "terminations": term, "truncations": trunc, **info})
-        obs = o
-    keys = ("observations", "rewards", "terminations", "truncations", *INFO_KEYS)
-    return np.stack(actions), {k: np.stack([s[k] for s in steps]) for k in keys}
+    stacked = Stacked()
+    run(policy.act, env, obs, slots, observers=(stacked,))
+    return stacked.arrays(INFO_KEYS)
 
 
 def collect(
