@@ -190,3 +190,34 @@ def test_the_earlier_observation_name_is_an_alias() -> None:
     assert cdrl.RadarEnv("case1", observation="ddpg").observation == "centralized"
     with pytest.raises(ValueError, match="centralized"):
         cdrl.RadarVectorEnv(2, "case1", observation="central")
+
+
+def test_the_observation_layout_is_the_cores_declaration_and_matches_the_rows() -> None:
+    # Named segments from the core (cdrl._core.observation_segments) locate every part of a
+    # row; checked here against what the env writes: each track slot's w·c and executed dwell,
+    # λ_{t+1}, and a per-target row's own cost first.
+    from cdrl.envs.spaces import observation_layout
+
+    central, rows = observation_layout("centralized", 5), observation_layout("per_target", 5)
+    assert (central.weighted_cost, central.dwell_s, central.multiplier, central.row_len) == (slice(0, 5), slice(5, 10), 10, 11)
+    assert (rows.own_weighted_cost, rows.centralized, rows.row_len) == (0, slice(1, 12), 12)
+    assert observation_layout("ddpg", 5) is observation_layout("ddpg", 5) and observation_layout("ddpg", 5) == central
+    with pytest.raises(KeyError, match="no segment 'own_weighted_cost'"):
+        _ = central.own_weighted_cost
+    with pytest.raises(ValueError, match="unknown observation"):
+        observation_layout("pixels", 5)
+    env = cdrl.RadarVectorEnv(2, "case1", seed=0)
+    twin = cdrl.RadarVectorEnv(2, "case1", seed=0, observation="per_target", action_space="seconds")
+    obs, _ = env.reset(seed=0)
+    twin.reset(seed=0)
+    for _ in range(120):
+        actions = env.baseline_actions("oa", 0.9)
+        obs, _, _, _, info = env.step(actions)
+        per, _, _, _, _ = twin.step(actions)
+    tracks = env.tracks()
+    weighted = np.where(tracks["active"], tracks["cost"] * tracks["weight"], 0.0)
+    np.testing.assert_array_equal(obs[:, central.weighted_cost], weighted)
+    np.testing.assert_array_equal(obs[:, central.dwell_s], info["executed_dwells"])
+    np.testing.assert_array_equal(obs[:, central.multiplier], env.lagrange_multipliers)
+    np.testing.assert_array_equal(per[:, :, rows.own_weighted_cost], obs[:, central.weighted_cost])
+    np.testing.assert_array_equal(per[:, :, rows.centralized], np.broadcast_to(obs[:, None, :], (2, 5, 11)))

@@ -49,14 +49,78 @@ impl std::str::FromStr for Observation {
     }
 }
 
+/// One named part of an observation row: entries `start..start + len`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Segment {
+    /// What the entries hold (`weighted_cost`, `dwell_s`, `multiplier`, `own_weighted_cost`).
+    pub name: &'static str,
+    /// The first entry.
+    pub start: usize,
+    /// How many entries.
+    pub len: usize,
+}
+
+impl Segment {
+    /// The entries `start..start + len`.
+    pub const fn range(self) -> std::ops::Range<usize> {
+        self.start..self.start + self.len
+    }
+}
+
 impl Observation {
+    /// The named segments of one observation row for `n` track slots, in order, with no gaps:
+    /// the centralized vector is `weighted_cost` (`w_n c_n`, m², one per track slot), `dwell_s`
+    /// (the executed `τ_n`, s) and `multiplier` (`λ_{t+1}`); a per-target row is its track
+    /// slot's `own_weighted_cost` followed by the centralized vector. The one declaration of
+    /// the layout: [`Self::shape`], the writer and the Python side's slices follow from it.
+    pub fn segments(self, n: usize) -> Vec<Segment> {
+        match self {
+            Self::Centralized => Self::centralized_at(n, 0).to_vec(),
+            Self::PerTarget => {
+                let own = Segment {
+                    name: "own_weighted_cost",
+                    start: 0,
+                    len: 1,
+                };
+                [&[own][..], &Self::centralized_at(n, own.len)].concat()
+            }
+        }
+    }
+
+    /// The centralized vector's three segments for `n` track slots, from entry `at` on (no
+    /// allocation: the writer calls this for every env and step).
+    const fn centralized_at(n: usize, at: usize) -> [Segment; 3] {
+        [
+            Segment {
+                name: "weighted_cost",
+                start: at,
+                len: n,
+            },
+            Segment {
+                name: "dwell_s",
+                start: at + n,
+                len: n,
+            },
+            Segment {
+                name: "multiplier",
+                start: at + 2 * n,
+                len: 1,
+            },
+        ]
+    }
+
+    /// Entries in one row: the segments' total.
+    pub fn row_len(self, n: usize) -> usize {
+        self.segments(n).iter().map(|s| s.len).sum()
+    }
+
     /// The shape of one env's observation for `n` track slots: `(2N + 1,)` for the
-    /// centralized vector `[w c]_n, [τ]_n, λ`; `(N, 2N + 2)` per target, one row
-    /// `[w_n c_n, centralized vector]` per track slot. The one place these lengths are fixed.
+    /// centralized vector; `(N, 2N + 2)` per target, one row per track slot
+    /// ([`Self::segments`] gives each row's layout).
     pub fn shape(self, n: usize) -> Vec<usize> {
         match self {
-            Self::Centralized => vec![2 * n + 1],
-            Self::PerTarget => vec![n, 2 * n + 2],
+            Self::Centralized => vec![self.row_len(n)],
+            Self::PerTarget => vec![n, self.row_len(n)],
         }
     }
 
@@ -274,7 +338,8 @@ impl<R: RandomSource> RadarEnv<R> {
         match kind {
             Observation::Centralized => self.write_centralized(out),
             Observation::PerTarget => {
-                let row = Observation::PerTarget.shape(n)[1];
+                // The row's own cost, then the centralized vector (Observation::segments).
+                let row = Observation::PerTarget.row_len(n);
                 for (k, chunk) in out.chunks_exact_mut(row).enumerate().take(n) {
                     chunk[0] = self.sim.obs_cost[k];
                     self.write_centralized(&mut chunk[1..]);
@@ -283,11 +348,12 @@ impl<R: RandomSource> RadarEnv<R> {
         }
     }
 
+    /// The centralized vector, segment by segment (`Observation::segments`).
     fn write_centralized(&self, out: &mut [f64]) {
-        let n = self.sim.obs_cost.len();
-        out[..n].copy_from_slice(&self.sim.obs_cost);
-        out[n..2 * n].copy_from_slice(&self.sim.obs_dwell);
-        out[2 * n] = self.sim.dual.value();
+        let [cost, dwell, multiplier] = Observation::centralized_at(self.sim.obs_cost.len(), 0);
+        out[cost.range()].copy_from_slice(&self.sim.obs_cost);
+        out[dwell.range()].copy_from_slice(&self.sim.obs_dwell);
+        out[multiplier.start] = self.sim.dual.value();
     }
 
     /// The model this env runs.

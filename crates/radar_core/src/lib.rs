@@ -64,5 +64,5 @@ pub use config::Scenario;
 
 pub use error::{ActionError, ConfigError, Error, FilterError, Result};
 
-pub use env::{Model, Observation, RadarEnv, StepMetrics, StepResult};
+pub use env::{Model, Observation, RadarEnv, Segment, StepMetrics, StepResult};
 pub use vec_env::{OwnedBuffers, StepBuffers, VecEnv};

@@ -130,6 +130,45 @@ fn observation_layout() {
 }
 
 #[test]
+fn observation_segments_declare_the_layout_the_writer_fills() {
+    // The positions `observation_layout` checks by hand are the declared segments.
+    let named = |kind: Observation| {
+        kind.segments(5)
+            .iter()
+            .map(|s| (s.name, s.start, s.len))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        named(Observation::Centralized),
+        [
+            ("weighted_cost", 0, 5),
+            ("dwell_s", 5, 5),
+            ("multiplier", 10, 1)
+        ]
+    );
+    assert_eq!(
+        named(Observation::PerTarget),
+        [
+            ("own_weighted_cost", 0, 1),
+            ("weighted_cost", 1, 5),
+            ("dwell_s", 6, 5),
+            ("multiplier", 11, 1)
+        ]
+    );
+    for kind in [Observation::Centralized, Observation::PerTarget] {
+        for n in [1, 5, 9] {
+            let segments = kind.segments(n);
+            let mut end = 0;
+            for s in &segments {
+                assert_eq!(s.start, end, "{kind:?} n={n}: {} leaves a gap", s.name);
+                end = s.range().end;
+            }
+            assert_eq!(*kind.shape(n).last().unwrap(), end);
+        }
+    }
+}
+
+#[test]
 fn confirmation_initiation_time_and_n_miss() {
     let mut env = RadarEnv::new(common::model(common::scripted(1)), 5, 0);
     assert_eq!(env.targets().len(), 1);

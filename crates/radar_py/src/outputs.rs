@@ -39,6 +39,27 @@ pub fn observation_shape(scenario: &PyScenario, observation: &str) -> PyResult<V
     Ok(kind.shape(scenario.inner.max_tracks()))
 }
 
+/// The named segments `(name, start, length)` of one observation row of kind `observation`
+/// for `max_tracks` track slots (the core's `Observation::segments`: the one declaration of
+/// the layout).
+#[pyfunction]
+pub fn observation_segments(
+    observation: &str,
+    max_tracks: usize,
+) -> PyResult<Vec<(&'static str, usize, usize)>> {
+    let kind: Observation = observation.parse().map_err(crate::errors::to_py)?;
+    if max_tracks == 0 {
+        return Err(pyo3::exceptions::PyValueError::new_err(
+            "max_tracks must be at least 1, got 0",
+        ));
+    }
+    Ok(kind
+        .segments(max_tracks)
+        .into_iter()
+        .map(|s| (s.name, s.start, s.len))
+        .collect())
+}
+
 /// A numpy array of `shape` that takes over `data` (no copy).
 pub fn owned<'py, T: numpy::Element>(
     py: Python<'py>,

@@ -30,6 +30,7 @@ from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, run_members
 from cdrl.agents.warm_start import WARM_STARTS, clone, demonstrations
+from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
@@ -199,7 +200,8 @@ class DDPG:
         self.config, self.k = config, len(members)
         self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
         self.scaling = Scaling(self.n, self.t0)
-        d, n = 2 * self.n + 1 + int(config.observe_confirming), self.n
+        self.layout = observation_layout("centralized", self.n)
+        d, n = self.layout.row_len + int(config.observe_confirming), self.n
         self.d = d
         plain = build_members(members, lambda: _PlainPair(d, n))
         self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
@@ -230,7 +232,7 @@ class DDPG:
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
         s = self._scaled(obs, env)
-        occupied = torch.from_numpy(obs[:, : self.n] > 0).view(self.k, -1, self.n)
+        occupied = torch.from_numpy(obs[:, self.layout.weighted_cost] > 0).view(self.k, -1, self.n)
         e = s.shape[1]
         if env_steps < self.config.learning_starts and self.actor_prior is None:
             fraction = simplex_splits(self.generators.exponential(e, self.n + 1), occupied)
@@ -262,15 +264,16 @@ class DDPG:
         self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, env))
 
     def update(self) -> dict[str, torch.Tensor]:
-        cfg, n, gens = self.config, self.n, self.generators
+        cfg, n, gens, cost = self.config, self.n, self.generators, self.layout.weighted_cost
         b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:
             perm = gens.permutations(cfg.batch_size, n)
-            obs, action, next_obs = relabel_slots(perm, (obs, (0, n)), (action, (0,)), (next_obs, (0, n)))
+            blocks = (cost.start, self.layout.dwell_s.start)
+            obs, action, next_obs = relabel_slots(perm, (obs, blocks), (action, (0,)), (next_obs, blocks))
         # Critic: TD target from the target actor's executed proposal (transitions never end).
         with torch.no_grad():
-            next_action = executed_fractions_t(torch.sigmoid(self.actor_target(next_obs)), next_obs[..., :n] > 0)
+            next_action = executed_fractions_t(torch.sigmoid(self.actor_target(next_obs)), next_obs[..., cost] > 0)
             target = reward + cfg.gamma * self.critic_target(torch.cat([next_obs, next_action], -1)).squeeze(-1)
         q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
         # Per-member mean, summed over members: each member's gradient is its own loss's.
@@ -282,7 +285,7 @@ class DDPG:
             return {"losses/critic": critic_loss.detach()}
         # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
         z = self.actor(obs)
-        proposed = torch.sigmoid(z) * (obs[..., :n] > 0)
+        proposed = torch.sigmoid(z) * (obs[..., cost] > 0)
         overshoot = torch.relu(proposed.sum(-1) - 1.0)
         saturation = torch.relu(z.abs() - cfg.saturation_limit)
         actor_loss = (
@@ -292,7 +295,7 @@ class DDPG:
         )
         if self.actor_prior is not None:
             with torch.no_grad():
-                prior = torch.sigmoid(self.actor_prior(obs)) * (obs[..., :n] > 0)
+                prior = torch.sigmoid(self.actor_prior(obs)) * (obs[..., cost] > 0)
             actor_loss = actor_loss + cfg.prior_weight * ((proposed - prior) ** 2).mean(dim=(1, 2))
         self.actor_opt.step(actor_loss.sum())  # the actor's parameters only: the critic stays as it is
         soft_update(self.actor_target, self.actor, cfg.tau)

@@ -30,6 +30,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, linear_schedule, run_members
+from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
@@ -67,8 +68,9 @@ class DQNConfig(TrainConfig):
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:
-    """Which per-target rows belong to a confirmed track: their own cost entry is positive."""
-    return obs[..., 0] > 0
+    """Which per-target rows ``(..., N, 2N+2)`` belong to a confirmed track: their own cost entry
+    is positive."""
+    return obs[..., observation_layout("per_target", obs.shape[-2]).own_weighted_cost] > 0
 
 
 class DQNPolicy:
@@ -134,7 +136,8 @@ class DQN:
         scenario = scenarios.load(config.scenario)
         self.config, self.k = config, len(members)
         self.n, self.levels = scenario.max_tracks, scenario.dwell_levels
-        self.row = 2 * self.n + 2
+        self.layout = observation_layout("per_target", self.n)
+        self.row = self.layout.row_len
         self.scaling = Scaling(self.n, scenario.revisit_interval_s)
         self.to_actions = LevelActions(scenario.revisit_interval_s, self.levels, config.max_track_fraction)
         self.action_space = self.to_actions.action_space
@@ -194,7 +197,9 @@ class DQN:
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:
             perm = gens.permutations(cfg.batch_size, self.n)
-            obs, next_obs = relabel_slots(perm, (obs, (1, self.n + 1)), (next_obs, (1, self.n + 1)))
+            # The centralized part's per-track-slot blocks move; each row's own cost stays its own.
+            blocks = (self.layout.weighted_cost.start, self.layout.dwell_s.start)
+            obs, next_obs = relabel_slots(perm, (obs, blocks), (next_obs, blocks))
         with torch.no_grad():
             target_values = self.q_target(next_obs)
             if cfg.double_q:

@@ -45,6 +45,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, run_members
+from cdrl.envs.spaces import observation_layout
 
 if TYPE_CHECKING:
     from cdrl.envs.vector import RadarVectorEnv
@@ -107,7 +108,10 @@ def observe(obs: np.ndarray, env: RadarVectorEnv, base: CemOaPolicy, scaling: Sc
     bank = base.bank
     assert bank is not None  # track_fractions sized it
     features = np.empty((obs.shape[0], feature_size(n)), dtype=np.float32)
-    features[:, : 2 * n] = scaling.centralized(obs)[:, : 2 * n]  # the costs and dwells, scaled as every agent sees them
+    # The costs and dwells, scaled as every agent sees them; then the base's slot.
+    scaled, at = scaling.centralized(obs), observation_layout("centralized", n)
+    features[:, :n] = scaled[:, at.weighted_cost]
+    features[:, n : 2 * n] = scaled[:, at.dwell_s]
     features[:, 2 * n : 3 * n] = share
     features[:, 3 * n] = fraction
     features[:, 3 * n + 1] = np.log1p(bank) / BANK_LOG_SCALE

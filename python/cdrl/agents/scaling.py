@@ -18,6 +18,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from cdrl.envs.spaces import observation_layout
+
 
 @dataclass(frozen=True)
 class Scaling:
@@ -31,18 +33,19 @@ class Scaling:
 
     def centralized(self, obs: np.ndarray) -> np.ndarray:
         """Scales centralized observations ``(..., 2N+1)`` (what the DDPG agent reads) → float32."""
-        n = self.n
+        at = observation_layout("centralized", self.n)
         out = np.empty(obs.shape, dtype=np.float32)
-        out[..., :n] = np.log1p(obs[..., :n]) / self.cost_log_scale
-        out[..., n : 2 * n] = obs[..., n : 2 * n] / self.revisit_interval_s
-        out[..., 2 * n] = np.log1p(obs[..., 2 * n] / self.lambda_scale)
+        out[..., at.weighted_cost] = np.log1p(obs[..., at.weighted_cost]) / self.cost_log_scale
+        out[..., at.dwell_s] = obs[..., at.dwell_s] / self.revisit_interval_s
+        out[..., at.multiplier] = np.log1p(obs[..., at.multiplier] / self.lambda_scale)
         return out
 
     def per_target(self, obs: np.ndarray) -> np.ndarray:
         """Scales per-target observations ``(..., N, 2N+2)`` → float32."""
+        at = observation_layout("per_target", self.n)
         out = np.empty(obs.shape, dtype=np.float32)
-        out[..., 0] = np.log1p(obs[..., 0]) / self.cost_log_scale
-        out[..., 1:] = self.centralized(obs[..., 1:])
+        out[..., at.own_weighted_cost] = np.log1p(obs[..., at.own_weighted_cost]) / self.cost_log_scale
+        out[..., at.centralized] = self.centralized(obs[..., at.centralized])
         return out
 
     def reward(self, reward: np.ndarray) -> np.ndarray:

@@ -37,6 +37,7 @@ from cdrl._core import Scenario
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.population import MemberSeeds, member_seeds
+from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, reported, run
 
@@ -264,7 +265,8 @@ class TrainingRun:
         lam = np.concatenate([np.resize(np.asarray(s["lagrange_multipliers"], np.float64), self.config.num_envs) for s in states])
         self.env.set_lagrange_multipliers(lam)
         self.obs = self.obs.copy()
-        self.obs[..., -1] = lam.reshape(-1, *([1] * (self.obs.ndim - 2)))  # λ ends every observation row
+        at = observation_layout(self.algorithm.observation, self.env.scenario.max_tracks).multiplier
+        self.obs[..., at] = lam.reshape(-1, *([1] * (self.obs.ndim - 2)))  # every row holds λ
 
     def run(self) -> list[Path]:
         """Trains to ``total_steps``; returns the members' checkpoint paths."""

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
+
 import numpy as np
 from gymnasium import spaces
 
-from cdrl._core import Scenario, observation_shape
+from cdrl._core import Scenario, observation_segments, observation_shape
 
 OBSERVATIONS = ("centralized", "per_target")
 #: Earlier names, still accepted: ``"ddpg"`` named the centralized vector after a trainer.
@@ -41,6 +44,60 @@ def action_kind(observation: str, kind: str | None = None) -> str:
     return kind
 
 
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Where each part of an observation row lies, as indices into its last axis: the core's
+    one declaration (``cdrl._core.observation_segments``), read by the spaces, the scaling, the
+    agents and the evaluation instead of positions of their own.
+
+    ``centralized`` rows are ``weighted_cost`` (``w_n c_n``, m², one per track slot),
+    ``dwell_s`` (the executed ``τ_n``, s) and ``multiplier`` (``λ_{t+1}``); a ``per_target``
+    row is its track slot's ``own_weighted_cost`` followed by that vector (``centralized``)."""
+
+    observation: str
+    max_tracks: int
+    segments: tuple[tuple[str, int, int], ...]
+
+    def __getitem__(self, name: str) -> slice:
+        for segment, start, length in self.segments:
+            if segment == name:
+                return slice(start, start + length)
+        raise KeyError(f"a {self.observation} observation has no segment {name!r}; it has {[s[0] for s in self.segments]}")
+
+    @property
+    def weighted_cost(self) -> slice:
+        return self["weighted_cost"]
+
+    @property
+    def dwell_s(self) -> slice:
+        return self["dwell_s"]
+
+    @property
+    def multiplier(self) -> int:
+        return self["multiplier"].start
+
+    @property
+    def own_weighted_cost(self) -> int:
+        return self["own_weighted_cost"].start
+
+    @property
+    def centralized(self) -> slice:
+        """The centralized vector inside the row (all of it for ``centralized`` rows)."""
+        return slice(self.weighted_cost.start, self.multiplier + 1)
+
+    @property
+    def row_len(self) -> int:
+        return sum(length for _, _, length in self.segments)
+
+
+@functools.lru_cache(maxsize=32)
+def observation_layout(observation: str, max_tracks: int) -> ObservationLayout:
+    """The layout of ``observation`` rows (``"centralized"`` or ``"per_target"``) for
+    ``max_tracks`` track slots."""
+    kind = canonical_observation(observation)
+    return ObservationLayout(kind, max_tracks, tuple(observation_segments(kind, max_tracks)))
+
+
 # Costs (m²) and λ have no physical bound. float32's largest value (not float64's) so that the
 # box converts to float32 (gymnasium's DtypeObservation, torchrl) without overflowing, and not
 # inf, which gymnasium's env checker flags.
@@ -55,11 +112,7 @@ def observation_space(scenario: Scenario, observation: str) -> spaces.Box:
     check_observation(observation)
     shape = tuple(observation_shape(scenario, observation))
     high = np.full(shape, UNBOUNDED)
-    n, t0 = scenario.max_tracks, scenario.revisit_interval_s
-    # The dwell block [τ_n]_n follows the n costs of the centralized vector, which a per-target
-    # row prefixes with its own cost.
-    start = n if canonical_observation(observation) == "centralized" else n + 1
-    high[..., start : start + n] = t0
+    high[..., observation_layout(observation, scenario.max_tracks).dwell_s] = scenario.revisit_interval_s
     return spaces.Box(low=np.zeros_like(high), high=high, dtype=np.float64)
 
 

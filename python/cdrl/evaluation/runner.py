@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from cdrl import scenarios
 from cdrl._core import Scenario
+from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.evaluation.result import PER_EPISODE_KEYS, EvaluationResult
 from cdrl.policies import Policy, action_space_of, stack
@@ -23,8 +24,11 @@ TRUTH_EVERY = 10  # slots between truth samples in the recorded series
 
 
 def _centralized_part(obs: np.ndarray) -> np.ndarray:
-    """The (num_envs, 2N+1) DDPG vector of either observation kind."""
-    return obs[:, 0, 1:] if obs.ndim == 3 else obs
+    """The (num_envs, 2N+1) centralized vector of either observation kind (a per-target
+    observation's rows all hold it: the first row's)."""
+    if obs.ndim == 2:
+        return obs
+    return obs[:, 0, observation_layout("per_target", obs.shape[1]).centralized]
 
 
 class _Recorder:
@@ -52,7 +56,7 @@ class _Recorder:
     def record(self, t: int, tracks: dict[str, np.ndarray], obs: np.ndarray, info: dict[str, np.ndarray], t0: float) -> None:
         a, e = self.arrays, self.envs
         n = a["dwell_s"].shape[2]
-        a["dwell_s"][t] = _centralized_part(obs)[e, n : 2 * n]
+        a["dwell_s"][t] = _centralized_part(obs)[e, observation_layout("centralized", n).dwell_s]
         a["track_cost"][t] = tracks["cost"][e]
         a["track_weight"][t] = tracks["weight"][e]
         a["track_range_m"][t] = np.hypot(tracks["state"][e, :, 0], tracks["state"][e, :, 1]) * tracks["active"][e]
