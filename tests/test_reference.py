@@ -76,6 +76,9 @@ def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
     n = scenario.max_tracks
     seen = {"confirmations": 0, "zero": 0, "over": 0, "false_alarm_tracks": 0, "exits": 0, "queue_full": 0}
     for t in range(steps):
+        if t % 25 == 0:  # the replaying binding's baseline allocation, on the state both hold
+            for rule in ("ea", "da"):  # the reference has no OA
+                close(rust.baseline_action(rule, 0.8), ref.baseline_action(rule, 0.8))
         a = actions(rng)[:n]
         o1, r1, te1, tr1, i1 = rust.step(a)
         o2, r2, te2, tr2, i2 = ref.step(a)

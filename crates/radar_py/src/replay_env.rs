@@ -12,7 +12,7 @@ use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rng::ReplaySource;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
-use crate::arrays::{Entries, floats, row_major};
+use crate::arrays::{Entries, floats, row_major, vector};
 use crate::errors::{self, to_py};
 use crate::outputs::{self, array};
 use crate::scenario::PyScenario;
@@ -164,17 +164,19 @@ impl PyReplayEnv {
         self.outputs(py)
     }
 
-    /// The dwell times a baseline (`"ea"`, `"da"`, `"oa"`) picks for the next slot, `(1, N)`.
+    /// The dwell times a baseline (`"ea"`, `"da"`, `"oa"`) picks for the next slot, `(1, N)`,
+    /// at the track fractions given (one value: the same signature as `VecEnv`'s).
     fn baseline_actions<'py>(
         &self,
         py: Python<'py>,
         baseline: &str,
-        track_fraction: f64,
+        track_fractions: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let kind = baseline_kind(baseline)?;
+        let fractions = vector(&track_fractions);
         let n = self.inner.max_tracks();
         let mut out = vec![0.0; n];
-        allocate_batch(&self.inner, kind, &[track_fraction], &mut out).map_err(to_py)?;
+        allocate_batch(&self.inner, kind, &fractions, &mut out).map_err(to_py)?;
         array(py, &out, &[1, n])
     }
 

@@ -62,7 +62,7 @@ class RadarSB3VecEnv(VecEnv):
             for i in np.flatnonzero(dones):
                 out[i]["terminal_observation"] = obs[i].copy()
                 out[i]["TimeLimit.truncated"] = bool(truncations[i] and not terminations[i])
-            obs = self.venv._core.reset_some(np.ascontiguousarray(dones))
+            obs, _ = self.venv.reset(options={"reset_mask": dones})
         return obs, rewards, dones, out
 
     def close(self) -> None:

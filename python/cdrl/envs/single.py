@@ -15,7 +15,7 @@ from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_kind, canonical_observation, check_observation, dwell_times, observation_space
 from cdrl.envs.spaces import action_space as _action_space
-from cdrl.envs.vector import _rebuild, _seed_value, check_actions, fresh_seed, infos_of, restore
+from cdrl.envs.vector import check_actions, fresh_seed, infos_of, rebuild, restore, seed_value
 
 
 class RadarEnv(gym.Env):
@@ -60,7 +60,7 @@ class RadarEnv(gym.Env):
             uniforms, normals = (np.ascontiguousarray(x, dtype=np.float64).ravel() for x in noise)
             self._core: _CoreVecEnv | ReplayEnv = ReplayEnv(self.scenario, uniforms, normals, observation)
         else:
-            self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else _seed_value(seed), observation, 1)
+            self._core = _CoreVecEnv(self.scenario, 1, fresh_seed() if seed is None else seed_value(seed), observation, 1)
         self._initial_seed = seed
         self._seeded = False
         self._init_args = {"scenario": self.scenario, "seed": seed, "observation": observation, "action_space": self.action_kind}
@@ -69,7 +69,7 @@ class RadarEnv(gym.Env):
     @guarded
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
-            seed = _seed_value(seed)
+            seed = seed_value(seed)
         super().reset(seed=seed)
         if self._replay:
             if seed is not None:
@@ -94,8 +94,6 @@ class RadarEnv(gym.Env):
     @guarded
     def baseline_action(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
         """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for the next slot."""
-        if isinstance(self._core, ReplayEnv):
-            return self._core.baseline_actions(baseline, track_fraction)[0]
         return self._core.baseline_actions(baseline, np.array([track_fraction], dtype=np.float64))[0]
 
     @guarded
@@ -134,7 +132,7 @@ class RadarEnv(gym.Env):
     def __reduce__(self) -> tuple[Any, ...]:
         # As RadarVectorEnv.__reduce__: constructor arguments plus the state.
         self._snapshotable()
-        return (_rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
+        return (rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
 
     def close(self) -> None:
         """Marks the env closed: later calls raise :class:`cdrl.envs.guard.ClosedEnvError`."""

@@ -52,7 +52,7 @@ def infos_of(out: Mapping[str, Any], scenario: Scenario) -> dict[str, Any]:
     return infos
 
 
-def _seed_value(seed: Any) -> int:
+def seed_value(seed: Any) -> int:
     """A seed as the core's unsigned 64-bit integer; a clear error for anything else."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
         raise ValueError(f"a seed must be an integer in [0, 2**64), got {seed!r}")
@@ -136,7 +136,7 @@ class RadarVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._initial_seed = fresh_seed() if seed is None else _seed_value(seed)
+        self._initial_seed = fresh_seed() if seed is None else seed_value(seed)
         self._core = _CoreVecEnv(self.scenario, self.num_envs, self._initial_seed, observation, num_threads)
         self._seeded = False
         self._init_args = {
@@ -180,7 +180,7 @@ class RadarVectorEnv(VectorEnv):
             obs = self._core.reset_some(np.ascontiguousarray(m))
             return obs, {"lagrange_multiplier": self._core.lagrange_multipliers()}
         if isinstance(seed, (list, tuple)):
-            groups = [_seed_value(s) for s in seed]
+            groups = [seed_value(s) for s in seed]
             if not groups or self.num_envs % len(groups):
                 raise ValueError(f"a list of seeds needs a length dividing num_envs = {self.num_envs}, got {len(groups)}")
             self._seeded = True
@@ -189,7 +189,7 @@ class RadarVectorEnv(VectorEnv):
             if seed is None and not self._seeded:
                 seed = self._initial_seed
             self._seeded = True
-            obs = self._core.reset(None if seed is None else _seed_value(seed))
+            obs = self._core.reset(None if seed is None else seed_value(seed))
         lam = self._core.lagrange_multipliers()
         return obs, {"lagrange_multiplier": lam}
 
@@ -326,7 +326,7 @@ class RadarVectorEnv(VectorEnv):
         # Rebuilt from the constructor's arguments (the scenario pickles as its TOML) and the
         # state, so that pickle, deepcopy and process pools see the same env; a never-reset env
         # is rebuilt as one, to keep its implicit first reset.
-        return (_rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
+        return (rebuild, (type(self), self._init_args, self.get_state() if self._seeded else None))
 
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release: the Rust batch is freed with the object."""
@@ -339,9 +339,13 @@ def restore(core: _CoreVecEnv, state: Any) -> None:
     core.set_state(bytes(state))
 
 
-def _rebuild(cls: type[Any], init_args: dict[str, Any], state: bytes | None) -> Any:
+def rebuild(cls: type[Any], init_args: dict[str, Any], state: bytes | None) -> Any:
     """An env of class ``cls`` built with ``init_args`` and, where given, set to ``state``."""
     env = cls(**init_args)
     if state is not None:
         env.set_state(state)
     return env
+
+
+# Pickles of an env written before the rebuild function became public name it so.
+_rebuild = rebuild
