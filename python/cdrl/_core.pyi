@@ -19,6 +19,7 @@ __all__ = [
     "Scenario",
     "VecEnv",
     "__version__",
+    "level_dwell_times",
     "oa_dwell_times",
     "oa_track_cost",
     "observation_segments",
@@ -58,6 +59,7 @@ class _StepOutputs(TypedDict):
     targets_present: npt.NDArray[np.int64]
     tracks: npt.NDArray[np.int64]
     confirmations: npt.NDArray[np.int64]
+    rejected_measurements: npt.NDArray[np.int64]
     confirmed_target_id: npt.NDArray[np.int64]
     confirmed_initiation_slots: npt.NDArray[np.int64]
     scan_time_s: npt.NDArray[np.float64]
@@ -201,3 +203,4 @@ def oa_dwell_times(
 def oa_track_cost(dwell_s: float, predicted_range_m: float, scenario: Scenario, noise_multiplier: float = 1.0) -> float: ...
 def observation_shape(scenario: Scenario, observation: str) -> list[int]: ...
 def observation_segments(observation: str, max_tracks: int) -> list[tuple[str, int, int]]: ...
+def level_dwell_times(revisit_interval_s: float, levels: int) -> list[float]: ...

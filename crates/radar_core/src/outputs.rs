@@ -158,6 +158,9 @@ step_outputs! {
     tracks: u32 [Env],
     /// `M` counts of tracks confirmed this step.
     confirmations: u32 [Env],
+    /// `M` counts of measurements the filter rejected as numerically unusable this step
+    /// (normally 0: docs/model-decisions.md, "Tracks").
+    rejected_measurements: u32 [Env],
     /// `M × N`: target of each confirmation this step, in order (−1: false track or none).
     confirmed_target_id: i64 [TrackSlot],
     /// `M × N`: `T_init` (slots) of each confirmation this step (−1: unknown or none).
@@ -203,6 +206,7 @@ impl StepBuffers<'_> {
         self.targets_present[i] = m.targets_present;
         self.tracks[i] = m.tracks;
         self.confirmations[i] = m.confirmations;
+        self.rejected_measurements[i] = m.rejected_measurements;
         self.scan_time_s[i] = m.scan_time_s;
         let rows = i * n..(i + 1) * n;
         let ids = &mut self.confirmed_target_id[rows.clone()];

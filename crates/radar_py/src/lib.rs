@@ -36,6 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(baselines::oa_track_cost, m)?)?;
     m.add_function(wrap_pyfunction!(outputs::observation_shape, m)?)?;
     m.add_function(wrap_pyfunction!(outputs::observation_segments, m)?)?;
+    m.add_function(wrap_pyfunction!(outputs::level_dwell_times, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -60,6 +60,26 @@ pub fn observation_segments(
         .collect())
 }
 
+/// The dwell time (s) of each of `levels` dwell levels on `[0, revisit_interval_s]`, the core's
+/// `level_dwell_s` (what a scenario's `dwell_of_level` executes).
+#[pyfunction]
+pub fn level_dwell_times(revisit_interval_s: f64, levels: u32) -> PyResult<Vec<f64>> {
+    let max = radar_core::config::MAX_DWELL_LEVELS;
+    if !(2..=max).contains(&levels) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "levels must be in [2, {max}], got {levels}"
+        )));
+    }
+    if !(revisit_interval_s.is_finite() && revisit_interval_s > 0.0) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "revisit_interval_s must be finite and positive, got {revisit_interval_s}"
+        )));
+    }
+    Ok((0..levels as usize)
+        .map(|l| radar_core::config::level_dwell_s(revisit_interval_s, levels, l))
+        .collect())
+}
+
 /// A numpy array of `shape` that takes over `data` (no copy).
 pub fn owned<'py, T: numpy::Element>(
     py: Python<'py>,

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cdrl._core import Scenario, observation_segments, observation_shape
+from cdrl._core import level_dwell_times as core_level_dwell_times
 
 OBSERVATIONS = ("centralized", "per_target")
 #: Earlier names, still accepted: ``"ddpg"`` named the centralized vector after a trainer.
@@ -131,9 +132,10 @@ def action_space(scenario: Scenario, observation: str, kind: str | None = None) 
 
 
 def level_dwell_times(revisit_interval_s: float, levels: int) -> np.ndarray:
-    """The dwell time (s) of each of ``levels`` dwell levels, l·T0/(L−1): the core's
-    ``Scenario::dwell_of_level``, for agents that pick levels and step a ``"seconds"`` env."""
-    return revisit_interval_s * np.arange(levels, dtype=np.float64) / (levels - 1)
+    """The dwell time (s) of each of ``levels`` dwell levels, l·T0/(L−1), from the core
+    (``radar_core::config::level_dwell_s``, what an env stepping levels executes), for agents
+    that pick levels and step a ``"seconds"`` env."""
+    return np.asarray(core_level_dwell_times(float(revisit_interval_s), int(levels)), dtype=np.float64)
 
 
 def dwell_times(actions: np.ndarray, scenario: Scenario) -> np.ndarray:

@@ -89,7 +89,8 @@ class RadarVectorEnv(VectorEnv):
     ``infos`` is a dict of arrays: ``utility`` (U_t), ``tracking_cost`` (Σ w c, m²), ``n_miss``,
     ``budget_fraction`` (executed Σ τ/T0), ``requested_fraction``, ``lagrange_multiplier``
     (λ_t that priced the reward), ``cost`` (budget_fraction − Θmax, for constrained-RL
-    libraries), ``targets_present``, ``tracks``, ``confirmations``, ``scan_time_s`` (τ_s, s)
+    libraries), ``targets_present``, ``tracks``, ``confirmations``, ``rejected_measurements``
+    (measurements the filter found numerically unusable, normally 0), ``scan_time_s`` (τ_s, s)
     and, per track slot (shape ``(num_envs, N)``), ``confirmed_target_id`` and
     ``confirmed_initiation_slots`` (T_init, −1 for none), ``executed_dwells`` (s, after masking
     and scaling) and ``active`` (the slot holds a track for the next action).

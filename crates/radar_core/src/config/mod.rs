@@ -633,9 +633,19 @@ impl Scenario {
 
     /// The dwell time (s) of discrete level `level` of `action.dwell_levels`.
     pub fn dwell_of_level(&self, level: usize) -> f64 {
-        let steps = f64::from(self.action.dwell_levels - 1);
-        self.time.revisit_interval_s * level as f64 / steps
+        level_dwell_s(
+            self.time.revisit_interval_s,
+            self.action.dwell_levels,
+            level,
+        )
     }
+}
+
+/// The dwell time (s) of level `level` of `levels` evenly spaced on `[0, T0]`: `l·T0/(L−1)`
+/// (the one place of the formula; the Python side's `level_dwell_times` reads it). `levels`
+/// is at least 2, as a validated scenario's `action.dwell_levels` is.
+pub fn level_dwell_s(revisit_interval_s: f64, levels: u32, level: usize) -> f64 {
+    revisit_interval_s * level as f64 / f64::from(levels - 1)
 }
 
 fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), ConfigError> {
