@@ -14,8 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::association::Gnn;
-use crate::scan::Detection;
-use crate::types::Position;
+use crate::types::{Detection, Position};
 
 /// A symbol string, oldest symbol first, of at most 64 symbols.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -4,8 +4,6 @@
 
 use std::f64::consts::{PI, TAU};
 
-use serde::{Deserialize, Serialize};
-
 use crate::config::{InterferenceRegion, MeasurementConfig, ScanConfig};
 use crate::detection::{DetectionTable, from_db};
 use crate::dynamics::Target;
@@ -15,21 +13,14 @@ use crate::measurement::{
 };
 use crate::rng::RandomSource;
 use crate::tracker::Track;
-use crate::types::{Measurement, Position};
+use crate::types::Measurement;
 
 /// Boltzmann's constant (J/K).
 pub const BOLTZMANN: f64 = 1.380_649e-23;
 
-/// One scan detection.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Detection {
-    /// Measured range and azimuth (m, rad).
-    pub z: Measurement,
-    /// The same as a Cartesian position (m).
-    pub position: Position,
-    /// The target that caused it; `None` for a false alarm.
-    pub target_id: Option<u32>,
-}
+/// One scan detection (declared with the other plain data types, so that initiation, which
+/// consumes detections, does not depend on the scan that makes them).
+pub use crate::types::Detection;
 
 /// Drops the detections within `gate_m` of a confirmed track's estimated position: under
 /// gate-based dropping those are taken to be the tracked targets' and do not start buffers.

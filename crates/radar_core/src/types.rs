@@ -4,6 +4,7 @@
 //! a measurement is `z = [r, θ]ᵀ` (m, rad).
 
 use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
 
 /// Target state `[x, y, ẋ, ẏ]ᵀ` in m and m/s.
 pub type State = SVector<f64, 4>;
@@ -19,3 +20,14 @@ pub type Jacobian = SMatrix<f64, 2, 4>;
 pub type Gain = SMatrix<f64, 4, 2>;
 /// A Cartesian position `[x, y]ᵀ` in m.
 pub type Position = SVector<f64, 2>;
+
+/// One scan detection.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// Measured range and azimuth (m, rad).
+    pub z: Measurement,
+    /// The same as a Cartesian position (m).
+    pub position: Position,
+    /// The target that caused it; `None` for a false alarm.
+    pub target_id: Option<u32>,
+}

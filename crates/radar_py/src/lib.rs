@@ -8,6 +8,7 @@ mod arrays;
 mod baselines;
 mod detection;
 mod errors;
+mod kinds;
 mod outputs;
 mod replay_env;
 mod rollout;

@@ -14,9 +14,9 @@ use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
 use crate::arrays::{Entries, floats, row_major, vector};
 use crate::errors::{self, to_py};
+use crate::kinds::{baseline_kind, observation_kind};
 use crate::outputs::{self, array};
 use crate::scenario::PyScenario;
-use crate::vec_env::{baseline_kind, observation_kind};
 
 /// One radar replaying given uniforms (each in [0, 1)) and standard normals, in the draw order
 /// documented in `radar_core` (scan, dwell, spawn and reset draw sites).

@@ -6,7 +6,7 @@ use radar_core::rollout::Policy;
 
 use crate::arrays::vector;
 use crate::errors::to_py;
-use crate::vec_env::baseline_kind;
+use crate::kinds::baseline_kind;
 
 /// A built-in policy: a baseline at a tracking fraction, constant dwell times, or uniform
 /// random dwell times with its own random streams (kept between `collect` calls).

@@ -8,13 +8,14 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods}
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
-use radar_core::baselines::{Baseline, allocate_batch};
-use radar_core::env::{Model, Observation, RadarEnv};
+use radar_core::baselines::allocate_batch;
+use radar_core::env::{Model, RadarEnv};
 use radar_core::rollout::collect;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
 use crate::arrays::{row_major, vector};
 use crate::errors::{self, to_py};
+use crate::kinds::{baseline_kind, observation_kind};
 use crate::outputs::{self, array};
 use crate::rollout::PyRolloutPolicy;
 use crate::scenario::PyScenario;
@@ -28,14 +29,6 @@ pub struct PyVecEnv {
     inner: VecEnv,
     bufs: OwnedBuffers,
     scratch: Vec<f64>,
-}
-
-pub(crate) fn observation_kind(name: &str) -> PyResult<Observation> {
-    name.parse().map_err(to_py)
-}
-
-pub(crate) fn baseline_kind(name: &str) -> PyResult<Baseline> {
-    name.parse().map_err(to_py)
 }
 
 impl PyVecEnv {
