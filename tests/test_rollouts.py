@@ -269,6 +269,20 @@ def test_dataset_arguments_are_checked_before_anything_runs(tmp_path: Path) -> N
         rollouts.read_parquet(tmp_path)
 
 
+def _through_minari(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, policy: str, kwargs: dict[str, Any], dataset_id: str
+) -> tuple[Any, Any]:
+    """``policy``'s case1 dataset written as Minari's, loaded back by its default id, and the
+    env Minari recovers from it (skipped without minari)."""
+    minari = pytest.importorskip("minari")
+    rollouts.write_dataset(tmp_path / "minari", policy, "case1", format="minari", **kwargs)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        ds = minari.load_dataset(dataset_id)
+        return ds, ds.recover_environment()
+
+
 def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # The DQN agents' data: one (N, 2N+2) row block per transition, each agent's row its own cost
     # then the centralized vector, and the agent's actions as it sends them to the env (the
@@ -288,13 +302,7 @@ def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypat
     direct = rollouts.collect(policy, "case1", num_envs=2, slots=60, seed=rollouts.shard_seeds(1, 1)[0], **SHORT)
     assert direct.actions is not None and np.abs(direct.actions).sum() > 0
     np.testing.assert_array_equal(np.asarray(cols["action"]), direct.actions.reshape(-1, 5))
-    minari = pytest.importorskip("minari")
-    rollouts.write_dataset(tmp_path / "minari", "dqn:0", "case1", format="minari", **kwargs)
-    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        ds = minari.load_dataset("cdrl/case1/dqn-seed0-v0")
-        recovered = ds.recover_environment()
+    ds, recovered = _through_minari(tmp_path, monkeypatch, "dqn:0", kwargs, "cdrl/case1/dqn-seed0-v0")
     assert ds.observation_space.shape == (5, 12) and next(ds.iterate_episodes()).observations.shape == (61, 5, 12)
     assert recovered.unwrapped.observation == "per_target"
     for bad in ("dqn:99", "ppo:0", "dqn:x", "dqn:0:seconds", "ddpg:0:levels"):
@@ -324,13 +332,7 @@ def test_a_dqn_seeds_levels_give_a_multidiscrete_dataset(tmp_path: Path, monkeyp
     direct = rollouts.collect(uncapped, "case1", num_envs=2, slots=60, seed=rollouts.shard_seeds(1, 1)[0], **SHORT)
     assert direct.actions is not None
     np.testing.assert_array_equal(actions, direct.actions.reshape(-1, 5))
-    minari = pytest.importorskip("minari")
-    rollouts.write_dataset(tmp_path / "minari", "dqn:0:levels", "case1", format="minari", **kwargs)
-    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        ds = minari.load_dataset("cdrl/case1/dqn-seed0-levels-v0")
-        recovered = ds.recover_environment()
+    ds, recovered = _through_minari(tmp_path, monkeypatch, "dqn:0:levels", kwargs, "cdrl/case1/dqn-seed0-levels-v0")
     assert ds.action_space == gym.spaces.MultiDiscrete([11] * 5)
     assert recovered.action_space == ds.action_space
     episode = next(ds.iterate_episodes())
