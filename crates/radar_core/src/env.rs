@@ -74,16 +74,25 @@ impl Observation {
     /// slot's `own_weighted_cost` followed by the centralized vector. The one declaration of
     /// the layout: [`Self::shape`], the writer and the Python side's slices follow from it.
     pub fn segments(self, n: usize) -> Vec<Segment> {
+        let central = Self::centralized_at(n, self.centralized_start());
         match self {
-            Self::Centralized => Self::centralized_at(n, 0).to_vec(),
-            Self::PerTarget => {
-                let own = Segment {
-                    name: "own_weighted_cost",
-                    start: 0,
-                    len: 1,
-                };
-                [&[own][..], &Self::centralized_at(n, own.len)].concat()
-            }
+            Self::Centralized => central.to_vec(),
+            Self::PerTarget => [&[Self::OWN_WEIGHTED_COST][..], &central].concat(),
+        }
+    }
+
+    /// A per-target row's first segment: its own track slot's `w_n c_n`.
+    const OWN_WEIGHTED_COST: Segment = Segment {
+        name: "own_weighted_cost",
+        start: 0,
+        len: 1,
+    };
+
+    /// Where the centralized vector starts in a row.
+    const fn centralized_start(self) -> usize {
+        match self {
+            Self::Centralized => 0,
+            Self::PerTarget => Self::OWN_WEIGHTED_COST.len,
         }
     }
 
@@ -109,9 +118,11 @@ impl Observation {
         ]
     }
 
-    /// Entries in one row: the segments' total.
-    pub fn row_len(self, n: usize) -> usize {
-        self.segments(n).iter().map(|s| s.len).sum()
+    /// Entries in one row: where its last segment ends (the centralized vector's multiplier;
+    /// no allocation, the writer asks for every env and step).
+    pub const fn row_len(self, n: usize) -> usize {
+        let [_, _, multiplier] = Self::centralized_at(n, self.centralized_start());
+        multiplier.start + multiplier.len
     }
 
     /// The shape of one env's observation for `n` track slots: `(2N + 1,)` for the

@@ -350,6 +350,6 @@ def policy_from_checkpoint(state: dict) -> DDPGPolicy:
     scaling = Scaling(**state["scaling"])
     config = state.get("config", {})
     confirming = bool(config.get("observe_confirming", False))
-    actor = Actor(2 * scaling.n + 1 + int(confirming), scaling.n)
+    actor = Actor(observation_layout("centralized", scaling.n).row_len + int(confirming), scaling.n)
     actor.load_state_dict(state["networks"]["actor"])
     return DDPGPolicy(actor, scaling, display_name(config.get("warm_start"), confirming), confirming)

@@ -254,7 +254,7 @@ def train(
 
 def policy_from_checkpoint(state: dict) -> DQNPolicy:
     scaling = Scaling(**state["scaling"])
-    q = QNetwork(2 * scaling.n + 2, state["levels"])
+    q = QNetwork(observation_layout("per_target", scaling.n).row_len, state["levels"])
     q.load_state_dict(state["networks"]["q"])
     # Checkpoints from before the cap existed hold none: their agents act as they were trained.
     cap = state.get("config", {}).get("max_track_fraction")

@@ -22,11 +22,10 @@ RULES = ("EA", "DA", "OA")
 FIGURE = "figures/case-calibration-trajectories.png"
 
 
-#: Case IV's interference that Case II does not weigh: region 2's corner beyond 10 km of the radar
-#: (and of the asset), r in (10, 11.18] km near (−5, 10) km, where a track pays the noise factor 10
-#: at weight 1.
 def outside_zones(xy: np.ndarray) -> np.ndarray:
-    """Which positions (m, shape (k, 2)) have Case II's weight 1: beyond 10 km of the radar and the asset."""
+    """Which positions (m, shape (k, 2)) have Case II's weight 1: beyond 10 km of the radar and the
+    asset. Inside an interference region that is Case IV's noise Case II does not weigh (region
+    2's corner at 10–11.2 km near (−5, 10) km, where a track pays the factor 10 at weight 1)."""
     r = np.hypot(xy[:, 0], xy[:, 1])
     d = np.hypot(xy[:, 0] - narrative.ASSET_M[0], xy[:, 1] - narrative.ASSET_M[1])
     return (r > narrative.ZONE_M) & (d > narrative.ZONE_M)
@@ -328,16 +327,12 @@ def _excess_table(record: dict[str, Any]) -> list[str]:
         tr = trajectories[k - 1]
         r = tr.range_m() / 1e3
         outside = outside_zones(tr.xy)
-        unweighted = sum(int(np.count_nonzero(_in(tr.xy, box) & outside)) for box in (narrative.REGION_1, narrative.REGION_2))
+        unweighted = sum(int(np.count_nonzero(tr.inside(box) & outside)) for box in (narrative.REGION_1, narrative.REGION_2))
         rows.append(
             f"| {k} | {one:.0f} | {two:.0f} | {four:.0f} | {r.min():.1f}–{r.max():.1f} | {tr.weight().mean():.2f} | "
             f"{tr.slots_in(narrative.REGION_1)} | {tr.slots_in(narrative.REGION_2)} | {unweighted} |"
         )
     return rows
-
-
-def _in(xy: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
-    return (xy[:, 0] >= box[0]) & (xy[:, 0] <= box[1]) & (xy[:, 1] >= box[2]) & (xy[:, 1] <= box[3])
 
 
 def _excess_ratio(cells: dict[str, dict[str, float]], rule: str) -> float:

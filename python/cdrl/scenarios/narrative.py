@@ -79,9 +79,13 @@ class Trajectory:
         s = self.slots
         return (s >= start) & (s < stop)
 
-    def slots_in(self, box: tuple[float, float, float, float]) -> int:
+    def inside(self, box: tuple[float, float, float, float]) -> np.ndarray:
+        """Which samples lie in ``box`` (x_min, x_max, y_min, y_max; m, edges included)."""
         x, y = self.xy[:, 0], self.xy[:, 1]
-        return int(np.count_nonzero((x >= box[0]) & (x <= box[1]) & (y >= box[2]) & (y <= box[3])))
+        return (x >= box[0]) & (x <= box[1]) & (y >= box[2]) & (y <= box[3])
+
+    def slots_in(self, box: tuple[float, float, float, float]) -> int:
+        return int(np.count_nonzero(self.inside(box)))
 
 
 def trajectory(target: Mapping[str, Any], episode_slots: int = 10_000) -> Trajectory:
