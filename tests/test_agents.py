@@ -77,12 +77,12 @@ def test_lambda_rises_over_budget_and_falls_under() -> None:
     env.reset(seed=0)
     while not env.tracks()["active"].any(axis=1).all():
         env.step(np.zeros((4, 5)))
-    lam = env.lagrange_multipliers.copy()
+    lam = env.lagrange_multipliers().copy()
     env.step(np.full((4, 5), 2.5))
-    assert (env.lagrange_multipliers > lam).all()
-    lam = env.lagrange_multipliers.copy()
+    assert (env.lagrange_multipliers() > lam).all()
+    lam = env.lagrange_multipliers().copy()
     env.step(np.zeros((4, 5)))
-    assert (env.lagrange_multipliers < lam).all()
+    assert (env.lagrange_multipliers() < lam).all()
 
 
 @pytest.mark.parametrize("module", [ddpg, dqn])

@@ -3,6 +3,7 @@ its special case, the tentative-buffer signal, the constrained ranking and the s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -149,10 +150,31 @@ def test_cli_trains_cem_oa_and_refuses_options_it_does_not_take(tmp_path: Path, 
         main(["train", "--algo", "cem-oa", "--steps", "100", "--out", str(tmp_path / "x")])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert "--steps: not an option of --algo cem-oa" in err and err.count("\n") == 1
+    assert "--steps is an option of --algo ddpg, dqn, res-ddpg" in err and "not of cem-oa" in err and err.count("\n") == 1
     short = tmp_path / "short.toml"
     short.write_text(scenarios.load("train", time={"episode_slots": 100}).to_toml())
     # generations etc. are the config's; a tiny scenario and 1 episode per candidate keep it short
-    main(["train", "--algo", "cem-oa", "--scenario", str(short), "--num-envs", "1", "--out", str(tmp_path / "run")])
-    assert (tmp_path / "run" / "checkpoint.pt").exists()
+    run = ["train", "--algo", "cem-oa", "--scenario", str(short), "--num-envs", "1", "--population", "4"]
+    main([*run, "--generations", "2", "--out", str(tmp_path / "run")])
+    assert checkpoint.load(tmp_path / "run" / "checkpoint.pt")["config"]["population"] == 4
     assert "evaluate with `cdrl evaluate --policy" in capsys.readouterr().out
+
+
+def test_a_resumed_search_is_the_uninterrupted_one(tmp_path: Path) -> None:
+    short = tmp_path / "short.toml"
+    short.write_text(scenarios.load("train", time={"episode_slots": 150}).to_toml())
+    config = CemOaConfig(scenario=str(short), generations=4, population=4, elites=2, num_envs=2, eval_episodes=2)
+    straight = cem_oa.train(config, tmp_path / "straight", seeds=[1, 2], progress=False)
+    cem_oa.train(dataclasses.replace(config, generations=2), tmp_path / "split", seeds=[1, 2], progress=False)
+    resumed = cem_oa.train(config, tmp_path / "split", seeds=[1, 2], resume=True, progress=False)
+    for a, b in zip(straight, resumed, strict=True):
+        sa, sb = checkpoint.load(a), checkpoint.load(b)
+        assert sa["rule"] == sb["rule"] and sa["optimizers"] == sb["optimizers"] and sb["updates"] == 4
+        rows = (b.parent / "log.csv").read_text().splitlines()
+        assert len(rows) == 5 and rows[1:3] != rows[3:]  # two rows, then two more, one header
+    with pytest.raises(ValueError, match="already at 4 generations"):
+        cem_oa.train(config, tmp_path / "split", seeds=[1], resume=True, progress=False)
+    policy_file = checkpoint.export_policy(straight[0], tmp_path / "policy" / "checkpoint.pt")
+    assert "optimizers" not in checkpoint.load(policy_file) and "generator" not in checkpoint.load(policy_file)
+    with pytest.raises(ValueError, match="cannot resume"):
+        cem_oa.train(dataclasses.replace(config, generations=5), policy_file.parent, resume=True, progress=False)

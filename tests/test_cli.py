@@ -125,4 +125,7 @@ def test_an_unparsable_option_value_is_argparses_usage_error(tmp_path: Path, cap
         main(["train", "--algo", "dqn", "--max-track-fraction", "lots", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert "expected a number in (0, 1] or 'none', got 'lots'" in err.splitlines()[-1] and "Traceback" not in err
+    assert (
+        "argument --max-track-fraction: expected a number or 'none', got 'lots'" in err.splitlines()[-1]
+        and "Traceback" not in err
+    )

@@ -141,7 +141,7 @@ def test_members_side_by_side_get_the_episodes_they_get_alone() -> None:
     together = evaluate_members(rules, scen, episodes=3, seed=5, num_envs=2, progress=False)
     for policy, run in zip(rules, together, strict=True):
         _assert_same_runs(evaluate(policy, scen, episodes=3, seed=5, num_envs=2, progress=False), run, rtol=0.0)
-    for name in ("ddpg", "dqn", "cem_oa"):
+    for name in ("ddpg", "dqn", "cem-oa"):
         seeds = pretrained.seeds_of(name)[:3]
         policies = [agents.load(pretrained.path_of(name, s)) for s in seeds]
         together = evaluate_members(policies, scen, episodes=3, seed=5, progress=False)

@@ -119,7 +119,7 @@ def test_a_checkpoint_acts_as_the_trainers_greedy_policy_and_stacks(tmp_path: Pa
 
 def test_bad_input_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(ValueError, match="no CEM-OA seed 7"):
-        residual.base_rules("cem_oa", [0, 7])
+        residual.base_rules("cem-oa", [0, 7])
     with pytest.raises(ValueError, match="not a CEM-OA agent"):
         residual.base_rules("ddpg", [0])
     with pytest.raises(ValueError, match="bounds"):
@@ -129,6 +129,6 @@ def test_bad_input_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixtur
     with pytest.raises(ValueError, match="do not split among 2"):
         ResidualPolicy(actors(), RULES, Scaling(N, T0), Bounds()).act(np.zeros((3, 11)), cdrl.RadarVectorEnv(3, "case1", seed=0))
     with pytest.raises(SystemExit) as exit_info:
-        main(["train", "--algo", "ddpg", "--base", "cem_oa", "--out", str(tmp_path)])
+        main(["train", "--algo", "ddpg", "--base", "cem-oa", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
     assert "--base is an option of --algo res-ddpg" in capsys.readouterr().err

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from cdrl import agents, pretrained
-from cdrl.agents import dqn
+from cdrl.agents import dqn, recipes
 from cdrl.reproduce import ship
 
 SHORT = {"total_steps": 1280, "num_envs": 8, "eval_every": 640}  # options `cdrl train` sets
@@ -16,7 +16,7 @@ def test_ship_exports_a_run_and_keeps_the_agents_without_one(tmp_path) -> None:
     target.mkdir()
     page = (
         "# The shipped agents\n\n## CDRL-DDPG (`ddpg/seed_<s>.pt`)\n\n- command: earlier\n\n"
-        "## CEM-OA (`cem_oa/seed_<s>.pt`)\n\n- command: earlier too\n\n## Notes\n\nnot an agent\n"
+        "## CEM-OA (`cem-oa/seed_<s>.pt`)\n\n- command: earlier too\n\n## Notes\n\nnot an agent\n"
     )
     (target / "TRAINING.md").write_text(page)
     runs = tmp_path / "runs"
@@ -40,10 +40,10 @@ def test_ship_refuses_a_run_its_command_would_not_reproduce(tmp_path) -> None:
 
 def test_every_recipe_names_its_options_as_train_flags() -> None:
     for name, recipe in pretrained.AGENTS.items():
-        command = recipe.command(name, "0-4", recipe.config().to_dict())
+        command = recipes.command(recipe, name, "0-4", recipes.config(recipe).to_dict())
         assert command.startswith(f"cdrl train --algo {recipe.algo}")
         for option, value in recipe.options.items():
-            assert f"--{pretrained.TRAIN_OPTIONS[option]} {value}" in command
+            assert f"--{recipes.flags()[option]} {value}" in command
     paper = {**dqn.DQNConfig().to_dict(), "max_track_fraction": None}
-    command = pretrained.AGENTS["dqn"].command("dqn", "0", paper)
+    command = recipes.command(pretrained.AGENTS["dqn"], "dqn", "0", paper)
     assert command == "cdrl train --algo dqn --max-track-fraction none --seeds 0 --out runs/dqn"

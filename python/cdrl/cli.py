@@ -1,7 +1,7 @@
 """The ``cdrl`` command line: train, evaluate, reproduce, sweep, compare, plot.
 
 cdrl reproduce [--seeds K] [--train]            the paper's comparison, across seeds (results/)
-cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; or dqn, cem-oa)
+cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; or dqn, cem-oa, res-ddpg)
 cdrl tune --algo ddpg --space S.toml --out DIR  hyperparameter search on Ray Tune
 cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), saved and summarised
 cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
@@ -37,7 +37,7 @@ SUMMARY_ROWS = (
 
 def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
     """The policies a command-line name stands for, with their training seeds: a baseline
-    (``ea``, ``da``, ``oa``; no seed), a shipped agent (``ddpg``, ``dqn``, ``cem_oa``: every shipped seed),
+    (``ea``, ``da``, ``oa``; no seed), a shipped agent (``ddpg``, ``dqn``, ``cem-oa``: every shipped seed),
     a population run folder (every ``seed_*/``) or a checkpoint path."""
     from cdrl import agents, pretrained
 
@@ -144,90 +144,25 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 
 _DEFAULT = object()  # an option left at the config's default
-#: ``cdrl train`` options of one trainer only: config field → that trainer.
-#: Options of some trainers only: the field and the ``--algo`` values that take it.
-ALGO_OPTIONS = {
-    "warm_start": ("ddpg",),
-    "critic_warmup": ("ddpg", "res-ddpg"),
-    "max_track_fraction": ("dqn",),
-    "base": ("res-ddpg",),
-    "observe_confirming": ("ddpg",),
-}
-
-
-def _yes_no(text: str) -> bool:
-    """``true``/``yes``/``1`` → ``True``, ``false``/``no``/``0`` → ``False`` (any case)."""
-    value = {"true": True, "yes": True, "1": True, "false": False, "no": False, "0": False}.get(text.lower())
-    if value is None:
-        raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
-    return value
-
-
-def _fraction_or_none(text: str) -> float | None:
-    """``"none"`` → ``None``; otherwise a float (the config checks its range)."""
-    if text.lower() == "none":
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1] or 'none', got {text!r}") from None
-
-
-def train_cem_oa(args: argparse.Namespace, out: Path) -> None:
-    """``cdrl train --algo cem-oa``: the search of CEM-OA's rule (``cdrl.agents.cem_oa``)."""
-    from cdrl.agents import cem_oa
-    from cdrl.agents.population import parse_seeds
-
-    named = (("steps", args.steps), ("eval-every", args.eval_every), ("resume", args.resume))
-    given = [f"--{flag}" for flag, value in named if value]
-    given += [f"--{f.replace('_', '-')}" for f in ALGO_OPTIONS if getattr(args, f) is not _DEFAULT]
-    given += ["--ray"] * args.ray + ["--tensorboard"] * args.tensorboard
-    if given:
-        takes = "--scenario, --seed(s), --num-envs, --out"
-        raise ValueError(f"{', '.join(given)}: not an option of --algo cem-oa (it takes {takes})")
-    config = cem_oa.CemOaConfig(seed=args.seed)
-    if args.scenario is not None:
-        config.scenario = args.scenario
-    if args.num_envs is not None:
-        config.num_envs = args.num_envs
-    seeds = parse_seeds(args.seeds) if args.seeds else None
-    paths = cem_oa.train(config, out, seeds=seeds)
-    print(f"checkpoints: {', '.join(str(p) for p in paths)}")
-    print(f"evaluate with `cdrl evaluate --policy {out if seeds else paths[0]}`; learning curves: `cdrl plot {paths[0].parent}`")
 
 
 def cmd_train(args: argparse.Namespace) -> None:
-    from cdrl.agents import cem_oa, sb3, trainers
+    from cdrl.agents import options, sb3, train_configs, train_options, trainers
     from cdrl.agents.population import parse_seeds
 
     out = args.resume or args.out
     if out is None:
         raise ValueError("train needs --out DIR (or --resume DIR to continue a run)")
+    config = train_configs()[args.algo]()
+    made = train_options()
+    given = {name: getattr(args, name) for name in made if getattr(args, name) is not _DEFAULT}
+    options.apply(config, args.algo, given, made)
     if args.algo in sb3.ALGOS:
         if args.seeds or args.resume or args.ray:
-            raise ValueError("--seeds, --resume and --ray are for the cdrl trainers (ddpg, dqn), not SB3")
-        path = sb3.train(args.algo, args.scenario or "train", args.steps or 100_000, args.seed, out, progress=True)
+            raise ValueError("--seeds, --resume and --ray are for the cdrl trainers, not SB3")
+        path = sb3.train(args.algo, config.scenario, config.total_steps, config.seed, out, config.num_envs, progress=True)
         print(f"checkpoint: {path}\nevaluate it with `cdrl evaluate --policy {path}`")
         return
-    if args.algo == cem_oa.ALGO:
-        train_cem_oa(args, out)
-        return
-    trainer = trainers()[args.algo]
-    config = trainer.config()
-    config.seed, config.tensorboard = args.seed, args.tensorboard
-    if args.scenario is not None:
-        config.scenario = args.scenario
-    if args.steps is not None:
-        config.total_steps = args.steps
-    if args.num_envs is not None:
-        config.num_envs = args.num_envs
-    if args.eval_every is not None:
-        config.eval_every = args.eval_every
-    for field, algos in ALGO_OPTIONS.items():
-        if (value := getattr(args, field)) is not _DEFAULT:
-            if args.algo not in algos:
-                raise ValueError(f"--{field.replace('_', '-')} is an option of --algo {' and '.join(algos)}")
-            setattr(config, field, value)
     seeds = parse_seeds(args.seeds) if args.seeds else None
     if args.resume and seeds is None:
         from cdrl.agents import seed_folders
@@ -236,9 +171,9 @@ def cmd_train(args: argparse.Namespace) -> None:
     if args.ray:
         from cdrl.agents.sweeps import train_seeds_on_ray
 
-        paths = train_seeds_on_ray(args.algo, config, seeds or [args.seed], out, resume=bool(args.resume), address=args.address)
+        paths = train_seeds_on_ray(args.algo, config, seeds or [config.seed], out, resume=bool(args.resume), address=args.address)
     else:
-        paths = trainer.train(config, out, seeds=seeds, resume=bool(args.resume))
+        paths = trainers()[args.algo].train(config, out, seeds=seeds, resume=bool(args.resume))
     where = out if seeds else paths[0]
     print(f"checkpoints: {', '.join(str(p) for p in paths)}")
     print(f"evaluate with `cdrl evaluate --policy {where}`; learning curves: `cdrl plot {paths[0].parent}`")
@@ -299,13 +234,15 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 
 def cmd_tune(args: argparse.Namespace) -> None:
-    from cdrl.agents import trainers
+    from cdrl.agents import options, train_options, trainers
     from cdrl.agents.sweeps import tune_hyperparameters
 
-    config = trainers()[args.algo].config()
-    config.scenario = args.scenario
-    if args.steps is not None:
-        config.total_steps = args.steps
+    known = trainers()
+    if args.algo not in known:
+        raise ValueError(f"unknown --algo {args.algo!r}; expected one of {', '.join(known)}")
+    config = known[args.algo].config()
+    given = {"scenario": args.scenario} | ({} if args.steps is None else {"total_steps": args.steps})
+    options.apply(config, args.algo, given, train_options())
     best = tune_hyperparameters(args.algo, config, args.space, args.out, address=args.address)
     print(f"best: {best['config']} (held-out utility IQM {best['utility_iqm']:.4g}); trial in {best['path']}")
 
@@ -339,7 +276,9 @@ def cmd_rollouts(args: argparse.Namespace) -> None:
     print(f"dataset written to {folder}")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
+    """The ``cdrl`` parser; without ``train_options``, ``cdrl train`` has none of its trainer
+    options (``main`` builds them only for that command)."""
     parser = argparse.ArgumentParser(prog="cdrl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     from cdrl import __version__
 
@@ -356,7 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--policy",
         required=True,
-        help="ea, da, oa, ddpg, dqn or cem_oa (every shipped seed), a run folder (every seed_*/ in it) or a checkpoint path",
+        help="ea, da, oa, ddpg, dqn or cem-oa (every shipped seed), a run folder (every seed_*/ in it) or a checkpoint path",
     )
     p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--track-fraction", type=float, default=0.9, help="baselines' tracking budget δ (fraction of T0)")
@@ -376,64 +315,27 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, 10)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL, CEM-OA (one seed or several) or an SB3 algorithm")
-    p.add_argument("--algo", required=True, choices=["ddpg", "dqn", "cem-oa", "res-ddpg", "sb3-td3", "sb3-sac", "sb3-ddpg"])
-    p.add_argument("--scenario", default=None, help="training scenario (default: train; cem-oa, res-ddpg: train_long)")
-    p.add_argument("--steps", type=int, default=None, help="env steps per seed (default: the algorithm's config)")
-    p.add_argument("--seed", type=int, default=0, help="the seed of a single run (written to --out)")
+    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL, CEM-OA, RES-DDPG (one seed or several) or an SB3 algorithm")
+    if train_options:
+        # Every option below --algo is a config field of some trainer (agents.options); building
+        # them imports the trainers, and with them torch, which the other commands need not.
+        from cdrl.agents import train_configs
+        from cdrl.agents import train_options as made
+
+        algos = tuple(train_configs())
+        p.add_argument("--algo", required=True, choices=algos)
+        for opt in made().values():
+            opt.add_to(p, _DEFAULT, algos)
     p.add_argument(
         "--seeds",
         default=None,
         help="several seeds, e.g. 0-9 or 0,3,5-7: trained as one population "
         "(or as Ray Tune trials with --ray), seed s written to OUT/seed_s/",
     )
-    p.add_argument(
-        "--num-envs",
-        type=int,
-        default=None,
-        help="envs per seed (cem-oa: episodes per candidate; default: the algorithm's config)",
-    )
-    p.add_argument("--eval-every", type=int, default=None, help="env steps between log rows and checkpoints (default 50 000)")
-    p.add_argument(
-        "--warm-start",
-        choices=list(BASELINES),
-        default=_DEFAULT,
-        help="ddpg: clone this baseline into the actor before learning and keep it as a prior (docs/training.md)",
-    )
-    p.add_argument(
-        "--critic-warmup",
-        type=int,
-        default=_DEFAULT,
-        metavar="STEPS",
-        help="ddpg, res-ddpg: env steps after the random/warm-start phase in which only the critic learns "
-        "(default: ddpg 0, res-ddpg 60 000)",
-    )
-    p.add_argument(
-        "--observe-confirming",
-        type=_yes_no,
-        default=_DEFAULT,
-        metavar="true|false",
-        help="ddpg: also observe whether the radar is confirming a detection (beyond the paper; default false)",
-    )
-    p.add_argument(
-        "--base",
-        default=_DEFAULT,
-        metavar="AGENT|DIR",
-        help="res-ddpg: the CEM-OA rules it corrects, a shipped agent (cem_oa, the default) or a run folder "
-        "(seed s corrects its seed_s)",
-    )
-    p.add_argument(
-        "--max-track-fraction",
-        type=_fraction_or_none,
-        default=_DEFAULT,
-        metavar="F|none",
-        help="dqn: the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (default 0.95; none: the paper's)",
-    )
     p.add_argument("--out", type=Path, default=None, help="run folder, e.g. runs/ddpg")
     p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run in DIR (its checkpoints)")
     p.add_argument("--ray", action="store_true", help="run the seeds as Ray Tune trials (pip install 'cdrl[ray]')")
     p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
-    p.add_argument("--tensorboard", action="store_true", help="also write TensorBoard scalars")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA (and CEM-OA) on Cases I-IV")
@@ -446,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("tune", help="hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)")
-    p.add_argument("--algo", required=True, choices=["ddpg", "dqn"])
+    p.add_argument("--algo", required=True, help="a cdrl trainer: ddpg, dqn, cem-oa or res-ddpg")
     p.add_argument("--space", type=Path, required=True, help="search-space TOML ([search] and [space.FIELD] tables)")
     p.add_argument("--scenario", default="train", help="training scenario (never a case file)")
     p.add_argument("--steps", type=int, default=None, help="env steps per seed and trial")
@@ -490,7 +392,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Runs the command line; a user error is one line on stderr and exit status 2."""
     from cdrl.agents.training import TrainingInterrupted
 
-    args = build_parser().parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    command = next((w for w in words if not w.startswith("-")), None)
+    args = build_parser(train_options=command == "train").parse_args(words)
     try:
         args.func(args)
     except (ValueError, FileNotFoundError, TrainingInterrupted) as e:

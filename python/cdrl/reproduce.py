@@ -23,6 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from cdrl import agents, files, pretrained, statistics
+from cdrl.agents import recipes
 from cdrl.agents.logging import read_log
 from cdrl.baselines import baseline
 from cdrl.evaluation import evaluate_members, sweep
@@ -54,7 +55,7 @@ def learned_agents(train: bool, seeds: int | None, runs: Path) -> dict[str, list
     for name in LEARNED:
         if train:
             count = seeds or DEFAULT_TRAIN_SEEDS
-            paths = pretrained.AGENTS[name].train(runs / name, list(range(count)))
+            paths = recipes.train(pretrained.AGENTS[name], runs / name, list(range(count)))
             out[name] = [(s, agents.load(p), p.parent / "log.csv") for s, p in enumerate(paths)]
         else:
             shipped = pretrained.seeds_of(name)
@@ -188,20 +189,8 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
 
 def _effort(state: dict[str, Any], seeds: list[int]) -> list[str]:
     """TRAINING.md's lines on what training took, in the trainer's own units."""
-    c, minutes = state["config"], state["wall_s"] / 60
-    if state["algo"] == "cem-oa":  # seeds searched one after the other
-        work = (
-            f"{state['updates']} generations of {c['population']} candidates and OA on {c['num_envs']} episodes each "
-            f"({state['simulated_slots']:,} simulated slots)"
-        )
-        wall = f"{minutes:.1f} min per seed (the seeds one after the other)"
-    else:
-        work = f"{state['env_steps']:,} env steps over {c['num_envs']} envs, {state['updates']:,} gradient updates"
-        wall = f"{minutes:.1f} min for the whole population"
-    return [
-        f"- seeds {', '.join(map(str, seeds))}; per seed {work}",
-        f"- wall time {wall}, on a machine shared with other work",
-    ]
+    work, wall = agents.trainer_of(state, "the run").effort(state)
+    return [f"- seeds {', '.join(map(str, seeds))}; per seed {work}", f"- wall time {wall}, on a machine shared with other work"]
 
 
 def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
@@ -241,7 +230,7 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
         state = checkpoint.load(folders[0][1] / "checkpoint.pt")
         seeds = [s for s, _ in folders]
         listed = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
-        plan[name] = (folders, seeds, state, recipe.command(name, listed, state["config"]))
+        plan[name] = (folders, seeds, state, recipes.command(recipe, name, listed, state["config"]))
     if all(p is None for p in plan.values()):
         raise FileNotFoundError(f"no agent's run under {runs} (expected {', '.join(f'{runs}/{n}' for n in pretrained.AGENTS)})")
     for name, step in plan.items():

@@ -6,7 +6,7 @@ learned per-slot tracking fraction, our row beyond the paper).
 
 ``cdrl.agents.load(path)`` turns any checkpoint into a policy for :func:`cdrl.evaluate`;
 ``cdrl.agents.load_seeds(path)`` loads every seed of a population run (``path/seed_*/``) or of a
-shipped agent (``"ddpg"``, ``"dqn"``, ``"cem_oa"``).
+shipped agent (``"ddpg"``, ``"dqn"``, ``"cem-oa"``).
 """
 
 from __future__ import annotations
@@ -15,35 +15,60 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cdrl.policies import Policy
+
+if TYPE_CHECKING:
+    from cdrl.agents.options import TrainOption
 
 
 @dataclass(frozen=True)
 class Trainer:
     """What one cdrl trainer provides, under the name its checkpoints store (``state["algo"]``)."""
 
-    config: Callable[..., Any]
-    """Its config class (fields as keyword arguments)."""
+    config: type
+    """Its config class, a dataclass (fields as keyword arguments; those declared with
+    ``agents.options.option`` are ``cdrl train`` options)."""
     train: Callable[..., list[Path]]
-    """``train(config, out, seeds=...)``: trains and returns the checkpoints."""
+    """``train(config, out, seeds=None, resume=False, progress=True)``: trains ``seeds`` (a
+    single run of ``config.seed`` into ``out`` when ``None``, else seed s into ``out/seed_s``),
+    writing ``checkpoint.pt`` (``checkpoint.save_run``) and ``log.csv``; returns the checkpoints."""
     policy: Callable[[dict[str, Any]], Policy]
     """The policy of a loaded checkpoint."""
     acting_networks: tuple[str, ...]
     """The checkpoint's networks a policy file keeps (``checkpoint.export_policy``)."""
+    effort: Callable[[dict[str, Any]], tuple[str, str]]
+    """What a checkpoint's training took, in the trainer's own units: the work per seed and the
+    wall time (``TRAINING.md``)."""
 
 
 def trainers() -> dict[str, Trainer]:
     """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
-    from cdrl.agents import cem_oa, ddpg, dqn, residual
+    from cdrl.agents import cem_oa, ddpg, dqn, residual, training
 
     return {
-        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",)),
-        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",)),
-        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, ()),
-        residual.ALGO: Trainer(residual.ResidualConfig, residual.train, residual.policy_from_checkpoint, ("actor",)),
+        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort),
+        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",), training.effort),
+        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort),
+        residual.ALGO: Trainer(
+            residual.ResidualConfig, residual.train, residual.policy_from_checkpoint, ("actor",), training.effort
+        ),
     }
+
+
+def train_configs() -> dict[str, type]:
+    """The config class of every ``cdrl train --algo`` value: the cdrl trainers', then SB3's."""
+    from cdrl.agents import sb3
+
+    return {name: t.config for name, t in trainers().items()} | dict.fromkeys(sb3.ALGOS, sb3.SB3Config)
+
+
+def train_options() -> dict[str, TrainOption]:
+    """Every ``cdrl train`` option, by config field (``agents.options``)."""
+    from cdrl.agents.options import train_options as made_from
+
+    return made_from(train_configs())
 
 
 def load(path: str | Path) -> Policy:
@@ -98,7 +123,7 @@ def seed_folders(path: str | Path) -> list[tuple[int, Path]]:
 
 
 def load_seeds(spec: str | Path) -> list[tuple[int, Policy]]:
-    """Every seed's policy: a shipped agent's name (``"ddpg"``, ``"dqn"``, ``"cem_oa"``), a population run
+    """Every seed's policy: a shipped agent's name (``"ddpg"``, ``"dqn"``, ``"cem-oa"``), a population run
     folder (``seed_*/checkpoint.pt``), or a single checkpoint (its own seed)."""
     from cdrl import pretrained
     from cdrl.agents import checkpoint

@@ -42,8 +42,9 @@ from tqdm import tqdm
 from cdrl import scenarios
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
+from cdrl.agents.options import option
 from cdrl.agents.population import member_seeds
-from cdrl.agents.training import check_positive_integers
+from cdrl.agents.training import TrainingInterrupted, check_positive_integers, member_dirs
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.rollouts.loop import MetricSums, reported, run
 
@@ -167,17 +168,17 @@ class CemOaPolicy:
 class CemOaConfig:
     """The cross-entropy search of CEM-OA's rule (see the module docs)."""
 
-    scenario: str = "train_long"
+    scenario: str = option("train_long", "training scenario, a name or a .toml path (never a case file)")
     """Training scenario (name or .toml path); never a case file."""
-    seed: int = 0
-    """Base seed of a single run (a population names its members' seeds instead)."""
-    generations: int = 12
+    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
+    """Base seed of a single run (several seeds name their own)."""
+    generations: int = option(12, "refits of the search distribution")
     """Refits of the search distribution."""
-    population: int = 16
+    population: int = option(16, "candidates per generation")
     """Candidates per generation (the first is the search mean itself)."""
     elites: int = 4
     """Candidates the distribution is refitted to."""
-    num_envs: int = 48
+    num_envs: int = option(48, "envs per seed")
     """Episodes per candidate and generation (the same episodes for every candidate and OA)."""
     initial_std: float = 1.5
     """Standard deviation of the first generation, in the search's unconstrained coordinates."""
@@ -187,6 +188,8 @@ class CemOaConfig:
     """Held-out episodes on which each generation's search mean is logged."""
     eval_seed: int = 10_000
     """Seed of the held-out episodes (the same for every generation and seed)."""
+    tensorboard: bool = option(False, "also write TensorBoard scalars")
+    """Also write TensorBoard scalars."""
 
     def validate(self) -> None:
         """Raises ``ValueError`` naming the first field out of range."""
@@ -221,70 +224,125 @@ def rank(res: dict[str, np.ndarray], reference_n_miss: float) -> np.ndarray:
     return np.where(feasible, res["utility"], worst - 1.0 - 1e9 * excess)
 
 
-def search(config: CemOaConfig, seed: int, out: Path, progress: bool = True) -> Path:
-    """One seed's search; writes ``out/checkpoint.pt`` (the rule of the final search mean) and
-    ``out/log.csv`` (one row per generation); returns the checkpoint."""
+def search(config: CemOaConfig, seed: int, out: Path, resume: bool = False, progress: bool = True) -> Path:
+    """One seed's search; writes ``out/checkpoint.pt`` after every generation (the rule of the
+    search mean, and the search's state for ``resume``) and ``out/log.csv`` (one row per
+    generation); returns the checkpoint. With ``resume`` it continues from ``out/checkpoint.pt``
+    to ``config.generations``, drawing what an uninterrupted search would have drawn."""
     config.validate()
     scen = scenarios.load(config.scenario)
-    seeds = member_seeds(seed)
-    rng = np.random.default_rng(seeds.env)
+    rng = np.random.default_rng(member_seeds(seed).env)
     dim = len(BOUNDS)
     mean, std = np.zeros(dim), np.full(dim, config.initial_std)
-    logger = RunLogger(out)
-    start = time.perf_counter()
-    bar = tqdm(range(config.generations), desc=f"CEM-OA seed {seed}", unit="generation", disable=not progress)
-    for g in bar:
-        z = mean + std * rng.standard_normal((config.population, dim))
-        z[0] = mean
-        rules = [BankRule.from_search(row) for row in z]
-        episode_seed = int(rng.integers(2**31))
-        res = run_rules(scen, [*rules, OA_RULE], config.num_envs, episode_seed)
-        oa = {k: float(v[-1]) for k, v in res.items()}
-        cand = {k: v[:-1] for k, v in res.items()}
-        order = np.argsort(rank(cand, oa["n_miss"]))
-        elite = z[order[-config.elites :]]
-        mean, std = elite.mean(axis=0), elite.std(axis=0) + config.min_std
-        final = BankRule.from_search(mean)
-        ev = run_rules(scen, [final, OA_RULE], config.eval_episodes, config.eval_seed)
-        row = {
-            "env_steps": float((g + 1) * config.num_envs * scen.episode_slots),
-            "updates": float(g + 1),
-            "wall_s": time.perf_counter() - start,
-            **{f"train_{k}": float(v[0]) for k, v in cand.items()},
-            "train_oa_utility": oa["utility"],
-            "train_oa_n_miss": oa["n_miss"],
-            "feasible": float(np.sum(cand["n_miss"] <= oa["n_miss"])),
-            **{f"rule_{k}": v for k, v in final.to_dict().items()},
-            **{f"eval_{reported(k)}": float(v[0]) for k, v in ev.items()},
-            "eval_oa_utility": float(ev["utility"][1]),
-            "eval_oa_n_miss": float(ev["n_miss"][1]),
-        }
-        logger.log(row)
-        bar.set_postfix(held_out_vs_oa=f"{(row['eval_utility'] - row['eval_oa_utility']) / abs(row['eval_oa_utility']):+.2%}")
-    logger.close()
-    state = {
-        "algo": ALGO,
-        "seed": seed,
-        "config": config.to_dict(),
-        "rule": final.to_dict(),
-        "networks": {},
-        "env_steps": config.generations * config.num_envs * scen.episode_slots,
-        "simulated_slots": config.generations * (config.population + 1) * config.num_envs * scen.episode_slots,
-        "updates": config.generations,
-        "wall_s": time.perf_counter() - start,
-    }
-    return checkpoint.save(out / "checkpoint.pt", state)
+    done, wall = 0, 0.0
+    path = out / "checkpoint.pt"
+    if resume:
+        state = _resumable(path, seed, config.generations)
+        done, wall = int(state["updates"]), float(state["wall_s"])
+        mean, std = np.asarray(state["optimizers"]["search"]["mean"]), np.asarray(state["optimizers"]["search"]["std"])
+        rng.bit_generator.state = state["generator"]
+    logger = RunLogger(out, config.tensorboard)
+    start = time.perf_counter() - wall
+    bar = tqdm(total=config.generations, initial=done, desc=f"CEM-OA seed {seed}", unit="generation", disable=not progress)
+    written: list[Path] = [path] if resume else []
+    try:
+        for g in range(done, config.generations):
+            z = mean + std * rng.standard_normal((config.population, dim))
+            z[0] = mean
+            rules = [BankRule.from_search(row) for row in z]
+            episode_seed = int(rng.integers(2**31))
+            res = run_rules(scen, [*rules, OA_RULE], config.num_envs, episode_seed)
+            oa = {k: float(v[-1]) for k, v in res.items()}
+            cand = {k: v[:-1] for k, v in res.items()}
+            order = np.argsort(rank(cand, oa["n_miss"]))
+            elite = z[order[-config.elites :]]
+            mean, std = elite.mean(axis=0), elite.std(axis=0) + config.min_std
+            final = BankRule.from_search(mean)
+            ev = run_rules(scen, [final, OA_RULE], config.eval_episodes, config.eval_seed)
+            env_steps = (g + 1) * config.num_envs * scen.episode_slots
+            row = {
+                "env_steps": float(env_steps),
+                "updates": float(g + 1),
+                "wall_s": time.perf_counter() - start,
+                **{f"train_{k}": float(v[0]) for k, v in cand.items()},
+                "train_oa_utility": oa["utility"],
+                "train_oa_n_miss": oa["n_miss"],
+                "feasible": float(np.sum(cand["n_miss"] <= oa["n_miss"])),
+                **{f"rule_{k}": v for k, v in final.to_dict().items()},
+                **{f"eval_{reported(k)}": float(v[0]) for k, v in ev.items()},
+                "eval_oa_utility": float(ev["utility"][1]),
+                "eval_oa_n_miss": float(ev["n_miss"][1]),
+            }
+            logger.log(row)
+            checkpoint.save_run(
+                path,
+                algo=ALGO,
+                config=config.to_dict(),
+                seed=seed,
+                env_steps=env_steps,
+                updates=g + 1,
+                wall_s=row["wall_s"],
+                rule=final.to_dict(),
+                networks={},
+                optimizers={"search": {"mean": mean.tolist(), "std": std.tolist()}},
+                generator=rng.bit_generator.state,
+                simulated_slots=(g + 1) * (config.population + 1) * config.num_envs * scen.episode_slots,
+            )
+            written, done = [path], g + 1
+            bar.update(1)
+            gain = (row["eval_utility"] - row["eval_oa_utility"]) / abs(row["eval_oa_utility"])
+            bar.set_postfix(held_out_vs_oa=f"{gain:+.2%}")
+    except KeyboardInterrupt:
+        raise TrainingInterrupted(written, done * config.num_envs * scen.episode_slots) from None
+    finally:
+        bar.close()
+        logger.close()
+    return path
 
 
-def train(config: CemOaConfig, out: str | Path, seeds: Sequence[int] | None = None, progress: bool = True) -> list[Path]:
+def _resumable(path: Path, seed: int, generations: int) -> dict[str, Any]:
+    """The checkpoint at ``path`` if a search of ``seed`` can continue from it to ``generations``."""
+    state = checkpoint.load(path)
+    if state.get("policy_only") or "optimizers" not in state:
+        raise ValueError(f"{path} holds a rule only (no search state); it cannot resume training")
+    if state["algo"] != ALGO:
+        raise ValueError(f"{path} is a {state['algo']} checkpoint, not {ALGO}")
+    if state["seed"] != seed:
+        raise ValueError(f"{path} was trained with seed {state['seed']}, not {seed}")
+    if state["updates"] >= generations:
+        raise ValueError(
+            f"{path.parent} is already at {state['updates']} generations; --generations {generations} "
+            "would search nothing (ask for more generations to continue)"
+        )
+    return state
+
+
+def train(
+    config: CemOaConfig,
+    out: str | Path,
+    seeds: Sequence[int] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> list[Path]:
     """Searches CEM-OA's rule for ``seeds`` (default ``[config.seed]``, written to ``out/``;
-    several seeds are written to ``out/seed_s/``, one after the other); returns the checkpoints."""
+    several seeds to ``out/seed_s/``, one after the other: each search is already one batch of
+    its candidates); returns the checkpoints."""
     config.validate()
     chosen = [config.seed] if seeds is None else list(seeds)
-    root = Path(out)
-    return [
-        search(dataclasses.replace(config, seed=s), s, root if seeds is None else root / f"seed_{s}", progress) for s in chosen
-    ]
+    if len(set(chosen)) != len(chosen):
+        raise ValueError(f"seeds must be distinct, got {chosen}")
+    dirs = member_dirs(out, seeds)
+    return [search(dataclasses.replace(config, seed=s), s, d, resume, progress) for s, d in zip(chosen, dirs, strict=True)]
+
+
+def effort(state: dict[str, Any]) -> tuple[str, str]:
+    """What a CEM-OA checkpoint's search took: the work per seed and its wall time."""
+    c = state["config"]
+    work = (
+        f"{state['updates']} generations of {c['population']} candidates and OA on {c['num_envs']} episodes each "
+        f"({state['simulated_slots']:,} simulated slots)"
+    )
+    return work, f"{state['wall_s'] / 60:.1f} min per seed (the seeds one after the other)"
 
 
 def policy_from_checkpoint(state: dict[str, Any]) -> CemOaPolicy:

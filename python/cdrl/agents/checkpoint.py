@@ -43,6 +43,31 @@ def save(path: str | Path, payload: dict[str, Any]) -> Path:
     return p
 
 
+#: What only resuming needs: a policy file (:func:`export_policy`) leaves these out.
+TRAINING_ONLY = ("networks", "optimizers", "generator")
+
+
+def save_run(
+    path: str | Path,
+    *,
+    algo: str,
+    config: dict[str, Any],
+    seed: int,
+    env_steps: int,
+    updates: int,
+    wall_s: float,
+    **state: Any,
+) -> Path:
+    """Writes one seed's training checkpoint, the one layout every trainer writes: its trainer
+    (``algo``, a key of ``agents.trainers()``), config (as a dict), seed, counters (env steps
+    collected, updates or generations made, wall time in s) and ``state``, the trainer's own
+    entries (``networks``, ``optimizers``, ``generator`` for resuming, whatever its policy reads)."""
+    return save(
+        path,
+        {"algo": algo, "config": config, "seed": seed, "env_steps": env_steps, "updates": updates, "wall_s": wall_s, **state},
+    )
+
+
 def load(path: str | Path) -> dict[str, Any]:
     """Reads a checkpoint written by :func:`save`; raises :class:`CheckpointError` for any other
     file (older formats included: retrain or re-export them)."""
@@ -78,7 +103,7 @@ def export_policy(source: str | Path, target: str | Path) -> Path:
 
     state = load(source)
     keep = trainer_of(state, source).acting_networks
-    policy = {k: v for k, v in state.items() if k not in ("networks", "optimizers", "generator")}
+    policy = {k: v for k, v in state.items() if k not in TRAINING_ONLY}
     policy["networks"] = {k: state["networks"][k] for k in keep}
     policy["policy_only"] = True
     return save(target, policy)

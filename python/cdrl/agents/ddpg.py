@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
+from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
@@ -69,7 +70,9 @@ class DDPGConfig(TrainConfig):
     saturated sigmoid passes no gradient, and the actor would stop answering λ."""
     saturation_limit: float = 4.0
     """Pre-activation magnitude beyond which that penalty applies (sigmoid(4) ≈ 0.982)."""
-    warm_start: str | None = None
+    warm_start: str | None = option(
+        None, "clone this baseline into the actor before learning and keep it as a prior", choices=WARM_STARTS
+    )
     """A baseline (``"oa"``) cloned into the actor on training-scenario rollouts before learning
     (``agents.warm_start``), then kept as the actor's prior; ``None``: the paper's agent, from
     its random initialisation."""
@@ -80,11 +83,11 @@ class DDPGConfig(TrainConfig):
     prior_weight: float = 100.0
     """Weight of the actor-loss term ``(a − a_prior)²`` that keeps a warm-started actor near
     its cloned start (unused without a warm start)."""
-    critic_warmup: int = 0
+    critic_warmup: int = option(0, "env steps after the random/warm-start phase in which only the critic learns", metavar="STEPS")
     """Env steps after ``learning_starts`` in which only the critic learns: a warm-started
     actor would otherwise follow the gradient of an untrained critic away from its start
     (at 10, without it, every seed fell below EA in Case I within 150 000 steps)."""
-    observe_confirming: bool = False
+    observe_confirming: bool = option(False, "also observe whether the radar is confirming a detection (beyond the paper)")
     """Beyond the paper: append to the observation whether the radar holds a tentative
     initiation buffer (a detection it is confirming, ``RadarVectorEnv.tentative_buffers``), the
     signal CEM-OA scans more on (docs/training.md, "An extended observation")."""

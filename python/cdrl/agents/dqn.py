@@ -26,6 +26,7 @@ from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import QNetwork, layer_sizes, soft_update
 from cdrl.agents.occupancy import LevelActions, check_track_fraction
+from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
@@ -57,7 +58,9 @@ class DQNConfig(TrainConfig):
     row (docs/training.md)."""
     double_q: bool = True
     """Double DQN target: the online network picks the next level, the target network values it."""
-    max_track_fraction: float | None = 0.95
+    max_track_fraction: float | None = option(
+        0.95, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
+    )
     """The agents' cap on Σ τ / T0 per slot (``agents.occupancy``): the levels' dwells are
     scaled down to it when they sum to more, so that every slot keeps a scan. ``None``: the
     paper's agents, whose levels the env executes as they are (a sum above T0 scaled to T0)."""

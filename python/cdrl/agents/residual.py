@@ -39,8 +39,10 @@ from torch import nn
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state, load_member_networks
+from cdrl.agents.cem_oa import ALGO as CEM_OA
 from cdrl.agents.cem_oa import BankRule, CemOaPolicy
 from cdrl.agents.networks import mlp, soft_update
+from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
@@ -200,7 +202,11 @@ class ResidualConfig(TrainConfig):
 
     scenario: str = "train_long"
     """Training scenario: the one CEM-OA's rules were searched on, never a case file."""
-    base: str = "cem_oa"
+    base: str = option(
+        "cem-oa",
+        "the CEM-OA rules it corrects: a shipped agent or a run folder (seed s corrects its seed_s)",
+        metavar="AGENT|DIR",
+    )
     """The CEM-OA rules: a shipped agent name or a run folder of ``seed_<s>/checkpoint.pt``;
     member seed s corrects that source's seed s (train CEM-OA's seed first)."""
     total_steps: int = 400_000
@@ -216,7 +222,9 @@ class ResidualConfig(TrainConfig):
     tau: float = 0.01
     exploration_noise: float = 0.3
     """Std of the Gaussian noise on the correction ``a`` (clipped to [-1, 1])."""
-    critic_warmup: int = 60_000
+    critic_warmup: int = option(
+        60_000, "env steps after the random/warm-start phase in which only the critic learns", metavar="STEPS"
+    )
     """Env steps after ``learning_starts`` in which only the critic learns: the zero actor would
     otherwise follow an untrained critic's gradient away from the base."""
     correction_penalty: float = 0.1
@@ -254,7 +262,7 @@ def base_rules(source: str, seeds: Sequence[int]) -> list[BankRule]:
     from cdrl.agents import checkpoint, seed_folders
 
     if source in pretrained.AGENTS:
-        if pretrained.AGENTS[source].algo != "cem-oa":
+        if pretrained.AGENTS[source].algo != CEM_OA:
             raise ValueError(f"base {source!r} is not a CEM-OA agent")
         paths = {s: pretrained.path_of(source, s) for s in pretrained.seeds_of(source)}
     else:
@@ -263,12 +271,12 @@ def base_rules(source: str, seeds: Sequence[int]) -> list[BankRule]:
     if missing:
         raise ValueError(
             f"base {source!r} has no CEM-OA seed {', '.join(map(str, missing))} "
-            f"(train it first: cdrl train --algo cem-oa --seeds ... --out runs/cem_oa, then --base runs/cem_oa)"
+            f"(train it first: cdrl train --algo cem-oa --seeds ... --out runs/cem-oa, then --base runs/cem-oa)"
         )
     rules = []
     for s in seeds:
         state = checkpoint.load(paths[s])
-        if state["algo"] != "cem-oa":
+        if state["algo"] != CEM_OA:
             raise ValueError(f"{paths[s]} is a {state['algo']} checkpoint, not a CEM-OA rule")
         rules.append(BankRule(**state["rule"]))
     return rules

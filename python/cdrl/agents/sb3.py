@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cdrl import files
+from cdrl.agents.options import option
 
 ALGOS = ("sb3-td3", "sb3-sac", "sb3-ddpg")
 
@@ -31,6 +33,20 @@ class SB3Policy:
         obs = np.clip((np.asarray(observations) - self.mean) / np.sqrt(self.var + 1e-8), -self.clip, self.clip)
         action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)  # type: ignore[attr-defined]
         return np.asarray(action, dtype=np.float64)
+
+
+@dataclass
+class SB3Config:
+    """What ``cdrl train --algo sb3-*`` sets of an SB3 run (everything else is SB3's default)."""
+
+    scenario: str = option("train", "training scenario, a name or a .toml path (never a case file)")
+    """Training scenario (name or .toml path)."""
+    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
+    """SB3's seed and the env's."""
+    total_steps: int = option(100_000, "env steps per seed", flag="steps")
+    """Env steps to learn from."""
+    num_envs: int = option(8, "envs per seed")
+    """Envs of the ``RadarSB3VecEnv``."""
 
 
 def train(

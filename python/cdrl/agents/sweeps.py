@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cdrl.agents.training import TrainConfig, member_dirs
+from cdrl.agents.training import member_dirs
 
 
 def _ray() -> Any:
@@ -42,15 +42,25 @@ def _init(address: str | None) -> None:
         ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
 
 
-def _module(algo: str) -> Any:
-    from cdrl.agents import ddpg, dqn
+def _train(algo: str) -> Any:
+    """The ``train`` function of cdrl trainer ``algo`` (``agents.trainers``)."""
+    from cdrl.agents import trainers
 
-    if algo not in ("ddpg", "dqn"):
-        raise ValueError(f"unknown algorithm {algo!r}; expected ddpg or dqn")
-    return {"ddpg": ddpg, "dqn": dqn}[algo]
+    known = trainers()
+    if algo not in known:
+        raise ValueError(f"unknown algorithm {algo!r}; expected one of {', '.join(known)}")
+    return known[algo].train
 
 
-def _seed_trial(algo: str, config: TrainConfig, out: str) -> Any:
+def _one_thread(config: Any, **changes: Any) -> Any:
+    """``config`` with ``changes``, and torch on one thread where the trainer uses torch: a
+    trial holds one CPU (``tune.with_resources``)."""
+    if "torch_threads" in {f.name for f in dataclasses.fields(config)}:
+        changes["torch_threads"] = 1
+    return dataclasses.replace(config, **changes)
+
+
+def _seed_trial(algo: str, config: Any, out: str) -> Any:
     """The function trainable of one seed (a closure Tune ships to its workers)."""
 
     def trainable(params: dict[str, Any]) -> None:
@@ -59,15 +69,14 @@ def _seed_trial(algo: str, config: TrainConfig, out: str) -> Any:
         seed = int(params["seed"])
         folder = Path(out) / f"seed_{seed}"
         resume = (folder / "checkpoint.pt").exists()
-        cfg = dataclasses.replace(config, torch_threads=1)
-        [path] = _module(algo).train(cfg, out, seeds=[seed], resume=resume, progress=False)
+        [path] = _train(algo)(_one_thread(config), out, seeds=[seed], resume=resume, progress=False)
         tune.report({"seed": seed, "checkpoint": str(path)})
 
     return trainable
 
 
 def train_seeds_on_ray(
-    algo: str, config: TrainConfig, seeds: Sequence[int], out: str | Path, resume: bool = False, address: str | None = None
+    algo: str, config: Any, seeds: Sequence[int], out: str | Path, resume: bool = False, address: str | None = None
 ) -> list[Path]:
     """Trains ``seeds`` of ``algo`` as Ray Tune trials (see the module docs); returns the
     members' checkpoints in seed order."""
@@ -126,9 +135,7 @@ def _tune_domain(spec: dict[str, Any]) -> Any:
     return {"uniform": tune.uniform, "loguniform": tune.loguniform, "randint": tune.randint}[kind](lo, hi)
 
 
-def tune_hyperparameters(
-    algo: str, config: TrainConfig, space_file: str | Path, out: str | Path, address: str | None = None
-) -> dict:
+def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: str | Path, address: str | None = None) -> dict:
     """Searches the space in ``space_file`` (see :func:`load_space`); returns the best trial's
     config overrides and objective. Each trial writes its population under ``out/tune/``."""
     from cdrl.agents.population import parse_seeds
@@ -149,9 +156,9 @@ def tune_hyperparameters(
         from cdrl import agents, statistics
         from cdrl.evaluation import evaluate_members
 
-        cfg = dataclasses.replace(config, torch_threads=1, **params)
+        cfg = _one_thread(config, **params)
         trial_dir = Path(tune.get_context().get_trial_dir())
-        paths = _module(algo).train(cfg, trial_dir, seeds=seeds, progress=False)
+        paths = _train(algo)(cfg, trial_dir, seeds=seeds, progress=False)
         policies = [agents.load(p) for p in paths]
         runs = evaluate_members(
             policies, cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False

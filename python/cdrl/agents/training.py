@@ -36,6 +36,7 @@ from cdrl import scenarios
 from cdrl._core import Scenario
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
+from cdrl.agents.options import option
 from cdrl.agents.population import MemberSeeds, member_seeds
 from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
@@ -55,13 +56,13 @@ def check_positive_integers(config: Any, names: Sequence[str]) -> None:
 class TrainConfig:
     """What both trainers share: scenario, seed, collection, replay and evaluation."""
 
-    scenario: str = "train"
+    scenario: str = option("train", "training scenario, a name or a .toml path (never a case file)")
     """Training scenario (name or .toml path)."""
-    seed: int = 0
+    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
     """Base seed of a single run (a population names its members' seeds instead)."""
-    total_steps: int = 800_000
+    total_steps: int = option(800_000, "env steps per seed", flag="steps")
     """Env steps (slots of one radar) to collect per member, over its envs."""
-    num_envs: int = 16
+    num_envs: int = option(16, "envs per seed")
     """Envs per member; each vector step gives this many env steps per member."""
     updates_per_step: int = 2
     """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
@@ -71,7 +72,7 @@ class TrainConfig:
     """Discount factor (paper: 0.9)."""
     buffer_size: int = 1_000_000
     """Replay capacity per member (paper: 1e6), capped at what training can fill."""
-    eval_every: int = 50_000
+    eval_every: int = option(50_000, "env steps between log rows and checkpoints")
     """Env steps between log rows, held-out evaluations and checkpoints."""
     eval_episodes: int = 4
     """Episodes of each held-out evaluation."""
@@ -80,7 +81,7 @@ class TrainConfig:
     eval_seed: int = 10_000
     """Base seed of the held-out evaluation (the same episodes for every member and every
     evaluation, so rows compare; training streams are ``SeedSequence``-derived, never this)."""
-    tensorboard: bool = False
+    tensorboard: bool = option(False, "also write TensorBoard scalars")
     """Also write TensorBoard scalars."""
     torch_threads: int = 0
     """Threads of torch's CPU kernels; 0: one for populations of fewer than 4 members (their
@@ -209,6 +210,13 @@ def run_members(
     return TrainingRun(config, make(members), members, member_dirs(out, seeds), resume, progress).run()
 
 
+def effort(state: dict[str, Any]) -> tuple[str, str]:
+    """What a :class:`TrainingRun` checkpoint's training took: the work per member and the wall
+    time (the members trained together), as ``TRAINING.md`` states them."""
+    work = f"{state['env_steps']:,} env steps over {state['config']['num_envs']} envs, {state['updates']:,} gradient updates"
+    return work, f"{state['wall_s'] / 60:.1f} min for the whole population"
+
+
 class TrainingRun:
     """Trains ``algorithm`` for ``members``, member k writing into ``dirs[k]``. With
     ``resume``, every member continues from ``dirs[k]/checkpoint.pt``."""
@@ -333,17 +341,17 @@ class TrainingRun:
         return self.checkpoint_paths
 
     def _save_all(self) -> None:
-        lam = self.env.lagrange_multipliers.reshape(len(self.members), self.config.num_envs)
+        lam = self.env.lagrange_multipliers().reshape(len(self.members), self.config.num_envs)
         for j, (member, path) in enumerate(zip(self.members, self.checkpoint_paths, strict=True)):
-            payload = {
-                "algo": self.algorithm.algo,
-                "config": self.config.to_dict(),
-                "seed": member.base,
-                "env_steps": self.env_steps,
-                "updates": self.updates,
-                "wall_s": self.wall_s,
-                "lagrange_multipliers": lam[j].tolist(),
+            checkpoint.save_run(
+                path,
+                algo=self.algorithm.algo,
+                config=self.config.to_dict(),
+                seed=member.base,
+                env_steps=self.env_steps,
+                updates=self.updates,
+                wall_s=self.wall_s,
+                lagrange_multipliers=lam[j].tolist(),
                 **self.algorithm.member_state(j),
-            }
-            checkpoint.save(path, payload)
+            )
         self._written = self.checkpoint_paths

@@ -248,9 +248,9 @@ class RadarVectorEnv(VectorEnv):
             )
         return self._core.baseline_actions(baseline, fractions)
 
-    @property
     def lagrange_multipliers(self) -> np.ndarray:
-        """Each env's current λ (the multiplier that prices its next action)."""
+        """Each env's current λ (the multiplier that prices its next action): a fresh array, as
+        :meth:`slots` and :meth:`tentative_buffers` are."""
         return self._core.lagrange_multipliers()
 
     @guarded

@@ -1,0 +1,43 @@
+"""The shipped agents' recipes (``pretrained.AGENTS``) as configs, trainings and the ``cdrl
+train`` command lines that reproduce them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from cdrl.agents import train_options, trainers
+from cdrl.pretrained import Recipe
+
+#: Config fields that do not change what is learned (a command line leaves them out).
+UNRECORDED = ("seed", "tensorboard")
+
+
+def config(recipe: Recipe) -> Any:
+    """The recipe's trainer config: the trainer's defaults with the recipe's options set."""
+    return trainers()[recipe.algo].config(**recipe.options)
+
+
+def train(recipe: Recipe, out: Path, seeds: list[int]) -> list[Path]:
+    """Trains ``seeds`` of the recipe into ``out/seed_<s>/``; returns the checkpoints."""
+    return trainers()[recipe.algo].train(config(recipe), out, seeds=seeds)
+
+
+def flags() -> dict[str, str]:
+    """The ``cdrl train`` option of every config field that has one (``agents.options``)."""
+    return {name: opt.flag for name, opt in train_options().items() if name not in UNRECORDED}
+
+
+def command(recipe: Recipe, name: str, seeds: str, trained: dict[str, Any]) -> str:
+    """The ``cdrl train`` command line that trained config ``trained`` (a checkpoint's, as a
+    dict) into ``runs/<name>``: every option whose field differs from the trainer's default (the
+    recipe's options among them). ``ValueError`` if ``trained`` differs from the default in a
+    field no option sets."""
+    default = trainers()[recipe.algo].config().to_dict()
+    differ = {k for k, v in default.items() if k not in UNRECORDED and trained.get(k) != v}
+    named = flags()
+    if unset := sorted(differ - named.keys()):
+        raise ValueError(f"{name}'s run was not trained with its recipe: {', '.join(unset)} differ from it")
+    shown = {k: "none" if trained[k] is None else trained[k] for k in differ}
+    options = "".join(f" --{flag} {shown[k]}" for k, flag in named.items() if k in shown)
+    return f"cdrl train --algo {recipe.algo}{options} --seeds {seeds} --out runs/{name}"
