@@ -12,13 +12,13 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::budget::{self, DualVariable};
-use crate::config::{Deletion, DropTracked, InterferenceRegion, Scenario, WeightsConfig};
+use crate::config::{InterferenceRegion, Scenario, WeightsConfig};
 use crate::dynamics::Target;
 use crate::error::{ActionError, BufferError, Result};
-use crate::initiation::{Buffer, Initiator, MOfN};
+use crate::initiation::{Buffer, Initiator};
 use crate::randomize::Features;
 use crate::rng::{RandomSource, StreamRng};
-use crate::scan::{Detection, ScanContext, drop_near_tracks, scan};
+use crate::scan::{Detection, ScanContext, scan};
 use crate::tracker::{DwellContext, DwellOutcome, Track, Tracker, execute_dwell};
 
 pub use crate::model::Model;
@@ -265,13 +265,9 @@ impl<R: RandomSource> RadarEnv<R> {
     pub fn with_source(model: Arc<Model>, rng: R) -> Self {
         let s = model.scenario();
         let n = s.max_tracks();
-        let rule = MOfN {
-            m: s.initiation.m,
-            n: s.initiation.n,
-        };
         let sim = Sim {
             tracker: Tracker::new(n),
-            initiator: Initiator::new(rule, s.initiation.gate_m, s.initiation.max_buffers as usize),
+            initiator: Initiator::from_config(&s.initiation),
             dual: DualVariable::new(&s.dual),
             obs_cost: vec![0.0; n],
             obs_dwell: vec![0.0; n],
@@ -481,15 +477,8 @@ impl<R> Sim<R> {
         if self.confirmations.len() > n || self.confirmations.iter().any(|c| c.track_slot >= n) {
             return Err(format!("confirmations do not fit {n} track slots"));
         }
-        let fresh = Initiator::new(
-            MOfN {
-                m: s.initiation.m,
-                n: s.initiation.n,
-            },
-            s.initiation.gate_m,
-            s.initiation.max_buffers as usize,
-        );
-        self.initiator.check_like(&fresh, self.slot)?;
+        self.initiator
+            .check_like(&Initiator::from_config(&s.initiation), self.slot)?;
         if self.dual.settings() != &s.dual {
             return Err("the dual variable's settings differ from the scenario's".into());
         }
@@ -647,8 +636,7 @@ impl<R: RandomSource> Sim<R> {
         let ctx = DwellContext {
             dt: s.time.revisit_interval_s,
             q: &model.q,
-            measurement: &s.measurement,
-            beam: &s.beam_misalignment,
+            sensor: &model.sensor,
             regions: self.features.interference(s),
         };
         let mut rejected = 0;
@@ -673,19 +661,16 @@ impl<R: RandomSource> Sim<R> {
         };
         self.detections.clear();
         let tracker = &self.tracker;
-        let by_truth = s.scan.drop_tracked == DropTracked::Truth;
         scan(
             &model.scan,
             &ctx,
             scan_time,
             &self.targets,
-            |t| by_truth && tracker.tracks_target(t.id),
+            |t| model.tracked.skips(t, tracker),
             &mut self.rng,
             &mut self.detections,
         );
-        if !by_truth {
-            drop_near_tracks(&mut self.detections, tracker.slots(), s.scan.drop_gate_m);
-        }
+        model.tracked.drop_tracked(&mut self.detections, tracker);
         self.initiator.scan(&self.detections, self.slot);
     }
 
@@ -697,7 +682,7 @@ impl<R: RandomSource> Sim<R> {
             let Some(buffer) = self.initiator.pop_confirmed() else {
                 break;
             };
-            if self.is_duplicate(&buffer, s) {
+            if model.tracked.is_duplicate(&buffer, &self.tracker) {
                 continue;
             }
             let track = Track::from_buffer(
@@ -720,15 +705,6 @@ impl<R: RandomSource> Sim<R> {
         }
     }
 
-    /// Under truth-identity dropping, a second buffer of an already tracked target is
-    /// discarded rather than starting a duplicate track.
-    fn is_duplicate(&self, buffer: &Buffer, s: &Scenario) -> bool {
-        s.scan.drop_tracked == DropTracked::Truth
-            && buffer
-                .target_id
-                .is_some_and(|id| self.tracker.tracks_target(id))
-    }
-
     /// Moves the truth to the next slot, removes exited targets and their tracks, applies
     /// the deletion rule, and lets new targets appear.
     fn advance(&mut self, model: &Model) {
@@ -741,12 +717,12 @@ impl<R: RandomSource> Sim<R> {
         let tracker = &mut self.tracker;
         self.targets.retain(|t| {
             let exited = t.has_exited(exit_range);
-            if exited && s.tracker.deletion == Deletion::Truth {
-                tracker.drop_target(t.id);
+            if exited {
+                model.deleter.target_exited(tracker, t.id);
             }
             !exited
         });
-        self.tracker.delete_lost(&s.tracker, dt);
+        model.deleter.delete_lost(&mut self.tracker, dt);
         self.slot += 1;
         self.appear(model, self.slot);
     }

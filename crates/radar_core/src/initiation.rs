@@ -14,6 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::association::Gnn;
+use crate::config::InitiationConfig;
 use crate::types::{Detection, Position};
 
 /// A symbol string, oldest symbol first, of at most 64 symbols.
@@ -193,6 +194,16 @@ pub struct Initiator {
 }
 
 impl Initiator {
+    /// The empty pool a scenario's `[initiation]` describes: its M-of-N rule, gate and buffer
+    /// limit.
+    pub fn from_config(cfg: &InitiationConfig) -> Self {
+        Self::new(
+            MOfN { m: cfg.m, n: cfg.n },
+            cfg.gate_m,
+            cfg.max_buffers as usize,
+        )
+    }
+
     /// An empty pool.
     pub fn new(rule: MOfN, gate_m: f64, max_buffers: usize) -> Self {
         Self {

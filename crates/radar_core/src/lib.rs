@@ -39,6 +39,7 @@
 
 pub mod association;
 pub mod baselines;
+pub mod bookkeeping;
 pub mod budget;
 pub mod config;
 pub mod detection;
@@ -54,6 +55,7 @@ pub mod randomize;
 pub mod rng;
 pub mod rollout;
 pub mod scan;
+pub mod sensor;
 pub mod snapshot;
 pub mod tracker;
 pub mod types;

@@ -1,12 +1,15 @@
-//! The model an env runs: a validated scenario with the tables precomputed from it (the Pd
-//! table, the process noise), shared by every env of a batch.
+//! The model an env runs: a validated scenario with what is built once from it (the Pd table,
+//! the process noise, the tracking sensor and the bookkeeping rules), shared by every env of a
+//! batch.
 
 use std::sync::Arc;
 
+use crate::bookkeeping::{Deleter, TrackedFilter};
 use crate::config::Scenario;
 use crate::dynamics::process_noise;
 use crate::error::Result;
 use crate::scan::ScanModel;
+use crate::sensor::TrackingSensor;
 use crate::types::Covariance;
 
 /// A validated scenario with its precomputed tables, shared by every env that runs it.
@@ -15,6 +18,12 @@ pub struct Model {
     pub(crate) scenario: Scenario,
     pub(crate) scan: ScanModel,
     pub(crate) q: Covariance,
+    /// The measurement model of tracking dwells.
+    pub(crate) sensor: TrackingSensor,
+    /// Which detections belong to a tracked target (`scan.drop_tracked`).
+    pub(crate) tracked: TrackedFilter,
+    /// When a track is deleted (`tracker.deletion`).
+    pub(crate) deleter: Deleter,
     /// The first target id not taken by a labelled scripted or arc target.
     pub(crate) first_free_id: u32,
     fingerprint: u64,
@@ -37,6 +46,9 @@ impl Model {
         let first_free_id = labelled.max().map_or(1, |m| m + 1);
         let fingerprint = fnv1a(scenario.to_toml_string().as_bytes());
         Ok(Arc::new(Self {
+            sensor: TrackingSensor::new(&scenario.measurement, &scenario.beam_misalignment),
+            tracked: TrackedFilter::new(&scenario),
+            deleter: Deleter::new(&scenario),
             scenario,
             scan,
             q,
@@ -58,6 +70,11 @@ impl Model {
     /// The filter's process noise `Q(T0) σ²_w`.
     pub fn process_noise(&self) -> &Covariance {
         &self.q
+    }
+
+    /// The measurement model of tracking dwells.
+    pub fn sensor(&self) -> &TrackingSensor {
+        &self.sensor
     }
 
     /// A 64-bit FNV-1a hash of the scenario's TOML: equal for equal scenarios, on every

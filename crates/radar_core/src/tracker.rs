@@ -6,17 +6,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{
-    BeamMisalignmentConfig, Deletion, InterferenceRegion, MeasurementConfig, TrackerConfig,
-    WeightsConfig,
-};
+use crate::config::{InterferenceRegion, TrackerConfig, WeightsConfig};
 use crate::dynamics::Target;
 use crate::ekf::Ekf;
 use crate::initiation::Buffer;
-use crate::measurement::{
-    self, beam_misalignment_loss, h, interference_factor, noise_covariance, tracking_snr,
-};
 use crate::rng::RandomSource;
+use crate::sensor::TrackingSensor;
 use crate::types::Covariance;
 use crate::weights::weight;
 
@@ -74,17 +69,15 @@ impl Track {
     }
 }
 
-/// The physical context of a tracking dwell.
+/// The context of a tracking dwell.
 #[derive(Debug, Clone, Copy)]
 pub struct DwellContext<'a> {
     /// Slot length `T0` (s).
     pub dt: f64,
     /// The filter's process noise `Q(T0) σ²_w`.
     pub q: &'a Covariance,
-    /// Measurement model.
-    pub measurement: &'a MeasurementConfig,
-    /// Beam misalignment.
-    pub beam: &'a BeamMisalignmentConfig,
+    /// The measurement model.
+    pub sensor: &'a TrackingSensor,
     /// Interference regions.
     pub regions: &'a [InterferenceRegion],
 }
@@ -101,9 +94,9 @@ pub enum DwellOutcome {
     Rejected,
 }
 
-/// Executes one slot of a track: predict, and if the dwell illuminates its target, draw the
-/// measurement with the dwell's SNR and update. The cost is the posterior's (the prior's
-/// without a measurement).
+/// Executes one slot of a track: predict, and if the sensor returns a measurement of its
+/// target from the dwell ([`TrackingSensor::measure`], pointed at the predicted azimuth),
+/// update. The cost is the posterior's (the prior's without a measurement).
 ///
 /// Draw order: two normals (range, azimuth) when a measurement is made, none otherwise.
 pub fn execute_dwell<R: RandomSource>(
@@ -114,38 +107,19 @@ pub fn execute_dwell<R: RandomSource>(
     rng: &mut R,
 ) -> DwellOutcome {
     track.filter.predict(ctx.dt, ctx.q);
-    let outcome = match target {
-        Some(target) if dwell_s >= ctx.measurement.min_dwell_s && dwell_s > 0.0 => {
-            let truth = h(&target.state);
-            let loss = if ctx.beam.enabled {
-                beam_misalignment_loss(truth[1], track.filter.azimuth(), ctx.beam.exponent)
-            } else {
-                1.0
-            };
-            if loss > 0.0 {
-                let snr = tracking_snr(ctx.measurement, dwell_s, truth[0], loss);
-                let r = noise_covariance(
-                    ctx.measurement,
-                    snr,
-                    interference_factor(ctx.regions, &target.position()),
-                );
-                let z = measurement::draw(&truth, &r, rng);
-                if track.filter.update(&z, &r).is_ok() {
-                    DwellOutcome::Measured
-                } else {
-                    DwellOutcome::Rejected
-                }
-            } else {
-                DwellOutcome::Coasted
-            }
-        }
-        _ => DwellOutcome::Coasted,
+    let looked = target.and_then(|t| {
+        ctx.sensor
+            .measure(dwell_s, track.filter.azimuth(), t, ctx.regions, rng)
+    });
+    let outcome = match looked {
+        Some((z, r)) if track.filter.update(&z, &r).is_ok() => DwellOutcome::Measured,
+        Some(_) => DwellOutcome::Rejected,
+        None => DwellOutcome::Coasted,
     };
     track.measured = outcome == DwellOutcome::Measured;
-    let dwelled = dwell_s >= ctx.measurement.min_dwell_s && dwell_s > 0.0;
     if track.measured {
         track.missed = 0;
-    } else if dwelled || track.target_id.is_none() {
+    } else if ctx.sensor.dwells(dwell_s) || track.target_id.is_none() {
         track.missed += 1;
     }
     track.cost = track.filter.position_cost();
@@ -221,23 +195,11 @@ impl Tracker {
         }
     }
 
-    /// Applies the deletion rule of `cfg` after a slot of `dt` seconds: under truth deletion a
-    /// false track goes after `max_missed_dwells` slots; under missed-dwell deletion any track
-    /// goes after `max_missed_dwells` dwells without a measurement or once its one-slot
-    /// prediction lies beyond `deletion_range_m`.
-    pub fn delete_lost(&mut self, cfg: &TrackerConfig, dt: f64) {
+    /// Empties every slot whose track `keep` refuses (the deletion rule is
+    /// [`crate::bookkeeping::Deleter`]'s).
+    pub fn retain(&mut self, mut keep: impl FnMut(&Track) -> bool) {
         for slot in &mut self.slots {
-            let Some(track) = slot else { continue };
-            let delete = match cfg.deletion {
-                Deletion::Truth => {
-                    track.target_id.is_none() && track.missed >= cfg.max_missed_dwells
-                }
-                Deletion::MissedDwells => {
-                    let p = track.filter.predicted_position(dt);
-                    track.missed >= cfg.max_missed_dwells || p[0].hypot(p[1]) > cfg.deletion_range_m
-                }
-            };
-            if delete {
+            if slot.as_ref().is_some_and(|t| !keep(t)) {
                 *slot = None;
             }
         }
@@ -253,6 +215,7 @@ impl Tracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::{BeamMisalignmentConfig, MeasurementConfig};
     use crate::dynamics::process_noise;
     use crate::initiation::History;
     use crate::rng::StreamRng;
@@ -284,13 +247,14 @@ mod tests {
     #[test]
     fn dwell_lowers_cost_and_zero_dwell_coasts() {
         let q = process_noise(2.5, 16.0);
-        let measurement = MeasurementConfig::default();
-        let beam = BeamMisalignmentConfig::default();
+        let sensor = TrackingSensor::new(
+            &MeasurementConfig::default(),
+            &BeamMisalignmentConfig::default(),
+        );
         let ctx = DwellContext {
             dt: 2.5,
             q: &q,
-            measurement: &measurement,
-            beam: &beam,
+            sensor: &sensor,
             regions: &[],
         };
         let target = Target::constant_velocity(
@@ -324,16 +288,15 @@ mod tests {
     #[test]
     fn beam_loss_of_zero_gives_no_measurement() {
         let q = process_noise(2.5, 16.0);
-        let measurement = MeasurementConfig::default();
         let beam = BeamMisalignmentConfig {
             enabled: true,
             exponent: 2.0,
         };
+        let sensor = TrackingSensor::new(&MeasurementConfig::default(), &beam);
         let ctx = DwellContext {
             dt: 2.5,
             q: &q,
-            measurement: &measurement,
-            beam: &beam,
+            sensor: &sensor,
             regions: &[],
         };
         // The target is behind the radar relative to the track's estimate.
