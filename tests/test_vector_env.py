@@ -96,7 +96,7 @@ def test_bad_actions_raise_and_leave_the_env_usable(short_train: cdrl.Scenario) 
         env.step(np.full((3, 5), "a"))
     bad = good.copy()
     bad[1, 2] = np.nan
-    with pytest.raises(cdrl.ActionError, match="env 1, slot 2 is not finite"):
+    with pytest.raises(cdrl.ActionError, match="env 1, track slot 2 is not finite"):
         env.step(bad)
     bad[1, 2] = -0.5
     with pytest.raises(cdrl.ActionError, match="negative"):

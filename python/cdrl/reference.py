@@ -265,9 +265,9 @@ class ReferenceRadarEnv:
         if a.shape != (self.N,):
             raise ActionError(f"expected {self.N} dwell times, got {a.size}")
         if not np.isfinite(a).all():
-            raise ActionError(f"dwell time of env 0, slot {int(np.flatnonzero(~np.isfinite(a))[0])} is not finite")
+            raise ActionError(f"dwell time of env 0, track slot {int(np.flatnonzero(~np.isfinite(a))[0])} is not finite")
         if (a < 0).any():
-            raise ActionError(f"dwell time of env 0, slot {int(np.flatnonzero(a < 0)[0])} is negative")
+            raise ActionError(f"dwell time of env 0, track slot {int(np.flatnonzero(a < 0)[0])} is negative")
         self._stepped = True
         requested = float(a.sum()) / self.T0
         dwell = np.where([t is not None for t in self.tracks_], a, 0.0)  # empty slots get 0

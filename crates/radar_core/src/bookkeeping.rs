@@ -45,7 +45,7 @@ impl TrackedFilter {
     #[inline]
     pub fn drop_tracked(&self, detections: &mut Vec<Detection>, tracker: &Tracker) {
         if let Self::Gate { gate_m } = *self {
-            drop_near_tracks(detections, tracker.slots(), gate_m);
+            drop_near_tracks(detections, tracker.track_slots(), gate_m);
         }
     }
 

@@ -385,7 +385,7 @@ impl<R: RandomSource> RadarEnv<R> {
 
     /// Track slots (posterior of the last step, or empty).
     pub fn tracks(&self) -> &[Option<Track>] {
-        self.sim.tracker.slots()
+        self.sim.tracker.track_slots()
     }
 
     /// Initiation buffers.
@@ -466,7 +466,7 @@ impl<R> Sim<R> {
         let s = &model.scenario;
         let n = s.max_tracks();
         let sizes = [
-            ("track slots", self.tracker.slots().len()),
+            ("track slots", self.tracker.track_slots().len()),
             ("observed costs", self.obs_cost.len()),
             ("observed dwells", self.obs_dwell.len()),
             ("executed dwells", self.dwell.len()),
@@ -579,7 +579,7 @@ impl<R: RandomSource> Sim<R> {
         let t0 = s.time.revisit_interval_s;
         let requested = action.iter().sum::<f64>() / t0;
         // 1. The action as executed: empty slots masked, an over-budget request scaled.
-        let occupied = self.tracker.slots().iter().map(Option::is_some);
+        let occupied = self.tracker.track_slots().iter().map(Option::is_some);
         let executed = budget::execute(action, occupied, t0, &mut self.dwell);
         // 2. The dwells: every track predicted, measured if illuminated, costed.
         let rejected = self.run_dwells(model);
@@ -640,7 +640,7 @@ impl<R: RandomSource> Sim<R> {
             regions: self.features.interference(s),
         };
         let mut rejected = 0;
-        for (track, &dwell) in self.tracker.slots_mut().iter_mut().zip(&self.dwell) {
+        for (track, &dwell) in self.tracker.track_slots_mut().iter_mut().zip(&self.dwell) {
             let Some(track) = track else { continue };
             let target = track
                 .target_id
@@ -730,7 +730,7 @@ impl<R: RandomSource> Sim<R> {
     /// A slot that was empty when the action was taken (a track confirmed this step) has a
     /// masked dwell of 0, so the executed dwells can be copied as they are.
     fn record_observation(&mut self) {
-        for (k, slot) in self.tracker.slots().iter().enumerate() {
+        for (k, slot) in self.tracker.track_slots().iter().enumerate() {
             (self.obs_cost[k], self.obs_dwell[k]) = match slot {
                 Some(track) => (track.weight * track.cost, self.dwell[k]),
                 None => (0.0, 0.0),
@@ -747,12 +747,20 @@ pub fn validate_action(action: &[f64], n: usize, env: usize) -> Result<(), Actio
             got: action.len(),
         });
     }
-    for (slot, &value) in action.iter().enumerate() {
+    for (track_slot, &value) in action.iter().enumerate() {
         if !value.is_finite() {
-            return Err(ActionError::NonFinite { env, slot, value });
+            return Err(ActionError::NonFinite {
+                env,
+                track_slot,
+                value,
+            });
         }
         if value < 0.0 {
-            return Err(ActionError::Negative { env, slot, value });
+            return Err(ActionError::Negative {
+                env,
+                track_slot,
+                value,
+            });
         }
     }
     Ok(())

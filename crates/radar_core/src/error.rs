@@ -50,34 +50,36 @@ pub enum ActionError {
         got: usize,
     },
     /// An entry is NaN or infinite.
-    #[error("dwell time of env {env}, slot {slot} is not finite ({value})")]
+    #[error("dwell time of env {env}, track slot {track_slot} is not finite ({value})")]
     NonFinite {
         /// Env index in the batch (0 for a single env).
         env: usize,
         /// Track slot index.
-        slot: usize,
+        track_slot: usize,
         /// The offending value.
         value: f64,
     },
     /// An entry is negative.
     #[error(
-        "dwell time of env {env}, slot {slot} is negative ({value} s); dwell times lie in [0, T0]"
+        "dwell time of env {env}, track slot {track_slot} is negative ({value} s); dwell times lie in [0, T0]"
     )]
     Negative {
         /// Env index in the batch (0 for a single env).
         env: usize,
         /// Track slot index.
-        slot: usize,
+        track_slot: usize,
         /// The offending value.
         value: f64,
     },
     /// A discrete action index is outside the dwell levels.
-    #[error("dwell level of env {env}, slot {slot} is {value}; levels run from 0 to {max}")]
+    #[error(
+        "dwell level of env {env}, track slot {track_slot} is {value}; levels run from 0 to {max}"
+    )]
     LevelOutOfRange {
         /// Env index in the batch.
         env: usize,
         /// Track slot index.
-        slot: usize,
+        track_slot: usize,
         /// The offending level.
         value: i64,
         /// The largest valid level.

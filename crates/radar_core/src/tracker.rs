@@ -1,4 +1,4 @@
-//! Confirmed tracks by slot: creation from a confirmed buffer, tracking dwells, costs and
+//! Confirmed tracks by track slot: creation from a confirmed buffer, tracking dwells, costs and
 //! deletion (paper, "Extended Kalman Filter" and "Tracking Cost Function"; docs/model.md §3, §5).
 //!
 //! A track takes the lowest free slot and keeps it for life; the action and observation
@@ -146,12 +146,12 @@ impl Tracker {
     }
 
     /// The slots.
-    pub fn slots(&self) -> &[Option<Track>] {
+    pub fn track_slots(&self) -> &[Option<Track>] {
         &self.slots
     }
 
     /// The slots, mutable.
-    pub fn slots_mut(&mut self) -> &mut [Option<Track>] {
+    pub fn track_slots_mut(&mut self) -> &mut [Option<Track>] {
         &mut self.slots
     }
 
@@ -205,10 +205,10 @@ impl Tracker {
         }
     }
 
-    /// Puts `track` into `slot`.
-    pub fn insert(&mut self, slot: usize, track: Track) {
-        debug_assert!(self.slots[slot].is_none());
-        self.slots[slot] = Some(track);
+    /// Puts `track` into track slot `track_slot`.
+    pub fn insert(&mut self, track_slot: usize, track: Track) {
+        debug_assert!(self.slots[track_slot].is_none());
+        self.slots[track_slot] = Some(track);
     }
 }
 
@@ -322,7 +322,7 @@ mod tests {
         assert_eq!(tr.free_track_slot(), Some(1));
         assert_eq!(tr.len(), 2);
         assert!(tr.tracks_target(3) && !tr.tracks_target(4));
-        tr.slots_mut()[0] = None;
+        tr.track_slots_mut()[0] = None;
         assert_eq!(tr.free_track_slot(), Some(0));
     }
 }

@@ -393,7 +393,7 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
             let Some(index) = index else {
                 return Err(ActionError::LevelOutOfRange {
                     env: k / n,
-                    slot: k % n,
+                    track_slot: k % n,
                     value: level,
                     max,
                 }

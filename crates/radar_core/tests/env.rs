@@ -249,15 +249,15 @@ fn bad_actions_are_errors_and_change_nothing() {
     );
     assert!(matches!(
         env.step(&[f64::NAN, 0.0, 0.0, 0.0, 0.0]),
-        Err(ActionError::NonFinite { slot: 0, .. })
+        Err(ActionError::NonFinite { track_slot: 0, .. })
     ));
     assert!(matches!(
         env.step(&[0.0, f64::INFINITY, 0.0, 0.0, 0.0]),
-        Err(ActionError::NonFinite { slot: 1, .. })
+        Err(ActionError::NonFinite { track_slot: 1, .. })
     ));
     assert!(matches!(
         env.step(&[0.0, 0.0, -0.1, 0.0, 0.0]),
-        Err(ActionError::Negative { slot: 2, .. })
+        Err(ActionError::Negative { track_slot: 2, .. })
     ));
     let a = env.step(&[1.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
     let b = twin.step(&[1.0, 1.0, 0.0, 0.0, 0.0]).unwrap();

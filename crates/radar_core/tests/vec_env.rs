@@ -161,7 +161,7 @@ fn discrete_levels_are_dwell_times() {
         err,
         Error::Action(ActionError::LevelOutOfRange {
             env: 2,
-            slot: 3,
+            track_slot: 3,
             value: 11,
             max: 10
         })
@@ -179,7 +179,7 @@ fn a_bad_row_is_an_error_and_no_env_moves() {
     let mut a = vec![0.5; 40];
     a[3 * 5 + 1] = f64::NAN;
     let err = env.step(&a, bufs.view()).unwrap_err();
-    assert!(err.to_string().contains("env 3, slot 1"), "{err}");
+    assert!(err.to_string().contains("env 3, track slot 1"), "{err}");
     assert!(env.envs().iter().all(|e| e.slot() == 0));
     a[3 * 5 + 1] = -2.0;
     assert!(
