@@ -4,7 +4,9 @@ dataset writers against collection.
     python benches/bench_rollouts.py          # after `cargo bench --bench radar vec_env_baseline`
 
 On the train scenario at 1024 envs, for EA, DA and OA (δ = 0.9): env-steps/s of
-``collect`` with the built-in policy (the whole loop in Rust, one call), of ``collect`` with the
+``collect`` with the built-in policy (the whole loop in Rust, one call, every output), of the
+same keeping the episode metrics only (``record=()``: the core fills the outputs those need),
+of ``collect`` with the
 same baseline as a Python ``Policy`` object (a Python loop of ``RadarVectorEnv.step`` that keeps
 every output, as a rollout must), of that loop discarding its outputs (the floor of any Python
 loop), and of the Rust ``VecEnv`` + baseline bench (criterion's
@@ -66,16 +68,18 @@ def bare_loop(rule: str, slots: int) -> None:
 
 
 def main() -> None:
-    head = ("policy", "collect", "Python loop", "bare loop", "Rust bench", "vs loop", "vs Rust")
-    print("{:>6} {:>11} {:>11} {:>11} {:>11} {:>8} {:>8}".format(*head))
+    head = ("policy", "collect", "episodes", "Python loop", "bare loop", "Rust bench", "vs loop", "vs Rust")
+    print("{:>6} {:>11} {:>11} {:>11} {:>11} {:>11} {:>8} {:>8}".format(*head))
     for rule, slots in (("ea", 1000), ("da", 1000), ("oa", 200)):
         fast = median_rate(lambda s, rule=rule: rollouts.collect(rule, "train", M, s, seed=0), slots)
+        # record=(): the episode metrics only; the core fills the eight outputs they need.
+        lean = median_rate(lambda s, rule=rule: rollouts.collect(rule, "train", M, s, seed=0, record=()), slots)
         loop = median_rate(lambda s, rule=rule: rollouts.collect(InPython(rule), "train", M, s, seed=0), slots)
         bare = median_rate(lambda s, rule=rule: bare_loop(rule, s), slots)
         rust = rust_rate(rule)
-        rates = [f"{r / 1e6:.2f} M" if r else "-" for r in (fast, loop, bare, rust)]
+        rates = [f"{r / 1e6:.2f} M" if r else "-" for r in (fast, lean, loop, bare, rust)]
         ratios = [f"{fast / loop:.2f}", f"{fast / rust:.2f}" if rust else "-"]
-        print("{:>6} {:>11} {:>11} {:>11} {:>11} {:>8} {:>8}".format(rule, *rates, *ratios))
+        print("{:>6} {:>11} {:>11} {:>11} {:>11} {:>11} {:>8} {:>8}".format(rule, *rates, *ratios))
 
     # Where the Python loop's per-slot overhead is not hidden behind a large batch.
     print("\nAt 16 envs (2000 slots):")

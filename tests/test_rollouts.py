@@ -92,6 +92,34 @@ def test_record_keeps_only_what_is_asked() -> None:
     assert b.observations is None and not b.infos and b.rewards is not None and b.actions is not None
 
 
+def test_the_core_fills_only_what_a_record_needs_and_the_same_values() -> None:
+    whole = rollouts.collect("da", "case2", num_envs=3, slots=140, seed=4, chunk=50, **SHORT)
+    lean = rollouts.collect("da", "case2", num_envs=3, slots=140, seed=4, chunk=50, record=("rewards",), **SHORT)
+    assert whole.rewards is not None and lean.rewards is not None
+    np.testing.assert_array_equal(lean.rewards, whole.rewards)
+    for key, v in whole.episodes.items():
+        np.testing.assert_array_equal(lean.episodes[key], v, err_msg=key)
+    # Without observations, the next chunk starts from the env's own: the same.
+    parts = list(rollouts.iter_collect("da", "case2", num_envs=3, slots=140, seed=4, chunk=50, record=(), **SHORT))
+    assert whole.observations is not None
+    np.testing.assert_array_equal(parts[1].initial_observations, whole.observations[49])
+    assert rollouts.core_outputs(()) == (
+        "rewards",
+        "terminations",
+        "truncations",
+        "resets",
+        "utility",
+        "tracking_cost",
+        "n_miss",
+        "budget_fraction",
+    )
+    env = cdrl.RadarVectorEnv(64, "train")
+    lean_bytes, all_bytes = env.rollout_bytes_per_slot(rollouts.core_outputs(())), env.rollout_bytes_per_slot()
+    assert lean_bytes < all_bytes / 4  # the observations and per-track-slot outputs are most of it
+    with pytest.raises(ValueError, match='unknown step output "rewardz"; expected one of observations rewards'):
+        env.rollout(cdrl._core.RolloutPolicy.constant(np.zeros(5)), 3, ["rewardz"])
+
+
 def test_bad_arguments_are_clear_errors() -> None:
     with pytest.raises(ValueError, match="unknown policy"):
         rollouts.collect("greedy", "case1", num_envs=1, slots=2)

@@ -222,3 +222,29 @@ def test_the_observation_layout_is_the_cores_declaration_and_matches_the_rows() 
     np.testing.assert_array_equal(obs[:, central.multiplier], env.lagrange_multipliers())
     np.testing.assert_array_equal(per[:, :, rows.own_weighted_cost], obs[:, central.weighted_cost])
     np.testing.assert_array_equal(per[:, :, rows.centralized], np.broadcast_to(obs[:, None, :], (2, 5, 11)))
+
+
+def test_a_selection_of_infos_returns_exactly_those_with_the_same_values(short_train: cdrl.Scenario) -> None:
+    import pickle
+
+    full = cdrl.RadarVectorEnv(6, short_train, seed=3)
+    lean = cdrl.RadarVectorEnv(6, short_train, seed=3, infos=("n_miss", "cost", "confirmed_target_id"))
+    full.reset()
+    lean.reset()
+    for t in range(130):  # past an autoreset
+        a = full.baseline_actions("da", 0.8)
+        np.testing.assert_array_equal(lean.baseline_actions("da", 0.8), a)
+        obs, r, term, trunc, infos = full.step(a)
+        obs2, r2, term2, trunc2, infos2 = lean.step(a)
+        for x, y in ((obs, obs2), (r, r2), (term, term2), (trunc, trunc2)):
+            np.testing.assert_array_equal(x, y)
+        assert sorted(infos2) == ["confirmed_target_id", "cost", "n_miss"], t
+        for key, value in infos2.items():
+            np.testing.assert_array_equal(value, infos[key], err_msg=key)
+        if t == 70:
+            again = pickle.loads(pickle.dumps(lean))  # the selection travels with the env
+            assert sorted(again.step(a)[4]) == sorted(infos2)
+    with pytest.raises(ValueError, match="unknown info key 'utilty'"):
+        cdrl.RadarVectorEnv(2, short_train, infos=("utilty",))
+    with pytest.raises(ValueError, match="sequence of info keys"):
+        cdrl.RadarVectorEnv(2, short_train, infos="utility")

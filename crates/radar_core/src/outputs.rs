@@ -7,9 +7,14 @@
 //! ([`OwnedBuffers::into_columns`]) that the Python binding turns into its dict. Adding an
 //! output is one line here, one assignment in [`StepBuffers::write`] and one key in the stub.
 //! Every buffer is env-major: env `i` owns entries `i w..(i + 1) w` of an output of width `w`.
+//!
+//! **Outputs on demand.** An empty buffer is an output the caller does not record: the checks
+//! accept it, the split keeps it empty and [`StepBuffers::write`] skips it, so a caller that
+//! needs three outputs allocates and fills three ([`OwnedBuffers::selected`]). Every output
+//! has at least one entry per env, so an empty buffer is never a recorded one.
 
 use crate::env::{Observation, RadarEnv, StepResult};
-use crate::error::BufferError;
+use crate::error::{BufferError, Error};
 use crate::rng::RandomSource;
 
 /// How many entries an output has per env.
@@ -75,12 +80,38 @@ macro_rules! step_outputs {
         /// Every step output's name and width, in the order of the table.
         pub const STEP_OUTPUTS: &[(&str, Width)] = &[$((stringify!($name), Width::$width),)*];
 
+        /// The names of [`STEP_OUTPUTS`], for messages.
+        pub const STEP_OUTPUT_NAMES: &str = concat!("one of" $(, " ", stringify!($name))*);
+
         impl OwnedBuffers {
             /// Buffers for `m` envs with `n` track slots and `o` observation entries each.
             pub fn new(m: usize, n: usize, o: usize) -> Self {
                 Self {
                     $($name: vec![$ty::default(); m * Width::$width.len(n, o)],)*
                 }
+            }
+
+            /// Buffers of the outputs named in `names` only (the others empty: not recorded);
+            /// an error names the first name that is not a step output.
+            pub fn selected(m: usize, n: usize, o: usize, names: &[&str]) -> Result<Self, Error> {
+                check_names(names)?;
+                Ok(Self {
+                    $($name: if names.contains(&stringify!($name)) {
+                        vec![$ty::default(); m * Width::$width.len(n, o)]
+                    } else {
+                        Vec::new()
+                    },)*
+                })
+            }
+
+            /// Bytes the outputs named in `names` hold per env (see [`Self::bytes_per_env`]).
+            pub fn bytes_per_env_of(n: usize, o: usize, names: &[&str]) -> Result<usize, Error> {
+                check_names(names)?;
+                Ok(0 $(+ if names.contains(&stringify!($name)) {
+                    std::mem::size_of::<$ty>() * Width::$width.len(n, o)
+                } else {
+                    0
+                })*)
             }
 
             /// Borrows every buffer for one step.
@@ -95,18 +126,24 @@ macro_rules! step_outputs {
                 0 $(+ std::mem::size_of::<$ty>() * Width::$width.len(n, o))*
             }
 
-            /// Every buffer as a named column, in the order of [`STEP_OUTPUTS`].
+            /// Every recorded buffer as a named column, in the order of [`STEP_OUTPUTS`] (an
+            /// empty, unrecorded one is left out).
             pub fn into_columns(self) -> Vec<(&'static str, Width, Column)> {
-                vec![$((stringify!($name), Width::$width, Column::from(self.$name)),)*]
+                let mut columns = Vec::with_capacity(STEP_OUTPUTS.len());
+                $(if !self.$name.is_empty() {
+                    columns.push((stringify!($name), Width::$width, Column::from(self.$name)));
+                })*
+                columns
             }
         }
 
         impl<'a> StepBuffers<'a> {
-            /// Checks every length against `m` envs, `obs_len` and `n` track slots.
+            /// Checks every length against `m` envs, `obs_len` and `n` track slots (or 0: an
+            /// output not recorded).
             pub fn check(&self, m: usize, obs_len: usize, n: usize) -> Result<(), BufferError> {
                 $(
                     let expected = m * Width::$width.len(n, obs_len);
-                    if self.$name.len() != expected {
+                    if !self.$name.is_empty() && self.$name.len() != expected {
                         return Err(BufferError {
                             name: stringify!($name),
                             expected,
@@ -119,7 +156,11 @@ macro_rules! step_outputs {
 
             /// The rows of envs `..mid` and `mid..`.
             pub(crate) fn split_at(self, mid: usize, obs_len: usize, n: usize) -> (Self, Self) {
-                $(let $name = self.$name.split_at_mut(mid * Width::$width.len(n, obs_len));)*
+                $(let $name = if self.$name.is_empty() {
+                    (Default::default(), Default::default())
+                } else {
+                    self.$name.split_at_mut(mid * Width::$width.len(n, obs_len))
+                };)*
                 (
                     StepBuffers { $($name: $name.0,)* },
                     StepBuffers { $($name: $name.1,)* },
@@ -173,12 +214,34 @@ step_outputs! {
     active: bool [TrackSlot],
 }
 
+fn check_names(names: &[&str]) -> Result<(), Error> {
+    match names
+        .iter()
+        .find(|name| !STEP_OUTPUTS.iter().any(|(known, _)| known == *name))
+    {
+        Some(unknown) => Err(Error::UnknownName {
+            kind: "step output",
+            name: (*unknown).to_string(),
+            expected: STEP_OUTPUT_NAMES,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Sets entry `i` of an output unless it is not recorded (empty).
+#[inline]
+fn put<T>(buffer: &mut [T], i: usize, value: T) {
+    if let Some(x) = buffer.get_mut(i) {
+        *x = value;
+    }
+}
+
 impl StepBuffers<'_> {
-    /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i`; `obs_len` and
-    /// `n` are the observation length and the number of track slots.
+    /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i` of every recorded
+    /// output; `obs_len` and `n` are the observation length and the number of track slots.
     ///
     /// # Panics
-    /// If a buffer is shorter than row `i` needs.
+    /// If a recorded buffer is shorter than row `i` needs.
     pub fn write<R: RandomSource>(
         &mut self,
         i: usize,
@@ -188,45 +251,56 @@ impl StepBuffers<'_> {
         obs_len: usize,
         n: usize,
     ) {
-        env.write_observation_unchecked(
-            kind,
-            &mut self.observations[i * obs_len..(i + 1) * obs_len],
-        );
+        if !self.observations.is_empty() {
+            env.write_observation_unchecked(
+                kind,
+                &mut self.observations[i * obs_len..(i + 1) * obs_len],
+            );
+        }
         let m = env.metrics();
-        self.rewards[i] = result.map_or(0.0, |r| r.reward);
-        self.terminations[i] = result.is_some_and(|r| r.terminated);
-        self.truncations[i] = result.is_some_and(|r| r.truncated);
-        self.resets[i] = result.is_none();
-        self.utility[i] = m.utility;
-        self.tracking_cost[i] = m.tracking_cost;
-        self.n_miss[i] = m.n_miss;
-        self.budget_fraction[i] = m.budget_fraction;
-        self.requested_fraction[i] = m.requested_fraction;
-        self.lagrange_multiplier[i] = m.lagrange_multiplier;
-        self.targets_present[i] = m.targets_present;
-        self.tracks[i] = m.tracks;
-        self.confirmations[i] = m.confirmations;
-        self.rejected_measurements[i] = m.rejected_measurements;
-        self.scan_time_s[i] = m.scan_time_s;
+        put(self.rewards, i, result.map_or(0.0, |r| r.reward));
+        put(self.terminations, i, result.is_some_and(|r| r.terminated));
+        put(self.truncations, i, result.is_some_and(|r| r.truncated));
+        put(self.resets, i, result.is_none());
+        put(self.utility, i, m.utility);
+        put(self.tracking_cost, i, m.tracking_cost);
+        put(self.n_miss, i, m.n_miss);
+        put(self.budget_fraction, i, m.budget_fraction);
+        put(self.requested_fraction, i, m.requested_fraction);
+        put(self.lagrange_multiplier, i, m.lagrange_multiplier);
+        put(self.targets_present, i, m.targets_present);
+        put(self.tracks, i, m.tracks);
+        put(self.confirmations, i, m.confirmations);
+        put(self.rejected_measurements, i, m.rejected_measurements);
+        put(self.scan_time_s, i, m.scan_time_s);
         let rows = i * n..(i + 1) * n;
-        let ids = &mut self.confirmed_target_id[rows.clone()];
-        let inits = &mut self.confirmed_initiation_slots[rows.clone()];
-        ids.fill(-1);
-        inits.fill(-1);
-        let dwells = &mut self.executed_dwells[rows.clone()];
-        match result {
-            Some(_) => {
+        if let Some(ids) = self.confirmed_target_id.get_mut(rows.clone()) {
+            ids.fill(-1);
+            if result.is_some() {
                 for (k, c) in env.confirmations().iter().enumerate() {
                     ids[k] = c.target_id.map_or(-1, i64::from);
+                }
+            }
+        }
+        if let Some(inits) = self.confirmed_initiation_slots.get_mut(rows.clone()) {
+            inits.fill(-1);
+            if result.is_some() {
+                for (k, c) in env.confirmations().iter().enumerate() {
                     inits[k] = c.initiation_slots.map_or(-1, i64::from);
                 }
-                dwells.copy_from_slice(env.executed_dwells());
             }
-            // A reset executes nothing (the env still holds the last episode's dwells).
-            None => dwells.fill(0.0),
         }
-        for (a, slot) in self.active[rows].iter_mut().zip(env.tracks()) {
-            *a = slot.is_some();
+        if let Some(dwells) = self.executed_dwells.get_mut(rows.clone()) {
+            match result {
+                Some(_) => dwells.copy_from_slice(env.executed_dwells()),
+                // A reset executes nothing (the env still holds the last episode's dwells).
+                None => dwells.fill(0.0),
+            }
+        }
+        if let Some(active) = self.active.get_mut(rows) {
+            for (a, slot) in active.iter_mut().zip(env.tracks()) {
+                *a = slot.is_some();
+            }
         }
     }
 }

@@ -46,7 +46,7 @@ impl<R> std::fmt::Debug for VecEnv<R> {
 }
 
 /// Envs per parallel task, at least: below this, splitting costs more than it saves.
-const MIN_CHUNK: usize = 32;
+pub const MIN_CHUNK: usize = 32;
 
 /// The most envs in one batch: about 4 GiB of state at the train scenario's size; more is
 /// a mistake (or a job for several processes), not an allocation to attempt.
@@ -252,23 +252,45 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
         Ok(())
     }
 
+    /// Writes every env's current observation (what its last step or reset returned) into
+    /// `observations` (`num_envs × observation_len`, env-major).
+    pub fn write_observations(&self, observations: &mut [f64]) -> Result<()> {
+        let (o, kind) = (self.observation_len(), self.kind);
+        if observations.len() != self.envs.len() * o {
+            return Err(BufferError {
+                name: "observations",
+                expected: self.envs.len() * o,
+                got: observations.len(),
+            }
+            .into());
+        }
+        self.for_each_env_row(observations, o, MIN_CHUNK, |_, env, row| {
+            env.write_observation_unchecked(kind, row);
+        });
+        Ok(())
+    }
+
     /// Runs `f(index, env, row)` for every env and its `row_len`-entry row of `out`, in
-    /// parallel on this batch's threads.
+    /// parallel on this batch's threads, at least `min_envs` envs to a task (the smallest
+    /// batch worth waking a thread for: [`MIN_CHUNK`] for work of a microsecond per env, fewer
+    /// for heavier work such as OA's optimisation).
     pub fn for_each_env_row(
         &self,
         out: &mut [f64],
         row_len: usize,
+        min_envs: usize,
         f: impl Fn(usize, &RadarEnv<R>, &mut [f64]) + Sync,
     ) {
-        // Below one chunk the work stays on this thread: waking the pool costs more.
+        let min_envs = min_envs.max(1);
+        // Below two tasks' worth the work stays on this thread: waking the pool costs more.
         match &self.pool {
-            Some(pool) if self.envs.len() > MIN_CHUNK => pool.install(|| {
+            Some(pool) if self.envs.len() >= 2 * min_envs => pool.install(|| {
                 use rayon::prelude::*;
                 self.envs
                     .par_iter()
                     .zip(out.par_chunks_mut(row_len))
                     .enumerate()
-                    .with_min_len(MIN_CHUNK)
+                    .with_min_len(min_envs)
                     .for_each(|(i, (e, r))| f(i, e, r));
             }),
             _ => self

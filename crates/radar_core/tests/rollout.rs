@@ -190,3 +190,61 @@ fn every_output_is_concatenated() {
     assert_eq!(names, declared);
     assert!(declared.contains(&"executed_dwells") && declared.contains(&"active"));
 }
+
+#[test]
+fn a_selection_of_outputs_records_exactly_those_and_the_same_values() {
+    let slots = 90;
+    let policy = Policy::Baseline {
+        rule: Baseline::Distance,
+        track_fractions: vec![0.7],
+    };
+    let (_, all) = collected(&mut batch(2), &mut policy.clone(), slots);
+    let mut env = batch(2);
+    let (n, o) = (env.max_tracks(), env.observation_len());
+    let picked = ["rewards", "n_miss", "confirmed_target_id", "resets"];
+    let mut out = OwnedBuffers::selected(slots * M, n, o, &picked).unwrap();
+    let mut actions = vec![0.0; slots * M * n];
+    collect(
+        &mut env,
+        &mut policy.clone(),
+        slots,
+        &mut actions,
+        out.view(),
+    )
+    .unwrap();
+    assert!(out.observations.is_empty() && out.utility.is_empty() && out.active.is_empty());
+    let mine = named(&out);
+    // In the table's order, the same values as the full recording's columns.
+    assert_eq!(
+        mine.iter().map(|(k, _)| *k).collect::<Vec<_>>(),
+        ["rewards", "resets", "n_miss", "confirmed_target_id"]
+    );
+    let full = named(&all);
+    for (name, column) in &mine {
+        assert_eq!(
+            Some(column),
+            full.iter().find(|(k, _)| k == name).map(|(_, c)| c),
+            "{name}"
+        );
+    }
+    let bytes = OwnedBuffers::bytes_per_env_of(n, o, &picked).unwrap();
+    assert_eq!(bytes, 8 + 1 + 4 + 8 * n);
+    let err = OwnedBuffers::selected(1, n, o, &["rewards", "utilty"]).unwrap_err();
+    assert!(
+        err.to_string().contains("\"utilty\"") && err.to_string().contains("utility"),
+        "{err}"
+    );
+    // A recorded buffer of the wrong length is still an error.
+    let mut short = OwnedBuffers::selected(slots * M, n, o, &["rewards"]).unwrap();
+    short.rewards.pop();
+    assert!(
+        collect(
+            &mut batch(1),
+            &mut policy.clone(),
+            slots,
+            &mut actions,
+            short.view()
+        )
+        .is_err()
+    );
+}

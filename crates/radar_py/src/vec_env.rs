@@ -31,6 +31,17 @@ pub struct PyVecEnv {
     scratch: Vec<f64>,
 }
 
+/// The step outputs `outputs` names, or every one.
+fn output_names(outputs: Option<&[String]>) -> Vec<&str> {
+    match outputs {
+        Some(names) => names.iter().map(String::as_str).collect(),
+        None => radar_core::outputs::STEP_OUTPUTS
+            .iter()
+            .map(|(name, _)| *name)
+            .collect(),
+    }
+}
+
 impl PyVecEnv {
     fn obs_shape(&self) -> Vec<usize> {
         outputs::obs_shape(
@@ -64,19 +75,29 @@ impl PyVecEnv {
 
 #[pymethods]
 impl PyVecEnv {
+    /// `outputs`: the step outputs `step` returns (default: every one; it must name
+    /// `observations`, which a reset returns too); the others are neither allocated nor filled.
     #[new]
-    #[pyo3(signature = (scenario, num_envs, seed = 0, observation = "centralized", num_threads = None))]
+    #[pyo3(signature = (scenario, num_envs, seed = 0, observation = "centralized", num_threads = None, outputs = None))]
     fn new(
         scenario: &PyScenario,
         num_envs: usize,
         seed: u64,
         observation: &str,
         num_threads: Option<usize>,
+        outputs: Option<Vec<String>>,
     ) -> PyResult<Self> {
         let kind = observation_kind(observation)?;
         let model = Model::new(scenario.inner.clone()).map_err(to_py)?;
         let inner = VecEnv::new(model, num_envs, seed, kind, num_threads).map_err(to_py)?;
-        let bufs = OwnedBuffers::for_env(&inner);
+        let names = output_names(outputs.as_deref());
+        if !names.contains(&"observations") {
+            return Err(PyValueError::new_err(
+                "outputs must name observations (a reset returns them)",
+            ));
+        }
+        let (m, n, o) = (num_envs, inner.max_tracks(), inner.observation_len());
+        let bufs = OwnedBuffers::selected(m, n, o, &names).map_err(to_py)?;
         Ok(Self {
             inner,
             bufs,
@@ -276,18 +297,21 @@ impl PyVecEnv {
     /// Steps every env `slots` slots under `policy` without returning to Python between slots
     /// (the GIL released throughout): the executed actions `(slots, M, N)` and the step outputs
     /// as in `step`, each with a leading slot axis. At most `MAX_COLLECT_BYTES` of output.
+    #[pyo3(signature = (policy, slots, outputs = None))]
     fn collect<'py>(
         &mut self,
         py: Python<'py>,
         policy: &mut PyRolloutPolicy,
         slots: usize,
+        outputs: Option<Vec<String>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
         let (m, n, o) = (
             self.inner.num_envs(),
             self.inner.max_tracks(),
             self.inner.observation_len(),
         );
-        let per_slot = self.bytes_per_slot();
+        let names = output_names(outputs.as_deref());
+        let per_slot = self.bytes_per_slot(outputs.clone())?;
         if slots == 0 || slots.saturating_mul(per_slot) > MAX_COLLECT_BYTES {
             return Err(PyValueError::new_err(format!(
                 "slots must lie in [1, {}] for {m} envs (at most {} GiB per call), got {slots}; \
@@ -297,7 +321,7 @@ impl PyVecEnv {
             )));
         }
         let mut actions = vec![0.0; slots * m * n];
-        let mut out = OwnedBuffers::new(slots * m, n, o);
+        let mut out = OwnedBuffers::selected(slots * m, n, o, &names).map_err(to_py)?;
         let (inner, p) = (&mut self.inner, &mut policy.inner);
         py.detach(|| collect(inner, p, slots, &mut actions, out.view()))
             .map_err(to_py)?;
@@ -308,16 +332,25 @@ impl PyVecEnv {
         ))
     }
 
-    /// Bytes one slot of `collect` allocates for the whole batch: every step output and the
-    /// executed actions.
-    #[getter]
-    fn bytes_per_slot(&self) -> usize {
+    /// Bytes one slot of `collect` allocates for the whole batch: the step outputs named in
+    /// `outputs` (default: every one) and the executed actions.
+    #[pyo3(signature = (outputs = None))]
+    fn bytes_per_slot(&self, outputs: Option<Vec<String>>) -> PyResult<usize> {
         let (m, n, o) = (
             self.inner.num_envs(),
             self.inner.max_tracks(),
             self.inner.observation_len(),
         );
-        m * (OwnedBuffers::bytes_per_env(n, o) + std::mem::size_of::<f64>() * n)
+        let per_env = OwnedBuffers::bytes_per_env_of(n, o, &output_names(outputs.as_deref()))
+            .map_err(to_py)?;
+        Ok(m * (per_env + std::mem::size_of::<f64>() * n))
+    }
+
+    /// The current observation of every env (what the last step or reset returned).
+    fn observations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut obs = vec![0.0; self.inner.num_envs() * self.inner.observation_len()];
+        self.inner.write_observations(&mut obs).map_err(to_py)?;
+        outputs::owned(py, obs, &self.obs_shape())
     }
 
     /// Whether each env waits for its autoreset (it ended an episode in the last step).

@@ -46,7 +46,7 @@ from cdrl.agents.options import option
 from cdrl.agents.population import member_seeds
 from cdrl.agents.training import TrainingInterrupted, check_positive_integers, member_dirs
 from cdrl.envs.vector import RadarVectorEnv
-from cdrl.rollouts.loop import MetricSums, reported, run
+from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, reported, run
 
 if TYPE_CHECKING:
     from cdrl._core import Scenario
@@ -207,7 +207,7 @@ def run_rules(scen: Scenario, rules: Sequence[BankRule], episodes: int, seed: in
     """Every rule on the same ``episodes`` episodes of ``scen`` (seed ``seed``), in one batch:
     each rule's mean utility, tracking cost, N_miss, budget and λ per slot, shape ``(len(rules),)``."""
     k = len(rules)
-    env = RadarVectorEnv(k * episodes, scen, seed=seed)
+    env = RadarVectorEnv(k * episodes, scen, seed=seed, infos=SLOT_METRICS)
     obs, _ = env.reset(seed=[seed] * k)
     policy = CemOaPolicy([r for r in rules for _ in range(episodes)])
     sums = MetricSums(k * episodes)

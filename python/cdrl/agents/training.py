@@ -163,7 +163,9 @@ def held_out_evaluation(
     ``(seed, j)`` that training never uses — the same episodes for every member, all members
     in one batch of ``members × episodes`` envs. Returns each metric's per-member mean."""
     scen = scenarios.load(scenario, time={"episode_slots": slots})
-    env = RadarVectorEnv(members * episodes, scen, observation=algorithm.observation, action_space=algorithm.action_space)
+    env = RadarVectorEnv(
+        members * episodes, scen, observation=algorithm.observation, action_space=algorithm.action_space, infos=SLOT_METRICS
+    )
     obs, _ = env.reset(seed=[seed] * members)
     sums = MetricSums(members * episodes, reduce=lambda v: v.reshape(members, episodes).mean(axis=1))
     run(algorithm.greedy, env, obs, slots, observers=(sums,))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -45,11 +45,31 @@ def check_actions(actions: Any, num_envs: int, max_tracks: int, discrete: bool) 
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
+#: The step outputs every ``RadarVectorEnv.step`` returns outside its infos.
+STEP_RETURNS = ("observations", "rewards", "terminations", "truncations")
+
+
 def infos_of(out: Mapping[str, Any], scenario: Scenario) -> dict[str, Any]:
-    """The ``infos`` dict of a core step: the info keys plus ``cost`` = Σ τ/T0 − Θmax."""
-    infos = {key: out[key] for key in INFO_KEYS}
-    infos["cost"] = out["budget_fraction"] - scenario.budget_limit
+    """The ``infos`` dict of a core step: the info keys it holds, plus ``cost`` = Σ τ/T0 − Θmax
+    where it holds the budget fraction."""
+    infos = {key: out[key] for key in INFO_KEYS if key in out}
+    if "budget_fraction" in out:
+        infos["cost"] = out["budget_fraction"] - scenario.budget_limit
     return infos
+
+
+def core_outputs_of(infos: Sequence[str] | None) -> list[str] | None:
+    """The core outputs for a ``RadarVectorEnv`` that returns ``infos`` (info keys; ``None``:
+    all of them, and ``None`` is returned). ``ValueError`` names an unknown key."""
+    if infos is None:
+        return None
+    if isinstance(infos, str):
+        raise ValueError(f"infos must be a sequence of info keys, got the string {infos!r}")
+    unknown = [k for k in infos if k not in (*INFO_KEYS, "cost")]
+    if unknown:
+        raise ValueError(f"unknown info key {unknown[0]!r}; expected any of {', '.join((*INFO_KEYS, 'cost'))}")
+    wanted = {*STEP_RETURNS, *infos, *(["budget_fraction"] if "cost" in infos else [])} - {"cost"}
+    return [name for name, _ in STEP_OUTPUTS if name in wanted]
 
 
 def seed_value(seed: Any) -> int:
@@ -93,7 +113,9 @@ class RadarVectorEnv(VectorEnv):
     (measurements the filter found numerically unusable, normally 0), ``scan_time_s`` (τ_s, s)
     and, per track slot (shape ``(num_envs, N)``), ``confirmed_target_id`` and
     ``confirmed_initiation_slots`` (T_init, −1 for none), ``executed_dwells`` (s, after masking
-    and scaling) and ``active`` (the slot holds a track for the next action).
+    and scaling) and ``active`` (the slot holds a track for the next action). ``infos=`` names
+    the keys a step returns (default: all); the core neither allocates nor fills the others, so
+    a caller that needs three pays for three.
 
     ``action_space="seconds"`` (the default for ``centralized``) takes dwell times in seconds;
     ``"symmetric"`` takes actions in ``[−1, 1]^N`` mapped linearly onto ``[0, T0]``
@@ -114,6 +136,7 @@ class RadarVectorEnv(VectorEnv):
         num_threads: int | None = None,
         action_space: str | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        infos: Sequence[str] | None = None,
         **overrides: Any,
     ) -> None:
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
@@ -138,7 +161,11 @@ class RadarVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._initial_seed = fresh_seed() if seed is None else seed_value(seed)
-        self._core = _CoreVecEnv(self.scenario, self.num_envs, self._initial_seed, observation, num_threads)
+        self._core = _CoreVecEnv(
+            self.scenario, self.num_envs, self._initial_seed, observation, num_threads, core_outputs_of(infos)
+        )
+        # The keys asked for: "cost" makes the core fill the budget fraction it is computed from.
+        self._info_keys = None if infos is None else tuple(infos)
         self._seeded = False
         self._init_args = {
             "num_envs": self.num_envs,
@@ -148,6 +175,7 @@ class RadarVectorEnv(VectorEnv):
             "num_threads": num_threads,
             "action_space": self.action_kind,
             "autoreset_mode": self.autoreset_mode,
+            "infos": None if infos is None else tuple(infos),
         }
         self.closed = False
         self.render_mode = None
@@ -219,6 +247,8 @@ class RadarVectorEnv(VectorEnv):
         out = self._core.step_levels(a) if self.discrete else self._core.step(a)
         obs = out["observations"]
         infos: dict[str, Any] = infos_of(out, self.scenario)
+        if self._info_keys is not None and len(infos) != len(self._info_keys):
+            infos = {key: infos[key] for key in self._info_keys}
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:  # the core's own mode: nothing to add
             return obs, out["rewards"], out["terminations"], out["truncations"], infos
         done = out["terminations"] | out["truncations"]
@@ -290,21 +320,30 @@ class RadarVectorEnv(VectorEnv):
         """Each env's current slot index."""
         return self._core.slots()
 
-    @property
-    def rollout_bytes_per_slot(self) -> int:
-        """Bytes one slot of :meth:`rollout` returns for the whole batch (outputs and actions)."""
-        return self._core.bytes_per_slot
+    def rollout_bytes_per_slot(self, outputs: Sequence[str] | None = None) -> int:
+        """Bytes one slot of :meth:`rollout` returns for the whole batch: the step outputs named
+        in ``outputs`` (default: all) and the actions."""
+        return self._core.bytes_per_slot(None if outputs is None else list(outputs))
 
     @guarded
-    def rollout(self, policy: RolloutPolicy, slots: int) -> tuple[np.ndarray, Mapping[str, Any]]:
+    def rollout(
+        self, policy: RolloutPolicy, slots: int, outputs: Sequence[str] | None = None
+    ) -> tuple[np.ndarray, Mapping[str, Any]]:
         """``slots`` steps under a built-in policy in one call into the core, with no Python
         between slots (what :mod:`cdrl.rollouts` runs): the actions ``(slots, num_envs, N)`` and
-        the core's step outputs, each with a leading slot axis. ``NEXT_STEP`` autoreset only."""
+        the core's step outputs named in ``outputs`` (default: every one of ``STEP_OUTPUTS``;
+        the others are neither allocated nor filled), each with a leading slot axis.
+        ``NEXT_STEP`` autoreset only."""
         if self.autoreset_mode != AutoresetMode.NEXT_STEP:
             raise ValueError(f"rollout runs the core's NEXT_STEP autoreset, not {self.autoreset_mode.name}")
         if not self._seeded:
             self.reset()
-        return self._core.collect(policy, slots)
+        return self._core.collect(policy, slots, None if outputs is None else list(outputs))
+
+    @guarded
+    def observe(self) -> np.ndarray:
+        """Every env's current observation: what its last step or reset returned."""
+        return self._core.observations()
 
     @guarded
     def get_state(self) -> bytes:

@@ -21,6 +21,9 @@ from cdrl.policies import Policy, action_space_of, stack
 from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, Step, reported, run
 
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
+#: The step infos an evaluation reads (the metric sums, T_init, the recorded series); the core
+#: fills no other output.
+EVALUATION_INFOS = (*SLOT_METRICS, "confirmations", "confirmed_target_id", "confirmed_initiation_slots")
 
 
 def _centralized_part(obs: np.ndarray) -> np.ndarray:
@@ -257,7 +260,9 @@ def _run_batch(
     ``[i·m, (i + 1)·m)``, each group on the streams of ``seed``); returns per-env metrics, each
     member's episode-0 series, the seconds spent in the policy, and each member's episode-0
     drawn features (empty unless the scenario randomises)."""
-    env = RadarVectorEnv(k * m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy))
+    env = RadarVectorEnv(
+        k * m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy), infos=EVALUATION_INFOS
+    )
     obs, _ = env.reset(seed=[seed] * k)
     firsts = [i * m for i in range(k)]
     features = env.episode_features() if record and scen.randomizes else None

@@ -4,7 +4,7 @@
 with no Python between slots; any :class:`cdrl.policies.Policy` runs through the vector env.
 """
 
-from cdrl.rollouts.collect import FIELDS, Constant, RolloutBatch, Uniform, collect, iter_collect
+from cdrl.rollouts.collect import FIELDS, Constant, RolloutBatch, Uniform, collect, core_outputs, iter_collect
 from cdrl.rollouts.datasets import FORMATS, DatasetSpec, read_parquet, shard_seeds, write_dataset
 from cdrl.rollouts.episodes import Episode, episodes
 
@@ -17,6 +17,7 @@ __all__ = [
     "RolloutBatch",
     "Uniform",
     "collect",
+    "core_outputs",
     "episodes",
     "iter_collect",
     "read_parquet",

@@ -10,14 +10,14 @@ over the envs. Both give the same arrays for the same policy and seed.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from cdrl._core import MAX_COLLECT_BYTES, RolloutPolicy, Scenario
+from cdrl._core import MAX_COLLECT_BYTES, STEP_OUTPUTS, RolloutPolicy, Scenario
 from cdrl.baselines import BASELINES, _Baseline
 from cdrl.envs.spaces import canonical_observation
 from cdrl.envs.vector import INFO_KEYS, RadarVectorEnv, infos_of
@@ -28,6 +28,18 @@ from cdrl.rollouts.loop import Stacked, run
 FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "resets", "infos")
 #: Episode metrics kept per finished episode (means per slot, ``length`` in slots).
 EPISODE_METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "reward")
+#: The step outputs every chunk needs whatever it records: the episode accounts' inputs.
+ACCOUNTED = ("rewards", "terminations", "truncations", "resets", *(m for m in EPISODE_METRICS if m != "reward"))
+
+
+def core_outputs(record: Sequence[str]) -> tuple[str, ...]:
+    """The step outputs the core fills for a batch that keeps ``record`` (:data:`FIELDS`): the
+    episode accounts' inputs, the observations if recorded, every info if the infos are; in
+    the table's order. An output not named is neither allocated nor filled."""
+    names = set(ACCOUNTED) | ({"observations"} & set(record)) | (set(INFO_KEYS) if "infos" in record else set())
+    return tuple(name for name, _ in STEP_OUTPUTS if name in names)
+
+
 DEFAULT_MAX_BYTES = 256 << 20
 #: The policies the core runs by name.
 BUILT_IN = (*BASELINES, "random")
@@ -120,7 +132,7 @@ class _EpisodeAccounts:
         self.length = np.zeros(num_envs, dtype=np.int64)
         self.sums = {k: np.zeros(num_envs) for k in EPISODE_METRICS}
 
-    def update(self, rewards: np.ndarray, resets: np.ndarray, done: np.ndarray, infos: dict[str, np.ndarray]) -> dict:
+    def update(self, rewards: np.ndarray, resets: np.ndarray, done: np.ndarray, infos: Mapping[str, np.ndarray]) -> dict:
         live = ~resets
         values = {k: (rewards if k == "reward" else infos[k]) for k in EPISODE_METRICS}
         length = np.cumsum(live, axis=0)
@@ -186,10 +198,10 @@ def policy_name(policy: PolicySpec) -> str:
     return policy.lower() if isinstance(policy, str) else str(policy.name).lower()
 
 
-def chunk_slots(env: RadarVectorEnv, max_bytes: int) -> int:
+def chunk_slots(env: RadarVectorEnv, max_bytes: int, outputs: Sequence[str] | None = None) -> int:
     """The most slots per chunk whose arrays fit in ``max_bytes`` (at least 1), at the size the
-    core allocates per slot."""
-    return max(1, min(max_bytes, MAX_COLLECT_BYTES) // env.rollout_bytes_per_slot)
+    core allocates per slot for ``outputs`` (default: every step output)."""
+    return max(1, min(max_bytes, MAX_COLLECT_BYTES) // env.rollout_bytes_per_slot(outputs))
 
 
 def iter_collect(
@@ -231,7 +243,8 @@ def iter_collect(
         raise ValueError(f"policy {policy.name} reads {policy.observation!r} observations, not {observation!r}")
     s = env.scenario
     obs, _ = env.reset()
-    size = chunk or chunk_slots(env, max_bytes)
+    outputs = core_outputs(record)
+    size = chunk or chunk_slots(env, max_bytes, outputs if core is not None else None)
     if size < 1:
         raise ValueError(f"chunk must be a positive number of slots, got {chunk!r}")
     accounts = _EpisodeAccounts(num_envs)
@@ -240,17 +253,17 @@ def iter_collect(
         t = min(size, slots - done_so_far)
         first = obs
         if core is not None:
-            actions, out = env.rollout(core, t)
+            actions, out = env.rollout(core, t, outputs)
+            obs = out["observations"][-1] if "observations" in out else env.observe()
         else:
             actions, out = _python_loop(policy, env, obs, t)  # type: ignore[arg-type]
-        obs = out["observations"][-1]
-        infos = infos_of(out, s)
+            obs = out["observations"][-1]
         done = out["terminations"] | out["truncations"]
-        episodes = accounts.update(out["rewards"], out["resets"], done, infos)
+        episodes = accounts.update(out["rewards"], out["resets"], done, out)
         batch = RolloutBatch(first_slot=done_so_far, initial_observations=first, episodes=episodes)
         for f in record:
             if f == "infos":
-                batch.infos = infos
+                batch.infos = infos_of(out, s)
             else:
                 setattr(batch, f, actions if f == "actions" else out[f])
         done_so_far += t

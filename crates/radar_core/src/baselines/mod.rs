@@ -200,7 +200,13 @@ pub fn allocate_batch<R: RandomSource + Send + Sync>(
         .into());
     }
     let broadcast = track_fractions.len() == 1;
-    envs.for_each_env_row(out, n, |i, env, row| {
+    // OA solves an optimisation per env (several µs); EA and DA are a few arithmetic
+    // operations, for which only large batches are worth splitting.
+    let min_envs = match baseline {
+        Baseline::Optimization => 4,
+        _ => crate::vec_env::MIN_CHUNK,
+    };
+    envs.for_each_env_row(out, n, min_envs, |i, env, row| {
         let fraction = track_fractions[if broadcast { 0 } else { i }];
         // Arguments were checked above, so a per-env error cannot occur.
         let _ = allocate(env, baseline, fraction, row);
