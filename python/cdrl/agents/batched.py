@@ -42,6 +42,11 @@ class BatchedMLP(nn.Module):
         for i in range(len(self.sizes) - 1):
             self.weights.append(nn.Parameter(torch.zeros(count, self.sizes[i], self.sizes[i + 1])))
             self.biases.append(nn.Parameter(torch.zeros(count, 1, self.sizes[i + 1])))
+        # The (weight, bias) pairs as one plain list: iterating the ParameterLists costs a
+        # string-keyed lookup per layer and call (a tenth of a small DQN update). The pairs are
+        # the parameters themselves, which every load writes in place, and a deepcopy maps them
+        # to the copy's own.
+        self._layers = list(zip(self.weights, self.biases, strict=True))
         if not isinstance(members, int):
             for k, m in enumerate(members):
                 self.load_member(k, m.state_dict())
@@ -52,7 +57,7 @@ class BatchedMLP(nn.Module):
         return int(self.weights[0].shape[0])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return _layers_forward(list(zip(self.weights, self.biases, strict=True)), x)
+        return _layers_forward(self._layers, x)
 
     def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
         """The forward pass with the parameters captured as plain tensors, for inference: the
