@@ -216,15 +216,8 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
         observations: &mut [f64],
         reset: impl Fn(usize, &mut RadarEnv<R>) + Sync,
     ) -> Result<()> {
+        self.check_observations(observations)?;
         let obs_len = self.observation_len();
-        if observations.len() != self.envs.len() * obs_len {
-            return Err(BufferError {
-                name: "observations",
-                expected: self.envs.len() * obs_len,
-                got: observations.len(),
-            }
-            .into());
-        }
         let kind = self.kind;
         let chunk = self.chunk_len();
         let work = |first: usize, envs: &mut [RadarEnv<R>], obs: &mut [f64]| {
@@ -255,19 +248,26 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
     /// Writes every env's current observation (what its last step or reset returned) into
     /// `observations` (`num_envs × observation_len`, env-major).
     pub fn write_observations(&self, observations: &mut [f64]) -> Result<()> {
+        self.check_observations(observations)?;
         let (o, kind) = (self.observation_len(), self.kind);
-        if observations.len() != self.envs.len() * o {
-            return Err(BufferError {
-                name: "observations",
-                expected: self.envs.len() * o,
-                got: observations.len(),
-            }
-            .into());
-        }
         self.for_each_env_row(observations, o, MIN_CHUNK, |_, env, row| {
             env.write_observation_unchecked(kind, row);
         });
         Ok(())
+    }
+
+    /// An observation buffer must hold every env's row.
+    fn check_observations(&self, observations: &[f64]) -> Result<()> {
+        let expected = self.envs.len() * self.observation_len();
+        if observations.len() == expected {
+            return Ok(());
+        }
+        Err(BufferError {
+            name: "observations",
+            expected,
+            got: observations.len(),
+        }
+        .into())
     }
 
     /// Runs `f(index, env, row)` for every env and its `row_len`-entry row of `out`, in

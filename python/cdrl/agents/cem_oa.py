@@ -42,7 +42,7 @@ from tqdm import tqdm
 from cdrl import scenarios
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
-from cdrl.agents.options import option
+from cdrl.agents.options import RunConfig, option
 from cdrl.agents.population import member_seeds
 from cdrl.agents.training import TrainingInterrupted, check_positive_integers, member_dirs
 from cdrl.envs.vector import RadarVectorEnv
@@ -165,21 +165,19 @@ class CemOaPolicy:
 
 
 @dataclass
-class CemOaConfig:
+class CemOaConfig(RunConfig):
     """The cross-entropy search of CEM-OA's rule (see the module docs)."""
 
-    scenario: str = option("train_long", "training scenario, a name or a .toml path (never a case file)")
+    scenario: str = "train_long"
     """Training scenario (name or .toml path); never a case file."""
-    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
-    """Base seed of a single run (several seeds name their own)."""
+    num_envs: int = 48
+    """Episodes per candidate and generation (the same episodes for every candidate and OA)."""
     generations: int = option(12, "refits of the search distribution")
     """Refits of the search distribution."""
     population: int = option(16, "candidates per generation")
     """Candidates per generation (the first is the search mean itself)."""
     elites: int = 4
     """Candidates the distribution is refitted to."""
-    num_envs: int = option(48, "envs per seed")
-    """Episodes per candidate and generation (the same episodes for every candidate and OA)."""
     initial_std: float = 1.5
     """Standard deviation of the first generation, in the search's unconstrained coordinates."""
     min_std: float = 0.1

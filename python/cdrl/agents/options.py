@@ -48,6 +48,19 @@ def option(default: Any, help: str, flag: str | None = None, metavar: str | None
     return dataclasses.field(default=default, metadata={_KEY: spec})
 
 
+@dataclass
+class RunConfig:
+    """The options every trainer's config has (its base class): a trainer changes a default by
+    redeclaring the field with a plain default, and the option stays."""
+
+    scenario: str = option("train", "training scenario, a name or a .toml path (never a case file)")
+    """Training scenario (name or .toml path); never a case file."""
+    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
+    """Base seed of a single run (several seeds name their own)."""
+    num_envs: int = option(16, "envs per seed")
+    """Envs per seed (what each trainer steps them for: its docs)."""
+
+
 def declared_options(config_class: type) -> dict[str, OptionSpec]:
     """The option fields of ``config_class`` (by field name), including those a base class declares."""
     specs: dict[str, OptionSpec] = {}
@@ -160,6 +173,7 @@ class TrainOption:
             metavar = "{" + ",".join([*self.spec.choices, *["none"] * self.optional]) + "}"
         if metavar is None and self.optional:
             metavar = f"{self.field.upper()}|none"
+        metavar = metavar or self.flag.upper().replace("-", "_")  # the flag's, not the field's
         kwargs: dict[str, Any] = {"default": default, "help": f"{who}{self.spec.help} ({self.shown_defaults()})"}
         if self.is_bool:
             kwargs |= {"nargs": "?", "const": True}  # --flag alone means true

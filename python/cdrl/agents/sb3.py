@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from cdrl import files
-from cdrl.agents.options import option
+from cdrl.agents.options import RunConfig, option
 
 ALGOS = ("sb3-td3", "sb3-sac", "sb3-ddpg")
 
@@ -36,17 +36,14 @@ class SB3Policy:
 
 
 @dataclass
-class SB3Config:
-    """What ``cdrl train --algo sb3-*`` sets of an SB3 run (everything else is SB3's default)."""
+class SB3Config(RunConfig):
+    """What ``cdrl train --algo sb3-*`` sets of an SB3 run (everything else is SB3's default;
+    ``seed`` seeds SB3 and the env)."""
 
-    scenario: str = option("train", "training scenario, a name or a .toml path (never a case file)")
-    """Training scenario (name or .toml path)."""
-    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
-    """SB3's seed and the env's."""
+    num_envs: int = 8
+    """Envs of the ``RadarSB3VecEnv``."""
     total_steps: int = option(100_000, "env steps per seed", flag="steps")
     """Env steps to learn from."""
-    num_envs: int = option(8, "envs per seed")
-    """Envs of the ``RadarSB3VecEnv``."""
 
 
 def train(

@@ -36,7 +36,7 @@ from cdrl import scenarios
 from cdrl._core import Scenario
 from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
-from cdrl.agents.options import option
+from cdrl.agents.options import RunConfig, option
 from cdrl.agents.population import MemberSeeds, member_seeds
 from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
@@ -53,17 +53,13 @@ def check_positive_integers(config: Any, names: Sequence[str]) -> None:
 
 
 @dataclass
-class TrainConfig:
-    """What both trainers share: scenario, seed, collection, replay and evaluation."""
+class TrainConfig(RunConfig):
+    """What the gradient trainers share (beyond :class:`~cdrl.agents.options.RunConfig`'s
+    scenario, seed and ``num_envs``: envs per member, each vector step giving that many env
+    steps per member): collection, replay and evaluation."""
 
-    scenario: str = option("train", "training scenario, a name or a .toml path (never a case file)")
-    """Training scenario (name or .toml path)."""
-    seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
-    """Base seed of a single run (a population names its members' seeds instead)."""
     total_steps: int = option(800_000, "env steps per seed", flag="steps")
     """Env steps (slots of one radar) to collect per member, over its envs."""
-    num_envs: int = option(16, "envs per seed")
-    """Envs per member; each vector step gives this many env steps per member."""
     updates_per_step: int = 2
     """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
     learning_starts: int = 5_000
