@@ -8,7 +8,7 @@ import pytest
 
 import cdrl
 from cdrl import scenarios
-from cdrl.baselines import EqualAllocation, OptimizationAllocation
+from cdrl.baselines import EqualAllocation, OptimizationAllocation, baseline
 from cdrl.evaluation import EvaluationResult, SweepResult, confidence_interval, evaluate, evaluate_members, sweep
 from cdrl.policies import stack
 
@@ -161,3 +161,27 @@ def test_members_that_do_not_stack_run_one_after_another() -> None:
     _assert_same_runs(evaluate(ddpg, scen, episodes=2, seed=1, progress=False), runs[1], rtol=0.0)
     with pytest.raises(ValueError, match="no policies"):
         evaluate_members([], scen)
+
+
+def test_the_reproduction_gives_the_same_numbers_in_worker_processes(tmp_path: Path) -> None:
+    from cdrl import agents, pretrained
+    from cdrl.reproduce import evaluate_methods
+
+    methods: dict[str, list[tuple[int | None, cdrl.policies.Policy]]] = {
+        "CEM-OA": [(s, agents.load(pretrained.path_of("cem-oa", s))) for s in pretrained.seeds_of("cem-oa")[:2]],
+        "EA": [(None, baseline("ea"))],
+        "OA": [(None, baseline("oa"))],
+    }
+    short = {"time": {"episode_slots": 120}}
+    one = evaluate_methods(methods, ("case4",), 3, 0, tmp_path / "one", 1, **short)
+    two = evaluate_methods(methods, ("case4",), 3, 0, tmp_path / "two", 2, **short)  # two tasks, two workers
+    assert list(one) == list(two)  # the same order
+    for key, mr in one.items():
+        assert mr.seeds == two[key].seeds
+        for a, b in zip(mr.results, two[key].results, strict=True):
+            for metric, values in a.per_episode.items():
+                np.testing.assert_array_equal(values, b.per_episode[metric], err_msg=f"{key} {metric}")
+    saved = sorted(p.name for p in (tmp_path / "two" / "runs").iterdir())
+    assert saved == sorted(p.name for p in (tmp_path / "one" / "runs").iterdir()) and "case4_CEM-OA_seed1" in saved
+    with pytest.raises(ValueError, match="workers must be a positive integer"):
+        evaluate_methods(methods, ("case1",), 1, 0, tmp_path, 0)

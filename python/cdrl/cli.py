@@ -228,6 +228,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
         train=args.train,
         sweep_episodes=args.sweep_episodes,
         slots=args.slots,
+        workers=args.workers,
     )
     print(path.read_text())
     print(f"written to {path}, {args.out}/summary.json and {args.out}/figures/")
@@ -344,6 +345,12 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
         "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"
     )
     p.add_argument("--sweep-episodes", type=int, default=3)
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes for the evaluation (default: one per core, at most 2; the numbers do not depend on it)",
+    )
     common(p, 10)
     p.set_defaults(func=cmd_reproduce)
 

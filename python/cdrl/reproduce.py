@@ -15,7 +15,10 @@ trajectories, Case II weights, the δ sweep) and the saved runs.
 from __future__ import annotations
 
 import logging
+import multiprocessing
+import os
 import shutil
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +29,7 @@ from cdrl import agents, files, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.agents.logging import read_log
 from cdrl.baselines import baseline
-from cdrl.evaluation import evaluate_members, sweep
+from cdrl.evaluation import EvaluationResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
 from cdrl.reporting import CASES, TITLES, MethodResults, behaviour_tables, grid, report_sections, write_summary
@@ -66,18 +69,32 @@ def learned_agents(train: bool, seeds: int | None, runs: Path) -> dict[str, list
     return out
 
 
+def _evaluate_job(
+    policies: list[Policy], case: str, episodes: int, seed: int, num_threads: int | None, overrides: dict[str, Any]
+) -> list[EvaluationResult]:
+    """One (case, method) evaluation, in this process or a worker's."""
+    return evaluate_members(policies, case, episodes=episodes, seed=seed, progress=False, num_threads=num_threads, **overrides)
+
+
 def evaluate_methods(
     methods: dict[str, list[tuple[int | None, Policy]]],
     cases: tuple[str, ...],
     episodes: int,
     seed: int,
     out: Path,
+    workers: int = 1,
     **overrides: Any,
 ) -> dict[tuple[str, str], MethodResults]:
     """Every method (every seed of it) on every case; saves each run under ``out/runs``.
 
     The seeds of a learned method run side by side on one vector env per case, and so do the
-    baselines (:func:`cdrl.evaluation.evaluate_members`): the same episodes as one run each."""
+    baselines (:func:`cdrl.evaluation.evaluate_members`): the same episodes as one run each.
+    With ``workers`` > 1 the (case, method) evaluations run in that many worker processes, each
+    env on ``cores // workers`` threads: every number is the same (each evaluation is seeded by
+    itself), and results are saved and tabled in the same order; only the decision latencies,
+    timed while the workers share the cores, are slower."""
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
     table: dict[tuple[str, str], MethodResults] = {}
     learned = {name: members for name, members in methods.items() if members[0][0] is not None}
     single = [(name, members[0][1]) for name, members in methods.items() if members[0][0] is None]
@@ -86,17 +103,30 @@ def evaluate_methods(
     ]
     if single:
         jobs.append(([name for name, _ in single], [None] * len(single), [p for _, p in single]))
-    with tqdm(total=len(cases) * sum(len(p) for _, _, p in jobs), desc="reproduce", unit="run") as bar:
-        for case in cases:
-            for names, seeds, policies in jobs:
-                runs = evaluate_members(policies, case, episodes=episodes, seed=seed, progress=False, **overrides)
-                for name, s, r in zip(names, seeds, runs, strict=True):
-                    r.save(out / "runs" / (f"{case}_{name}" if s is None else f"{case}_{name}_seed{s}"))
-                    mr = table.setdefault((name, case), MethodResults(name, case, [], None if s is None else []))
-                    mr.results.append(r)
-                    if s is not None and mr.seeds is not None:
-                        mr.seeds.append(s)
-                bar.update(len(policies))
+    tasks = [(case, job) for case in cases for job in jobs]
+    threads = None if workers == 1 else max(1, (os.cpu_count() or 1) // workers)
+
+    def keep(case: str, job: tuple[list[str], list[int | None], list[Policy]], runs: list[EvaluationResult]) -> None:
+        for name, s, r in zip(job[0], job[1], runs, strict=True):
+            r.save(out / "runs" / (f"{case}_{name}" if s is None else f"{case}_{name}_seed{s}"))
+            mr = table.setdefault((name, case), MethodResults(name, case, [], None if s is None else []))
+            mr.results.append(r)
+            if s is not None and mr.seeds is not None:
+                mr.seeds.append(s)
+
+    with tqdm(total=sum(len(job[2]) for _, job in tasks), desc="reproduce", unit="run") as bar:
+        if workers == 1:
+            for case, job in tasks:
+                keep(case, job, _evaluate_job(job[2], case, episodes, seed, None, overrides))
+                bar.update(len(job[2]))
+        else:
+            # spawn, not fork: the parent holds torch's and the core's thread pools.
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+                futures = [pool.submit(_evaluate_job, job[2], case, episodes, seed, threads, overrides) for case, job in tasks]
+                for (case, job), future in zip(tasks, futures, strict=True):
+                    keep(case, job, future.result())
+                    bar.update(len(job[2]))
     return table
 
 
@@ -108,8 +138,10 @@ def reproduce(
     train: bool = False,
     sweep_episodes: int = 3,
     slots: int | None = None,
+    workers: int | None = None,
 ) -> Path:
-    """Runs the comparison and writes ``out``; returns ``out/reproduction.md``."""
+    """Runs the comparison and writes ``out``; returns ``out/reproduction.md``. ``workers``:
+    processes for the evaluation (default: one per core, at most 2; see :func:`evaluate_methods`)."""
     out = Path(out)
     figures = out / "figures"
     overrides: dict[str, Any] = {"time": {"episode_slots": slots}} if slots is not None else {}
@@ -123,7 +155,8 @@ def reproduce(
         LEARNED[name]: [(s, p) for s, p, _ in members] for name, members in learned.items()
     }
     methods |= {b.upper(): [(None, baseline(b))] for b in ("ea", "da", "oa")}
-    table = evaluate_methods(methods, CASES, episodes, seed, out, **overrides)
+    workers = min(2, os.cpu_count() or 1) if workers is None else workers
+    table = evaluate_methods(methods, CASES, episodes, seed, out, workers, **overrides)
     for case in CASES:
         firsts = [table[(m, case)].results[0] for m in methods]
         for r in firsts:

@@ -105,13 +105,16 @@ def evaluate_members(
     num_envs: int | None = None,
     record_series: bool = True,
     progress: bool = True,
+    num_threads: int | None = None,
     **overrides: Any,
 ) -> list[EvaluationResult]:
     """:func:`evaluate` for each of ``policies`` (the seeds of a method, or several baselines),
     on the same episodes: member ``k``'s episode ``e`` is exactly the episode ``e`` it would
     get alone. Members that stack (:func:`cdrl.policies.stack`) run side by side in one vector
     env of ``members × num_envs`` radars with one batched decision per slot; any others run one
-    after another. ``num_envs`` is the episodes per member and batch (default up to 64)."""
+    after another. ``num_envs`` is the episodes per member and batch (default up to 64);
+    ``num_threads`` the env's worker threads (default one per core; the numbers never depend
+    on it)."""
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     if not policies:
@@ -139,7 +142,8 @@ def evaluate_members(
     with _torch_threads(1):
         for group in groups:
             acting = group[0] if together is None else together
-            out += _evaluate_group(group, acting, scen, scen.name or str(scenario), episodes, batch, seed, record_series, bar)
+            label = scen.name or str(scenario)
+            out += _evaluate_group(group, acting, scen, label, episodes, batch, seed, record_series, bar, num_threads)
     bar.close()
     return out
 
@@ -172,6 +176,7 @@ def _evaluate_group(
     seed: int,
     record_series: bool,
     bar: tqdm,
+    num_threads: int | None = None,
 ) -> list[EvaluationResult]:
     """``episodes`` episodes of each of ``members``, ``acting`` deciding for all of them."""
     k = len(members)
@@ -188,7 +193,7 @@ def _evaluate_group(
         # members apart (the baselines, whose rules cost very differently), else the batch's.
         split: Callable[[], list[float]] | None = getattr(acting, "member_seconds", None)
         before = np.asarray(split()) if split else 0.0
-        stats, recorded, seconds, drawn = _run_batch(acting, scen, k, m, seed + b, record_series and b == 0, bar)
+        stats, recorded, seconds, drawn = _run_batch(acting, scen, k, m, seed + b, record_series and b == 0, bar, num_threads)
         per_member = np.asarray(split()) - before if split else np.full(k, seconds / k)
         latency.append(per_member / (scen.episode_slots * m) * 1e6)
         for i in range(k):
@@ -254,14 +259,20 @@ class _Timed:
 
 
 def _run_batch(
-    policy: Policy, scen: Scenario, k: int, m: int, seed: int, record: bool, bar: tqdm
+    policy: Policy, scen: Scenario, k: int, m: int, seed: int, record: bool, bar: tqdm, num_threads: int | None = None
 ) -> tuple[dict[str, list[float]], list[dict[str, np.ndarray]] | None, float, list[dict[str, Any]]]:
     """One batch of ``m`` episodes for each of ``k`` members (member ``i`` on envs
     ``[i·m, (i + 1)·m)``, each group on the streams of ``seed``); returns per-env metrics, each
     member's episode-0 series, the seconds spent in the policy, and each member's episode-0
     drawn features (empty unless the scenario randomises)."""
     env = RadarVectorEnv(
-        k * m, scen, seed=seed, observation=policy.observation, action_space=action_space_of(policy), infos=EVALUATION_INFOS
+        k * m,
+        scen,
+        seed=seed,
+        observation=policy.observation,
+        action_space=action_space_of(policy),
+        num_threads=num_threads,
+        infos=EVALUATION_INFOS,
     )
     obs, _ = env.reset(seed=[seed] * k)
     firsts = [i * m for i in range(k)]
