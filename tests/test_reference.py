@@ -58,14 +58,15 @@ def close(a: object, b: object) -> None:
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * scale)
 
 
-def actions(rng: np.random.Generator) -> np.ndarray:
-    """Zero dwells, over-budget actions and ordinary ones."""
+def actions(rng: np.random.Generator, n: int = 5) -> np.ndarray:
+    """Zero dwells, over-budget actions and ordinary ones for ``n`` track slots (each dwell
+    scaled by 5 / n, so that the sums are what five slots would request)."""
     r = rng.random()
     if r < 0.2:
-        return np.zeros(5)
+        return np.zeros(n)
     if r < 0.4:
-        return rng.uniform(0.0, 2.0, 5)
-    return rng.uniform(0.0, 0.6, 5)
+        return rng.uniform(0.0, 2.0 * 5 / n, n)
+    return rng.uniform(0.0, 0.6 * 5 / n, n)
 
 
 def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
@@ -79,7 +80,7 @@ def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
         if t % 25 == 0:  # the replaying binding's baseline allocation, on the state both hold
             for rule in ("ea", "da"):  # the reference has no OA
                 close(rust.baseline_action(rule, 0.8), ref.baseline_action(rule, 0.8))
-        a = actions(rng)[:n]
+        a = actions(rng, n)
         o1, r1, te1, tr1, i1 = rust.step(a)
         o2, r2, te2, tr2, i2 = ref.step(a)
         close(o1, o2)
@@ -109,10 +110,14 @@ def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
     return seen
 
 
-@pytest.mark.parametrize("name", scenarios.NAMES)
+# Every scenario file but dense_30: the reference's assignment is a brute-force search,
+# exponential in the initiation buffers (30 there; 5 s a slot). dense_20 checks N > 5.
+@pytest.mark.parametrize("name", [n for n in scenarios.NAMES if n != "dense_30"])
 def test_step_by_step_on_every_case_file(name: str) -> None:
-    scenario = scenarios.load(name, time={"episode_slots": 400})
-    seen = run_pair(scenario, 500, seed=sum(map(ord, name)))  # past the end and into a second episode
+    # The dense scenarios' 10-30 tracks make the numpy reference slow: shorter episodes.
+    slots = 400 if name in scenarios.PAPER_NAMES else 150
+    scenario = scenarios.load(name, time={"episode_slots": slots})
+    seen = run_pair(scenario, slots + 100, seed=sum(map(ord, name)))  # past the end and into a second episode
     assert seen["confirmations"] >= 1 and seen["zero"] > 0 and seen["over"] > 0 and seen["resets"] == 1
 
 

@@ -13,9 +13,34 @@ from cdrl import scenarios
 @pytest.mark.parametrize("name", scenarios.NAMES)
 def test_every_case_file_loads(name: str) -> None:
     s = scenarios.load(name)
-    assert s.name == name
-    assert s.max_tracks == 5 and s.revisit_interval_s == 2.5
-    assert s.episode_slots == (2000 if name in ("train", "train_randomized") else 10_000)
+    assert s.name == name and s.revisit_interval_s == 2.5
+    dense = name in scenarios.DENSE_NAMES
+    assert s.max_tracks == (int(name.split("_")[1]) if name.startswith("dense") else 10 if dense else 5)
+    assert s.episode_slots == (2000 if name in ("train", "train_randomized", "train_dense") else 10_000)
+
+
+def test_the_dense_files_are_their_generators_and_hold_their_occupancy(tmp_path: Path) -> None:
+    from cdrl.scenarios import make_dense
+
+    for path in make_dense.write(tmp_path):
+        assert path.read_text() == scenarios.path_of(path.stem).read_text(), f"{path.stem} was edited by hand"
+    for n in make_dense.FROZEN_TRACKS:
+        data = tomllib.loads(scenarios.path_of(f"dense_{n}").read_text())
+        assert data["tracker"]["max_tracks"] == data["initiation"]["max_buffers"] == n
+        targets = [
+            make_dense.Target(t["appear_slot"], *t["position_m"], *t["velocity_mps"], t["max_age_slots"]) for t in data["targets"]
+        ]
+        assert abs(make_dense.mean_present(targets) - 0.8 * n) <= 0.05 * 0.8 * n
+        # In progress at slot 0: 0.8 N targets whose remaining lives spread over the age limit.
+        first = [t for t in targets if t.appear_slot == 0]
+        assert len(first) == round(0.8 * n) and min(t.max_age_slots for t in first) < 1500 < max(t.max_age_slots for t in first)
+    threat = tomllib.loads(scenarios.path_of("dense_20_threat").read_text())
+    assert threat["targets"] == tomllib.loads(scenarios.path_of("dense_20").read_text())["targets"]
+    assert threat["weights"]["kind"] == "asset" and len(threat["interference"]) == 2
+    # The spawn probability holds 0.8 N targets: mean lifetime (slots) × rate = 8 at N = 10.
+    lifetime = make_dense.mean_lifetime_slots(20_000)
+    assert 2500 < lifetime < 3000
+    assert make_dense.spawn_probability(10, lifetime) * lifetime / make_dense.INTERVAL_SLOTS == pytest.approx(8.0)
 
 
 def test_case_one_is_frozen_with_five_or_six_targets() -> None:
