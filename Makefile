@@ -11,7 +11,11 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 run: build
 	$(PY) -m cdrl reproduce --out results
 
-test: lint rust-test py-test
+# The Rust suite beside the rest: its build needs no Python, so on a fresh machine it compiles
+# while pip installs the dependencies (about 90 s of a 2-core CI run); then the Python suite.
+test:
+	$(MAKE) -j2 --output-sync=line lint rust-test
+	$(MAKE) py-test
 
 # The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
 # would run a second release build through maturin's backend; ci/requirements.py says more).
