@@ -29,11 +29,11 @@ venv: $(DEPS)
 
 # Rebuilds the extension in place after any Rust change (a no-op for cargo otherwise).
 build: $(DEPS)
-	PIP_QUIET=1 $(VENV)/bin/maturin develop --release -q
+	+PIP_QUIET=1 $(VENV)/bin/maturin develop --release -q
 
 lint: build
 	cargo fmt --all -- --check
-	cargo clippy --workspace --all-targets -- -D warnings
+	+cargo clippy --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests benches ci
 	$(VENV)/bin/ruff format --check python tests benches ci
 	$(PY) -m mypy
@@ -44,7 +44,7 @@ lint: build
 # (mkdocs.yml), the Rust crates' into target/doc/.
 docs: $(DEPS)
 	$(VENV)/bin/mkdocs build --strict -q
-	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
+	+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
 
 # The Python suite on the lowest versions of the main dependencies that pyproject.toml declares
 # (ci/floor-constraints.txt), in its own venv; the clients whose tests skip without them
@@ -55,8 +55,10 @@ test-floor:
 		"pytest-xdist>=3.5" "hypothesis>=6.100" "cma>=3.2" "pyarrow>=15" "minari>=0.5,<0.6" "h5py>=3.10" "maturin>=1.5,<2"
 	.venv-floor/bin/python -m pytest
 
+# `+`: cargo joins make's jobserver, so that beside the lint step it takes no more cores than
+# `make -j2` has (and does not warn that the jobserver is closed to it).
 rust-test:
-	cargo test --workspace
+	+cargo test --workspace
 
 py-test: build
 	$(PY) -m pytest
