@@ -385,3 +385,19 @@ def test_the_policy_loops_metric_means_are_the_cores_episode_means() -> None:
         np.testing.assert_allclose(sums.means()[m], core.episodes[m], rtol=1e-12, err_msg=m)
     np.testing.assert_allclose(members.means()["utility"], sums.means()["utility"].reshape(2, 2).mean(axis=1), rtol=1e-12)
     assert set(sums.means()) == set(loop.SLOT_METRICS) and loop.reported("lagrange_multiplier") == "lambda_mean"
+
+
+def test_a_python_policy_collects_the_same_lean_record_as_the_core() -> None:
+    class InPython:
+        observation, name = "centralized", "da-in-python"
+
+        def act(self, observations: np.ndarray, env: cdrl.RadarVectorEnv) -> np.ndarray:
+            return env.baseline_actions("da", 0.8)
+
+    kw = {"num_envs": 3, "slots": 140, "seed": 4, "record": ("rewards",), **SHORT}
+    core = rollouts.collect("da", "case2", track_fraction=0.8, **kw)
+    python = rollouts.collect(InPython(), "case2", **kw)
+    assert core.rewards is not None and python.rewards is not None and not python.infos
+    np.testing.assert_array_equal(python.rewards, core.rewards)
+    for key, v in core.episodes.items():
+        np.testing.assert_allclose(python.episodes[key], v, rtol=1e-12, err_msg=key)

@@ -230,8 +230,18 @@ def iter_collect(
     if observation is None:
         observation = policy.observation if isinstance(policy, Policy) and not isinstance(policy, str) else "centralized"
     kind = action_space_of(policy) if isinstance(policy, Policy) and not isinstance(policy, (str, _Baseline)) else None
+    # The same selection for a policy stepped from Python: its env fills the infos the batch needs.
+    needed = core_outputs(record)
+    infos = None if "infos" in record else tuple(k for k in needed if k in INFO_KEYS)
     env = RadarVectorEnv(
-        num_envs, scenario, seed=seed, observation=observation, action_space=kind, num_threads=num_threads, **overrides
+        num_envs,
+        scenario,
+        seed=seed,
+        observation=observation,
+        action_space=kind,
+        num_threads=num_threads,
+        infos=infos,
+        **overrides,
     )
     core = _core_policy(policy, env, seed, track_fraction)
     observation = canonical_observation(observation)
@@ -243,8 +253,7 @@ def iter_collect(
         raise ValueError(f"policy {policy.name} reads {policy.observation!r} observations, not {observation!r}")
     s = env.scenario
     obs, _ = env.reset()
-    outputs = core_outputs(record)
-    size = chunk or chunk_slots(env, max_bytes, outputs if core is not None else None)
+    size = chunk or chunk_slots(env, max_bytes, needed if core is not None else None)
     if size < 1:
         raise ValueError(f"chunk must be a positive number of slots, got {chunk!r}")
     accounts = _EpisodeAccounts(num_envs)
@@ -253,7 +262,7 @@ def iter_collect(
         t = min(size, slots - done_so_far)
         first = obs
         if core is not None:
-            actions, out = env.rollout(core, t, outputs)
+            actions, out = env.rollout(core, t, needed)
             obs = out["observations"][-1] if "observations" in out else env.observe()
         else:
             actions, out = _python_loop(policy, env, obs, t)  # type: ignore[arg-type]
@@ -274,7 +283,7 @@ def _python_loop(policy: Policy, env: RadarVectorEnv, obs: np.ndarray, slots: in
     """``slots`` steps of ``policy`` through the vector env, stacked like the core's output."""
     stacked = Stacked()
     run(policy.act, env, obs, slots, observers=(stacked,))
-    return stacked.arrays(INFO_KEYS)
+    return stacked.arrays([k for k in INFO_KEYS if k in stacked.steps[0].infos])
 
 
 def collect(
