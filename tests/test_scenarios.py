@@ -118,3 +118,26 @@ def test_bad_randomisation_is_named() -> None:
     ]:
         with pytest.raises(cdrl.ConfigError, match=words):
             scenarios.load("train_randomized", **{key: value})
+
+
+def test_dense_training_at_n_is_train_dense_scaled() -> None:
+    from cdrl import scenarios as sc
+
+    assert sc.dense_training(10).to_toml() == sc.load("train_dense").to_toml()
+    assert sc.dense_training(20).max_tracks == 20
+
+    def alive(n: int) -> float:
+        env = cdrl.RadarVectorEnv(8, sc.dense_training(n), seed=3)
+        env.reset(seed=3)
+        counts = []
+        for t in range(2000):
+            env.step(env.baseline_actions("ea", 0.9))
+            if t % 50 == 0:
+                counts += [len(tr["id"]) for tr in env.targets()]
+        return float(np.mean(counts))
+
+    # Twice the slots, twice the spawns and starting targets: twice the targets alive.
+    ratio = alive(20) / alive(10)
+    assert 1.8 < ratio < 2.2, ratio
+    with pytest.raises(ValueError, match="positive integer"):
+        sc.dense_training(0)

@@ -1,7 +1,7 @@
 """The ``cdrl`` command line: train, evaluate, reproduce, sweep, compare, plot.
 
 cdrl reproduce [--seeds K] [--train]            the paper's comparison, across seeds (results/)
-cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; or dqn, cem-oa, res-ddpg)
+cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; any cdrl trainer)
 cdrl tune --algo ddpg --space S.toml --out DIR  hyperparameter search on Ray Tune
 cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), saved and summarised
 cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
@@ -37,7 +37,7 @@ SUMMARY_ROWS = (
 
 def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
     """The policies a command-line name stands for, with their training seeds: a baseline
-    (``ea``, ``da``, ``oa``; no seed), a shipped agent (``ddpg``, ``dqn``, ``cem-oa``: every shipped seed),
+    (``ea``, ``da``, ``oa``; no seed), a shipped agent (a key of ``pretrained.AGENTS``: every shipped seed),
     a population run folder (every ``seed_*/``) or a checkpoint path."""
     from cdrl import agents, pretrained
 
@@ -281,7 +281,7 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     """The ``cdrl`` parser; without ``train_options``, ``cdrl train`` has none of its trainer
     options (``main`` builds them only for that command)."""
     parser = argparse.ArgumentParser(prog="cdrl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    from cdrl import __version__
+    from cdrl import __version__, pretrained
 
     parser.add_argument("--version", action="version", version=f"cdrl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -296,7 +296,8 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument(
         "--policy",
         required=True,
-        help="ea, da, oa, ddpg, dqn or cem-oa (every shipped seed), a run folder (every seed_*/ in it) or a checkpoint path",
+        help=f"{', '.join(BASELINES)}, {', '.join(pretrained.AGENTS)} (every shipped seed), a run folder (every seed_*/ in it) "
+        "or a checkpoint path",
     )
     p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--track-fraction", type=float, default=0.9, help="baselines' tracking budget δ (fraction of T0)")
@@ -339,7 +340,10 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("reproduce", help="the paper's comparison: CDRL-DDPG, CDRL-DQL, EA, DA, OA (and CEM-OA) on Cases I-IV")
+    p = sub.add_parser(
+        "reproduce",
+        help="the paper's comparison: every shipped agent, EA, DA and OA on Cases I-IV (and the dense cases)",
+    )
     p.add_argument("--train", action="store_true", help="retrain every shipped agent first (runs/<agent>), --seeds seeds each")
     p.add_argument(
         "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"
@@ -355,7 +359,7 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("tune", help="hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)")
-    p.add_argument("--algo", required=True, help="a cdrl trainer: ddpg, dqn, cem-oa or res-ddpg")
+    p.add_argument("--algo", required=True, help="a cdrl trainer (as `cdrl train --algo`)")
     p.add_argument("--space", type=Path, required=True, help="search-space TOML ([search] and [space.FIELD] tables)")
     p.add_argument("--scenario", default="train", help="training scenario (never a case file)")
     p.add_argument("--steps", type=int, default=None, help="env steps per seed and trial")

@@ -45,7 +45,7 @@ class Trainer:
 
 def trainers() -> dict[str, Trainer]:
     """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
-    from cdrl.agents import cem_oa, ddpg, dqn, residual, training
+    from cdrl.agents import cem_oa, ddpg, dqn, residual, set_ddpg, training
 
     return {
         "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort),
@@ -53,6 +53,9 @@ def trainers() -> dict[str, Trainer]:
         cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort),
         residual.ALGO: Trainer(
             residual.ResidualConfig, residual.train, residual.policy_from_checkpoint, ("actor",), training.effort
+        ),
+        set_ddpg.ALGO: Trainer(
+            set_ddpg.SetDDPGConfig, set_ddpg.train, set_ddpg.policy_from_checkpoint, set_ddpg.ACTOR_PARTS, training.effort
         ),
     }
 

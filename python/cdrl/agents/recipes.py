@@ -18,6 +18,14 @@ def config(recipe: Recipe) -> Any:
     return trainers()[recipe.algo].config(**recipe.options)
 
 
+def trains_dense(recipe: Recipe) -> bool:
+    """Whether the recipe trains on a dense scenario (docs/model.md §10): its agent is meant for
+    any number of track slots, and the dense cases are among its tests."""
+    from cdrl import scenarios
+
+    return str(config(recipe).scenario) in scenarios.DENSE_NAMES
+
+
 def train(recipe: Recipe, out: Path, seeds: list[int]) -> list[Path]:
     """Trains ``seeds`` of the recipe into ``out/seed_<s>/``; returns the checkpoints."""
     return trainers()[recipe.algo].train(config(recipe), out, seeds=seeds)

@@ -19,7 +19,7 @@ from typing import Any
 
 from cdrl._core import ConfigError, Scenario
 
-__all__ = ["DENSE_NAMES", "NAMES", "PAPER_NAMES", "Scenario", "check_keywords", "load", "path_of", "sections"]
+__all__ = ["DENSE_NAMES", "NAMES", "PAPER_NAMES", "Scenario", "check_keywords", "dense_training", "load", "path_of", "sections"]
 
 _HERE = Path(__file__).parent
 #: The paper's scenarios (five track slots).
@@ -96,3 +96,27 @@ def load(name_or_path: str | Path | Scenario = "train", **overrides: Any) -> Sce
             raise ConfigError(f"scenario file {str(path)!r} is not UTF-8 text (byte {e.start}): a scenario is a TOML file") from e
     pairs = [pair for key, value in overrides.items() for pair in _flatten(key, value)]
     return Scenario.from_toml(text, pairs)
+
+
+def dense_training(tracks: int) -> Scenario:
+    """``train_dense``'s spawn model at ``tracks`` track slots (and as many initiation buffers):
+    the spawn probability and the starting targets (4–12 at 10 slots) scaled by ``tracks / 10``,
+    so that ``tracks / 10`` times ``train_dense``'s targets are alive (about ``tracks`` over an
+    episode), 2000 slots each (docs/model.md §10). Fresh episodes of it are where an agent
+    trained at 10 slots is *validated* at another count; the frozen ``dense_*`` episodes are
+    its tests."""
+    if not isinstance(tracks, int) or isinstance(tracks, bool) or tracks < 1:
+        raise ValueError(f"tracks must be a positive integer, got {tracks!r}")
+    base = load("train_dense")
+    spawn = tomllib.loads(base.to_toml())["spawn"]
+    scale = tracks / base.max_tracks
+    return load(
+        base,
+        tracker={"max_tracks": tracks},
+        initiation={"max_buffers": tracks},
+        spawn={
+            "probability": min(1.0, spawn["probability"] * scale),
+            "initial_targets_min": round(spawn["initial_targets_min"] * scale),
+            "initial_targets_max": round(spawn["initial_targets_max"] * scale),
+        },
+    )

@@ -1,0 +1,57 @@
+"""Validation of agents for any number of track slots at slot counts they were not trained at.
+
+    python benches/validate_dense.py RUN [RUN ...] [--tracks 20 30] [--episodes 8]
+
+Each RUN is a population folder (``seed_*/checkpoint.pt``, e.g. ``runs/set`` from ``cdrl train
+--algo set-ddpg --seeds 0-4``) or a shipped agent's name (``set``). Every seed and EA, DA, OA run
+the same fresh episodes of ``scenarios.dense_training(N)`` — the training scenario's spawn model
+at N track slots, never the frozen ``dense_*`` test episodes — on the evaluation streams of seed
+20 000, which training never uses. Prints, per N, the utility IQM over seeds × episodes with its
+95 % interval, every seed's mean and the probability of improvement over DA and OA
+(docs/training.md, "CDRL-SET").
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from cdrl import agents, scenarios
+from cdrl.baselines import baseline
+from cdrl.evaluation import evaluate_members
+from cdrl.reporting import MethodResults, prob_improvement
+
+SEED = 20_000
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("runs", nargs="+", help="population folders or shipped agent names")
+    p.add_argument("--tracks", type=int, nargs="+", default=[20, 30])
+    p.add_argument("--episodes", type=int, default=8)
+    args = p.parse_args()
+    for n in args.tracks:
+        scen = scenarios.dense_training(n)
+        names = ("EA", "DA", "OA")
+        rules = evaluate_members(
+            [baseline(b) for b in names], scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False
+        )
+        base = {name: MethodResults(name, f"N={n}", [r], None) for name, r in zip(names, rules, strict=True)}
+        print(f"N = {n}: " + ", ".join(f"{k} {m.utility_iqm().mean:.4g}" for k, m in base.items()))
+        for run in args.runs:
+            seeds = agents.load_seeds(run)
+            runs = evaluate_members(
+                [q for _, q in seeds], scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False
+            )
+            ours = MethodResults(run, f"N={n}", runs, [s for s, _ in seeds])
+            per_seed = np.round([r.per_episode["utility"].mean() for r in runs], -2)
+            print(
+                f"  {run}: IQM {ours.utility_iqm()}, seeds {per_seed.tolist()}, "
+                f"P(> DA) {prob_improvement(ours, base['DA']):.2f}, P(> OA) {prob_improvement(ours, base['OA']):.2f}",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
