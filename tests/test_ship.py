@@ -16,13 +16,15 @@ def test_ship_exports_a_run_and_keeps_the_agents_without_one(tmp_path) -> None:
     target.mkdir()
     page = (
         "# The shipped agents\n\n## CDRL-DDPG (`ddpg/seed_<s>.pt`)\n\n- command: earlier\n\n"
-        "## CEM-OA (`cem-oa/seed_<s>.pt`)\n\n- command: earlier too\n\n## Notes\n\nnot an agent\n"
+        "## CEM-OA (`cem-oa/seed_<s>.pt`)\n\n- command: earlier too\n\n"
+        "## CDRL-SET (`set/seed_<s>.pt`)\n\n- command: earlier still\n\n## Notes\n\nnot an agent\n"
     )
     (target / "TRAINING.md").write_text(page)
     runs = tmp_path / "runs"
     dqn.train(dqn.DQNConfig(**SHORT), runs / "dqn", seeds=[0, 1], progress=False)
     text = ship(runs, target).read_text()
-    assert "- command: earlier\n" in text and "- command: earlier too\n" in text and "not an agent" not in text
+    assert "- command: earlier\n" in text and "- command: earlier too\n" in text and "- command: earlier still\n" in text
+    assert "not an agent" not in text
     assert "`cdrl train --algo dqn --num-envs 8 --steps 1280 --eval-every 640 --seeds 0-1 --out runs/dqn`" in text
     assert sorted(p.name for p in (target / "dqn").iterdir()) == ["seed_0.pt", "seed_0_log.csv", "seed_1.pt", "seed_1_log.csv"]
     assert agents.load(target / "dqn" / "seed_1.pt").name == "CDRL-DQL"

@@ -14,12 +14,16 @@ import pytest
 
 import cdrl
 from cdrl import agents, behaviour, pretrained, statistics
+from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import action_space_of
 from cdrl.reporting import CASES, MethodResults, prob_improvement
 
 EPISODES = 4
 SHIPPED = {recipe.title: name for name, recipe in pretrained.AGENTS.items()}
+#: The dense cases the findings are also checked on, for the agents trained for any number of
+#: track slots: the two track-slot counts CDRL-SET never saw (``cdrl reproduce`` has all four).
+DENSE = ("dense_20", "dense_30")
 BUDGET_LIMIT = 0.9
 _cache: dict[tuple[str, str], MethodResults] = {}
 
@@ -53,6 +57,23 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_oa", "CDRL-DQL", "case3_slow"): "IQM −9320 against OA's −6931 (−34 %)",
     ("beats_oa", "CDRL-DQL", "case3_fast"): "IQM −9902 against OA's −7099 (−39 %)",
     ("beats_oa", "CDRL-DQL", "case4"): "IQM −3.962e4 against OA's −3.675e4 (−7.8 %)",
+    # CDRL-SET is trained on dense skies (N = 10, 4-12 targets); the paper's cases hold 1-3
+    # targets at a time, where it scans far more than the baselines (budget 0.59-0.65 of T0).
+    ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.00: it spends 0.59 of T0 where EA spends 0.76",
+    ("beats_ea", "CDRL-SET", "case2"): "P(CDRL-SET > EA) = 0.00",
+    ("beats_ea", "CDRL-SET", "case3_slow"): "P(CDRL-SET > EA) = 0.60",
+    ("beats_ea", "CDRL-SET", "case3_fast"): "P(CDRL-SET > EA) = 0.60",
+    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.05",
+    ("beats_da", "CDRL-SET", "case2"): "IQM −5.42e4 [−5.64e4, −5.34e4] against DA's −4.69e4 [−4.70e4, −4.66e4]",
+    ("beats_da", "CDRL-SET", "case4"): "IQM −4.26e4 [−4.48e4, −4.14e4] against DA's −3.83e4 [−3.83e4, −3.82e4]",
+    ("beats_da", "CDRL-SET", "dense_30"): "IQM −1.285e6 [−1.368e6, −1.241e6] against DA's −1.343e6 [−1.364e6, −1.315e6]: overlap",
+    ("beats_oa", "CDRL-SET", "case1"): "IQM −2.560e4 against OA's −2.134e4 (−20 %)",
+    ("beats_oa", "CDRL-SET", "case2"): "IQM −5.419e4 against OA's −4.451e4 (−22 %)",
+    ("beats_oa", "CDRL-SET", "case3_slow"): "IQM −1.051e4 against OA's −6931 (−52 %)",
+    ("beats_oa", "CDRL-SET", "case3_fast"): "IQM −1.198e4 against OA's −7099 (−69 %)",
+    ("beats_oa", "CDRL-SET", "case4"): "IQM −4.262e4 against OA's −3.675e4 (−16 %)",
+    ("beats_oa", "CDRL-SET", "dense_20"): "IQM −6.877e5 [−7.217e5, −6.684e5] against OA's −6.494e5 (−5.9 %)",
+    ("beats_oa", "CDRL-SET", "dense_30"): "IQM −1.285e6 [−1.368e6, −1.241e6] against OA's −1.193e6 (−7.7 %)",
     # CEM-OA's bank only fills in empty slots, and Case III's arc targets fill every slot: level.
     ("beats_oa", "CEM-OA", "case3_slow"): "IQM −6917.9 [−6918.4, −6917.0] against OA's −6931.3 [−6950.7, −6913.2]: overlap",
     ("beats_oa", "CEM-OA", "case3_fast"): "IQM −7084.8 [−7085.2, −7084.0] against OA's −7098.6 [−7117.2, −7080.8]: overlap",
@@ -75,10 +96,16 @@ def results(method: str, case: str) -> MethodResults:
     return _cache[(method, case)]
 
 
-def params(test: str, cases: tuple[str, ...] = CASES) -> list:
+def any_n(method: str) -> bool:
+    """Whether the shipped agent is trained for any number of track slots (on a dense scenario)."""
+    return recipes.trains_dense(pretrained.AGENTS[SHIPPED[method]])
+
+
+def params(test: str, cases: tuple[str, ...] = CASES, dense: bool = False) -> list:
+    """Every shipped agent on ``cases``; with ``dense``, also those that act at any N on :data:`DENSE`."""
     out = []
     for method in SHIPPED:
-        for case in cases:
+        for case in (*cases, *(DENSE if dense and any_n(method) else ())):
             gap = NOT_REACHED.get((test, method, case))
             marks = [pytest.mark.xfail(strict=True, reason=gap)] if gap else []
             out.append(pytest.param(method, case, marks=marks, id=f"{method}-{case}"))
@@ -86,13 +113,13 @@ def params(test: str, cases: tuple[str, ...] = CASES) -> list:
 
 
 # Finding 1: every agent beats EA in every case (P(improvement) ≥ 0.9), and DA in Cases II and IV.
-@pytest.mark.parametrize(("method", "case"), params("beats_ea"))
+@pytest.mark.parametrize(("method", "case"), params("beats_ea", dense=True))
 def test_beats_equal_allocation(method: str, case: str) -> None:
     p = prob_improvement(results(method, case), results("EA", case))
     assert p >= 0.9, f"P({method} > EA) = {p:.2f} on {case}"
 
 
-@pytest.mark.parametrize(("method", "case"), params("beats_da", ("case2", "case4")))
+@pytest.mark.parametrize(("method", "case"), params("beats_da", ("case2", "case4"), dense=True))
 def test_beats_distance_allocation_intervals_apart(method: str, case: str) -> None:
     ours, da = results(method, case).utility_iqm(), results("DA", case).utility_iqm()
     assert ours.low > da.high, f"{method} IQM {ours} against DA {da} on {case}"
@@ -126,14 +153,14 @@ def test_behaviour_shows_more_than_equal_allocation(method: str, case: str) -> N
 
 
 # Finding 4: within the budget on average in every case.
-@pytest.mark.parametrize(("method", "case"), params("budget"))
+@pytest.mark.parametrize(("method", "case"), params("budget", dense=True))
 def test_mean_budget_within_the_limit(method: str, case: str) -> None:
     budget = results(method, case).side("budget_fraction").mean
     assert budget <= BUDGET_LIMIT + 0.01, f"{method} spends {budget:.4f} of T0 on {case}"
 
 
 # Finding 5: without the shortcut: no more missed or never-confirmed targets than OA.
-@pytest.mark.parametrize(("method", "case"), params("no_shortcut"))
+@pytest.mark.parametrize(("method", "case"), params("no_shortcut", dense=True))
 def test_no_more_missed_targets_than_optimization_allocation(method: str, case: str) -> None:
     ours, oa = results(method, case), results("OA", case)
     n_miss, oa_miss = ours.side("n_miss").mean, oa.side("n_miss")
@@ -146,7 +173,7 @@ def test_no_more_missed_targets_than_optimization_allocation(method: str, case: 
 
 # Finding 6, beyond the paper: at or above OA in every case, intervals apart or touching (the
 # lower end of the agent's interval at or above the upper end of OA's), under finding 5.
-@pytest.mark.parametrize(("method", "case"), params("beats_oa"))
+@pytest.mark.parametrize(("method", "case"), params("beats_oa", dense=True))
 def test_at_or_above_optimization_allocation(method: str, case: str) -> None:
     ours, oa = results(method, case).utility_iqm(), results("OA", case).utility_iqm()
     assert ours.low >= oa.high, f"{method} IQM {ours:.6g} against OA {oa:.6g} on {case}"

@@ -29,7 +29,14 @@ TITLES = {
     "case3_fast": "Case III (fast)",
     "case4": "Case IV",
     "train": "train",
+    "dense_10": "dense_10 (N = 10)",
+    "dense_20": "dense_20 (N = 20)",
+    "dense_20_threat": "dense_20_threat",
+    "dense_30": "dense_30 (N = 30)",
 }
+#: The dense test cases (docs/model.md §10), where the agents that run at any number of track
+#: slots meet the baselines.
+DENSE_CASES = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
 BASELINES = ("EA", "DA", "OA")
 SUMMARY_FORMAT_VERSION = 2
 # Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).

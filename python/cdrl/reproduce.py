@@ -32,7 +32,16 @@ from cdrl.baselines import baseline
 from cdrl.evaluation import EvaluationResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
-from cdrl.reporting import CASES, TITLES, MethodResults, behaviour_tables, grid, report_sections, write_summary
+from cdrl.reporting import (
+    CASES,
+    DENSE_CASES,
+    TITLES,
+    MethodResults,
+    behaviour_tables,
+    grid,
+    report_sections,
+    write_summary,
+)
 
 log = logging.getLogger(__name__)
 
@@ -157,6 +166,13 @@ def reproduce(
     methods |= {b.upper(): [(None, baseline(b))] for b in ("ea", "da", "oa")}
     workers = min(2, os.cpu_count() or 1) if workers is None else workers
     table = evaluate_methods(methods, CASES, episodes, seed, out, workers, **overrides)
+    # Beyond the paper: the agents trained for any number of track slots, and the baselines, on
+    # the dense cases.
+    dense_agents = [LEARNED[n] for n in learned if recipes.trains_dense(pretrained.AGENTS[n])]
+    any_n = {m: members for m, members in methods.items() if m in dense_agents or members[0][0] is None}
+    dense = evaluate_methods(any_n, DENSE_CASES, episodes, seed, out, workers, **overrides) if dense_agents else {}
+    for case in DENSE_CASES if dense else ():
+        plot_profiles(dense, case, figures / f"{case}_profiles.png")
     for case in CASES:
         firsts = [table[(m, case)].results[0] for m in methods]
         for r in firsts:
@@ -166,9 +182,9 @@ def reproduce(
     sw = sweep("case1", episodes=sweep_episodes, seed=seed, **overrides)
     sw.save(out / "sweep_case1.json")
     plot_sweep(sw, figures / "case1_sweep.png", references={m: table[(m, "case1")].results[0] for m in LEARNED.values()})
-    text = report(table, episodes, seed)
+    text = report(table, episodes, seed, dense)
     files.write_text(out / "reproduction.md", text)
-    write_summary(out / "summary.json", table)
+    write_summary(out / "summary.json", table | dense)
     log.info("wrote %s, %s and %s", out / "reproduction.md", out / "summary.json", figures)
     return out / "reproduction.md"
 
@@ -181,8 +197,14 @@ def plot_profiles(table: dict[tuple[str, str], MethodResults], case: str, path: 
     return plot_performance_profiles(profiles, thresholds, path, f"{TITLES[case]}: performance profiles (utility)")
 
 
-def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int) -> str:
-    """``reproduction.md``: the paper's tables with across-seed statistics."""
+def report(
+    table: dict[tuple[str, str], MethodResults],
+    episodes: int,
+    seed: int,
+    dense: dict[tuple[str, str], MethodResults] | None = None,
+) -> str:
+    """``reproduction.md``: the paper's tables with across-seed statistics, then (``dense``)
+    the methods that act at any number of track slots on the dense cases."""
     seeds_line = "; ".join(
         f"{m}: seeds {', '.join(str(s) for s in mr.seeds)}" for (m, c), mr in table.items() if c == "case1" and mr.seeds
     )
@@ -217,6 +239,14 @@ def report(table: dict[tuple[str, str], MethodResults], episodes: int, seed: int
         "for the learned agents, 5.4 ms for OA)\n\nThe baselines run side by side and each rule's call returns the "
         "other baselines' rows too, so theirs is an upper bound; `benches/bench_latency.py` times each alone.\n\n" + latency,
     ]
+    if dense:
+        parts = report_sections(dense, DENSE_CASES)
+        sections += [
+            "# Beyond the paper: more track slots (docs/model.md §10)\n\nThe agents trained for any number of "
+            f"track slots and the baselines, on the dense cases, {episodes} episodes per seed (episode 0 the frozen "
+            "one). CDRL-SET was trained at N = 10 (`train_dense`) and never saw 20 or 30 track slots.",
+            *(part.replace("## ", "### ", 1) for part in parts),
+        ]
     return "\n\n".join(sections) + "\n"
 
 

@@ -1,6 +1,7 @@
 """The shipped CDRL agents: several training seeds of each (see ``TRAINING.md`` beside this file
 for how they were trained). ``<name>/seed_<s>.pt`` is seed s of the agent :data:`AGENTS` names
-(``ddpg``: CDRL-DDPG, ``dqn``: CDRL-DQL, ``cem-oa``: CEM-OA, our extra row beyond the paper),
+(``ddpg``: CDRL-DDPG, ``dqn``: CDRL-DQL, ``cem-oa``: CEM-OA, our extra row beyond the paper,
+``set``: CDRL-SET, the agent for any number of track slots),
 each with its training log ``seed_<s>_log.csv``; the files hold the policy only
 (``agents.checkpoint.export_policy``)."""
 
@@ -33,6 +34,7 @@ AGENTS = {
     "ddpg": Recipe("CDRL-DDPG", "ddpg"),
     "dqn": Recipe("CDRL-DQL", "dqn"),
     "cem-oa": Recipe("CEM-OA", "cem-oa"),
+    "set": Recipe("CDRL-SET", "set-ddpg"),
 }
 
 
