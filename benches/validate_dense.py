@@ -1,11 +1,12 @@
 """Validation of agents for any number of track slots at slot counts they were not trained at.
 
-    python benches/validate_dense.py RUN [RUN ...] [--tracks 20 30] [--episodes 8]
+    python benches/validate_dense.py RUN [RUN ...] [--on 20 30 train] [--episodes 8]
 
 Each RUN is a population folder (``seed_*/checkpoint.pt``, e.g. ``runs/set`` from ``cdrl train
 --algo set-ddpg --seeds 0-4``) or a shipped agent's name (``set``). Every seed and EA, DA, OA run
-the same fresh episodes of ``scenarios.dense_training(N)`` — the training scenario's spawn model
-at N track slots, never the frozen ``dense_*`` test episodes — on the evaluation streams of seed
+the same fresh episodes of each ``--on`` scenario — a number N is ``scenarios.dense_training(N)``,
+the dense training scenario's spawn model at N track slots; a name is a training scenario (the
+paper's sparse ``train``) — never a frozen test episode, on the evaluation streams of seed
 20 000, which training never uses. Prints, per N, the utility IQM over seeds × episodes with its
 95 % interval, every seed's mean and the probability of improvement over DA and OA
 (docs/training.md, "CDRL-SET").
@@ -28,11 +29,14 @@ SEED = 20_000
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("runs", nargs="+", help="population folders or shipped agent names")
-    p.add_argument("--tracks", type=int, nargs="+", default=[20, 30])
+    p.add_argument("--on", nargs="+", default=["20", "30"], help="track-slot counts N, or training scenario names")
     p.add_argument("--episodes", type=int, default=8)
     args = p.parse_args()
-    for n in args.tracks:
-        scen = scenarios.dense_training(n)
+    if tests := [on for on in args.on if not on.isdigit() and not on.startswith("train")]:
+        p.error(f"validation runs on training scenarios, never on the test cases: {', '.join(tests)}")
+    for on in args.on:
+        scen = scenarios.dense_training(int(on)) if on.isdigit() else scenarios.load(on)
+        n = f"{scen.max_tracks} ({on})"
         names = ("EA", "DA", "OA")
         rules = evaluate_members(
             [baseline(b) for b in names], scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False

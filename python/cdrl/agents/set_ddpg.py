@@ -79,11 +79,13 @@ CRITIC_PARTS = ("critic_embed", "critic_head")
 @dataclass
 class SetDDPGConfig(TrainConfig):
     """CDRL-SET hyperparameters: :class:`~cdrl.agents.ddpg.DDPGConfig`'s where they mean the
-    same (learning rates, τ, batch, random warm-up, Huber loss); trained on the dense training
-    scenario (docs/model.md §10), whose track count varies from 0 to 10 within and between
-    episodes."""
+    same (learning rates, τ, batch, random warm-up, Huber loss); trained on ``train_mixed``
+    (docs/model.md §10): ten slots and skies from the paper's one target to twelve, so the
+    track count varies from 0 to 10 within and between episodes (``train_dense``, four targets
+    and more, generalised as well to 20 and 30 slots but not to the paper's sparse skies:
+    docs/training.md)."""
 
-    scenario: str = "train_dense"
+    scenario: str = "train_mixed"
     total_steps: int = 400_000
     """Env steps per member (the shipped seeds' recipe: about 10 minutes for five seeds on 2 cores)."""
     updates_per_step: int = 1
