@@ -55,7 +55,7 @@ from torch import nn
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.ddpg import executed_fractions_t, simplex_splits
+from cdrl.agents.ddpg import simplex_splits
 from cdrl.agents.networks import mlp, soft_update
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
@@ -192,10 +192,15 @@ class SetActor(nn.Module):
         return torch.cat([slot.masked_fill(occupied == 0, -torch.inf), scan], dim=-1)
 
     def fractions(self, s: torch.Tensor, cap: float, noise: torch.Tensor | None = None) -> torch.Tensor:
-        """The slots' dwell fractions: ``cap`` (Θmax) times their softmax shares."""
+        """The slots' dwell fractions (:meth:`shares` of the logits, plus ``noise`` if given)."""
         z = self.logits(s)
-        if noise is not None:
-            z = z + noise
+        return self.shares(z if noise is None else z + noise, cap)
+
+    @staticmethod
+    def shares(z: torch.Tensor, cap: float) -> torch.Tensor:
+        """Logits ``(..., N + 1)`` → the slots' dwell fractions: ``cap`` (Θmax) times their
+        softmax shares. They sum to at most ``cap`` ≤ 1 and are 0 on empty slots, so they are
+        what the env executes."""
         return cap * torch.softmax(z, dim=-1)[..., :-1]
 
 
@@ -242,18 +247,6 @@ def _batched(sizes: dict[str, tuple[int, ...]], plain: Sequence[dict[str, nn.Seq
     return {name: BatchedMLP(s, [p[name] for p in plain]) for name, s in sizes.items()}
 
 
-def sizes_of(networks: dict[str, dict[str, torch.Tensor]], names: Sequence[str]) -> dict[str, tuple[int, ...]]:
-    """The layer sizes of the named parts of a checkpoint's ``networks`` (read from the weights'
-    shapes, ``nn.Linear``'s ``(out, in)``)."""
-    out = {}
-    for name in names:
-        state = networks[name]
-        layers = sorted(int(k.split(".")[1]) for k in state if k.endswith(".weight"))
-        shapes = [tuple(state[f"net.{i}.weight"].shape) for i in layers]
-        out[name] = (int(shapes[0][1]), *(int(s[0]) for s in shapes))
-    return out
-
-
 # -- the policy ----------------------------------------------------------------------------------
 
 
@@ -264,14 +257,10 @@ class SetPolicy:
 
     observation = "centralized"
 
-    def __init__(
-        self, actor: SetActor, scaling: Scaling, budget_limit: float, name: str = NAME, envs_each: int | None = None
-    ) -> None:
+    def __init__(self, actor: SetActor, scaling: Scaling, budget_limit: float, name: str = NAME) -> None:
         self.actor = actor.eval().requires_grad_(False)
-        self.members = actor.embed.members
-        if self.members > 1 and envs_each is None:
-            raise ValueError("a policy of several members needs envs_each")
-        self.scaling, self.envs_each, self.name = scaling, envs_each, name
+        self.members = actor.embed.members  # each member's envs: an equal share of the batch
+        self.scaling, self.name = scaling, name
         self.budget_limit = float(budget_limit)
         """Θmax of the training scenario: the tracks' cap where the env does not say its own."""
 
@@ -300,13 +289,12 @@ class SetPolicy:
             nets.append(net)
         first = members[0]
         actor = _actor(dict(zip(ACTOR_PARTS, nets, strict=True)), first.actor.learn_scan)
-        return cls(actor, first.scaling, first.budget_limit, f"{first.name} (stacked)", envs_each)
+        return cls(actor, first.scaling, first.budget_limit, f"{first.name} (stacked)")
 
 
 def policy_from_checkpoint(state: dict[str, Any]) -> SetPolicy:
     scaling = Scaling(**state["scaling"])
-    sizes = sizes_of(state["networks"], ACTOR_PARTS)
-    nets = {name: BatchedMLP(s, 1) for name, s in sizes.items()}
+    nets = {name: BatchedMLP(s, 1) for name, s in actor_sizes(int(state["config"]["width"])).items()}
     load_member_networks(nets, 0, {name: state["networks"][name] for name in ACTOR_PARTS})
     return SetPolicy(_actor(nets, bool(state["config"]["learn_scan"])), scaling, float(state["budget_limit"]))
 
@@ -374,11 +362,10 @@ class SetDDPG:
         env: object = None,
     ) -> None:
         assert self._acted is not None, "store() follows act()"
-        s, fraction = self._acted
+        s, fraction = self._acted  # the fractions are what the env executed (SetActor.shares)
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
-        executed = executed_fractions_t(fraction, split(s)[2]).float()
-        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs))
+        self.replay.add(keep, obs=s, action=fraction, reward=reward, next_obs=self._scaled(next_obs))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg = self.config
@@ -391,7 +378,7 @@ class SetDDPG:
         self.critic_opt.step(critic_loss.sum())
         soft_update(self.critic_target, self.critic, cfg.tau)
         z = self.actor.logits(obs)
-        proposed = self.cap * torch.softmax(z, dim=-1)[..., :-1]
+        proposed = SetActor.shares(z, self.cap)
         finite = torch.where(torch.isfinite(z), z, torch.zeros_like(z))
         spread = torch.relu(finite.abs() - cfg.logit_limit)
         actor_loss = -self.critic(obs, proposed).mean(dim=1) + cfg.logit_penalty * (spread**2).mean(dim=(1, 2))
