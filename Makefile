@@ -11,18 +11,24 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 run: build
 	$(PY) -m cdrl reproduce --out results
 
-# The Rust suite beside the rest: its build needs no Python, so on a fresh machine it compiles
-# while pip installs the dependencies (about 90 s of a 2-core CI run); then the Python suite.
+# Everything as one job graph on two job slots (a 2-core host): the Rust suite's build needs
+# no Python, so it compiles while the dependencies install and the release extension builds;
+# then the Python suite (the long pole, so it comes first) starts, and the lint steps run beside
+# it once the Rust suite's slot is free (docs/benchmarks.md, "The test suite, fifth pass").
 test:
-	$(MAKE) -j2 --output-sync=line lint rust-test
-	$(MAKE) py-test
+	$(MAKE) -j2 --output-sync=line py-test lint rust-test
 
 # The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
 # would run a second release build through maturin's backend; ci/requirements.py says more).
+# uv installs them (pip installs uv first): it resolves the same versions as pip, and on a
+# 2-core host it installed them in 25 s from an empty cache where pip took 146 s from a warm
+# one, most of it unpacking torch's CUDA wheels one file at a time and compiling every module
+# to bytecode (uv leaves that to the first import).
 $(DEPS): pyproject.toml ci/requirements.py
 	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --progress-bar off -q "uv>=0.5"
 	$(PY) ci/requirements.py dev > $(VENV)/requirements-dev.txt
-	$(PY) -m pip install --progress-bar off -q -r $(VENV)/requirements-dev.txt
+	$(VENV)/bin/uv pip install -q --python $(PY) -r $(VENV)/requirements-dev.txt
 	touch $(DEPS)
 
 venv: $(DEPS)

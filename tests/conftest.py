@@ -10,3 +10,28 @@ from cdrl import scenarios
 def short_train() -> cdrl.Scenario:
     """The train scenario with 50-slot episodes."""
     return scenarios.load("train", time={"episode_slots": 50})
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Groups the tests for pytest-xdist's ``loadgroup`` (pyproject.toml) and puts the long
+    groups first.
+
+    Each test file is one group, run on one worker, so that a module's fixtures and caches are
+    computed once; ``test_shipped_agents`` is one group per shipped method (its cache holds each
+    method's evaluations, and the baselines' are cheap to compute on both workers). The
+    scheduler hands out groups in collection order, so the groups holding a ``slow`` test, then
+    the shipped methods, go first: a long group started last would run alone on one worker while
+    the other sits idle.
+    """
+    rank: dict[str, int] = {}
+    group_of: dict[str, str] = {}
+    for item in items:
+        group = item.path.stem
+        method = getattr(item, "callspec", None) and item.callspec.params.get("method")
+        if group == "test_shipped_agents" and method:
+            group = f"{group}[{method}]"
+        item.add_marker(pytest.mark.xdist_group(group))
+        group_of[item.nodeid] = group
+        first = 0 if item.get_closest_marker("slow") else 1 if method and group != item.path.stem else 2
+        rank[group] = min(rank.get(group, first), first)
+    items.sort(key=lambda item: rank[group_of[item.nodeid]])
