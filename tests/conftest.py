@@ -18,7 +18,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
     Each test file is one group, run on one worker, so that a module's fixtures and caches are
     computed once; ``test_shipped_agents`` is one group per shipped method (its cache holds each
-    method's evaluations, and the baselines' are cheap to compute on both workers). The
+    method's evaluations, and the baselines' are cheap to compute on both workers). The tests
+    marked ``ray`` are one group: two local Ray clusters on a 2-core host starve each other
+    (the dataset shards took 12 s beside a pytest worker and 104 s beside another cluster). The
     scheduler hands out groups in collection order, so the groups holding a ``slow`` test, then
     the shipped methods, go first: a long group started last would run alone on one worker while
     the other sits idle.
@@ -28,10 +30,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         group = item.path.stem
         method = getattr(item, "callspec", None) and item.callspec.params.get("method")
-        if group == "test_shipped_agents" and method:
-            group = f"{group}[{method}]"
+        if item.get_closest_marker("ray"):
+            group = "ray"
+        elif group == "test_shipped_agents" and method:
+            # (no brackets: xdist reads a group after the last "]" of a parametrized id)
+            group = f"{group}:{method}"
         item.add_marker(pytest.mark.xdist_group(group))
         group_of[item.nodeid] = group
-        first = 0 if item.get_closest_marker("slow") else 1 if method and group != item.path.stem else 2
+        first = 0 if item.get_closest_marker("slow") else 1 if group.startswith("test_shipped_agents:") else 2
         rank[group] = min(rank.get(group, first), first)
     items.sort(key=lambda item: rank[group_of[item.nodeid]])

@@ -24,6 +24,7 @@ def test_the_creator_gives_the_single_env_or_the_rust_batch() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_ppo_trains_two_iterations_with_two_env_runners() -> None:
     ray.init(num_cpus=3, include_dashboard=False, log_to_driver=False)
     try:

@@ -232,6 +232,7 @@ def test_a_minari_dataset_loads_with_its_spaces_and_the_parquet_arrays(tmp_path:
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_ray_shards_give_the_single_process_dataset(tmp_path: Path) -> None:
     pytest.importorskip("ray")
     kwargs = {"num_envs": 2, "episodes": 4, "seed": 3, "shards": 2, "progress": False, **SHORT}

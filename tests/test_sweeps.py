@@ -21,6 +21,7 @@ def _command(out: Path, *extra: str) -> list[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_ray_seeds_write_their_folders_and_resume_after_an_interruption(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     env = os.environ | {"RAY_USAGE_STATS_ENABLED": "0"}
@@ -44,6 +45,7 @@ def test_ray_seeds_write_their_folders_and_resume_after_an_interruption(tmp_path
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_tune_searches_a_space_with_a_held_out_objective(tmp_path: Path) -> None:
     space = tmp_path / "space.toml"
     space.write_text('[search]\nnum_samples = 2\nseeds = "0-1"\nepisodes = 1\n[space.lr]\nloguniform = [1e-5, 1e-3]\n')
