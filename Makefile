@@ -21,14 +21,16 @@ test:
 # The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
 # would run a second release build through maturin's backend; ci/requirements.py says more).
 # uv installs them (pip installs uv first): it resolves the same versions as pip, and on a
-# 2-core host it installed them in 25 s from an empty cache where pip took 146 s from a warm
-# one, most of it unpacking torch's CUDA wheels one file at a time and compiling every module
-# to bytecode (uv leaves that to the first import).
+# 2-core host it installed them in 35 s from a warm cache where pip took 146 s, unpacking
+# torch's CUDA wheels one file at a time and compiling the modules to bytecode on one core.
+# The bytecode is compiled here, on both cores: where PYTHONDONTWRITEBYTECODE is set (these
+# hosts set it) a module never compiled at install is compiled again by every process that
+# imports it, 11 s for the test suite's stack, in every pytest worker, Ray worker and subprocess.
 $(DEPS): pyproject.toml ci/requirements.py
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --progress-bar off -q "uv>=0.5"
 	$(PY) ci/requirements.py dev > $(VENV)/requirements-dev.txt
-	$(VENV)/bin/uv pip install -q --python $(PY) -r $(VENV)/requirements-dev.txt
+	$(VENV)/bin/uv pip install -q --compile-bytecode --python $(PY) -r $(VENV)/requirements-dev.txt
 	touch $(DEPS)
 
 venv: $(DEPS)
