@@ -6,17 +6,17 @@ PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: run test test-floor lint docs rust-test py-test build bench venv
+.PHONY: run test test-floor lint rust-lint py-lint docs rust-test py-test build bench venv
 
 run: build
 	$(PY) -m cdrl reproduce --out results
 
-# Everything as one job graph on two job slots (a 2-core host): the Rust suite's build needs
-# no Python, so it compiles while the dependencies install and the release extension builds;
-# then the Python suite (the long pole, so it comes first) starts, and the lint steps run beside
-# it once the Rust suite's slot is free (docs/benchmarks.md, "The test suite, fifth pass").
+# Everything as one job graph on two job slots (a 2-core host): the Rust suite and the Rust lint
+# need no Python, so they compile and run in one slot while the other installs the dependencies
+# and builds the release extension; then the Python suite (the long pole, so it comes first)
+# and the Python lint run side by side (docs/benchmarks.md, "The test suite, fifth pass").
 test:
-	$(MAKE) -j2 --output-sync=line py-test lint rust-test
+	$(MAKE) -j2 --output-sync=line py-test rust-test rust-lint py-lint
 
 # The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
 # would run a second release build through maturin's backend; ci/requirements.py says more).
@@ -39,14 +39,19 @@ venv: $(DEPS)
 build: $(DEPS)
 	+PIP_QUIET=1 $(VENV)/bin/maturin develop --release -q
 
-lint: build
+lint: rust-lint py-lint
+
+rust-lint:
 	cargo fmt --all -- --check
 	+cargo clippy --workspace --all-targets -- -D warnings
+	+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
+
+py-lint: build
 	$(VENV)/bin/ruff check python tests benches ci
 	$(VENV)/bin/ruff format --check python tests benches ci
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest cdrl._core
-	$(MAKE) docs
+	$(VENV)/bin/mkdocs build --strict -q
 
 # The API references, warnings as errors: the Python one from the docstrings into site/
 # (mkdocs.yml), the Rust crates' into target/doc/.
@@ -63,10 +68,12 @@ test-floor:
 		"pytest-xdist>=3.5" "hypothesis>=6.100" "cma>=3.2" "pyarrow>=15" "minari>=0.5,<0.6" "h5py>=3.10" "maturin>=1.5,<2"
 	.venv-floor/bin/python -m pytest
 
-# `+`: cargo joins make's jobserver, so that beside the lint step it takes no more cores than
-# `make -j2` has (and does not warn that the jobserver is closed to it).
+# `+`: cargo joins make's jobserver, so that beside the other jobs it takes no more cores than
+# `make -j2` has (and does not warn that the jobserver is closed to it). The binding crate has no
+# Rust tests (the Python suite tests it through the extension; clippy checks it): building PyO3
+# and numpy in the test profile as well would only lengthen the build.
 rust-test:
-	+cargo test --workspace
+	+cargo test --workspace --exclude radar_py
 
 py-test: build
 	$(PY) -m pytest
