@@ -1,6 +1,6 @@
 # The README's two commands: `make run` (set up, then the main job) and `make test` (the whole
 # suite, Rust and Python, lint included). Both create the virtual environment in .venv on
-# first use; pip's cache makes later set-ups quick.
+# first use; uv's cache makes later set-ups quick.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
@@ -41,10 +41,15 @@ build: $(DEPS)
 
 lint: rust-lint py-lint
 
+# The Rust suite and lint build in their own target directory: cargo locks a target directory
+# for the whole of a build, whatever the profile, so in target/ the extension's release build
+# waited for the test and clippy builds to finish (100 s of a CI run) before it could start.
+RUST_CI := CARGO_TARGET_DIR=target/suite
+
 rust-lint:
 	cargo fmt --all -- --check
-	+cargo clippy --workspace --all-targets -- -D warnings
-	+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
+	+$(RUST_CI) cargo clippy --workspace --all-targets -- -D warnings
+	+$(RUST_CI) RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
 
 py-lint: build
 	$(VENV)/bin/ruff check python tests benches ci
@@ -73,7 +78,7 @@ test-floor:
 # Rust tests (the Python suite tests it through the extension; clippy checks it): building PyO3
 # and numpy in the test profile as well would only lengthen the build.
 rust-test:
-	+cargo test --workspace --exclude radar_py
+	+$(RUST_CI) cargo test --workspace --exclude radar_py
 
 py-test: build
 	$(PY) -m pytest
