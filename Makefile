@@ -6,17 +6,19 @@ PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: run test test-floor lint rust-lint py-lint docs rust-test py-test build bench venv
+.PHONY: run test test-floor lint rust-lint rust-checks py-lint docs rust-test py-test build bench venv
 
 run: build
 	$(PY) -m cdrl reproduce --out results
 
-# Everything as one job graph on two job slots (a 2-core host): the Rust suite and the Rust lint
-# need no Python, so they compile and run in one slot while the other installs the dependencies
-# and builds the release extension; then the Python suite (the long pole, so it comes first)
-# and the Python lint run side by side (docs/benchmarks.md, "The test suite, fifth pass").
+# Everything as one job graph on two job slots (a 2-core host). The Rust suite and then the Rust
+# lint need no Python: they run in one slot (`rust-checks`) while the other installs the
+# dependencies and builds the release extension; then the Python suite (the long pole) runs,
+# and the Python lint beside it once the Rust slot is free (docs/benchmarks.md, "The test
+# suite, fifth pass"). `rust-checks` names its order, or make would give the first free slot
+# to whichever job was waiting, such as clippy before the extension the Python suite needs.
 test:
-	$(MAKE) -j2 --output-sync=line py-test rust-test rust-lint py-lint
+	$(MAKE) -j2 --output-sync=line py-test rust-checks py-lint
 
 # The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
 # would run a second release build through maturin's backend; ci/requirements.py says more).
@@ -46,10 +48,17 @@ lint: rust-lint py-lint
 # waited for the test and clippy builds to finish (100 s of a CI run) before it could start.
 RUST_CI := CARGO_TARGET_DIR=target/suite
 
+define RUST_LINT
+cargo fmt --all -- --check
++$(RUST_CI) cargo clippy --workspace --all-targets -- -D warnings
++$(RUST_CI) RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
+endef
+
 rust-lint:
-	cargo fmt --all -- --check
-	+$(RUST_CI) cargo clippy --workspace --all-targets -- -D warnings
-	+$(RUST_CI) RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
+	$(RUST_LINT)
+
+rust-checks: rust-test
+	$(RUST_LINT)
 
 py-lint: build
 	$(VENV)/bin/ruff check python tests benches ci
@@ -69,7 +78,8 @@ docs: $(DEPS)
 # (RLlib, torchrl) are not installed there.
 test-floor:
 	test -x .venv-floor/bin/python || python3 -m venv .venv-floor
-	.venv-floor/bin/python -m pip install --progress-bar off -q -c ci/floor-constraints.txt -e . "pytest>=8" \
+	.venv-floor/bin/python -m pip install --progress-bar off -q "uv>=0.5"
+	.venv-floor/bin/uv pip install -q --compile-bytecode --python .venv-floor/bin/python -c ci/floor-constraints.txt -e . "pytest>=8" \
 		"pytest-xdist>=3.5" "hypothesis>=6.100" "cma>=3.2" "pyarrow>=15" "minari>=0.5,<0.6" "h5py>=3.10" "maturin>=1.5,<2"
 	.venv-floor/bin/python -m pytest
 
