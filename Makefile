@@ -11,12 +11,12 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 run: build
 	$(PY) -m cdrl reproduce --out results
 
-# Everything as one job graph on two job slots (a 2-core host). The Rust suite and then the Rust
-# lint need no Python: they run in one slot (`rust-checks`) while the other installs the
-# dependencies and builds the release extension; then the Python suite (the long pole) runs,
-# and the Python lint beside it once the Rust slot is free (docs/benchmarks.md, "The test
-# suite, fifth pass"). `rust-checks` names its order, or make would give the first free slot
-# to whichever job was waiting, such as clippy before the extension the Python suite needs.
+# Everything as one job graph on two job slots (a 2-core host). The release extension comes
+# first, on both cores: everything Python waits for it. Then the Python suite (the long pole)
+# runs in one slot, and the Rust suite, the Rust lint and the Python lint one after another in
+# the other (docs/benchmarks.md, "The test suite, fifth pass"). `rust-checks` waits for the
+# build by name: make gives a free slot to whichever job is ready, and the Rust builds beside
+# the extension's delayed it by more than they gained.
 test:
 	$(MAKE) -j2 --output-sync=line py-test rust-checks py-lint
 
@@ -57,7 +57,8 @@ endef
 rust-lint:
 	$(RUST_LINT)
 
-rust-checks: rust-test
+rust-checks: | build
+	+$(RUST_CI) cargo test --workspace --exclude radar_py
 	$(RUST_LINT)
 
 py-lint: build
