@@ -6,19 +6,18 @@ PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: run test test-floor lint rust-lint rust-checks py-lint docs rust-test py-test build bench venv
+.PHONY: run test test-floor lint docs rust-test py-test build bench venv
 
 run: build
 	$(PY) -m cdrl reproduce --out results
 
-# Everything as one job graph on two job slots (a 2-core host). The release extension comes
-# first, on both cores: everything Python waits for it. Then the Python suite (the long pole)
-# runs in one slot, and the Rust suite, the Rust lint and the Python lint one after another in
-# the other (docs/benchmarks.md, "The test suite, fifth pass"). `rust-checks` waits for the
-# build by name: make gives a free slot to whichever job is ready, and the Rust builds beside
-# the extension's delayed it by more than they gained.
+# Everything as one job graph on two job slots (a 2-core host): the Rust suite's build needs
+# no Python, so it compiles while the dependencies install; the release extension follows (cargo
+# locks the target directory for a whole build); then the Python suite (the long pole, so it
+# comes first) and the lint steps run side by side. Of the orders tried, this was the quickest
+# on a 2-core host (docs/benchmarks.md, "The test suite, fifth pass").
 test:
-	$(MAKE) -j2 --output-sync=line py-test rust-checks py-lint
+	$(MAKE) -j2 --output-sync=line py-test lint rust-test
 
 # The dependencies only: `build` compiles and installs cdrl itself, once (pip's editable install
 # would run a second release build through maturin's backend; ci/requirements.py says more).
@@ -41,32 +40,14 @@ venv: $(DEPS)
 build: $(DEPS)
 	+PIP_QUIET=1 $(VENV)/bin/maturin develop --release -q
 
-lint: rust-lint py-lint
-
-# The Rust suite and lint build in their own target directory: cargo locks a target directory
-# for the whole of a build, whatever the profile, so in target/ the extension's release build
-# waited for the test and clippy builds to finish (100 s of a CI run) before it could start.
-RUST_CI := CARGO_TARGET_DIR=target/suite
-
-define RUST_LINT
-cargo fmt --all -- --check
-+$(RUST_CI) cargo clippy --workspace --all-targets -- -D warnings
-+$(RUST_CI) RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
-endef
-
-rust-lint:
-	$(RUST_LINT)
-
-rust-checks: | build
-	+$(RUST_CI) cargo test --workspace --exclude radar_py
-	$(RUST_LINT)
-
-py-lint: build
+lint: build
+	cargo fmt --all -- --check
+	+cargo clippy --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests benches ci
 	$(VENV)/bin/ruff format --check python tests benches ci
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest cdrl._core
-	$(VENV)/bin/mkdocs build --strict -q
+	$(MAKE) docs
 
 # The API references, warnings as errors: the Python one from the docstrings into site/
 # (mkdocs.yml), the Rust crates' into target/doc/.
@@ -89,7 +70,7 @@ test-floor:
 # Rust tests (the Python suite tests it through the extension; clippy checks it): building PyO3
 # and numpy in the test profile as well would only lengthen the build.
 rust-test:
-	+$(RUST_CI) cargo test --workspace --exclude radar_py
+	+cargo test --workspace --exclude radar_py
 
 py-test: build
 	$(PY) -m pytest

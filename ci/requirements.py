@@ -1,5 +1,5 @@
 """Prints the requirements pyproject.toml declares for cdrl and the extras named on the command
-line, one per line, for ``pip install -r``.
+line, one per line, for ``uv pip install -r`` (or ``pip install -r``).
 
 The Makefile installs them before ``maturin develop --release`` builds and installs cdrl itself:
 ``pip install -e .[dev]`` would build the extension once more through maturin's build backend
