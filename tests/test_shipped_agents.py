@@ -57,6 +57,11 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_oa", "CDRL-DQL", "case3_slow"): "IQM −9320 against OA's −6931 (−34 %)",
     ("beats_oa", "CDRL-DQL", "case3_fast"): "IQM −9902 against OA's −7099 (−39 %)",
     ("beats_oa", "CDRL-DQL", "case4"): "IQM −3.962e4 against OA's −3.675e4 (−7.8 %)",
+    ("comparable", "CDRL-DQL", "case1"): "IQM −2.376e4 against CDRL-DDPG's −2.211e4 (−7.5 %)",
+    ("comparable", "CDRL-DQL", "case2"): "IQM −4.830e4 against CDRL-DDPG's −4.553e4 (−6.1 %)",
+    ("comparable", "CDRL-DQL", "case3_slow"): "IQM −9320 against CDRL-DDPG's −7527 (−23.8 %)",
+    ("comparable", "CDRL-DQL", "case3_fast"): "IQM −9902 against CDRL-DDPG's −7634 (−29.7 %)",
+    ("comparable", "CDRL-DQL", "case4"): "IQM −3.962e4 against CDRL-DDPG's −3.729e4 (−6.3 %)",
     # CDRL-SET (trained at N = 10 on skies of 1-12 targets) scans more than the baselines on the
     # paper's cases (0.66-0.73 of T0 to the tracks, theirs 0.76-0.90): level with EA there.
     ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.60: it gives the tracks 0.68 of T0 where EA gives 0.76",
@@ -100,15 +105,17 @@ def any_n(method: str) -> bool:
     return recipes.trains_dense(pretrained.AGENTS[SHIPPED[method]])
 
 
+def param(key: tuple[str, str, str]) -> object:
+    """The test case ``(test, method, case)`` as a pytest param of ``(method, case)``, a strict
+    expected failure with its measured gap if :data:`NOT_REACHED` holds one."""
+    gap = NOT_REACHED.get(key)
+    marks = [pytest.mark.xfail(strict=True, reason=gap)] if gap else []
+    return pytest.param(key[1], key[2], marks=marks, id=f"{key[1]}-{key[2]}")
+
+
 def params(test: str, cases: tuple[str, ...] = CASES, dense: bool = False) -> list:
     """Every shipped agent on ``cases``; with ``dense``, also those that act at any N on :data:`DENSE`."""
-    out = []
-    for method in SHIPPED:
-        for case in (*cases, *(DENSE if dense and any_n(method) else ())):
-            gap = NOT_REACHED.get((test, method, case))
-            marks = [pytest.mark.xfail(strict=True, reason=gap)] if gap else []
-            out.append(pytest.param(method, case, marks=marks, id=f"{method}-{case}"))
-    return out
+    return [param((test, method, case)) for method in SHIPPED for case in (*cases, *(DENSE if dense and any_n(method) else ()))]
 
 
 # Finding 1: every agent beats EA in every case (P(improvement) ≥ 0.9), and DA in Cases II and IV.
@@ -122,6 +129,18 @@ def test_beats_equal_allocation(method: str, case: str) -> None:
 def test_beats_distance_allocation_intervals_apart(method: str, case: str) -> None:
     ours, da = results(method, case).utility_iqm(), results("DA", case).utility_iqm()
     assert ours.low > da.high, f"{method} IQM {ours} against DA {da} on {case}"
+
+
+# Finding 1b: the paper's two agents "comparable in all test cases": CDRL-DQL's utility IQM
+# within COMPARABLE (relative) of CDRL-DDPG's in every case.
+COMPARABLE = 0.03
+
+
+@pytest.mark.parametrize(("method", "case"), [param(("comparable", "CDRL-DQL", c)) for c in CASES])
+def test_dql_comparable_with_ddpg(method: str, case: str) -> None:
+    dql, ddpg = results(method, case).utility_iqm().mean, results("CDRL-DDPG", case).utility_iqm().mean
+    gap = (dql - ddpg) / abs(ddpg)
+    assert abs(gap) <= COMPARABLE, f"{method} IQM {dql:.4g} against CDRL-DDPG's {ddpg:.4g} ({gap:+.1%}) on {case}"
 
 
 # Finding 2: Case I track initiation faster than every baseline's.
