@@ -14,6 +14,8 @@ from cdrl.agents import checkpoint, ddpg, dqn
 from cdrl.agents.batched import Adam, BatchedMLP
 from cdrl.agents.networks import mlp
 from cdrl.agents.population import MemberGenerators, PopulationReplay, member_seeds, parse_seeds
+from cdrl.agents.training import TrainingRun
+from cdrl.envs.spaces import observation_layout
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
 
@@ -140,3 +142,29 @@ def test_the_batched_held_out_evaluation_is_each_members_own(tmp_path: Path) -> 
         )
         assert float(row["eval_utility"]) == pytest.approx(alone.per_episode["utility"][0], rel=1e-4)
         assert float(row["eval_budget_fraction"]) == pytest.approx(alone.per_episode["budget_fraction"][0], rel=1e-4)
+
+
+def test_a_members_envs_share_the_mean_of_their_dual_updates(tmp_path: Path) -> None:
+    """``dual_scope = "member"``: after a vector step every env of a member holds the mean of
+    the paper's per-env updates λ + α (Σ τ/T0 − Θmax), clamped at 0, in the env and in the
+    observation; members keep their own λ."""
+    config = ddpg.DDPGConfig(**TINY, dual_scope="member")
+    members = [member_seeds(0), member_seeds(1)]
+    run = TrainingRun(config, ddpg.DDPG(config, members), members, [tmp_path / "a", tmp_path / "b"])
+    scen, alpha = run.env.scenario, 5000.0  # the scenario's dual learning rate (docs/model.md §6)
+    at = observation_layout("centralized", scen.max_tracks).multiplier
+    fractions = np.random.default_rng(0).uniform(0.85, 1.0, (5, 16))
+    for t in range(5):
+        before = run.env.lagrange_multipliers().copy()
+        obs, _, _, _, infos = run.env.step(run.env.baseline_actions("oa", fractions[t]))
+        own = np.maximum(0.0, before + alpha * (infos["budget_fraction"] - scen.budget_limit))
+        np.testing.assert_allclose(run.env.lagrange_multipliers(), own)  # each env's own rule first
+        shared = run._share_multipliers(obs)
+        expected = own.reshape(2, 8).mean(axis=1).repeat(8)
+        np.testing.assert_allclose(run.env.lagrange_multipliers(), expected)
+        np.testing.assert_allclose(shared[:, at], expected)
+        np.testing.assert_array_equal(np.delete(shared, at, axis=1), np.delete(obs, at, axis=1))
+    lam = run.env.lagrange_multipliers()
+    assert lam[0] != lam[8] and lam.min() > 0  # the members' episodes differ, and so do their λ
+    with pytest.raises(ValueError, match="dual_scope"):
+        ddpg.DDPGConfig(**TINY, dual_scope="batch").validate()

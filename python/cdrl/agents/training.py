@@ -52,6 +52,10 @@ def check_positive_integers(config: Any, names: Sequence[str]) -> None:
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
 
 
+#: The values of :attr:`TrainConfig.dual_scope`.
+DUAL_SCOPES = ("env", "member")
+
+
 @dataclass
 class TrainConfig(RunConfig):
     """What the gradient trainers share (beyond :class:`~cdrl.agents.options.RunConfig`'s
@@ -79,6 +83,17 @@ class TrainConfig(RunConfig):
     evaluation, so rows compare; training streams are ``SeedSequence``-derived, never this)."""
     tensorboard: bool = option(False, "also write TensorBoard scalars")
     """Also write TensorBoard scalars."""
+    dual_scope: str = option(
+        "env",
+        "env: every env updates its own λ each slot (the paper's); member: one λ per seed, the mean of its envs' updates",
+        choices=DUAL_SCOPES,
+    )
+    """Whose budget moves λ while training. ``env``: every env updates its own λ from its own
+    slot (the paper's, and the only rule in evaluation). ``member``: after each vector step the
+    member's envs share one λ, the mean of their updated values (with the gradient rule and no
+    env at λ = 0, the paper's update of the batch-mean budget). An agent's own overspend then
+    barely moves the λ it pays next (1/``num_envs`` of it), so λ need not climb to where a
+    slot's price survives being paid back (docs/training.md, "The constrained part")."""
     torch_threads: int = 0
     """Threads of torch's CPU kernels; 0: one for populations of fewer than 4 members (their
     updates are bound by per-op overhead, which threads only add to), every core otherwise."""
@@ -90,6 +105,8 @@ class TrainConfig(RunConfig):
             raise ValueError("updates_per_step and learning_starts must be non-negative")
         if not 0.0 <= self.gamma < 1.0:
             raise ValueError(f"gamma must lie in [0, 1), got {self.gamma}")
+        if self.dual_scope not in DUAL_SCOPES:
+            raise ValueError(f"dual_scope must be one of {', '.join(DUAL_SCOPES)}, got {self.dual_scope!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -215,6 +232,14 @@ def effort(state: dict[str, Any]) -> tuple[str, str]:
     return work, f"{state['wall_s'] / 60:.1f} min for the whole population"
 
 
+def with_multipliers(obs: np.ndarray, lam: np.ndarray, observation: str, n: int) -> np.ndarray:
+    """A copy of the observations ``obs`` (either kind, N = ``n``) holding the multipliers
+    ``lam`` (one per env) where the env writes λ (every per-target row holds it)."""
+    out = obs.copy()
+    out[..., observation_layout(observation, n).multiplier] = lam.reshape(-1, *([1] * (obs.ndim - 2)))
+    return out
+
+
 class TrainingRun:
     """Trains ``algorithm`` for ``members``, member k writing into ``dirs[k]``. With
     ``resume``, every member continues from ``dirs[k]/checkpoint.pt``."""
@@ -270,9 +295,7 @@ class TrainingRun:
         self.env_steps, self.updates, self.wall_s = states[0]["env_steps"], states[0]["updates"], states[0]["wall_s"]
         lam = np.concatenate([np.resize(np.asarray(s["lagrange_multipliers"], np.float64), self.config.num_envs) for s in states])
         self.env.set_lagrange_multipliers(lam)
-        self.obs = self.obs.copy()
-        at = observation_layout(self.algorithm.observation, self.env.scenario.max_tracks).multiplier
-        self.obs[..., at] = lam.reshape(-1, *([1] * (self.obs.ndim - 2)))  # every row holds λ
+        self.obs = with_multipliers(self.obs, lam, self.algorithm.observation, self.env.scenario.max_tracks)
 
     def run(self) -> list[Path]:
         """Trains to ``total_steps``; returns the members' checkpoint paths."""
@@ -291,6 +314,8 @@ class TrainingRun:
                 # Act, step every env, store the transitions.
                 actions = algo.act(self.obs, self.env_steps, self.env)
                 next_obs, rewards, _terminations, _truncations, infos = self.env.step(actions)
+                if cfg.dual_scope == "member":
+                    next_obs = self._share_multipliers(next_obs)
                 algo.store(self.obs, actions, rewards, next_obs, infos, self.env)
                 self.obs = next_obs
                 self.env_steps += e
@@ -337,6 +362,14 @@ class TrainingRun:
             for lg in loggers:
                 lg.close()
         return self.checkpoint_paths
+
+    def _share_multipliers(self, obs: np.ndarray) -> np.ndarray:
+        """Gives every member's envs the mean of their updated λ (``dual_scope = "member"``), in
+        the env and in ``obs``; returns ``obs`` with it."""
+        e = self.config.num_envs
+        lam = self.env.lagrange_multipliers().reshape(len(self.members), e).mean(axis=1).repeat(e)
+        self.env.set_lagrange_multipliers(lam)
+        return with_multipliers(obs, lam, self.algorithm.observation, self.env.scenario.max_tracks)
 
     def _save_all(self) -> None:
         lam = self.env.lagrange_multipliers().reshape(len(self.members), self.config.num_envs)
