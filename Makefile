@@ -72,8 +72,11 @@ test-floor:
 rust-test:
 	+cargo test --workspace --exclude radar_py
 
+# `+` here too: make's output sync groups each recipe line's output and prints it when the line
+# ends, but leaves a line marked for recursion alone, so pytest's progress shows as it runs
+# (under `make test` the lint steps' and the Rust suite's lines still print whole).
 py-test: build
-	$(PY) -m pytest
+	+$(PY) -m pytest
 
 bench: build
 	cargo bench -p radar_core --bench radar
