@@ -30,7 +30,7 @@ def test_every_option_is_a_field_of_each_trainer_that_takes_it_with_its_default(
 
 
 def test_a_written_command_line_parses_back_to_its_config() -> None:
-    trained = DQNConfig(max_track_fraction=None, num_envs=8, scenario="train_long", total_steps=1234, eval_every=99)
+    trained = DQNConfig(max_track_fraction=None, num_envs=8, scenario="train", total_steps=1234, eval_every=99)
     line = recipes.command(Recipe("DQN", "dqn"), "x", "0-2", trained.to_dict())
     args = build_parser().parse_args(shlex.split(line)[1:])
     made = agents.train_options()

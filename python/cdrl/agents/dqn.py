@@ -38,6 +38,11 @@ from cdrl.envs.spaces import observation_layout
 class DQNConfig(TrainConfig):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
 
+    scenario: str = "train_long"
+    """Training scenario (name or .toml path); never a case file. The paper's spawn model over
+    test-length episodes from an empty sky: trained on the 2000-slot ``train`` file's busy skies,
+    the per-target agents under-spent the slot where few tracks are held (docs/training.md,
+    "The training scenario")."""
     updates_per_step: int = 4
     """Gradient updates per vector step."""
     batch_size: int = 32
@@ -194,9 +199,13 @@ class DQN:
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, gens = self.config, self.generators
-        if len(self.replay) < cfg.batch_size:  # some member has not a batch's worth yet
-            return {}
-        b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
+        # A member learns once it holds a batch's worth of its own transitions (its agents store
+        # one per confirmed track, so from an empty sky that takes a while); until then its loss
+        # is masked to 0, a no-op for Adam before any real step (zero moments, zero update). The
+        # step itself, its draws and Adam's count go on for every member alike, so what a member
+        # learns depends on its own data only, never on when the others start.
+        ready = (self.replay.size >= cfg.batch_size).to(torch.float32)
+        b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64), empty_ok=True)
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:
             perm = gens.permutations(cfg.batch_size, self.n)
@@ -211,7 +220,7 @@ class DQN:
                 next_q = target_values.max(-1).values
             target = reward + cfg.gamma * next_q  # transitions never end (the task has no terminal state)
         q_taken = self.q(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
-        loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
+        loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1) * ready
         self.optimizer.step(loss.sum())  # each member's gradient is its own loss's
         self.updates += 1
         if self.updates % cfg.target_update_every == 0:

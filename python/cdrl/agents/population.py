@@ -123,13 +123,15 @@ class PopulationReplay:
         self.position = (self.position + count) % self.capacity
         self.size = torch.clamp(self.size + count, max=self.capacity)
 
-    def sample(self, uniform: torch.Tensor) -> dict[str, torch.Tensor]:
+    def sample(self, uniform: torch.Tensor, empty_ok: bool = False) -> dict[str, torch.Tensor]:
         """The stored transitions at ``floor(uniform · size)`` (``uniform``: ``(K, B)`` float64
-        draws on [0, 1) from the members' generators), as ``(K, B, ...)`` tensors."""
-        if bool((self.size == 0).any()):
+        draws on [0, 1) from the members' generators), as ``(K, B, ...)`` tensors. A member with
+        nothing stored is an error, or with ``empty_ok`` gets its buffer's first (zero) rows, for
+        a caller that masks that member out."""
+        if not empty_ok and bool((self.size == 0).any()):
             raise ValueError("cannot sample from an empty replay buffer")
         size = self.size[:, None]
-        idx = torch.minimum((uniform * size).long(), size - 1)
+        idx = torch.minimum((uniform * size).long(), (size - 1).clamp(min=0))
         rows = self._rows[:, None]
         return {name: d[rows, idx] for name, d in self.data.items()}
 
