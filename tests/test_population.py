@@ -168,3 +168,21 @@ def test_a_members_envs_share_the_mean_of_their_dual_updates(tmp_path: Path) -> 
     assert lam[0] != lam[8] and lam.min() > 0  # the members' episodes differ, and so do their λ
     with pytest.raises(ValueError, match="dual_scope"):
         ddpg.DDPGConfig(**TINY, dual_scope="batch").validate()
+
+
+def test_the_held_out_evaluation_runs_on_its_own_scenario(tmp_path: Path) -> None:
+    """CDRL-DQL trains on ``train_long`` and logs its held-out episodes on ``train``
+    (``eval_scenario``): the log's numbers are that scenario's, and a scenario with another
+    number of track slots is refused before training."""
+    config = dqn.DQNConfig(**TINY)
+    assert (config.scenario, config.eval_scenario) == ("train_long", "train")
+    [path] = dqn.train(config, tmp_path / "q", progress=False)
+    last = (path.parent / "log.csv").read_text().splitlines()
+    row = dict(zip(last[0].split(","), last[-1].split(","), strict=True))
+    kw = {"episodes": 1, "seed": 10_000, "progress": False, "record_series": False, "time": {"episode_slots": 30}}
+    on_train = cdrl.evaluate(agents.load(path), "train", **kw).per_episode["utility"][0]
+    on_long = cdrl.evaluate(agents.load(path), "train_long", **kw).per_episode["utility"][0]
+    assert on_train != on_long
+    assert float(row["eval_utility"]) == pytest.approx(on_train, rel=1e-4)
+    with pytest.raises(ValueError, match="track slots"):
+        ddpg.train(ddpg.DDPGConfig(**TINY, eval_scenario="train_dense"), tmp_path / "d", progress=False)

@@ -43,6 +43,10 @@ class DQNConfig(TrainConfig):
     test-length episodes from an empty sky: trained on the 2000-slot ``train`` file's busy skies,
     the per-target agents under-spent the slot where few tracks are held (docs/training.md,
     "The training scenario")."""
+    eval_scenario: str | None = "train"
+    """The learning curves' held-out episodes: the ``train`` file's, as before the training
+    scenario changed (500 slots of ``train_long`` from an empty sky rarely hold a confirmed
+    track, so their curves were all zeros)."""
     updates_per_step: int = 4
     """Gradient updates per vector step."""
     batch_size: int = 32

@@ -78,6 +78,9 @@ class TrainConfig(RunConfig):
     """Episodes of each held-out evaluation."""
     eval_slots: int = 500
     """Slots per held-out evaluation episode."""
+    eval_scenario: str | None = None
+    """Scenario of the held-out evaluations (name or .toml path, the training scenario's number
+    of track slots); ``None``: the training scenario."""
     eval_seed: int = 10_000
     """Base seed of the held-out evaluation (the same episodes for every member and every
     evaluation, so rows compare; training streams are ``SeedSequence``-derived, never this)."""
@@ -259,6 +262,12 @@ class TrainingRun:
         self.members = list(members)
         self.dirs = [Path(d) for d in dirs]
         self.scenario = scenarios.load(config.scenario)
+        self.eval_scenario = self.scenario if config.eval_scenario is None else scenarios.load(config.eval_scenario)
+        if self.eval_scenario.max_tracks != self.scenario.max_tracks:
+            raise ValueError(
+                f"eval_scenario {config.eval_scenario!r} has {self.eval_scenario.max_tracks} track slots; "
+                f"the training scenario {config.scenario!r} has {self.scenario.max_tracks}"
+            )
         k, e = len(self.members), config.num_envs
         self.env = RadarVectorEnv(k * e, self.scenario, observation=algorithm.observation, action_space=algorithm.action_space)
         self.obs, _ = self.env.reset(seed=[m.env for m in self.members])
@@ -341,7 +350,7 @@ class TrainingRun:
                     losses = {n: [math.nan] * k for n in algo.loss_names}  # before the first update
                     losses |= {n: (v / max(updates_since, 1)).tolist() for n, v in loss_sums.items()}
                     extras = algo.log_extras(self.env_steps)
-                    held_out = held_out_evaluation(algo, k, self.scenario, cfg.eval_episodes, cfg.eval_slots, cfg.eval_seed)
+                    held_out = held_out_evaluation(algo, k, self.eval_scenario, cfg.eval_episodes, cfg.eval_slots, cfg.eval_seed)
                     for j in range(k):
                         row: dict[str, float] = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": self.wall_s}
                         row |= extras | {n: float(v[j]) for n, v in train.items()} | {n: v[j] for n, v in losses.items()}
