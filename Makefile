@@ -27,11 +27,15 @@ test:
 # The bytecode is compiled here, on both cores: where PYTHONDONTWRITEBYTECODE is set (these
 # hosts set it) a module never compiled at install is compiled again by every process that
 # imports it, 11 s for the test suite's stack, in every pytest worker, Ray worker and subprocess.
+#
+# $(call uv_install,VENV,ARGS): uv into VENV (by pip), then ARGS by uv, compiled to bytecode.
+uv_install = $(1)/bin/python -m pip install --progress-bar off -q "uv>=0.5" && \
+	$(1)/bin/uv pip install -q --compile-bytecode --python $(1)/bin/python $(2)
+
 $(DEPS): pyproject.toml ci/requirements.py
 	test -x $(PY) || python3 -m venv $(VENV)
-	$(PY) -m pip install --progress-bar off -q "uv>=0.5"
 	$(PY) ci/requirements.py dev > $(VENV)/requirements-dev.txt
-	$(VENV)/bin/uv pip install -q --compile-bytecode --python $(PY) -r $(VENV)/requirements-dev.txt
+	$(call uv_install,$(VENV),-r $(VENV)/requirements-dev.txt)
 	touch $(DEPS)
 
 venv: $(DEPS)
@@ -58,11 +62,11 @@ docs: $(DEPS)
 # The Python suite on the lowest versions of the main dependencies that pyproject.toml declares
 # (ci/floor-constraints.txt), in its own venv; the clients whose tests skip without them
 # (RLlib, torchrl) are not installed there.
+FLOOR_PACKAGES := -c ci/floor-constraints.txt -e . "pytest>=8" "pytest-xdist>=3.5" "hypothesis>=6.100" "cma>=3.2" \
+	"pyarrow>=15" "minari>=0.5,<0.6" "h5py>=3.10" "maturin>=1.5,<2"
 test-floor:
 	test -x .venv-floor/bin/python || python3 -m venv .venv-floor
-	.venv-floor/bin/python -m pip install --progress-bar off -q "uv>=0.5"
-	.venv-floor/bin/uv pip install -q --compile-bytecode --python .venv-floor/bin/python -c ci/floor-constraints.txt -e . "pytest>=8" \
-		"pytest-xdist>=3.5" "hypothesis>=6.100" "cma>=3.2" "pyarrow>=15" "minari>=0.5,<0.6" "h5py>=3.10" "maturin>=1.5,<2"
+	$(call uv_install,.venv-floor,$(FLOOR_PACKAGES))
 	.venv-floor/bin/python -m pytest
 
 # `+`: cargo joins make's jobserver, so that beside the other jobs it takes no more cores than

@@ -207,8 +207,9 @@ class DQN:
         # one per confirmed track, so from an empty sky that takes a while); until then its loss
         # is masked to 0, a no-op for Adam before any real step (zero moments, zero update). The
         # step itself, its draws and Adam's count go on for every member alike, so what a member
-        # learns depends on its own data only, never on when the others start.
-        ready = (self.replay.size >= cfg.batch_size).to(torch.float32)
+        # learns depends on its own data only, never on when the others start. Once every member
+        # is ready (buffers only grow) the mask would multiply by 1, so it is left out.
+        ready = self.replay.size >= cfg.batch_size
         b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64), empty_ok=True)
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:
@@ -224,7 +225,9 @@ class DQN:
                 next_q = target_values.max(-1).values
             target = reward + cfg.gamma * next_q  # transitions never end (the task has no terminal state)
         q_taken = self.q(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
-        loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1) * ready
+        loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
+        if not bool(ready.all()):
+            loss = loss * ready
         self.optimizer.step(loss.sum())  # each member's gradient is its own loss's
         self.updates += 1
         if self.updates % cfg.target_update_every == 0:
