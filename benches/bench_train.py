@@ -2,7 +2,7 @@
 time of one vector step broken down into acting, the env step, storing and the updates,
 measured in one run beside the bare env's rate at the same batch size.
 
-    python benches/bench_train.py [--members 1 10] [--steps 300]
+    python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn]
 
 Each configuration runs its trainer's default config (``num_envs`` envs per member,
 ``updates_per_step`` updates per vector step, the default batch) sampling from a full replay
@@ -94,13 +94,14 @@ def main() -> None:
     parser.add_argument("--members", type=int, nargs="+", default=[1, 10])
     parser.add_argument("--steps", type=int, default=300, help="vector steps per timing")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--algos", nargs="+", choices=("ddpg", "dqn"), default=["ddpg", "dqn"])
     args = parser.parse_args()
     print(
         "| trainer | members K | envs | env-steps/s (all members) | per member | one update (ms) "
         "| act | env step | store | updates | bare env, same batch (env-steps/s) |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for algo in ("ddpg", "dqn"):
+    for algo in args.algos:
         for k in args.members:
             r = bench(algo, k, args.steps, args.repeats)
             print(

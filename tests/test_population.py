@@ -2,6 +2,7 @@
 env seeding, replay per member, and the independence of the members."""
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,84 @@ def test_batched_mlp_matches_plain_mlps_forward_backward_and_adam() -> None:
     named = dict(plain[1].named_parameters())
     for name, value in saved["exp_avg"].items():
         torch.testing.assert_close(value, plain_opts[1].state[named[name]]["exp_avg"], rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize(("sizes", "members", "batch"), [((12, 64, 64, 11), 1, 32), ((7, 16, 5, 3), 3, 48)])
+def test_batched_mlp_gradients_by_hand_are_autograds_bit_for_bit(sizes: tuple[int, ...], members: int, batch: int) -> None:
+    torch.manual_seed(1)
+    net = BatchedMLP(sizes, [mlp(list(sizes)) for _ in range(members)])
+    x = torch.randn(members, batch, sizes[0])
+    upstream = torch.randn(members, batch, sizes[-1]) * (torch.rand(members, batch, sizes[-1]) < 0.5)
+    expected = torch.autograd.grad((net(x) * upstream).sum(), [*net.weights, *net.biases])
+    out, inputs = net.forward_keeping(x)
+    assert torch.equal(out, net(x)) and not out.requires_grad
+    got = net.gradients(inputs, upstream)
+    assert len(got) == len(expected)
+    for g, e in zip(got, expected, strict=True):
+        assert g.shape == e.shape and torch.equal(g, e)
+
+
+def _autograd_dqn_update(agent: dqn.DQN, optimizer: torch.optim.Optimizer) -> torch.Tensor:
+    """CDRL-DQL's update written the plain way (torch's Huber loss, autograd, torch's Adam), as
+    it was before the update took its gradients by hand: the reference the update must equal."""
+    cfg = agent.config
+    ready = agent.replay.size >= cfg.batch_size
+    b = agent.replay.sample(agent.generators.uniform(cfg.batch_size, dtype=torch.float64), empty_ok=True)
+    with torch.no_grad():
+        best = agent.q(b["next_obs"]).argmax(-1, keepdim=True)
+        target = b["reward"] + cfg.gamma * agent.q_target(b["next_obs"]).gather(-1, best).squeeze(-1)
+    q_taken = agent.q(b["obs"]).gather(-1, b["action"].unsqueeze(-1)).squeeze(-1)
+    loss = torch.nn.functional.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
+    if not bool(ready.all()):
+        loss = loss * ready
+    optimizer.zero_grad()
+    loss.sum().backward()
+    optimizer.step()
+    return loss.detach()
+
+
+def test_the_dqn_update_is_the_autograd_update_bit_for_bit() -> None:
+    """The hand-written gradient (``BatchedMLP.gradients``), the Huber loss's closed form and the
+    bare fused Adam kernel change no bit of what CDRL-DQL learns: two members, one of them below
+    a batch at first (its loss masked), against torch's own loss, autograd and ``torch.optim.Adam``."""
+    config = dqn.DQNConfig(**TINY, scenario="train", batch_size=8, target_update_every=3)
+
+    def filled() -> tuple[dqn.DQN, Callable[[list[int]], None]]:
+        agent = dqn.DQN(config, [member_seeds(0), member_seeds(1)])
+        rng = torch.Generator().manual_seed(5)
+
+        def add(counts: list[int]) -> None:
+            keep = torch.arange(max(counts))[None, :] < torch.tensor(counts)[:, None]
+            shape = tuple(keep.shape)
+            agent.replay.add(
+                keep,
+                obs=torch.rand(*shape, agent.row, generator=rng),
+                action=torch.randint(0, agent.levels, shape, generator=rng),
+                reward=torch.randn(shape, generator=rng) * 3,
+                next_obs=torch.rand(*shape, agent.row, generator=rng),
+            )
+
+        add([20, 3])
+        return agent, add
+
+    agent, add_mine = filled()
+    reference, add_theirs = filled()
+    params = [*reference.q.weights, *reference.q.biases]
+    optimizer = torch.optim.Adam(params, lr=config.lr, fused=True)
+    for step in range(8):
+        if step == 4:  # member 1 reaches a batch: its mask goes
+            add_mine([5, 30])
+            add_theirs([5, 30])
+        expected = _autograd_dqn_update(reference, optimizer)
+        if (step + 1) % config.target_update_every == 0:
+            with torch.no_grad():
+                torch._foreach_copy_(list(reference.q_target.parameters()), params)
+        got = agent.update()["losses/q"]
+        assert torch.equal(got, expected), step
+        mine = [*agent.q.weights, *agent.q.biases, *agent.q_target.parameters()]
+        theirs = [*params, *reference.q_target.parameters()]
+        assert all(torch.equal(a, b) for a, b in zip(mine, theirs, strict=True)), step
+    assert float(agent.optimizer.step_count) == 8.0
 
 
 def test_member_seeds_are_distinct_across_base_seeds() -> None:

@@ -21,7 +21,6 @@ from typing import Any
 
 import torch
 from torch import nn
-from torch.optim.adam import adam as functional_adam
 
 
 class BatchedMLP(nn.Module):
@@ -58,6 +57,42 @@ class BatchedMLP(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return _layers_forward(self._layers, x)
+
+    def forward_keeping(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """The forward pass without autograd, keeping what :meth:`gradients` needs: the output
+        and each layer's input (``x``, then the hidden ReLU outputs)."""
+        inputs = [x]
+        last = len(self._layers) - 1
+        with torch.no_grad():
+            for i, (w, b) in enumerate(self._layers):
+                x = torch.baddbmm(b, x, w)
+                if i < last:
+                    x = torch.relu(x)
+                    inputs.append(x)
+        return x, inputs
+
+    def gradients(self, inputs: list[torch.Tensor], grad_out: torch.Tensor) -> list[torch.Tensor]:
+        """Backpropagation by hand: the gradients, in ``parameters_in_order`` order, of a loss
+        whose gradient with respect to the output of :meth:`forward_keeping` is ``grad_out``.
+
+        The ops are the ones autograd's ``BaddbmmBackward`` and ``ReluBackward`` run, in the
+        same order, so the gradients equal ``torch.autograd.grad``'s bit for bit
+        (``tests/test_population.py``); what is saved is the graph's bookkeeping, about half of
+        a small DQN update's time on a CPU (``docs/benchmarks.md``). A ReLU's output is
+        positive exactly where its input is, so the layer inputs carry its derivative.
+        """
+        layers = len(self._layers)
+        weights: list[torch.Tensor] = [grad_out] * layers
+        biases: list[torch.Tensor] = [grad_out] * layers
+        g = grad_out
+        with torch.no_grad():
+            for i in range(layers - 1, -1, -1):
+                weights[i] = torch.bmm(inputs[i].transpose(1, 2), g)
+                biases[i] = g.sum(1, keepdim=True)
+                if i > 0:
+                    g = torch.bmm(g, self._layers[i][0].transpose(1, 2))
+                    g = torch.ops.aten.threshold_backward(g, inputs[i], 0.0)  # ReLU's, as autograd
+        return weights + biases
 
     def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
         """The forward pass with the parameters captured as plain tensors, for inference: the
@@ -129,13 +164,17 @@ def parameters_in_order(net: BatchedMLP) -> list[nn.Parameter]:
 class Adam:
     """Adam over a population's parameters, one fused kernel per step for every tensor.
 
-    The arithmetic is torch's own (``torch.optim.adam.adam``, the functional form of
-    ``torch.optim.Adam``, with ``fused=True``); what this class leaves out is the ``Optimizer``
-    object's per-step bookkeeping, which cost three times the kernel itself here (97 µs against
-    30 µs per step for a 64-64 DQN: ``docs/benchmarks.md``). :meth:`step` takes the loss and
+    The arithmetic is torch's own fused Adam kernel (``torch._fused_adam_``, what
+    ``torch.optim.Adam(fused=True)`` and its functional form ``torch.optim.adam.adam`` run);
+    what this class leaves out is their per-step bookkeeping, which cost three times the kernel
+    itself here (97 µs for the ``Optimizer``, 31 µs for the functional form, 10 µs for the
+    kernel and the step count, per step of a 64-64 DQN: ``docs/benchmarks.md``). The kernel
+    reads one step count per tensor; every tensor shares one here (they always step together),
+    so the count is advanced by one op instead of one per tensor. :meth:`step` takes the loss and
     differentiates it with ``torch.autograd.grad`` with respect to these parameters only, so no
     ``.grad`` is accumulated anywhere (the DDPG actor's loss runs through the critic without
-    touching the critic's gradients) and nothing needs zeroing.
+    touching the critic's gradients) and nothing needs zeroing; :meth:`apply` takes gradients
+    computed elsewhere (:meth:`BatchedMLP.gradients`).
     """
 
     def __init__(
@@ -146,26 +185,31 @@ class Adam:
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = [torch.zeros_like(p) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
-        self.steps = [torch.tensor(0.0) for _ in self.params]
+        self.step_count = torch.tensor(0.0)
+        self._steps = [self.step_count] * len(self.params)
 
     def step(self, loss: torch.Tensor) -> None:
         """One Adam step on the gradient of ``loss`` (a scalar)."""
-        grads = list(torch.autograd.grad(loss, self.params))
+        self.apply(list(torch.autograd.grad(loss, self.params)))
+
+    def apply(self, grads: list[torch.Tensor]) -> None:
+        """One Adam step on ``grads``, one per parameter in this optimizer's order (what
+        :meth:`BatchedMLP.gradients` returns for a single network)."""
         with torch.no_grad():
-            functional_adam(
+            self.step_count.add_(1.0)
+            torch._fused_adam_(
                 self.params,
                 grads,
                 self.exp_avg,
                 self.exp_avg_sq,
                 [],
-                self.steps,
-                fused=True,
-                amsgrad=False,
+                self._steps,
+                lr=self.lr,
                 beta1=self.betas[0],
                 beta2=self.betas[1],
-                lr=self.lr,
                 weight_decay=0.0,
                 eps=self.eps,
+                amsgrad=False,
                 maximize=False,
             )
 
@@ -177,7 +221,7 @@ class Adam:
         """Member ``k``'s moment estimates for ``net`` (plain layout) and the step count."""
         s = self._slices(net)
         return {
-            "step": float(self.steps[0]),
+            "step": float(self.step_count),
             "exp_avg": member_view(net, k, self.exp_avg[s]),
             "exp_avg_sq": member_view(net, k, self.exp_avg_sq[s]),
         }
@@ -188,8 +232,7 @@ class Adam:
         s = self._slices(net)
         load_member_view(net, k, self.exp_avg[s], saved["exp_avg"])
         load_member_view(net, k, self.exp_avg_sq[s], saved["exp_avg_sq"])
-        for t in self.steps:
-            t.fill_(float(saved["step"]))
+        self.step_count.fill_(float(saved["step"]))
 
 
 def actor_critic_state(algo: Any, k: int) -> dict[str, Any]:

@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
@@ -163,6 +162,8 @@ class DQN:
         fields = {"obs": ((self.row,), f32), "action": ((), torch.long), "reward": ((), f32), "next_obs": ((self.row,), f32)}
         self.replay = PopulationReplay(self.k, capacity, fields)
         self.updates = 0
+        self._all_ready = False
+        self._scale = torch.full((self.k, 1), 1.0) / config.batch_size
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
@@ -209,7 +210,7 @@ class DQN:
         # step itself, its draws and Adam's count go on for every member alike, so what a member
         # learns depends on its own data only, never on when the others start. Once every member
         # is ready (buffers only grow) the mask would multiply by 1, so it is left out.
-        ready = self.replay.size >= cfg.batch_size
+        ready = None if self._all_ready else self.replay.size >= cfg.batch_size
         b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64), empty_ok=True)
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:
@@ -224,11 +225,26 @@ class DQN:
             else:
                 next_q = target_values.max(-1).values
             target = reward + cfg.gamma * next_q  # transitions never end (the task has no terminal state)
-        q_taken = self.q(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
-        loss = F.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
-        if not bool(ready.all()):
+        values, inputs = self.q.forward_keeping(obs)
+        taken = action.unsqueeze(-1)
+        error = values.gather(-1, taken).squeeze(-1) - target
+        # The members' Huber losses (δ = 1), each the mean over its batch, and their sum's
+        # gradient by hand (each member's is its own loss's): with the error clipped to [-1, 1],
+        # c, the loss is c·(e − c/2) (e²/2 inside, |e| − 1/2 outside: torch's smooth_l1_loss,
+        # to the bit) and its derivative in the Q-value taken is c/B, in no other Q-value. The
+        # scale is the factor autograd's chain multiplies (1/B, or `ready`/B while some member
+        # is not ready), so the gradients are autograd's bit for bit (tests/test_population.py).
+        clipped = error.clamp(-1.0, 1.0)
+        loss = (clipped * (error - 0.5 * clipped)).mean(dim=1)
+        if ready is not None:
+            self._all_ready = bool(ready.all())  # buffers only grow
+        if ready is None or self._all_ready:
+            scale = self._scale
+        else:
             loss = loss * ready
-        self.optimizer.step(loss.sum())  # each member's gradient is its own loss's
+            scale = ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size
+        grad = torch.zeros_like(values).scatter_(-1, taken, (clipped * scale).unsqueeze(-1))
+        self.optimizer.apply(self.q.gradients(inputs, grad))
         self.updates += 1
         if self.updates % cfg.target_update_every == 0:
             soft_update(self.q_target, self.q, 1.0)

@@ -110,6 +110,7 @@ class PopulationReplay:
         self.position = torch.zeros(members, dtype=torch.long)
         self.size = torch.zeros(members, dtype=torch.long)
         self._rows = torch.arange(members)
+        self._offsets = self._rows[:, None] * self.capacity
 
     def add(self, keep: torch.Tensor, **values: torch.Tensor) -> None:
         """Appends the entries where ``keep`` (``(K, C)`` bool) is true, in order, per member."""
@@ -132,8 +133,14 @@ class PopulationReplay:
             raise ValueError("cannot sample from an empty replay buffer")
         size = self.size[:, None]
         idx = torch.minimum((uniform * size).long(), (size - 1).clamp(min=0))
-        rows = self._rows[:, None]
-        return {name: d[rows, idx] for name, d in self.data.items()}
+        # Member k's row i is row k·capacity + i of the flattened buffer: one index_select per
+        # field is the same gather as ``d[rows, idx]`` at half the dispatch cost.
+        flat = (idx + self._offsets).view(-1)
+        out = {}
+        for name, d in self.data.items():
+            row = d.shape[2:]
+            out[name] = d.view(-1, *row).index_select(0, flat).view(*idx.shape, *row)
+        return out
 
     def __len__(self) -> int:
         return int(self.size.min())
