@@ -63,6 +63,46 @@ def test_capped_dqn_trains_and_acts_within_the_cap(tmp_path) -> None:
         dqn.train(dqn.DQNConfig(**TINY, max_track_fraction=2.0), tmp_path / "bad", progress=False)
 
 
+def test_capped_ddpg_trains_stores_and_acts_within_the_cap(tmp_path) -> None:
+    """CDRL-DDPG with the scan floor: the executed fractions of the replay, the TD target's and
+    the policies' (single and stacked) never sum above the cap, and keep their proportions."""
+    f = torch.tensor([[0.6, 0.5, 0.3], [0.2, 0.1, 0.1]])
+    occupied = torch.tensor([[True, True, False], [True, True, True]])
+    executed = ddpg.executed_fractions_t(f, occupied, 0.9)
+    torch.testing.assert_close(executed[0], torch.tensor([0.6, 0.5, 0.0]) * (0.9 / 1.1))
+    assert torch.equal(executed[1], f[1])  # within the cap: as proposed
+    assert torch.equal(ddpg.executed_fractions_t(f, occupied), ddpg.executed_fractions_t(f, occupied, 1.0))
+    config = ddpg.DDPGConfig(**TINY, max_track_fraction=0.8)
+    [path] = ddpg.train(config, tmp_path / "ddpg", progress=False)
+    state = agents.checkpoint.load(path)
+    assert state["config"]["max_track_fraction"] == 0.8
+    policy = agents.load(path)
+    stacked = type(policy).stacked([policy, agents.load(path)], 2)
+    env = cdrl.RadarVectorEnv(4, "case1", seed=1, observation="centralized")
+    obs, _ = env.reset(seed=1)
+    t0 = env.scenario.revisit_interval_s
+    for _ in range(100):
+        dwells = policy.act(obs, env)
+        assert (dwells.sum(1) <= 0.8 * t0 + 1e-6).all()
+        np.testing.assert_allclose(stacked.act(obs, env), dwells, rtol=1e-5, atol=1e-6)
+        obs, _, _, _, info = env.step(dwells)
+        assert (info["scan_time_s"] >= 0.2 * t0 - 1e-6).all()
+    agent = ddpg.DDPG(config, [member_seeds(0)])
+    agent.replay.size.fill_(0)
+    train_env = cdrl.RadarVectorEnv(8, "train", seed=0, observation="centralized")
+    obs, _ = train_env.reset(seed=0)
+    for step in range(60):
+        a = agent.act(obs, 10**9 if step % 2 else 0, train_env)  # the noisy actor and the random warm-up
+        assert (a.sum(1) <= 0.8 * t0 + 1e-6).all()
+        nxt, r, _, _, info = train_env.step(a)
+        agent.store(obs, a, r, nxt, info, train_env)
+        obs = nxt
+    stored = agent.replay.data["action"][0, : int(agent.replay.size[0])]
+    assert (stored.sum(-1) <= 0.8 + 1e-6).all() and (stored.sum(-1) > 0.79).any()
+    with pytest.raises(ValueError, match="max_track_fraction"):
+        ddpg.DDPGConfig(**TINY, max_track_fraction=0.0).validate()
+
+
 def test_a_checkpoint_without_a_cap_acts_with_levels(tmp_path) -> None:
     """Agents trained before the cap existed (no ``max_track_fraction`` in their config) keep
     acting as they were trained."""

@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
+from cdrl.agents.occupancy import check_track_fraction
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -87,6 +88,13 @@ class DDPGConfig(TrainConfig):
     """Env steps after ``learning_starts`` in which only the critic learns: a warm-started
     actor would otherwise follow the gradient of an untrained critic away from its start
     (at 10, without it, every seed fell below EA in Case I within 150 000 steps)."""
+    max_track_fraction: float | None = option(
+        None, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
+    )
+    """The actor's cap on Σ τ / T0 per slot (``agents.occupancy``'s scan floor, as CDRL-DQL's):
+    executed fractions summing to more are scaled down to it, in acting, in the replay and in the
+    TD target, and the budget term holds the actor's proposal at the cap. ``None``: the paper's
+    agent, whose fractions the env executes as they are (a sum above 1 scaled to 1)."""
     observe_confirming: bool = option(False, "also observe whether the radar is confirming a detection (beyond the paper)")
     """Beyond the paper: append to the observation whether the radar holds a tentative
     initiation buffer (a detection it is confirming, ``RadarVectorEnv.tentative_buffers``), the
@@ -98,6 +106,7 @@ class DDPGConfig(TrainConfig):
             raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
         if self.warm_start is not None and self.observe_confirming:
             raise ValueError("warm_start clones from the paper's observation; it does not combine with observe_confirming")
+        check_track_fraction(self.max_track_fraction)
         if self.warm_start_steps < 1 or self.warm_start_epochs < 1 or self.prior_weight < 0 or self.critic_warmup < 0:
             raise ValueError("warm_start_steps, warm_start_epochs must be positive; prior_weight, critic_warmup non-negative")
 
@@ -127,27 +136,31 @@ class DDPGPolicy:
 
     observation = "centralized"
 
-    def __init__(self, actor: Actor, scaling: Scaling, name: str = "CDRL-DDPG", confirming: bool = False) -> None:
+    def __init__(
+        self, actor: Actor, scaling: Scaling, name: str = "CDRL-DDPG", confirming: bool = False, cap: float | None = None
+    ) -> None:
         self.name = name
         self.actor = actor.eval()
         self.scaling = scaling
         self.max_tracks = scaling.n
         self.confirming = confirming
+        self.cap = cap
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         s = torch.as_tensor(features(observations, env, self.scaling, self.confirming))
-        return self.actor(s).numpy().astype(np.float64) * self.scaling.revisit_interval_s
+        fractions = capped(self.actor(s), observations, self.cap)
+        return fractions.numpy().astype(np.float64) * self.scaling.revisit_interval_s
 
     @classmethod
     def stacked(cls, members: list[DDPGPolicy], envs_each: int) -> StackedDDPGPolicy | None:
         """The members' actors as one batched network (:func:`cdrl.policies.stack`); ``None``
         unless they share the scaling and the layer sizes."""
         sizes = {layer_sizes(m.actor.net) for m in members}
-        if len({(m.scaling, m.confirming) for m in members}) != 1 or len(sizes) != 1:
+        if len({(m.scaling, m.confirming, m.cap) for m in members}) != 1 or len(sizes) != 1:
             return None
         actors = BatchedMLP(sizes.pop(), [m.actor.net for m in members]).eval()
-        return StackedDDPGPolicy(actors, members[0].scaling, envs_each, members[0].confirming)
+        return StackedDDPGPolicy(actors, members[0].scaling, envs_each, members[0].confirming, members[0].cap)
 
 
 class StackedDDPGPolicy:
@@ -157,10 +170,13 @@ class StackedDDPGPolicy:
     name = "CDRL-DDPG (stacked)"
     observation = "centralized"
 
-    def __init__(self, actors: BatchedMLP, scaling: Scaling, envs_each: int, confirming: bool = False) -> None:
+    def __init__(
+        self, actors: BatchedMLP, scaling: Scaling, envs_each: int, confirming: bool = False, cap: float | None = None
+    ) -> None:
         self.members, self.scaling, self.envs_each = actors.members, scaling, envs_each
         self.max_tracks = scaling.n
         self.confirming = confirming
+        self.cap = cap
         self._forward = actors.frozen()
 
     @torch.inference_mode()
@@ -168,7 +184,7 @@ class StackedDDPGPolicy:
         s = torch.from_numpy(features(observations, env, self.scaling, self.confirming))
         k = self.members
         fractions = torch.sigmoid(self._forward(s.view(k, self.envs_each, -1))).reshape(k * self.envs_each, -1)
-        return fractions.numpy().astype(np.float64) * self.scaling.revisit_interval_s
+        return capped(fractions, observations, self.cap).numpy().astype(np.float64) * self.scaling.revisit_interval_s
 
 
 def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
@@ -179,10 +195,23 @@ def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.
     return e[..., :-1] / e.sum(dim=-1, keepdim=True)
 
 
-def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
-    """What the env executes (docs/model.md §6): empty slots 0, scaled down to sum 1 when above."""
+def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor, cap: float | None = None) -> torch.Tensor:
+    """What the env executes (docs/model.md §6): empty slots 0, scaled down to sum 1 when above;
+    with a ``cap`` (the agent's scan floor, in (0, 1]), scaled down to sum ``cap`` when above."""
     f = fraction * occupied
-    return f / torch.clamp(f.sum(-1, keepdim=True), min=1.0)
+    total = f.sum(-1, keepdim=True)
+    return f / torch.clamp(total if cap is None else total / cap, min=1.0)
+
+
+def capped(fractions: torch.Tensor, observations: np.ndarray, cap: float | None) -> torch.Tensor:
+    """A policy's dwell fractions ``(E, N)`` for the centralized ``observations`` with the scan
+    floor ``cap`` applied (:func:`executed_fractions_t`); unchanged without one (the env then
+    scales a sum above 1 itself)."""
+    if cap is None:
+        return fractions
+    n = fractions.shape[-1]
+    occupied = torch.from_numpy(np.asarray(observations)[:, observation_layout("centralized", n).weighted_cost] > 0)
+    return executed_fractions_t(fractions, occupied, cap)
 
 
 def executed_fractions(fraction: np.ndarray, occupied: np.ndarray) -> np.ndarray:
@@ -245,6 +274,8 @@ class DDPG:
             noise = self.config.exploration_noise * self.generators.normal(e, self.n)
             fraction = torch.clamp(fraction + noise, 0.0, 1.0)
         self._acted = (s, occupied, fraction)
+        if self.config.max_track_fraction is not None:  # the env executes the capped request
+            fraction = executed_fractions_t(fraction, occupied, self.config.max_track_fraction)
         return fraction.reshape(-1, self.n).double().numpy() * self.t0
 
     def store(
@@ -262,7 +293,7 @@ class DDPG:
         # A NEXT_STEP reset step (its action ignored) is not a transition.
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
-        executed = executed_fractions_t(fraction, occupied).float()
+        executed = executed_fractions_t(fraction, occupied, self.config.max_track_fraction).float()
         # The env is at the next state: its confirmation signal is the next observation's.
         self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, env))
 
@@ -276,7 +307,9 @@ class DDPG:
             obs, action, next_obs = relabel_slots(perm, (obs, blocks), (action, (0,)), (next_obs, blocks))
         # Critic: TD target from the target actor's executed proposal (transitions never end).
         with torch.no_grad():
-            next_action = executed_fractions_t(torch.sigmoid(self.actor_target(next_obs)), next_obs[..., cost] > 0)
+            next_action = executed_fractions_t(
+                torch.sigmoid(self.actor_target(next_obs)), next_obs[..., cost] > 0, cfg.max_track_fraction
+            )
             target = reward + cfg.gamma * self.critic_target(torch.cat([next_obs, next_action], -1)).squeeze(-1)
         q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
         # Per-member mean, summed over members: each member's gradient is its own loss's.
@@ -289,7 +322,7 @@ class DDPG:
         # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
         z = self.actor(obs)
         proposed = torch.sigmoid(z) * (obs[..., cost] > 0)
-        overshoot = torch.relu(proposed.sum(-1) - 1.0)
+        overshoot = torch.relu(proposed.sum(-1) - (1.0 if cfg.max_track_fraction is None else cfg.max_track_fraction))
         saturation = torch.relu(z.abs() - cfg.saturation_limit)
         actor_loss = (
             -self.critic(torch.cat([obs, proposed], -1)).squeeze(-1).mean(dim=1)
@@ -326,7 +359,8 @@ class DDPG:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        return torch.sigmoid(self.actor(self._scaled(obs, env))).reshape(-1, self.n).double().numpy() * self.t0
+        fractions = torch.sigmoid(self.actor(self._scaled(obs, env))).reshape(-1, self.n)
+        return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
 
 
 class _PlainPair(torch.nn.Module):
@@ -355,4 +389,5 @@ def policy_from_checkpoint(state: dict) -> DDPGPolicy:
     confirming = bool(config.get("observe_confirming", False))
     actor = Actor(observation_layout("centralized", scaling.n).row_len + int(confirming), scaling.n)
     actor.load_state_dict(state["networks"]["actor"])
-    return DDPGPolicy(actor, scaling, display_name(config.get("warm_start"), confirming), confirming)
+    cap = config.get("max_track_fraction")
+    return DDPGPolicy(actor, scaling, display_name(config.get("warm_start"), confirming), confirming, cap)
