@@ -19,7 +19,9 @@ from cdrl.pretrained import Recipe
 def test_every_option_is_a_field_of_each_trainer_that_takes_it_with_its_default() -> None:
     configs = agents.train_configs()
     made = agents.train_options()
-    assert {"scenario", "total_steps", "num_envs", "seed", "warm_start", "max_track_fraction", "generations"} <= set(made)
+    named = {"scenario", "total_steps", "num_envs", "seed", "gamma", "warm_start", "max_track_fraction", "generations"}
+    assert named <= set(made)
+    assert set(made["max_track_fraction"].defaults) == {"ddpg", "dqn"}
     for name, opt in made.items():
         for algo, default in opt.defaults.items():
             assert getattr(configs[algo](), name) == default

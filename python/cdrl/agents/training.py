@@ -68,7 +68,7 @@ class TrainConfig(RunConfig):
     """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
     learning_starts: int = 5_000
     """Env steps (per member) before learning starts."""
-    gamma: float = 0.9
+    gamma: float = option(0.9, "discount factor of the returns the agents learn (the paper's: 0.9)")
     """Discount factor (paper: 0.9)."""
     buffer_size: int = 1_000_000
     """Replay capacity per member (paper: 1e6), capped at what training can fill."""
