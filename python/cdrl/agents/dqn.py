@@ -210,7 +210,9 @@ class DQN:
         # step itself, its draws and Adam's count go on for every member alike, so what a member
         # learns depends on its own data only, never on when the others start. Once every member
         # is ready (buffers only grow) the mask would multiply by 1, so it is left out.
-        ready = None if self._all_ready else self.replay.size >= cfg.batch_size
+        if not self._all_ready:
+            ready = self.replay.size >= cfg.batch_size
+            self._all_ready = bool(ready.all())
         b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64), empty_ok=True)
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:
@@ -236,9 +238,7 @@ class DQN:
         # is not ready), so the gradients are autograd's bit for bit (tests/test_population.py).
         clipped = error.clamp(-1.0, 1.0)
         loss = (clipped * (error - 0.5 * clipped)).mean(dim=1)
-        if ready is not None:
-            self._all_ready = bool(ready.all())  # buffers only grow
-        if ready is None or self._all_ready:
+        if self._all_ready:
             scale = self._scale
         else:
             loss = loss * ready
