@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
+from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import check_track_fraction
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
@@ -36,7 +37,7 @@ from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
-class DDPGConfig(TrainConfig):
+class DDPGConfig(TrainConfig, NStepOption):
     """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them. The first
     ``learning_starts`` env steps act at random, uniformly over the splits of T0 between the
     occupied slots and the scan."""
@@ -102,6 +103,7 @@ class DDPGConfig(TrainConfig):
 
     def validate(self) -> None:
         super().validate()
+        check_horizon(self.n_step)
         if self.warm_start is not None and self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
         if self.warm_start is not None and self.observe_confirming:
@@ -253,6 +255,8 @@ class DDPG:
         self.replay = PopulationReplay(
             self.k, capacity, {"obs": ((d,), f32), "action": ((n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)}
         )
+        # n = 1 stores each step as it comes, as the paper's agent does.
+        self.window = NStepWindow(config.n_step, config.gamma) if config.n_step > 1 else None
         self.td_loss = F.smooth_l1_loss if config.huber_loss else F.mse_loss
         self.updates = 0
         # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
@@ -294,6 +298,9 @@ class DDPG:
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
         executed = executed_fractions_t(fraction, occupied, self.config.max_track_fraction).float()
+        if self.window is not None:  # store the transition that this step completes, n steps back
+            keep, reward, first = self.window.push(keep, reward, obs=s, action=executed)
+            s, executed = first["obs"], first["action"]
         # The env is at the next state: its confirmation signal is the next observation's.
         self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, env))
 
@@ -305,12 +312,7 @@ class DDPG:
             perm = gens.permutations(cfg.batch_size, n)
             blocks = (cost.start, self.layout.dwell_s.start)
             obs, action, next_obs = relabel_slots(perm, (obs, blocks), (action, (0,)), (next_obs, blocks))
-        # Critic: TD target from the target actor's executed proposal (transitions never end).
-        with torch.no_grad():
-            next_action = executed_fractions_t(
-                torch.sigmoid(self.actor_target(next_obs)), next_obs[..., cost] > 0, cfg.max_track_fraction
-            )
-            target = reward + cfg.gamma * self.critic_target(torch.cat([next_obs, next_action], -1)).squeeze(-1)
+        target = self.td_target(reward, next_obs)  # the critic, to the target networks' TD target
         q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
         # Per-member mean, summed over members: each member's gradient is its own loss's.
         critic_loss = self.td_loss(q, target, reduction="none").mean(dim=1)
@@ -336,6 +338,17 @@ class DDPG:
         self.actor_opt.step(actor_loss.sum())  # the actor's parameters only: the critic stays as it is
         soft_update(self.actor_target, self.actor, cfg.tau)
         return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach()}
+
+    @torch.no_grad()
+    def td_target(self, reward: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        """The critic's target for transitions ``(K, B)`` whose (n-step) reward is ``reward`` and
+        whose observation n steps on is ``next_obs``: the target actor's executed proposal valued
+        by the target critic, discounted by γ^n (transitions never end)."""
+        cfg = self.config
+        next_action = executed_fractions_t(
+            torch.sigmoid(self.actor_target(next_obs)), next_obs[..., self.layout.weighted_cost] > 0, cfg.max_track_fraction
+        )
+        return reward + cfg.gamma**cfg.n_step * self.critic_target(torch.cat([next_obs, next_action], -1)).squeeze(-1)
 
     def log_extras(self, env_steps: int) -> dict[str, float]:
         return {}

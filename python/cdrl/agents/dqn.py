@@ -24,6 +24,7 @@ import torch
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import QNetwork, layer_sizes, soft_update
+from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
@@ -34,7 +35,7 @@ from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
-class DQNConfig(TrainConfig):
+class DQNConfig(TrainConfig, NStepOption):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
 
     scenario: str = "train_long"
@@ -76,6 +77,7 @@ class DQNConfig(TrainConfig):
     def validate(self) -> None:
         super().validate()
         check_track_fraction(self.max_track_fraction)
+        check_horizon(self.n_step)
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:
@@ -161,6 +163,8 @@ class DQN:
         f32 = torch.float32
         fields = {"obs": ((self.row,), f32), "action": ((), torch.long), "reward": ((), f32), "next_obs": ((self.row,), f32)}
         self.replay = PopulationReplay(self.k, capacity, fields)
+        # n = 1 stores each step as it comes, as the paper's agents do.
+        self.window = NStepWindow(config.n_step, config.gamma) if config.n_step > 1 else None
         self.updates = 0
         self._all_ready = False
         self._scale = torch.full((self.k, 1), 1.0) / config.batch_size
@@ -200,6 +204,12 @@ class DQN:
         # One transition per active agent with the shared reward, not across a reset step.
         keep = active & torch.from_numpy(~infos["resets"]).repeat_interleave(self.n).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).repeat_interleave(self.n).view(self.k, -1)
+        if self.window is not None:
+            # Each slot's agent's window: it breaks where the slot holds no track, so it spans
+            # one track's life (a track confirmed into a slot in the very slot its previous
+            # track was deleted continues the window, as a 1-step transition continues it).
+            keep, reward, first = self.window.push(keep, reward, obs=s, level=level)
+            s, level = first["obs"], first["level"]
         self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(next_obs))
 
     def update(self) -> dict[str, torch.Tensor]:
@@ -220,13 +230,7 @@ class DQN:
             # The centralized part's per-track-slot blocks move; each row's own cost stays its own.
             blocks = (self.layout.weighted_cost.start, self.layout.dwell_s.start)
             obs, next_obs = relabel_slots(perm, (obs, blocks), (next_obs, blocks))
-        with torch.no_grad():
-            target_values = self.q_target(next_obs)
-            if cfg.double_q:
-                next_q = target_values.gather(-1, self.q(next_obs).argmax(-1, keepdim=True)).squeeze(-1)
-            else:
-                next_q = target_values.max(-1).values
-            target = reward + cfg.gamma * next_q  # transitions never end (the task has no terminal state)
+        target = self.td_target(reward, next_obs)
         values, inputs = self.q.forward_keeping(obs)
         taken = action.unsqueeze(-1)
         error = values.gather(-1, taken).squeeze(-1) - target
@@ -249,6 +253,20 @@ class DQN:
         if self.updates % cfg.target_update_every == 0:
             soft_update(self.q_target, self.q, 1.0)
         return {"losses/q": loss.detach()}
+
+    @torch.no_grad()
+    def td_target(self, reward: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        """The Q-learning target for transitions ``(K, B)`` whose (n-step) reward is ``reward``
+        and whose row n steps on is ``next_obs``: the target network's value of the level the
+        online network picks there (Double DQN; the target network's own best without it),
+        discounted by γ^n (transitions never end: the task has no terminal state)."""
+        cfg = self.config
+        target_values = self.q_target(next_obs)
+        if cfg.double_q:
+            next_q = target_values.gather(-1, self.q(next_obs).argmax(-1, keepdim=True)).squeeze(-1)
+        else:
+            next_q = target_values.max(-1).values
+        return reward + cfg.gamma**cfg.n_step * next_q
 
     def log_extras(self, env_steps: int) -> dict[str, float]:
         return {"epsilon": self.epsilon(env_steps)}
