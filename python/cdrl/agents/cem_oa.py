@@ -19,7 +19,8 @@ radar is confirming a new target or not. The rule changes both, with what the ra
 The parameters are learned on ``train_long`` (the paper's spawn model over test-length episodes),
 never on a case file: each generation draws ``population`` candidates from a diagonal Gaussian
 over an unconstrained vector ``z`` (mapped into :data:`BOUNDS` by a logistic), runs each on the
-same ``num_envs`` fresh episodes as OA (common random numbers) and refits the Gaussian to the
+same ``num_envs`` fresh episodes as OA (the same seeds: common random numbers until a
+different detection shifts the later spawns, docs/model-decisions.md) and refits the Gaussian to the
 ``elites`` best. A candidate is *feasible* when its mean N_miss is no worse than OA's on the
 same episodes (the shortcut of finding 5 is not a gain); feasible candidates rank above
 infeasible ones, feasible ones by utility, infeasible ones by their N_miss excess. The budget
