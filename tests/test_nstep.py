@@ -74,6 +74,26 @@ def test_bad_horizons_are_refused(bad) -> None:
         DDPGConfig(n_step=bad).validate()
 
 
+def assert_replay_holds_the_windows(replay, steps: list[dict], n: int, gamma: float, agents: int) -> None:
+    """``replay`` (member 0) holds, in order, one row per step j and agent a whose steps
+    j − n + 1 … j were all kept: that window's oldest ``obs`` and ``action``, its discounted
+    ``reward`` and step j's ``next_obs`` (``steps``: the per-step records of a test)."""
+    want: dict[str, list] = {name: [] for name in ("obs", "action", "reward", "next_obs")}
+    for j in range(n - 1, len(steps)):
+        first = steps[j - n + 1]
+        for a in range(agents):
+            if all(steps[i]["keep"][a] for i in range(j - n + 1, j + 1)):
+                want["obs"].append(first["obs"][a])
+                want["action"].append(first["action"][a])
+                want["reward"].append(sum(gamma**i * float(steps[j - n + 1 + i]["reward"][a]) for i in range(n)))
+                want["next_obs"].append(steps[j]["next_obs"][a])
+    stored = int(replay.size[0])
+    assert stored == len(want["obs"]) > 60
+    for name, rows in want.items():
+        got = replay.data[name][0, :stored].numpy()
+        np.testing.assert_allclose(got, np.array(rows, dtype=np.float64), rtol=1e-6, atol=1e-6, err_msg=name)
+
+
 def test_ddpg_stores_n_step_transitions_of_its_own_steps() -> None:
     """The replay of a CDRL-DDPG with n = 3 holds, in order, each kept window's oldest scaled
     observation and executed fractions, its discounted scaled rewards and the observation n
@@ -105,19 +125,7 @@ def test_ddpg_stores_n_step_transitions_of_its_own_steps() -> None:
         )
         obs = next_obs
     assert sum((~st["keep"]).sum() for st in steps) >= 8  # resets happened
-    want = {name: [] for name in ("obs", "action", "reward", "next_obs")}
-    for j in range(n - 1, len(steps)):
-        for env_i in range(e):
-            if all(steps[i]["keep"][env_i] for i in range(j - n + 1, j + 1)):
-                want["obs"].append(steps[j - n + 1]["obs"][env_i])
-                want["action"].append(steps[j - n + 1]["action"][env_i])
-                want["reward"].append(sum(gamma**i * float(steps[j - n + 1 + i]["reward"][env_i]) for i in range(n)))
-                want["next_obs"].append(steps[j]["next_obs"][env_i])
-    stored = int(algo.replay.size[0])
-    assert stored == len(want["obs"]) > 60
-    for name, rows in want.items():
-        got = algo.replay.data[name][0, :stored].numpy()
-        np.testing.assert_allclose(got, np.array(rows, dtype=np.float64), rtol=1e-6, atol=1e-6, err_msg=name)
+    assert_replay_holds_the_windows(algo.replay, steps, n, gamma, agents=e)
 
 
 def test_ddpg_trains_with_n_step_targets(tmp_path: Path) -> None:
@@ -179,22 +187,10 @@ def test_dqn_stores_each_track_slots_n_step_transitions() -> None:
             dict(
                 keep=keep,
                 obs=s[0].numpy().copy(),
-                level=level[0].numpy().copy(),
+                action=level[0].numpy().copy(),
                 reward=np.repeat(algo.scaling.reward(rewards).astype(np.float32), algo.n),
                 next_obs=algo._scaled(next_obs)[0].numpy().copy(),
             )
         )
         obs = next_obs
-    want = {name: [] for name in ("obs", "action", "reward", "next_obs")}
-    for j in range(n - 1, len(steps)):
-        for a in range(e * algo.n):
-            if all(steps[i]["keep"][a] for i in range(j - n + 1, j + 1)):
-                want["obs"].append(steps[j - n + 1]["obs"][a])
-                want["action"].append(steps[j - n + 1]["level"][a])
-                want["reward"].append(sum(gamma**i * float(steps[j - n + 1 + i]["reward"][a]) for i in range(n)))
-                want["next_obs"].append(steps[j]["next_obs"][a])
-    stored = int(algo.replay.size[0])
-    assert stored == len(want["obs"]) > 60
-    for name, rows in want.items():
-        got = algo.replay.data[name][0, :stored].numpy()
-        np.testing.assert_allclose(got, np.array(rows, dtype=np.float64), rtol=1e-6, atol=1e-6, err_msg=name)
+    assert_replay_holds_the_windows(algo.replay, steps, n, gamma, agents=e * algo.n)
