@@ -36,6 +36,10 @@ def test_ray_seeds_write_their_folders_and_resume_after_an_interruption(tmp_path
     first.wait()
     interrupted = [checkpoint.load(p)["env_steps"] for p in paths]
     assert all(s < 20000 for s in interrupted), interrupted
+    # A kill while Tune writes its experiment state can leave it empty (seen in CI): the seeds'
+    # own checkpoints must be enough to resume.
+    for state in (out / "tune").glob("experiment_state*.json"):
+        state.write_text("")
     subprocess.run(_command(out, "--resume", str(out)), env=env, check=True, timeout=600)
     for p in paths:
         assert checkpoint.load(p)["env_steps"] == 20000

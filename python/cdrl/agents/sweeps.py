@@ -3,8 +3,8 @@
 * :func:`train_seeds_on_ray` — ``cdrl train --seeds 0-9 --ray``: one trial per seed (a
   population of one, ``tune.with_resources`` one CPU each), seed s writing
   ``OUT/seed_s/{checkpoint.pt,log.csv}`` exactly as the in-process population does, Tune's own
-  state in ``OUT/tune/``. Interrupted, ``--resume OUT`` restores the Tune experiment and every
-  unfinished trial continues from its seed's last checkpoint.
+  state in ``OUT/tune/``. Interrupted, ``--resume OUT`` runs the seeds again as a new Tune
+  experiment, every unfinished seed continuing from its last checkpoint.
 * :func:`tune_hyperparameters` — ``cdrl tune --space space.toml``: Tune samples configs from a
   search space; each trial trains a population of training seeds and reports the IQM of the
   members' held-out utility on the *train* scenario (held-out evaluation seeds, never a case
@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from cdrl.agents import checkpoint
 from cdrl.agents.training import member_dirs
 
 
@@ -60,16 +61,20 @@ def _one_thread(config: Any, **changes: Any) -> Any:
     return dataclasses.replace(config, **changes)
 
 
-def _seed_trial(algo: str, config: Any, out: str) -> Any:
-    """The function trainable of one seed (a closure Tune ships to its workers)."""
+def _seed_trial(algo: str, config: Any, out: str, resume: bool) -> Any:
+    """The function trainable of one seed (a closure Tune ships to its workers); with
+    ``resume``, a seed continues from its checkpoint if it has one (and is done if that is
+    complete), as the in-process population resumes."""
 
     def trainable(params: dict[str, Any]) -> None:
         from ray import tune
 
         seed = int(params["seed"])
-        folder = Path(out) / f"seed_{seed}"
-        resume = (folder / "checkpoint.pt").exists()
-        [path] = _train(algo)(_one_thread(config), out, seeds=[seed], resume=resume, progress=False)
+        path = Path(out) / f"seed_{seed}" / "checkpoint.pt"
+        resuming = resume and path.exists()
+        total = getattr(config, "total_steps", None)
+        if not (resuming and total is not None and checkpoint.load(path)["env_steps"] >= total):  # else: done
+            [path] = _train(algo)(_one_thread(config), out, seeds=[seed], resume=resuming, progress=False)
         tune.report({"seed": seed, "checkpoint": str(path)})
 
     return trainable
@@ -86,16 +91,16 @@ def train_seeds_on_ray(
 
     root = Path(out).resolve()
     root.mkdir(parents=True, exist_ok=True)
-    trainable = tune.with_resources(_seed_trial(algo, config, str(root)), {"cpu": 1})
-    state = root / "tune"
-    if resume and tune.Tuner.can_restore(str(state)):
-        tuner = tune.Tuner.restore(str(state), trainable, resume_unfinished=True, resume_errored=True)
-    else:
-        tuner = tune.Tuner(
-            trainable,
-            param_space={"seed": tune.grid_search([int(s) for s in seeds])},
-            run_config=tune.RunConfig(name="tune", storage_path=str(root), verbose=0),
-        )
+    trainable = tune.with_resources(_seed_trial(algo, config, str(root), resume), {"cpu": 1})
+    # A resumed sweep is a new Tune experiment over the same seeds, each trial continuing from
+    # its seed's own checkpoint (or done if that is complete), rather than Tune's restore of its
+    # saved experiment: an interruption while Tune writes that state (a SIGKILL, a crash) can
+    # leave it empty, and Tune then restores the trials without their config.
+    tuner = tune.Tuner(
+        trainable,
+        param_space={"seed": tune.grid_search([int(s) for s in seeds])},
+        run_config=tune.RunConfig(name="tune", storage_path=str(root), verbose=0),
+    )
     results = tuner.fit()
     errors = results.errors
     if errors:
