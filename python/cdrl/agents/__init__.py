@@ -41,6 +41,9 @@ class Trainer:
     effort: Callable[[dict[str, Any]], tuple[str, str]]
     """What a checkpoint's training took, in the trainer's own units: the work per seed and the
     wall time (``TRAINING.md``)."""
+    finished: Callable[[dict[str, Any], Any], bool]
+    """Whether a loaded checkpoint has done all the work ``config`` asks for, in the trainer's own
+    units (so that resuming it would train nothing)."""
 
 
 def trainers() -> dict[str, Trainer]:
@@ -48,14 +51,24 @@ def trainers() -> dict[str, Trainer]:
     from cdrl.agents import cem_oa, ddpg, dqn, residual, set_ddpg, training
 
     return {
-        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort),
-        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",), training.effort),
-        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort),
+        "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort, training.finished),
+        "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",), training.effort, training.finished),
+        cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort, cem_oa.finished),
         residual.ALGO: Trainer(
-            residual.ResidualConfig, residual.train, residual.policy_from_checkpoint, ("actor",), training.effort
+            residual.ResidualConfig,
+            residual.train,
+            residual.policy_from_checkpoint,
+            ("actor",),
+            training.effort,
+            training.finished,
         ),
         set_ddpg.ALGO: Trainer(
-            set_ddpg.SetDDPGConfig, set_ddpg.train, set_ddpg.policy_from_checkpoint, set_ddpg.ACTOR_PARTS, training.effort
+            set_ddpg.SetDDPGConfig,
+            set_ddpg.train,
+            set_ddpg.policy_from_checkpoint,
+            set_ddpg.ACTOR_PARTS,
+            training.effort,
+            training.finished,
         ),
     }
 

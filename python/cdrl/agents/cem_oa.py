@@ -308,7 +308,7 @@ def _resumable(path: Path, seed: int, generations: int) -> dict[str, Any]:
         raise ValueError(f"{path} is a {state['algo']} checkpoint, not {ALGO}")
     if state["seed"] != seed:
         raise ValueError(f"{path} was trained with seed {state['seed']}, not {seed}")
-    if state["updates"] >= generations:
+    if state["updates"] >= generations:  # finished(), for the generations asked here
         raise ValueError(
             f"{path.parent} is already at {state['updates']} generations; --generations {generations} "
             "would search nothing (ask for more generations to continue)"
@@ -332,6 +332,11 @@ def train(
         raise ValueError(f"seeds must be distinct, got {chosen}")
     dirs = member_dirs(out, seeds)
     return [search(dataclasses.replace(config, seed=s), s, d, resume, progress) for s, d in zip(chosen, dirs, strict=True)]
+
+
+def finished(state: dict[str, Any], config: CemOaConfig) -> bool:
+    """Whether a CEM-OA checkpoint has searched ``config.generations`` generations already."""
+    return int(state["updates"]) >= config.generations
 
 
 def effort(state: dict[str, Any]) -> tuple[str, str]:

@@ -43,14 +43,14 @@ def _init(address: str | None) -> None:
         ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
 
 
-def _train(algo: str) -> Any:
-    """The ``train`` function of cdrl trainer ``algo`` (``agents.trainers``)."""
+def _trainer(algo: str) -> Any:
+    """cdrl trainer ``algo`` (``agents.trainers``)."""
     from cdrl.agents import trainers
 
     known = trainers()
     if algo not in known:
         raise ValueError(f"unknown algorithm {algo!r}; expected one of {', '.join(known)}")
-    return known[algo].train
+    return known[algo]
 
 
 def _one_thread(config: Any, **changes: Any) -> Any:
@@ -72,9 +72,8 @@ def _seed_trial(algo: str, config: Any, out: str, resume: bool) -> Any:
         seed = int(params["seed"])
         path = Path(out) / f"seed_{seed}" / "checkpoint.pt"
         resuming = resume and path.exists()
-        total = getattr(config, "total_steps", None)
-        if not (resuming and total is not None and checkpoint.load(path)["env_steps"] >= total):  # else: done
-            [path] = _train(algo)(_one_thread(config), out, seeds=[seed], resume=resuming, progress=False)
+        if not (resuming and _trainer(algo).finished(checkpoint.load(path), config)):
+            [path] = _trainer(algo).train(_one_thread(config), out, seeds=[seed], resume=resuming, progress=False)
         tune.report({"seed": seed, "checkpoint": str(path)})
 
     return trainable
@@ -163,7 +162,7 @@ def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: st
 
         cfg = _one_thread(config, **params)
         trial_dir = Path(tune.get_context().get_trial_dir())
-        paths = _train(algo)(cfg, trial_dir, seeds=seeds, progress=False)
+        paths = _trainer(algo).train(cfg, trial_dir, seeds=seeds, progress=False)
         policies = [agents.load(p) for p in paths]
         runs = evaluate_members(
             policies, cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False

@@ -235,6 +235,11 @@ def effort(state: dict[str, Any]) -> tuple[str, str]:
     return work, f"{state['wall_s'] / 60:.1f} min for the whole population"
 
 
+def finished(state: dict[str, Any], config: TrainConfig) -> bool:
+    """Whether a :class:`TrainingRun` checkpoint is at ``config.total_steps`` already."""
+    return int(state["env_steps"]) >= config.total_steps
+
+
 def with_multipliers(obs: np.ndarray, lam: np.ndarray, observation: str, n: int) -> np.ndarray:
     """A copy of the observations ``obs`` (either kind, N = ``n``) holding the multipliers
     ``lam`` (one per env) where the env writes λ (every per-target row holds it)."""
@@ -296,7 +301,7 @@ class TrainingRun:
             if state["seed"] != member.base:
                 raise ValueError(f"{self.checkpoint_paths[k]} was trained with seed {state['seed']}, not {member.base}")
             self.algorithm.load_member_state(k, state)
-        if states[0]["env_steps"] >= self.config.total_steps:
+        if finished(states[0], self.config):
             raise ValueError(
                 f"{self.checkpoint_paths[0].parent} is already at {states[0]['env_steps']} env steps; "
                 f"--steps {self.config.total_steps} would train nothing (ask for more steps to continue)"
