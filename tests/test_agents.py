@@ -180,7 +180,7 @@ def test_bad_checkpoints_fail_clearly_and_never_run_code(tmp_path: Path) -> None
         "no algo": {k: v for k, v in state.items() if k != "algo"},
         "no networks": {k: v for k, v in state.items() if k != "networks"},
         "cem-oa without a rule": {"algo": "cem-oa"},
-        "cem-oa rule of another version": {"algo": "cem-oa", "rule": {"cap": 0.95, "price": 1.0}},
+        "cem-oa rule of another version": {"algo": "cem-oa", "rule": {"cap": 0.95, "gain": 1.0}},
     }.values():
         checkpoint.save(tmp_path / "odd.pt", changed)
         with pytest.raises(checkpoint.CheckpointError, match=r"odd\.pt"):

@@ -54,10 +54,34 @@ def test_a_rule_out_of_range_is_an_error_naming_the_field() -> None:
 def test_the_search_coordinates_map_into_the_bounds() -> None:
     mid = BankRule.from_search(np.zeros(3))
     assert mid.tentative_fraction == pytest.approx(0.6) and mid.cap == pytest.approx(0.95)
-    assert mid.horizon_slots == pytest.approx(10**2.5)
+    assert mid.horizon_slots == pytest.approx(10**2.5) and mid.price == 0.0
     low, high = BankRule.from_search(np.full(3, -50.0)), BankRule.from_search(np.full(3, 50.0))
     assert (low.tentative_fraction, low.cap, low.horizon_slots) == pytest.approx((0.3, 0.9, 10.0))
     assert (high.tentative_fraction, high.cap, high.horizon_slots) == pytest.approx((0.9, 1.0, 1e4))
+
+
+def test_a_price_only_ever_shortens_oas_dwells_and_zero_is_oa() -> None:
+    # OA's multiplier floored at the price: every track's dwell at most OA's at the same δ (the
+    # best dwell falls as the multiplier rises), strictly less in slots whose tracks are cheap.
+    scen = scenarios.load("case3_slow", time={"episode_slots": 300})
+    env = cdrl.RadarVectorEnv(2, scen, seed=4)
+    env.reset(seed=4)
+    shorter = 0
+    for _ in range(scen.episode_slots):
+        oa = env.baseline_actions("oa", LIMIT)
+        np.testing.assert_array_equal(env.baseline_actions("oa", LIMIT, 0.0), oa)
+        priced = env.baseline_actions("oa", LIMIT, [30.0, 3000.0])
+        assert (priced <= oa + 1e-9).all()
+        shorter += int((priced.sum(axis=1) < oa.sum(axis=1) - 1e-3).sum())
+        env.step(oa)
+    assert shorter > scen.episode_slots // 2  # Case III's lone arc target is cheap to track
+    for bad, match in ((-1.0, "price"), (math.nan, "price"), ([1.0, 2.0, 3.0], "one value per env")):
+        with pytest.raises(ValueError, match=match):
+            env.baseline_actions("oa", LIMIT, bad)
+    with pytest.raises(ValueError, match='"oa" only'):
+        env.baseline_actions("ea", LIMIT, 10.0)
+    with pytest.raises(ValueError, match="price"):
+        BankRule(0.5, 0.95, 10.0, price=-1.0)
 
 
 def test_oa_is_the_rule_that_never_spends_the_bank() -> None:
@@ -74,11 +98,13 @@ def test_oa_is_the_rule_that_never_spends_the_bank() -> None:
         twin.step(oa)
 
 
-@pytest.mark.parametrize("scenario", ["train", "case3_fast", "case1"])
-def test_the_mean_budget_never_exceeds_the_limit_and_the_bank_is_what_was_saved(scenario: str) -> None:
-    # The most aggressive rule the search can reach: spend at once, up to the whole slot.
-    greedy = BankRule(tentative_fraction=0.9, cap=1.0, horizon_slots=1.0)
-    scen = scenarios.load(scenario, time={"episode_slots": 600})
+@pytest.mark.parametrize(("scenario", "price"), [("train", 0.0), ("case3_fast", 0.0), ("case1", 0.0), ("case3_slow", 100.0)])
+def test_the_mean_budget_never_exceeds_the_limit_and_the_bank_is_what_was_saved(scenario: str, price: float) -> None:
+    # The most aggressive rule the search can reach: spend at once, up to the whole slot (with a
+    # price, the slots it saves on are spent at once too).
+    greedy = BankRule(tentative_fraction=0.9, cap=1.0, horizon_slots=1.0, price=price)
+    # Case III's second target arrives at slot 2000: the first slot worth more than Θmax.
+    scen = scenarios.load(scenario, time={"episode_slots": 2400 if price else 600})
     policy = CemOaPolicy(greedy)
     _, rows = run(policy, scen, 4, 2)
     mean = rows["budget"].mean(axis=0)

@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods}
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use radar_core::baselines::allocate_batch;
+use radar_core::baselines::allocate_batch_priced;
 use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rng::ReplaySource;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
@@ -165,18 +165,19 @@ impl PyReplayEnv {
     }
 
     /// The dwell times a baseline (`"ea"`, `"da"`, `"oa"`) picks for the next slot, `(1, N)`,
-    /// at the track fractions given (one value: the same signature as `VecEnv`'s).
+    /// at the track fractions and prices given (one value each: the same signature as `VecEnv`'s).
     fn baseline_actions<'py>(
         &self,
         py: Python<'py>,
         baseline: &str,
         track_fractions: PyReadonlyArray1<'py, f64>,
+        prices: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let kind = baseline_kind(baseline)?;
-        let fractions = vector(&track_fractions);
+        let (fractions, prices) = (vector(&track_fractions), vector(&prices));
         let n = self.inner.max_tracks();
         let mut out = vec![0.0; n];
-        allocate_batch(&self.inner, kind, &fractions, &mut out).map_err(to_py)?;
+        allocate_batch_priced(&self.inner, kind, &fractions, &prices, &mut out).map_err(to_py)?;
         array(py, &out, &[1, n])
     }
 

@@ -8,7 +8,7 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods}
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
-use radar_core::baselines::allocate_batch;
+use radar_core::baselines::allocate_batch_priced;
 use radar_core::env::{Model, RadarEnv};
 use radar_core::rollout::collect;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
@@ -211,20 +211,21 @@ impl PyVecEnv {
     }
 
     /// The dwell times a baseline (`"ea"`, `"da"` or `"oa"`) picks for every env's next slot,
-    /// with one track fraction for every env or a single one for all.
+    /// with one track fraction (and one price of dwell, OA only) for every env or one for all.
     fn baseline_actions<'py>(
         &mut self,
         py: Python<'py>,
         baseline: &str,
         track_fractions: PyReadonlyArray1<'py, f64>,
+        prices: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let kind = baseline_kind(baseline)?;
         // Copied so that no numpy borrow is held while the GIL is released.
-        let fractions = vector(&track_fractions);
+        let (fractions, prices) = (vector(&track_fractions), vector(&prices));
         let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
         self.scratch.resize(m * n, 0.0);
         let (inner, out) = (&self.inner, &mut self.scratch);
-        py.detach(|| allocate_batch(inner, kind, &fractions, out))
+        py.detach(|| allocate_batch_priced(inner, kind, &fractions, &prices, out))
             .map_err(to_py)?;
         array(py, &self.scratch, &[m, n])
     }

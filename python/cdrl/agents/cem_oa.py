@@ -16,7 +16,11 @@ radar is confirming a new target or not. The rule changes both, with what the ra
   ``δ = min(tentative_fraction, Θmax)`` and leaves the rest to the scan, whose longer beams raise
   the detection probability that the M-of-N confirmation waits on.
 
-The parameters are learned on ``train_long`` (the paper's spawn model over test-length episodes),
+A rule may also price dwell (:attr:`BankRule.price`, set by hand; the search leaves it at 0):
+OA's multiplier floored at ``price · exp(−bank / price_scale)``, so a slot whose tracks are
+cheap spends less than δ T0 and the bank keeps the rest for a slot whose tracks are dear.
+
+The three parameters are learned on ``train_long`` (the paper's spawn model over test-length episodes),
 never on a case file: each generation draws ``population`` candidates from a diagonal Gaussian
 over an unconstrained vector ``z`` (mapped into :data:`BOUNDS` by a logistic), runs each on the
 same ``num_envs`` fresh episodes as OA (the same seeds: common random numbers until a
@@ -64,7 +68,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True)
 class BankRule:
-    """The three numbers of CEM-OA's per-slot tracking fraction (see the module docs)."""
+    """CEM-OA's per-slot tracking budget (see the module docs): three numbers the search learns,
+    and a price of dwell that it does not (0, none, unless set by hand)."""
 
     tentative_fraction: float
     """δ (fraction of T0) while a tentative buffer exists; above Θmax it acts as Θmax."""
@@ -73,6 +78,14 @@ class BankRule:
     horizon_slots: float
     """Slots over which the bank is spent (H ≥ 1): ``δ = Θmax + bank / H``. Below one slot, a
     slot would spend more than the bank holds."""
+    price: float = 0.0
+    """The price of dwell at an empty bank (m² of weighted tracking cost per second, ≥ 0): OA's
+    multiplier is floored at ``price · exp(−bank / price_scale)``, so a slot whose tracks are
+    cheap spends less than δ T0 and the bank keeps the rest
+    (:meth:`cdrl.RadarVectorEnv.baseline_actions`). 0 is OA's split at δ. Not searched: on
+    ``train_long`` the search drove it to its floor (docs/training.md, "A price of dwell")."""
+    price_scale: float = math.inf
+    """The bank (slots of T0) over which the price falls by a factor e (> 0; ∞: a fixed price)."""
 
     def __post_init__(self) -> None:
         for name in ("tentative_fraction", "cap"):
@@ -82,6 +95,12 @@ class BankRule:
         h = self.horizon_slots
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h >= 1.0):
             raise ValueError(f"horizon_slots must be a finite number of slots ≥ 1, got {h!r}")
+        p = self.price
+        if not (isinstance(p, (int, float)) and math.isfinite(p) and p >= 0.0):
+            raise ValueError(f"price must be a finite number ≥ 0 (m² per second of dwell), got {p!r}")
+        b = self.price_scale
+        if not (isinstance(b, (int, float)) and b > 0.0):
+            raise ValueError(f"price_scale must be a positive number of slots (or inf), got {b!r}")
 
     @classmethod
     def from_search(cls, z: np.ndarray) -> BankRule:
@@ -118,6 +137,8 @@ class CemOaPolicy:
         self._tentative = np.array([r.tentative_fraction for r in listed])
         self._cap = np.array([r.cap for r in listed])
         self._horizon = np.array([r.horizon_slots for r in listed])
+        self._price = np.array([r.price for r in listed])
+        self._price_scale = np.array([r.price_scale for r in listed])
         self._bank: np.ndarray | None = None
 
     @property
@@ -158,9 +179,23 @@ class CemOaPolicy:
         assert self._bank is not None, "pay() follows track_fractions()"
         self._bank += env.scenario.budget_limit - np.asarray(actions).sum(axis=1) / env.scenario.revisit_interval_s
 
+    @property
+    def priced(self) -> np.ndarray:
+        """Whether each rule prices dwell (``price > 0``): one per rule."""
+        return self._price > 0
+
+    def oa_dwells(self, env: RadarVectorEnv, fractions: np.ndarray) -> np.ndarray:
+        """OA's dwell times (s), ``(num_envs, N)``, at the δ ``fractions`` of
+        :meth:`track_fractions` (which sizes the bank) and each env's price at its bank (a slot
+        may spend less than δ T0)."""
+        assert self._bank is not None, "oa_dwells() follows track_fractions()"
+        prices = self._price * np.exp(-self._bank / self._price_scale)
+        return env.baseline_actions("oa", fractions, prices)
+
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
-        """OA's dwell times (s), shape ``(num_envs, N)``, at this slot's δ; pays the slot into the bank."""
-        actions = env.baseline_actions("oa", self.track_fractions(env))
+        """OA's dwell times (s), shape ``(num_envs, N)``, at this slot's δ and price; pays the slot
+        into the bank."""
+        actions = self.oa_dwells(env, self.track_fractions(env))
         self.pay(env, actions)
         return actions
 

@@ -104,8 +104,10 @@ def observe(obs: np.ndarray, env: RadarVectorEnv, base: CemOaPolicy, scaling: Sc
     """The base's slot and the actor's features for the centralized observations ``obs`` of ``env``."""
     n = scaling.n
     fraction = base.track_fractions(env)
-    dwell = env.baseline_actions("oa", fraction)
+    dwell = base.oa_dwells(env, fraction)
     total = dwell.sum(axis=1, keepdims=True)
+    # A priced rule may leave part of δ T0 unspent: the base's δ is what its dwells spend.
+    fraction = np.where(base.priced & (total[:, 0] > 0), total[:, 0] / env.scenario.revisit_interval_s, fraction)
     share = np.divide(dwell, total, out=np.zeros_like(dwell), where=total > 0)
     bank = base.bank
     assert bank is not None  # track_fractions sized it

@@ -92,9 +92,12 @@ class RadarEnv(gym.Env):
         return out["observations"][0], float(out["rewards"][0]), bool(out["terminations"][0]), bool(out["truncations"][0]), info
 
     @guarded
-    def baseline_action(self, baseline: str, track_fraction: float = 0.9) -> np.ndarray:
-        """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for the next slot."""
-        return self._core.baseline_actions(baseline, np.array([track_fraction], dtype=np.float64))[0]
+    def baseline_action(self, baseline: str, track_fraction: float = 0.9, price: float = 0.0) -> np.ndarray:
+        """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for the next slot (``price``:
+        as :meth:`cdrl.RadarVectorEnv.baseline_actions`)."""
+        return self._core.baseline_actions(
+            baseline, np.array([track_fraction], dtype=np.float64), np.array([price], dtype=np.float64)
+        )[0]
 
     @guarded
     def tracks(self) -> dict[str, np.ndarray]:

@@ -267,16 +267,22 @@ class RadarVectorEnv(VectorEnv):
         return obs, out["rewards"], out["terminations"], out["truncations"], infos
 
     @guarded
-    def baseline_actions(self, baseline: str, track_fraction: float | npt.ArrayLike = 0.9) -> np.ndarray:
+    def baseline_actions(
+        self, baseline: str, track_fraction: float | npt.ArrayLike = 0.9, price: float | npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """Dwell times (s), shape ``(num_envs, N)``, that ``"ea"``, ``"da"`` or ``"oa"`` picks for
         every env's next slot. ``track_fraction`` (δ ∈ [0, 1]) is one value for all envs or one
-        per env."""
-        fractions = np.ascontiguousarray(np.atleast_1d(np.asarray(track_fraction, dtype=np.float64)))
-        if fractions.ndim != 1 or fractions.shape[0] not in (1, self.num_envs):
-            raise ValueError(
-                f"track_fraction must be a number or one value per env ({self.num_envs}), got shape {fractions.shape}"
-            )
-        return self._core.baseline_actions(baseline, fractions)
+        per env. ``price`` (m² of weighted tracking cost per second of dwell, ≥ 0; OA only, one
+        value or one per env) floors OA's multiplier: where the tracks' best dwells at that price
+        fit in δ T0 together, a slot takes those and spends less than δ T0 (no second of the rest
+        would buy ``price`` of cost), otherwise it is OA's allocation; 0 is OA."""
+        fractions, prices = (
+            np.ascontiguousarray(np.atleast_1d(np.asarray(v, dtype=np.float64))) for v in (track_fraction, price)
+        )
+        for name, v in (("track_fraction", fractions), ("price", prices)):
+            if v.ndim != 1 or v.shape[0] not in (1, self.num_envs):
+                raise ValueError(f"{name} must be a number or one value per env ({self.num_envs}), got shape {v.shape}")
+        return self._core.baseline_actions(baseline, fractions, prices)
 
     def lagrange_multipliers(self) -> np.ndarray:
         """Each env's current λ (the multiplier that prices its next action): a fresh array, as

@@ -50,7 +50,7 @@ def excess_by_target(record: dict[str, Any], rule: str = "ea", episodes: int = 4
         sums: dict[int, float] = {}
         before: dict[str, np.ndarray] | None = None
         for _ in range(scenario.episode_slots):
-            out = env.step(env.baseline_actions(rule, fractions))
+            out = env.step(env.baseline_actions(rule, fractions, np.zeros(1)))
             tr = env.tracks()
             wc = np.where(tr["active"], tr["cost"] * tr["weight"], 0.0)
             for k in np.unique(tr["target_id"][tr["active"]]):

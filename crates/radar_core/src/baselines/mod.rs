@@ -133,7 +133,40 @@ pub fn allocate<R: RandomSource>(
     track_fraction: f64,
     out: &mut [f64],
 ) -> Result<()> {
+    allocate_priced(env, baseline, track_fraction, 0.0, out)
+}
+
+/// Checks a price of dwell (m² of weighted cost per second): finite and ≥ 0, and 0 for any
+/// baseline but OA, the only one that weighs a cost against time.
+pub fn check_price(baseline: Baseline, price: f64) -> Result<()> {
+    if !(price.is_finite() && price >= 0.0) {
+        return Err(Error::InvalidArgument {
+            name: "price",
+            value: price,
+            reason: "must be finite and non-negative",
+        });
+    }
+    if price > 0.0 && baseline != Baseline::Optimization {
+        return Err(Error::InvalidArgument {
+            name: "price",
+            value: price,
+            reason: "applies to \"oa\" only (EA and DA do not weigh a cost against time)",
+        });
+    }
+    Ok(())
+}
+
+/// [`allocate`] with OA's multiplier floored at `price` ([`OaModel::allocate_priced`]): a slot
+/// whose tracks are cheap spends less than `track_fraction` of T0. `price = 0` is [`allocate`].
+pub fn allocate_priced<R: RandomSource>(
+    env: &RadarEnv<R>,
+    baseline: Baseline,
+    track_fraction: f64,
+    price: f64,
+    out: &mut [f64],
+) -> Result<()> {
     check_track_fraction(track_fraction)?;
+    check_price(baseline, price)?;
     let n = env.scenario().max_tracks();
     if out.len() != n {
         return Err(crate::error::BufferError {
@@ -164,7 +197,7 @@ pub fn allocate<R: RandomSource>(
                 })
                 .collect();
             let mut dwell = vec![0.0; tracks.len()];
-            model.allocate(&tracks, budget, &mut dwell);
+            model.allocate_priced(&tracks, budget, price, &mut dwell);
             let mut it = dwell.into_iter();
             for (o, f) in out.iter_mut().zip(&fc) {
                 *o = if f.is_some() {
@@ -188,8 +221,29 @@ pub fn allocate_batch<R: RandomSource + Send + Sync>(
     track_fractions: &[f64],
     out: &mut [f64],
 ) -> Result<()> {
+    allocate_batch_priced(envs, baseline, track_fractions, &[0.0], out)
+}
+
+/// [`allocate_priced`] for every env of a batch: [`allocate_batch`] with a price of dwell per
+/// env (`prices`: one for every env, or a single one for all).
+pub fn allocate_batch_priced<R: RandomSource + Send + Sync>(
+    envs: &VecEnv<R>,
+    baseline: Baseline,
+    track_fractions: &[f64],
+    prices: &[f64],
+    out: &mut [f64],
+) -> Result<()> {
     let m = envs.num_envs();
     check_track_fractions(track_fractions, m)?;
+    if prices.len() != 1 && prices.len() != m {
+        return Err(crate::error::BufferError {
+            name: "prices",
+            expected: m,
+            got: prices.len(),
+        }
+        .into());
+    }
+    prices.iter().try_for_each(|&p| check_price(baseline, p))?;
     let n = envs.max_tracks();
     if out.len() != m * n {
         return Err(crate::error::BufferError {
@@ -199,7 +253,7 @@ pub fn allocate_batch<R: RandomSource + Send + Sync>(
         }
         .into());
     }
-    let broadcast = track_fractions.len() == 1;
+    let pick = |values: &[f64], i: usize| values[if values.len() == 1 { 0 } else { i }];
     // OA solves an optimisation per env (several µs); EA and DA are a few arithmetic
     // operations, for which only large batches are worth splitting.
     let min_envs = match baseline {
@@ -207,9 +261,14 @@ pub fn allocate_batch<R: RandomSource + Send + Sync>(
         _ => crate::vec_env::MIN_CHUNK,
     };
     envs.for_each_env_row(out, n, min_envs, |i, env, row| {
-        let fraction = track_fractions[if broadcast { 0 } else { i }];
         // Arguments were checked above, so a per-env error cannot occur.
-        let _ = allocate(env, baseline, fraction, row);
+        let _ = allocate_priced(
+            env,
+            baseline,
+            pick(track_fractions, i),
+            pick(prices, i),
+            row,
+        );
     });
     Ok(())
 }

@@ -144,6 +144,32 @@ impl OaModel {
         sum
     }
 
+    /// [`allocate`](Self::allocate) with a floor under the multiplier: where every track's
+    /// `argmin_τ w c(τ) + price τ` fits in `budget` together, those dwells (the slot then
+    /// spends less than its budget, because no second of it is worth `price` m² of weighted
+    /// cost); otherwise `allocate(budget)`, whose multiplier is then at least `price`. So the
+    /// multiplier is `max(price, μ(budget))`, and `price = 0` is [`allocate`](Self::allocate).
+    ///
+    /// # Panics
+    /// If `out` and `tracks` differ in length.
+    pub fn allocate_priced(
+        &self,
+        tracks: &[OaTrack],
+        budget: f64,
+        price: f64,
+        out: &mut [f64],
+    ) -> OaSolution {
+        assert_eq!(tracks.len(), out.len(), "one dwell per track");
+        if price > 0.0 && budget > 0.0 && self.dwells(tracks, price, budget, out) <= budget {
+            return OaSolution {
+                multiplier: price,
+                iterations: 1,
+                bisection: false,
+            };
+        }
+        self.allocate(tracks, budget, out)
+    }
+
     /// Allocates `budget` seconds among `tracks` into `out` (same length).
     ///
     /// # Panics
@@ -348,6 +374,47 @@ mod tests {
             assert!((v / mean - 1.0).abs() < 2e-3, "{marginal:?}");
         }
         assert!((sol.multiplier / mean - 1.0).abs() < 5e-3);
+    }
+
+    /// At a price that the budget does not bind, each dwell is where the track's marginal
+    /// weighted cost equals the price (a finite difference of `cost`, not the solver's search);
+    /// where the budget binds, or at price 0, the priced allocation is OA's.
+    #[test]
+    fn priced_allocation_stops_where_a_second_is_worth_the_price() {
+        let m = model();
+        let tracks = [
+            track(3000.0),
+            OaTrack {
+                range_m: 5000.0,
+                weight: 2.0,
+                noise_factor: 1.0,
+            },
+            track(6000.0),
+        ];
+        let budget = 2.25;
+        let (mut priced, mut oa) = ([0.0; 3], [0.0; 3]);
+        let price = 1500.0;
+        let sol = m.allocate_priced(&tracks, budget, price, &mut priced);
+        let spent: f64 = priced.iter().sum();
+        assert!(spent < 0.9 * budget, "{priced:?}");
+        assert_eq!(sol.multiplier, price);
+        for (t, &tau) in tracks.iter().zip(&priced) {
+            let h = 1e-6;
+            let marginal = -t.weight * (m.cost(t, tau + h) - m.cost(t, tau - h)) / (2.0 * h);
+            assert!(
+                (marginal / price - 1.0).abs() < 1e-3,
+                "{marginal} at {tau} s"
+            );
+        }
+        // A lone track too stops there, short of the budget that `allocate` gives it whole.
+        let mut one = [0.0];
+        m.allocate_priced(&tracks[..1], budget, price, &mut one);
+        assert!((one[0] - priced[0]).abs() < 1e-6, "{one:?} {priced:?}");
+        for p in [0.0, 1.0] {
+            m.allocate_priced(&tracks, budget, p, &mut priced);
+            m.allocate(&tracks, budget, &mut oa);
+            assert_eq!(priced, oa, "price {p}");
+        }
     }
 
     #[test]
