@@ -149,3 +149,40 @@ def test_the_excess_by_target_adds_up_to_each_cases_tracking_cost() -> None:
     for k in clear:
         assert by_target[k][1] == pytest.approx(0.0, abs=1e-6 * by_target[k][0])
         assert by_target[k][2] == pytest.approx(0.0, abs=1e-6 * by_target[k][0])
+
+
+def _paper_excess_ratio(rule: str) -> float:
+    i, ii, iv = (calibrate_cases.PAPER[(case, rule)] for case in FROZEN)
+    return (iv - i) / (ii - i)
+
+
+def test_inside_the_weighted_zones_case_iv_adds_less_than_the_paper_needs_and_a_simulated_track_agrees() -> None:
+    # docs/case-calibration.md's bound: a fixed-dwell track inside Case II's zones adds to Case IV
+    # at most R times what it adds to Case II, R below the paper's (IV − I) / (II − I) for EA
+    # and DA, so the rest of the paper's Case IV excess must come from the unweighted corners.
+    from cdrl.scenarios import calibration_report
+
+    bound = calibration_report.zone_excess_bound(make_cases.read_record()[2]["snr0"])
+    need = min(_paper_excess_ratio("ea"), _paper_excess_ratio("da"))
+    assert need > 1.8
+    assert all(ratio < need for ratio, *_ in bound.values()), bound
+    # Independently: the simulator's own EKF cost of a stationary target at the bound's point,
+    # tracked with the bound's dwell in Cases I, II and IV (its steady state, slots 300-799).
+    for ratio, x, y, tau in bound.values():
+        costs = []
+        for case in FROZEN:
+            text = cdrl.scenarios.load(case).to_toml()
+            still = f"[[targets]]\nappear_slot = 0\nposition_m = [{x}, {y}]\nvelocity_mps = [0.0, 0.0]\n"
+            text = text[: text.find("[[targets]]")] + still
+            env = cdrl.RadarVectorEnv(4, Scenario.from_toml(text, [("time.episode_slots", "800")]), seed=1)
+            env.reset(seed=1)
+            total = 0.0
+            for t in range(800):
+                tr = env.tracks()
+                mine = tr["active"] & (tr["target_id"] >= 0)
+                if t >= 300:
+                    total += float(np.where(mine, tr["cost"] * tr["weight"], 0.0).sum())
+                env.step(np.where(mine, tau, 0.0))
+            costs.append(total)
+        one, two, four = costs
+        assert (four - one) / (two - one) == pytest.approx(ratio, rel=0.02)

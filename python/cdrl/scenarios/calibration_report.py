@@ -31,6 +31,46 @@ def outside_zones(xy: np.ndarray) -> np.ndarray:
     return (r > narrative.ZONE_M) & (d > narrative.ZONE_M)
 
 
+#: The dwells (s) a fixed-split method executes for one track: EA's δ T0 / k for k = 1 … 5 and,
+#: for DA, anything in between (its share of δ T0 = 2.25 s by range).
+FIXED_DWELLS_S = tuple(np.linspace(0.1, 2.25, 44))
+
+
+def zone_excess_bound(snr0: float, grid: int = 61) -> dict[str, tuple[float, float, float, float]]:
+    """The most a track-slot inside Case II's weighted zones can add to Case IV per m² it adds to
+    Case II, for a method whose dwells are the same in the three cases (EA, DA): for each
+    interference region of Case IV, the maximum over a ``grid × grid`` lattice of the region's
+    points with a weight above 1 and over :data:`FIXED_DWELLS_S` of ``(c_f / c − 1) / (w − 1)``,
+    with ``c`` OA's steady-state position cost (``cdrl._core.oa_track_cost``, the closed form a
+    track's cost settles to at a fixed dwell) at the region's noise factor ``f`` and at 1, and
+    ``w`` Case II's weight there (on the true position). Returns, per region (``"region 1"``,
+    ``"region 2"``), that ratio and where it is reached: ``(ratio, x_m, y_m, dwell_s)``."""
+    import tomllib
+
+    from cdrl import _core, scenarios
+
+    case4 = scenarios.load("case4", measurement={"snr0": snr0})
+    regions = tomllib.loads(case4.to_toml())["interference"]
+    out: dict[str, tuple[float, float, float, float]] = {}
+    for k, box in enumerate(regions, start=1):
+        xs = np.linspace(box["x_min_m"], box["x_max_m"], grid)
+        ys = np.linspace(box["y_min_m"], box["y_max_m"], grid)
+        xy = np.array([(x, y) for x in xs for y in ys if math.hypot(x, y) > 0])
+        w = narrative.Trajectory(0, xy).weight()
+        best = (0.0, math.nan, math.nan, math.nan)
+        for (x, y), weight in zip(xy, w, strict=True):
+            if weight <= 1.0:
+                continue
+            r = math.hypot(x, y)
+            for tau in FIXED_DWELLS_S:
+                plain = _core.oa_track_cost(tau, r, case4, 1.0)
+                ratio = (_core.oa_track_cost(tau, r, case4, box["noise_factor"]) / plain - 1.0) / (weight - 1.0)
+                if ratio > best[0]:
+                    best = (float(ratio), float(x), float(y), float(tau))
+        out[f"region {k}"] = best
+    return out
+
+
 def excess_by_target(record: dict[str, Any], rule: str = "ea", episodes: int = 4) -> dict[int, tuple[float, float, float]]:
     """Where Cases II and IV's excess over Case I comes from: for each target of the frozen episode
     (numbered by appearance, 0 for false tracks), its tracks' weighted cost (m², per slot, mean
@@ -193,14 +233,7 @@ def markdown(record: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|---|",
         *(_excess_row(r, paper, after) for r in RULES),
         "",
-        "Case II's weight is at least 5 anywhere within 10 km of the radar or the asset, and both",
-        "interference regions lie mostly inside those zones, so most interfered track-slots are weighted",
-        "too: a track paying the noise factor 7 or 10 (a cost about 4–8× higher: the steady-state cost",
-        "grows as the noise variance to the power 0.75–0.9) inside a zone adds to Case IV at most about",
-        "1.3–1.7× what it adds to Case II (region 2 at a zone's edge: noise ×10, weight 5), and less",
-        "deeper inside. The exception is region 2's corner beyond 10 km of the radar (ranges 10–11.2 km",
-        "near (−5, 10) km; region 1's part outside both zones is a sliver near (10, −2) km): a track",
-        "there pays the noise factor 10 at weight 1 and adds to Case IV alone, about 5× its Case I cost.",
+        *_zone_bound_paragraph(record, paper),
         "Where the record's excess comes from, by target (EA, "
         f"{EXCESS_EPISODES} episodes, weighted tracking cost per slot; the true path's slots inside each region",
         "and inside the unweighted corner):",
@@ -209,7 +242,7 @@ def markdown(record: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|---|---|---|",
         *_excess_table(record),
         "",
-        "Two things bind the fit, not the geometry of the regions. Target 5, which the account keeps",
+        "Within that bound, two things bind the fit. Target 5, which the account keeps",
         "within 10 km of the asset, is one of the costliest tracks when its path there lies far from the",
         "radar, and at a weight of 5–10 it carries most of Case II's excess; brought to the radar's side",
         "of the asset it would shed most of that excess, but Case I's cost and Case IV's excess with it.",
@@ -333,6 +366,38 @@ def _excess_table(record: dict[str, Any]) -> list[str]:
             f"{tr.slots_in(narrative.REGION_1)} | {tr.slots_in(narrative.REGION_2)} | {unweighted} |"
         )
     return rows
+
+
+def _zone_bound_paragraph(record: dict[str, Any], paper: dict[str, dict[str, float]]) -> list[str]:
+    bound = zone_excess_bound(float(record["snr0"]))
+    (r1, *_), (r2, x2, y2, tau2) = bound["region 1"], bound["region 2"]
+    w2 = float(narrative.Trajectory(0, np.array([[x2, y2]])).weight()[0])
+    need = {rule: _excess_ratio(paper, rule) for rule in ("EA", "DA")}
+    share = 1.0 - max(r1, r2) / need["EA"]
+    ea_iv = paper["case4"]["EA"] - paper["case1"]["EA"]
+    return [
+        "Case II's weight is at least 5 anywhere within 10 km of the radar or the asset, and both",
+        "interference regions lie almost wholly inside those zones, so almost every interfered",
+        "track-slot is weighted too. For a method whose dwells are the same in the three cases (EA, DA),",
+        f"a track-slot inside a zone adds to Case IV at most {r1:.2f}× (region 1, noise ×7) or {r2:.2f}×",
+        "(region 2, noise ×10) what it adds to Case II (`calibration_report.zone_excess_bound`: OA's",
+        "steady-state cost, which a tracked target's cost settles to, over a 61 × 61 lattice of each",
+        f"region and dwells 0.1–2.25 s; region 2's largest is at {tau2:.2f} s and ({_km(x2)},",
+        f"{_km(y2)}) km, weight {w2:.2f}, and a simulated stationary target there gives the same ratio,",
+        "`tests/test_case_narrative.py`), and a zone's track-slot outside the regions adds to Case II",
+        f"alone. The paper's Table needs {need['EA']:.2f} (EA) and {need['DA']:.2f} (DA), so at least",
+        f"{100 * share:.0f} % of its EA's Case IV excess over Case I, about {share * abs(ea_iv) / 1e3:.1f}e3 m² per slot,",
+        "comes from interfered track-slots outside both zones: region 2's corner beyond 10 km of the",
+        "radar (ranges 10–11.2 km near (−5, 10) km) or region 1's sliver near (10, −2) km, where a",
+        "track pays the noise factor at weight 1 and adds to Case IV alone, about 5× its Case I cost.",
+        "The paper's account names no target there: the two it shows in the regions, targets 2 and 3,",
+        "are inside the zones by its account of Case II. These are the fixed parameters that shape the",
+        "fit: the weight formula and the regions' placement, with the paper's account of its episode.",
+    ]
+
+
+def _km(v_m: float) -> str:
+    return f"{v_m / 1e3:.2f}".replace("-", "−")
 
 
 def _excess_ratio(cells: dict[str, dict[str, float]], rule: str) -> float:
