@@ -118,7 +118,7 @@ def test_ddpg_stores_n_step_transitions_of_its_own_steps() -> None:
             dict(
                 keep=~infos["resets"],
                 obs=s[0].numpy().copy(),
-                action=executed_fractions_t(fraction, occupied).float()[0].numpy(),
+                action=executed_fractions_t(fraction, occupied, cfg.max_track_fraction).float()[0].numpy(),
                 reward=algo.scaling.reward(rewards).astype(np.float32),
                 next_obs=algo._scaled(next_obs, env)[0].numpy().copy(),
             )
@@ -137,6 +137,12 @@ def test_ddpg_trains_with_n_step_targets(tmp_path: Path) -> None:
     (path,) = ddpg.train(cfg, tmp_path / "run", progress=False)
     saved = checkpoint.load(path)
     assert saved["config"]["n_step"] == 3 and saved["updates"] > 0
+    # Resumed, the replay (not checkpointed) starts empty and the window stores its first row
+    # two steps later: the first updates wait for it instead of sampling nothing.
+    cfg.total_steps = 960
+    ddpg.train(cfg, tmp_path / "run", resume=True, progress=False)
+    resumed = checkpoint.load(path)
+    assert resumed["env_steps"] == 960 and saved["updates"] < resumed["updates"] <= saved["updates"] + 80 - 2
 
 
 @pytest.mark.parametrize("algo_name", ["ddpg", "dqn"])

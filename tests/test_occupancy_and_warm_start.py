@@ -83,9 +83,12 @@ def test_capped_ddpg_trains_stores_and_acts_within_the_cap(tmp_path) -> None:
     t0 = env.scenario.revisit_interval_s
     for _ in range(100):
         dwells = policy.act(obs, env)
-        assert (dwells.sum(1) <= 0.8 * t0 + 1e-6).all()
+        # Exactly within it, as the evaluation's over-budget count (tolerance 1e-9) sees it.
+        assert (dwells.sum(1) <= 0.8 * t0 * (1 + 1e-12)).all()
         np.testing.assert_allclose(stacked.act(obs, env), dwells, rtol=1e-5, atol=1e-6)
+        assert (stacked.act(obs, env).sum(1) <= 0.8 * t0 * (1 + 1e-12)).all()
         obs, _, _, _, info = env.step(dwells)
+        assert (info["budget_fraction"] <= 0.8 + 1e-12).all()
         assert (info["scan_time_s"] >= 0.2 * t0 - 1e-6).all()
     agent = ddpg.DDPG(config, [member_seeds(0)])
     agent.replay.size.fill_(0)

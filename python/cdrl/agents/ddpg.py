@@ -151,8 +151,9 @@ class DDPGPolicy:
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         s = torch.as_tensor(features(observations, env, self.scaling, self.confirming))
-        fractions = capped(self.actor(s), observations, self.cap)
-        return fractions.numpy().astype(np.float64) * self.scaling.revisit_interval_s
+        # Capped in float64: in float32 a sum scaled to the cap lands up to 6e-8 above it.
+        fractions = capped(self.actor(s).double(), observations, self.cap)
+        return fractions.numpy() * self.scaling.revisit_interval_s
 
     @classmethod
     def stacked(cls, members: list[DDPGPolicy], envs_each: int) -> StackedDDPGPolicy | None:
@@ -186,7 +187,7 @@ class StackedDDPGPolicy:
         s = torch.from_numpy(features(observations, env, self.scaling, self.confirming))
         k = self.members
         fractions = torch.sigmoid(self._forward(s.view(k, self.envs_each, -1))).reshape(k * self.envs_each, -1)
-        return capped(fractions, observations, self.cap).numpy().astype(np.float64) * self.scaling.revisit_interval_s
+        return capped(fractions.double(), observations, self.cap).numpy() * self.scaling.revisit_interval_s
 
 
 def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
@@ -306,6 +307,10 @@ class DDPG:
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, n, gens, cost = self.config, self.n, self.generators, self.layout.weighted_cost
+        if bool((self.replay.size == 0).any()):
+            # A resumed run's replay starts empty (it is not checkpointed), and an n-step window
+            # stores its first row n − 1 steps later: nothing to learn from yet.
+            return {}
         b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
         obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
         if cfg.relabel_slots:

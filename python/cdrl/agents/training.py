@@ -151,7 +151,8 @@ class Algorithm(Protocol):
         ...
 
     def update(self) -> dict[str, torch.Tensor]:
-        """One gradient update of every member; its losses, each ``(K,)``."""
+        """One gradient update of every member; its losses, each ``(K,)`` (none, and no update
+        counted, while there is nothing to learn from yet)."""
         ...
 
     def log_extras(self, env_steps: int) -> dict[str, float]:
