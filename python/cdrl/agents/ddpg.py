@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
-from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
+from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_option
 from cdrl.agents.occupancy import check_track_fraction
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
@@ -90,12 +90,18 @@ class DDPGConfig(TrainConfig, NStepOption):
     actor would otherwise follow the gradient of an untrained critic away from its start
     (at 10, without it, every seed fell below EA in Case I within 150 000 steps)."""
     max_track_fraction: float | None = option(
-        None, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
+        0.9, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
     )
     """The actor's cap on Σ τ / T0 per slot (``agents.occupancy``'s scan floor, as CDRL-DQL's):
     executed fractions summing to more are scaled down to it, in acting, in the replay and in the
     TD target, and the budget term holds the actor's proposal at the cap. ``None``: the paper's
-    agent, whose fractions the env executes as they are (a sum above 1 scaled to 1)."""
+    agent, whose fractions the env executes as they are (a sum above 1 scaled to 1). The default
+    0.9 = Θmax (since 2026-12-22, with ``n_step = 3``: docs/training.md, "n-step targets with a
+    scan floor")."""
+    n_step: int = n_step_option(3)
+    """The TD target's horizon (:class:`~cdrl.agents.nstep.NStepOption`); CDRL-DDPG's default is
+    3 (the paper's is 1), adopted with the scan floor above: together they score higher on both
+    training scenarios and leave fewer targets unconfirmed (docs/training.md)."""
     observe_confirming: bool = option(False, "also observe whether the radar is confirming a detection (beyond the paper)")
     """Beyond the paper: append to the observation whether the radar holds a tentative
     initiation buffer (a detection it is confirming, ``RadarVectorEnv.tentative_buffers``), the

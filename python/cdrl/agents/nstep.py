@@ -19,6 +19,7 @@ resumed run starts it empty, as it starts its replay empty.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
@@ -31,12 +32,18 @@ def check_horizon(n: object) -> None:
         raise ValueError(f"n_step must be a positive integer, got {n!r}")
 
 
+def n_step_option(default: int) -> Any:
+    """The ``n_step`` config field with ``default``: one help text for every trainer, whatever
+    its default."""
+    return option(default, "rewards each TD target sums before it bootstraps (1: the paper's)", metavar="N")
+
+
 @dataclass
 class NStepOption:
     """The ``n_step`` field of a trainer's config that stores n-step transitions (a base class,
     so that the option is declared once for every trainer that has it)."""
 
-    n_step: int = option(1, "rewards each TD target sums before it bootstraps (1: the paper's)", metavar="N")
+    n_step: int = n_step_option(1)
     """The TD target's horizon: ``Σ_{i<n} γ^i r_{t+i} + γ^n Q'(s_{t+n}, ·)``. 1 is the paper's
     one-step target; more carries a confirmation's reward back to the scans that made it, which
     the observation does not show."""
