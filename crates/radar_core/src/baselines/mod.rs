@@ -110,17 +110,23 @@ pub fn check_track_fraction(track_fraction: f64) -> Result<()> {
     }
 }
 
+/// Checks that a per-env argument of a batch of `m` envs holds one value for all or one per env.
+fn check_per_env(name: &'static str, values: &[f64], m: usize) -> Result<()> {
+    if values.len() == 1 || values.len() == m {
+        return Ok(());
+    }
+    Err(crate::error::BufferError {
+        name,
+        expected: m,
+        got: values.len(),
+    }
+    .into())
+}
+
 /// Checks track fractions for a batch of `m` envs: one δ for all, or one per env, each in
 /// [0, 1].
 pub fn check_track_fractions(track_fractions: &[f64], m: usize) -> Result<()> {
-    if track_fractions.len() != 1 && track_fractions.len() != m {
-        return Err(crate::error::BufferError {
-            name: "track_fractions",
-            expected: m,
-            got: track_fractions.len(),
-        }
-        .into());
-    }
+    check_per_env("track_fractions", track_fractions, m)?;
     track_fractions
         .iter()
         .try_for_each(|&f| check_track_fraction(f))
@@ -235,14 +241,7 @@ pub fn allocate_batch_priced<R: RandomSource + Send + Sync>(
 ) -> Result<()> {
     let m = envs.num_envs();
     check_track_fractions(track_fractions, m)?;
-    if prices.len() != 1 && prices.len() != m {
-        return Err(crate::error::BufferError {
-            name: "prices",
-            expected: m,
-            got: prices.len(),
-        }
-        .into());
-    }
+    check_per_env("prices", prices, m)?;
     prices.iter().try_for_each(|&p| check_price(baseline, p))?;
     let n = envs.max_tracks();
     if out.len() != m * n {
