@@ -85,9 +85,11 @@ def test_lambda_rises_over_budget_and_falls_under() -> None:
     assert (env.lagrange_multipliers() < lam).all()
 
 
-@pytest.mark.parametrize("module", [ddpg, dqn])
-def test_smoke_checkpoint_and_resume(module, tmp_path: Path) -> None:
-    config = module.DDPGConfig(**TINY) if module is ddpg else module.DQNConfig(**TINY)
+@pytest.mark.parametrize(
+    ("module", "extra"), [(ddpg, {}), (dqn, {}), (dqn, {"dueling": True})], ids=["ddpg", "dqn", "dqn-dueling"]
+)
+def test_smoke_checkpoint_and_resume(module, extra: dict, tmp_path: Path) -> None:
+    config = module.DDPGConfig(**TINY) if module is ddpg else module.DQNConfig(**TINY, **extra)
     [path] = module.train(config, tmp_path / "run", progress=False)
     state = checkpoint.load(path)
     assert state["env_steps"] == 640 and state["updates"] > 0 and len(state["lagrange_multipliers"]) == 8
@@ -115,6 +117,26 @@ def test_smoke_checkpoint_and_resume(module, tmp_path: Path) -> None:
     np.testing.assert_array_equal(agents.load(tmp_path / "policy").act(obs, env), agents.load(path).act(obs, env))
     with pytest.raises(ValueError, match="policy only"):
         module.train(config, tmp_path / "policy", resume=True, progress=False)
+
+
+def test_dueling_seeds_stack_and_act_as_each_alone(tmp_path: Path) -> None:
+    """Two seeds of a dueling CDRL-DQL, side by side in one batched network (what the evaluation
+    runs), pick each the levels it picks alone; a plain and a dueling seed do not stack."""
+    from cdrl.policies import stack
+
+    dqn.train(dqn.DQNConfig(**TINY, dueling=True), tmp_path / "duel", seeds=[0, 1], progress=False)
+    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
+    members = [p for _, p in agents.load_seeds(tmp_path / "duel")]
+    assert all(m.q.dueling for m in members) and not agents.load(plain).q.dueling
+    assert stack([members[0], agents.load(plain)], 3) is None
+    together = stack(members, 3)
+    env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="per_target", action_space=action_space_of(members[0]))
+    obs, _ = env.reset(seed=2)
+    for _ in range(60):
+        a = together.act(obs, env)
+        for k, m in enumerate(members):
+            np.testing.assert_array_equal(a[3 * k : 3 * (k + 1)], m.act(obs[3 * k : 3 * (k + 1)], env))
+        obs, *_ = env.step(a)
 
 
 def test_resume_restores_lambda(tmp_path: Path) -> None:

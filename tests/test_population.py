@@ -13,7 +13,7 @@ import cdrl
 from cdrl import agents
 from cdrl.agents import checkpoint, ddpg, dqn
 from cdrl.agents.batched import Adam, BatchedMLP
-from cdrl.agents.networks import mlp
+from cdrl.agents.networks import dueling_q, dueling_q_gradient, mlp
 from cdrl.agents.population import MemberGenerators, PopulationReplay, member_seeds, parse_seeds
 from cdrl.agents.training import TrainingRun
 from cdrl.envs.spaces import observation_layout
@@ -70,10 +70,14 @@ def _autograd_dqn_update(agent: dqn.DQN, optimizer: torch.optim.Optimizer) -> to
     cfg = agent.config
     ready = agent.replay.size >= cfg.batch_size
     b = agent.replay.sample(agent.generators.uniform(cfg.batch_size, dtype=torch.float64), empty_ok=True)
+
+    def q(net: BatchedMLP, x: torch.Tensor) -> torch.Tensor:
+        return dueling_q(net(x)) if cfg.dueling else net(x)
+
     with torch.no_grad():
-        best = agent.q(b["next_obs"]).argmax(-1, keepdim=True)
-        target = b["reward"] + cfg.gamma * agent.q_target(b["next_obs"]).gather(-1, best).squeeze(-1)
-    q_taken = agent.q(b["obs"]).gather(-1, b["action"].unsqueeze(-1)).squeeze(-1)
+        best = q(agent.q, b["next_obs"]).argmax(-1, keepdim=True)
+        target = b["reward"] + cfg.gamma * q(agent.q_target, b["next_obs"]).gather(-1, best).squeeze(-1)
+    q_taken = q(agent.q, b["obs"]).gather(-1, b["action"].unsqueeze(-1)).squeeze(-1)
     loss = torch.nn.functional.smooth_l1_loss(q_taken, target, reduction="none").mean(dim=1)
     if not bool(ready.all()):
         loss = loss * ready
@@ -83,11 +87,25 @@ def _autograd_dqn_update(agent: dqn.DQN, optimizer: torch.optim.Optimizer) -> to
     return loss.detach()
 
 
-def test_the_dqn_update_is_the_autograd_update_bit_for_bit() -> None:
+def test_the_dueling_gradient_is_autograds() -> None:
+    torch.manual_seed(3)
+    out = torch.randn(4, 7, 12, requires_grad=True)
+    upstream = torch.randn(4, 7, 11)
+    (expected,) = torch.autograd.grad((dueling_q(out) * upstream).sum(), [out])
+    torch.testing.assert_close(dueling_q_gradient(upstream), expected, rtol=1e-6, atol=1e-6)
+    q = dueling_q(out.detach())
+    # V is the mean Q-value and the greedy level is the largest advantage's.
+    torch.testing.assert_close(q.mean(-1), out[..., 0].detach())
+    assert torch.equal(q.argmax(-1), out[..., 1:].argmax(-1))
+
+
+@pytest.mark.parametrize("dueling", [False, True], ids=["plain", "dueling"])
+def test_the_dqn_update_is_the_autograd_update_bit_for_bit(dueling: bool) -> None:
     """The hand-written gradient (``BatchedMLP.gradients``), the Huber loss's closed form and the
     bare fused Adam kernel change no bit of what CDRL-DQL learns: two members, one of them below
-    a batch at first (its loss masked), against torch's own loss, autograd and ``torch.optim.Adam``."""
-    config = dqn.DQNConfig(**TINY, scenario="train", batch_size=8, target_update_every=3)
+    a batch at first (its loss masked), against torch's own loss, autograd and ``torch.optim.Adam``;
+    with the plain head and with the dueling one."""
+    config = dqn.DQNConfig(**TINY, scenario="train", batch_size=8, target_update_every=3, dueling=dueling)
 
     def filled() -> tuple[dqn.DQN, Callable[[list[int]], None]]:
         agent = dqn.DQN(config, [member_seeds(0), member_seeds(1)])

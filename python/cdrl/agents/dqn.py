@@ -23,7 +23,7 @@ import torch
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.networks import QNetwork, layer_sizes, soft_update
+from cdrl.agents.networks import QNetwork, dueling_q, dueling_q_gradient, layer_sizes, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction
 from cdrl.agents.options import option
@@ -67,6 +67,11 @@ class DQNConfig(TrainConfig, NStepOption):
     row (docs/training.md)."""
     double_q: bool = True
     """Double DQN target: the online network picks the next level, the target network values it."""
+    dueling: bool = option(False, "a dueling Q head, V + A − mean A (beyond the paper's network)")
+    """A dueling head (``networks.dueling_q``): the last layer gives a state value and L
+    advantages, so every transition moves every level's Q-value through V, however small the
+    gaps between neighbouring levels (docs/training.md, "A dueling head"). The paper's DQN has
+    the plain head."""
     max_track_fraction: float | None = option(
         0.95, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
     )
@@ -110,11 +115,11 @@ class DQNPolicy:
     def stacked(cls, members: list[DQNPolicy], envs_each: int) -> StackedDQNPolicy | None:
         """The members' Q-networks as one batched network (:func:`cdrl.policies.stack`);
         ``None`` unless they share the scaling, the level actions and the layer sizes."""
-        sizes = {layer_sizes(m.q.net) for m in members}
+        sizes = {(layer_sizes(m.q.net), m.q.dueling) for m in members}
         if len({m.scaling for m in members}) != 1 or len({m.to_actions for m in members}) != 1 or len(sizes) != 1:
             return None
-        q = BatchedMLP(sizes.pop(), [m.q.net for m in members]).eval()
-        return StackedDQNPolicy(q, members[0].scaling, members[0].to_actions, envs_each)
+        q = BatchedMLP(layer_sizes(members[0].q.net), [m.q.net for m in members]).eval()
+        return StackedDQNPolicy(q, members[0].scaling, members[0].to_actions, envs_each, members[0].q.dueling)
 
 
 class StackedDQNPolicy:
@@ -124,9 +129,10 @@ class StackedDQNPolicy:
     name = "CDRL-DQL (stacked)"
     observation = "per_target"
 
-    def __init__(self, q: BatchedMLP, scaling: Scaling, to_actions: LevelActions, envs_each: int) -> None:
+    def __init__(self, q: BatchedMLP, scaling: Scaling, to_actions: LevelActions, envs_each: int, dueling: bool = False) -> None:
         self.members, self.scaling, self.to_actions, self.envs_each = q.members, scaling, to_actions, envs_each
         self._q = q.frozen()
+        self.dueling = dueling
         self.max_tracks = scaling.n
         self.action_space = to_actions.action_space
 
@@ -134,7 +140,8 @@ class StackedDQNPolicy:
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         obs = np.asarray(observations)
         s = torch.from_numpy(self.scaling.per_target(obs)).view(self.members, -1, obs.shape[-1])
-        levels = self._q(s).argmax(-1).reshape(obs.shape[:2]).numpy()
+        out = self._q(s)
+        levels = (dueling_q(out) if self.dueling else out).argmax(-1).reshape(obs.shape[:2]).numpy()
         return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
 
 
@@ -154,8 +161,9 @@ class DQN:
         self.scaling = Scaling(self.n, scenario.revisit_interval_s)
         self.to_actions = LevelActions(scenario.revisit_interval_s, self.levels, config.max_track_fraction)
         self.action_space = self.to_actions.action_space
-        plain = build_members(members, lambda: QNetwork(self.row, self.levels))
-        self.q = BatchedMLP((self.row, *QNetwork.HIDDEN, self.levels), [p.net for p in plain])
+        self.dueling = config.dueling
+        plain = build_members(members, lambda: QNetwork(self.row, self.levels, self.dueling))
+        self.q = BatchedMLP((self.row, *QNetwork.HIDDEN, self.levels + int(self.dueling)), [p.net for p in plain])
         self.q_target = copy.deepcopy(self.q)
         self.optimizer = Adam([self.q], config.lr)
         self.generators = MemberGenerators(members)
@@ -170,6 +178,10 @@ class DQN:
         self._scale = torch.full((self.k, 1), 1.0) / config.batch_size
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
+    def _values(self, out: torch.Tensor) -> torch.Tensor:
+        """The Q-values ``(..., L)`` of a network's outputs (a dueling head's combined)."""
+        return dueling_q(out) if self.dueling else out
+
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
         """``(K·E, N, 2N+2)`` observations → ``(K, E·N, 2N+2)`` network inputs (one row per agent)."""
         return torch.from_numpy(self.scaling.per_target(obs)).view(self.k, -1, self.row)
@@ -183,7 +195,7 @@ class DQN:
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
         rows = s.shape[1]
         with torch.no_grad():
-            greedy = self.q(s).argmax(-1)
+            greedy = self._values(self.q(s)).argmax(-1)
         explore = self.generators.uniform(rows) < self.epsilon(env_steps)
         random_level = (self.generators.uniform(rows, dtype=torch.float64) * self.levels).long()
         level = torch.where(active, torch.where(explore, random_level, greedy), 0)
@@ -231,7 +243,8 @@ class DQN:
             blocks = (self.layout.weighted_cost.start, self.layout.dwell_s.start)
             obs, next_obs = relabel_slots(perm, (obs, blocks), (next_obs, blocks))
         target = self.td_target(reward, next_obs)
-        values, inputs = self.q.forward_keeping(obs)
+        out, inputs = self.q.forward_keeping(obs)
+        values = self._values(out)
         taken = action.unsqueeze(-1)
         error = values.gather(-1, taken).squeeze(-1) - target
         # The members' Huber losses (δ = 1), each the mean over its batch, and their sum's
@@ -248,6 +261,8 @@ class DQN:
             loss = loss * ready
             scale = ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size
         grad = torch.zeros_like(values).scatter_(-1, taken, (clipped * scale).unsqueeze(-1))
+        if self.dueling:
+            grad = dueling_q_gradient(grad)
         self.optimizer.apply(self.q.gradients(inputs, grad))
         self.updates += 1
         if self.updates % cfg.target_update_every == 0:
@@ -261,9 +276,9 @@ class DQN:
         online network picks there (Double DQN; the target network's own best without it),
         discounted by γ^n (transitions never end: the task has no terminal state)."""
         cfg = self.config
-        target_values = self.q_target(next_obs)
+        target_values = self._values(self.q_target(next_obs))
         if cfg.double_q:
-            next_q = target_values.gather(-1, self.q(next_obs).argmax(-1, keepdim=True)).squeeze(-1)
+            next_q = target_values.gather(-1, self._values(self.q(next_obs)).argmax(-1, keepdim=True)).squeeze(-1)
         else:
             next_q = target_values.max(-1).values
         return reward + cfg.gamma**cfg.n_step * next_q
@@ -290,7 +305,8 @@ class DQN:
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
-        return self.to_actions(torch.where(active, self.q(self._scaled(obs)).argmax(-1), 0).view(-1, self.n).numpy())
+        greedy = self._values(self.q(self._scaled(obs))).argmax(-1)
+        return self.to_actions(torch.where(active, greedy, 0).view(-1, self.n).numpy())
 
 
 def train(
@@ -307,8 +323,10 @@ def train(
 
 def policy_from_checkpoint(state: dict) -> DQNPolicy:
     scaling = Scaling(**state["scaling"])
-    q = QNetwork(observation_layout("per_target", scaling.n).row_len, state["levels"])
+    config = state.get("config", {})
+    # Checkpoints from before the dueling head existed have the plain one.
+    q = QNetwork(observation_layout("per_target", scaling.n).row_len, state["levels"], bool(config.get("dueling", False)))
     q.load_state_dict(state["networks"]["q"])
     # Checkpoints from before the cap existed hold none: their agents act as they were trained.
-    cap = state.get("config", {}).get("max_track_fraction")
+    cap = config.get("max_track_fraction")
     return DQNPolicy(q, scaling, LevelActions(scaling.revisit_interval_s, state["levels"], cap))

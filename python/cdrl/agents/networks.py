@@ -22,17 +22,37 @@ def layer_sizes(net: nn.Sequential) -> tuple[int, ...]:
     return (linears[0].in_features, *(m.out_features for m in linears))
 
 
+def dueling_q(out: torch.Tensor) -> torch.Tensor:
+    """Q-values ``(..., L)`` from a dueling head's outputs ``(..., 1 + L)``, a state value V and
+    L advantages A: ``Q = V + A − mean(A)`` (Wang et al. 2016). The mean, not the max, keeps the
+    greedy level ``argmax A`` and makes V the mean Q-value."""
+    advantage = out[..., 1:]
+    return out[..., :1] + advantage - advantage.mean(-1, keepdim=True)
+
+
+def dueling_q_gradient(grad_q: torch.Tensor) -> torch.Tensor:
+    """The gradient in a dueling head's outputs ``(..., 1 + L)`` of a function whose gradient in
+    the Q-values ``(..., L)`` of :func:`dueling_q` is ``grad_q``: ∂Q_l/∂V = 1 and
+    ∂Q_l/∂A_k = [l = k] − 1/L, so V collects the sum of every level's gradient and each A its
+    own less their mean."""
+    total = grad_q.sum(-1, keepdim=True)
+    return torch.cat([total, grad_q - total / grad_q.shape[-1]], dim=-1)
+
+
 class QNetwork(nn.Module):
-    """One DQN shared by every per-target agent: (2N+2) → 64 → 64 → L Q-values."""
+    """One DQN shared by every per-target agent: (2N+2) → 64 → 64 → L Q-values, or with
+    ``dueling`` → 1 + L outputs combined by :func:`dueling_q`."""
 
     HIDDEN = (64, 64)
 
-    def __init__(self, obs_dim: int, levels: int) -> None:
+    def __init__(self, obs_dim: int, levels: int, dueling: bool = False) -> None:
         super().__init__()
-        self.net = mlp([obs_dim, *self.HIDDEN, levels])
+        self.dueling = dueling
+        self.net = mlp([obs_dim, *self.HIDDEN, levels + int(dueling)])
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(obs)
+        out = self.net(obs)
+        return dueling_q(out) if self.dueling else out
 
 
 class Actor(nn.Module):
