@@ -48,12 +48,13 @@ class Trainer:
 
 def trainers() -> dict[str, Trainer]:
     """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
-    from cdrl.agents import cem_oa, ddpg, dqn, residual, set_ddpg, training
+    from cdrl.agents import cem_oa, ddpg, dqn, residual, sac, set_ddpg, training
 
     return {
         "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort, training.finished),
         "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",), training.effort, training.finished),
         cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort, cem_oa.finished),
+        sac.ALGO: Trainer(sac.SACConfig, sac.train, sac.policy_from_checkpoint, ("actor",), training.effort, training.finished),
         residual.ALGO: Trainer(
             residual.ResidualConfig,
             residual.train,
