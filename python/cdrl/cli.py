@@ -317,7 +317,7 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     common(p, 10)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("train", help="train CDRL-DDPG, CDRL-DQL, CEM-OA, RES-DDPG (one seed or several) or an SB3 algorithm")
+    p = sub.add_parser("train", help="train one of the --algo trainers (one seed or several), cdrl's or SB3's")
     if train_options:
         # Every option below --algo is a config field of some trainer (agents.options); building
         # them imports the trainers, and with them torch, which the other commands need not.

@@ -55,10 +55,11 @@ class SACConfig(DDPGConfig):
     ``Scaling.reward_scale``: 1e4 m² a unit)."""
     alpha_lr: float = 3e-4
     """Adam's step on log α."""
-    target_entropy: float = -1.0
+    target_entropy: float = -3.0
     """The entropy α keeps the policy at, per occupied track slot, in nats of the dwell fraction
-    (SAC's usual −1 per action dimension: about a standard deviation of 0.09 of T0 for a
-    Gaussian); empty slots do not count."""
+    (about a standard deviation of 0.012 of T0 for a Gaussian); empty slots do not count. SAC's
+    usual −1 per action dimension (0.09 of T0) held the policy so wide that it left a third of
+    the slot to the scan (docs/training.md, "CDRL-SAC")."""
 
     def validate(self) -> None:
         super().validate()
