@@ -13,6 +13,7 @@ import cdrl
 from cdrl import agents
 from cdrl.agents import checkpoint, sac
 from cdrl.agents.networks import Actor
+from cdrl.agents.population import member_seeds
 from cdrl.agents.scaling import Scaling
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
@@ -60,6 +61,16 @@ def test_sac_trains_resumes_and_acts_as_its_mean(tmp_path: Path) -> None:
         np.testing.assert_allclose(dwell, expected * env.scenario.revisit_interval_s, rtol=1e-5, atol=1e-6)
         assert (dwell.sum(-1) <= 0.9 * env.scenario.revisit_interval_s + 1e-9).all()
         obs, *_ = env.step(dwell)
+    # What a checkpoint holds loads back into a fresh member as it was (α's Adam moments too).
+    fresh = sac.SAC(config, [member_seeds(7)])
+    fresh.load_member_state(0, state)
+    again = fresh.member_state(0)
+    assert again["log_alpha"] == state["log_alpha"] and again["algorithm_updates"] == state["updates"]
+    for name, net in state["networks"].items():
+        assert all(torch.equal(again["networks"][name][key], value) for key, value in net.items()), name
+    assert torch.equal(
+        again["optimizers"]["critic2"]["exp_avg"]["0.weight"], state["optimizers"]["critic2"]["exp_avg"]["0.weight"]
+    )
     config.total_steps = 1600
     sac.train(config, tmp_path / "run", resume=True, progress=False)
     resumed = checkpoint.load(path)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.ddpg import DDPG, DDPGConfig, DDPGPolicy, capped, executed_fractions_t, simplex_splits
 from cdrl.agents.networks import Actor, Critic, soft_update
 from cdrl.agents.population import MemberSeeds, build_members
@@ -203,30 +203,19 @@ class SAC(DDPG):
         }
 
     def member_state(self, k: int) -> dict[str, Any]:
+        state = {"scaling": self.scaling.to_dict(), **actor_critic_state(self, k)}
+        state["optimizers"]["critic2"] = self.critic_opt.member_state(self.critic2, k)
         m, v, t = self._alpha_moments
-        return {
-            "scaling": self.scaling.to_dict(),
-            "networks": member_networks(self.networks, k),
-            "optimizers": {
-                "actor": self.actor_opt.member_state(self.actor, k),
-                "critic": self.critic_opt.member_state(self.critic, k),
-                "critic2": self.critic_opt.member_state(self.critic2, k),
-            },
-            "log_alpha": {"value": float(self.log_alpha[k]), "exp_avg": float(m[k]), "exp_avg_sq": float(v[k]), "step": float(t)},
-            "generator": self.generators.get_state(k),
-            "algorithm_updates": self.updates,
-        }
+        state["log_alpha"] = {"value": float(self.log_alpha[k]), "exp_avg": float(m[k]), "exp_avg_sq": float(v[k])}
+        state["log_alpha"]["step"] = float(t)
+        return state
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
-        load_member_networks(self.networks, k, state["networks"])
-        self.actor_opt.load_member_state(self.actor, k, state["optimizers"]["actor"])
-        self.critic_opt.load_member_state(self.critic, k, state["optimizers"]["critic"])
+        load_actor_critic_state(self, k, state)
         self.critic_opt.load_member_state(self.critic2, k, state["optimizers"]["critic2"])
         saved, (m, v, t) = state["log_alpha"], self._alpha_moments
         self.log_alpha[k], m[k], v[k] = saved["value"], saved["exp_avg"], saved["exp_avg_sq"]
         t.fill_(saved["step"])
-        self.generators.set_state(k, state["generator"])
-        self.updates = int(state["algorithm_updates"])
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
