@@ -244,19 +244,10 @@ class DDPG:
         self.layout = observation_layout("centralized", self.n)
         d, n = self.layout.row_len + int(config.observe_confirming), self.n
         self.d = d
-        plain = build_members(members, lambda: _PlainPair(d, n))
-        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
-        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
         self.generators = MemberGenerators(members)
         self.name = display_name(config.warm_start, config.observe_confirming)
         self.actor_prior: BatchedMLP | None = None
-        if (baseline := config.warm_start) is not None:
-            steps, envs = config.warm_start_steps, config.num_envs
-            x, y = demonstrations(baseline, config.scenario, members, steps, envs, self.scaling)
-            self.clone_loss = clone(self.actor, x, y, self.generators, config.warm_start_epochs, 512, 1e-3)
-            self.actor_prior = copy.deepcopy(self.actor).requires_grad_(False)
-        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
-        self.actor_opt, self.critic_opt = Adam([self.actor], config.actor_lr), Adam([self.critic], config.critic_lr)
+        self._build_networks(members)
         capacity = min(config.buffer_size, config.total_steps)
         f32 = torch.float32
         self.replay = PopulationReplay(
@@ -270,8 +261,47 @@ class DDPG:
         self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
+    def _build_networks(self, members: Sequence[MemberSeeds]) -> None:
+        """The actor and critic (the actor cloned first with a warm start), their targets and
+        optimizers; CDRL-SAC builds its own in their place."""
+        config, d, n = self.config, self.d, self.n
+        plain = build_members(members, lambda: _PlainPair(d, n))
+        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
+        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
+        if (baseline := config.warm_start) is not None:
+            steps, envs = config.warm_start_steps, config.num_envs
+            x, y = demonstrations(baseline, config.scenario, members, steps, envs, self.scaling)
+            self.clone_loss = clone(self.actor, x, y, self.generators, config.warm_start_epochs, 512, 1e-3)
+            self.actor_prior = copy.deepcopy(self.actor).requires_grad_(False)
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.actor_opt, self.critic_opt = Adam([self.actor], config.actor_lr), Adam([self.critic], config.critic_lr)
+
     def _scaled(self, obs: np.ndarray, env: Any) -> torch.Tensor:
         return torch.from_numpy(features(obs, env, self.scaling, self.config.observe_confirming)).view(self.k, -1, self.d)
+
+    def _explore(self, s: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
+        """The exploring fractions ``(K, E, N)`` for scaled observations ``s`` once the random
+        phase is over: the actor's plus clipped Gaussian noise."""
+        with torch.no_grad():
+            fraction = torch.sigmoid(self.actor(s))
+        noise = self.config.exploration_noise * self.generators.normal(s.shape[1], self.n)
+        return torch.clamp(fraction + noise, 0.0, 1.0)
+
+    def _minibatch(self) -> tuple[torch.Tensor, ...] | None:
+        """Each member's minibatch ``(obs, action, reward, next_obs)``, slots relabelled if the
+        config says so; ``None`` while some member's replay is empty."""
+        cfg, n, cost = self.config, self.n, self.layout.weighted_cost
+        if bool((self.replay.size == 0).any()):
+            # A resumed run's replay starts empty (it is not checkpointed), and an n-step window
+            # stores its first row n − 1 steps later: nothing to learn from yet.
+            return None
+        b = self.replay.sample(self.generators.uniform(cfg.batch_size, dtype=torch.float64))
+        obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
+        if cfg.relabel_slots:
+            perm = self.generators.permutations(cfg.batch_size, n)
+            blocks = (cost.start, self.layout.dwell_s.start)
+            obs, action, next_obs = relabel_slots(perm, (obs, blocks), (action, (0,)), (next_obs, blocks))
+        return obs, action, reward, next_obs
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
         s = self._scaled(obs, env)
@@ -280,10 +310,7 @@ class DDPG:
         if env_steps < self.config.learning_starts and self.actor_prior is None:
             fraction = simplex_splits(self.generators.exponential(e, self.n + 1), occupied)
         else:
-            with torch.no_grad():
-                fraction = torch.sigmoid(self.actor(s))
-            noise = self.config.exploration_noise * self.generators.normal(e, self.n)
-            fraction = torch.clamp(fraction + noise, 0.0, 1.0)
+            fraction = self._explore(s, occupied)
         self._acted = (s, occupied, fraction)
         if self.config.max_track_fraction is not None:  # the env executes the capped request
             fraction = executed_fractions_t(fraction, occupied, self.config.max_track_fraction)
@@ -312,17 +339,10 @@ class DDPG:
         self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, env))
 
     def update(self) -> dict[str, torch.Tensor]:
-        cfg, n, gens, cost = self.config, self.n, self.generators, self.layout.weighted_cost
-        if bool((self.replay.size == 0).any()):
-            # A resumed run's replay starts empty (it is not checkpointed), and an n-step window
-            # stores its first row n − 1 steps later: nothing to learn from yet.
+        cfg, cost = self.config, self.layout.weighted_cost
+        if (batch := self._minibatch()) is None:
             return {}
-        b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
-        obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
-        if cfg.relabel_slots:
-            perm = gens.permutations(cfg.batch_size, n)
-            blocks = (cost.start, self.layout.dwell_s.start)
-            obs, action, next_obs = relabel_slots(perm, (obs, blocks), (action, (0,)), (next_obs, blocks))
+        obs, action, reward, next_obs = batch
         target = self.td_target(reward, next_obs)  # the critic, to the target networks' TD target
         q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
         # Per-member mean, summed over members: each member's gradient is its own loss's.
@@ -383,7 +403,8 @@ class DDPG:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        fractions = torch.sigmoid(self.actor(self._scaled(obs, env))).reshape(-1, self.n)
+        # The first N outputs: CDRL-SAC's actor also gives N log standard deviations after them.
+        fractions = torch.sigmoid(self.actor(self._scaled(obs, env))[..., : self.n]).reshape(-1, self.n)
         return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
 
 

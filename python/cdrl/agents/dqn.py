@@ -23,7 +23,7 @@ import torch
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.networks import QNetwork, dueling_q, dueling_q_gradient, layer_sizes, soft_update
+from cdrl.agents.networks import QNetwork, dueling_q_gradient, layer_sizes, q_values, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction
 from cdrl.agents.options import option
@@ -140,8 +140,7 @@ class StackedDQNPolicy:
     def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
         obs = np.asarray(observations)
         s = torch.from_numpy(self.scaling.per_target(obs)).view(self.members, -1, obs.shape[-1])
-        out = self._q(s)
-        levels = (dueling_q(out) if self.dueling else out).argmax(-1).reshape(obs.shape[:2]).numpy()
+        levels = q_values(self._q(s), self.dueling).argmax(-1).reshape(obs.shape[:2]).numpy()
         return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
 
 
@@ -180,7 +179,7 @@ class DQN:
 
     def _values(self, out: torch.Tensor) -> torch.Tensor:
         """The Q-values ``(..., L)`` of a network's outputs (a dueling head's combined)."""
-        return dueling_q(out) if self.dueling else out
+        return q_values(out, self.dueling)
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
         """``(K·E, N, 2N+2)`` observations → ``(K, E·N, 2N+2)`` network inputs (one row per agent)."""

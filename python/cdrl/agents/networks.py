@@ -30,6 +30,12 @@ def dueling_q(out: torch.Tensor) -> torch.Tensor:
     return out[..., :1] + advantage - advantage.mean(-1, keepdim=True)
 
 
+def q_values(out: torch.Tensor, dueling: bool) -> torch.Tensor:
+    """The Q-values of a Q-network's outputs: :func:`dueling_q`'s for a dueling head, the
+    outputs themselves for the plain one."""
+    return dueling_q(out) if dueling else out
+
+
 def dueling_q_gradient(grad_q: torch.Tensor) -> torch.Tensor:
     """The gradient in a dueling head's outputs ``(..., 1 + L)`` of a function whose gradient in
     the Q-values ``(..., L)`` of :func:`dueling_q` is ``grad_q``: ∂Q_l/∂V = 1 and
@@ -51,8 +57,7 @@ class QNetwork(nn.Module):
         self.net = mlp([obs_dim, *self.HIDDEN, levels + int(dueling)])
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        out = self.net(obs)
-        return dueling_q(out) if self.dueling else out
+        return q_values(self.net(obs), self.dueling)
 
 
 class Actor(nn.Module):

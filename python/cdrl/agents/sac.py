@@ -26,15 +26,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
-from cdrl.agents.ddpg import DDPG, DDPGConfig, DDPGPolicy, capped, executed_fractions_t, simplex_splits
+from cdrl.agents.ddpg import DDPG, DDPGConfig, DDPGPolicy, executed_fractions_t
 from cdrl.agents.networks import Actor, Critic, soft_update
 from cdrl.agents.population import MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import run_members
 from cdrl.envs.spaces import observation_layout
 
@@ -93,12 +91,16 @@ class SAC(DDPG):
     loss_names: tuple[str, ...] = ("losses/critic", "losses/actor", "alpha")
     """The losses and each member's temperature α."""
 
+    config: SACConfig
+
     def __init__(self, config: SACConfig, members: Sequence[MemberSeeds]) -> None:
-        super().__init__(config, members)  # its replay and windows; its networks are replaced here
-        self.config: SACConfig = config
+        super().__init__(config, members)  # its replay and windows, with the networks below
         self.name = NAME
-        del self.actor_target  # SAC's targets sample the actor itself
-        d, n = self.d, self.n
+
+    def _build_networks(self, members: Sequence[MemberSeeds]) -> None:
+        """The actor (2N outputs), two critics and their targets (none for the actor: SAC's
+        targets sample the actor itself), the optimizers and log α."""
+        config, d, n = self.config, self.d, self.n
         plain = build_members(members, lambda: _SacMember(d, n))
         self.actor = BatchedMLP((d, *Actor.HIDDEN, 2 * n), [p.actor.net for p in plain])
         self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
@@ -115,19 +117,11 @@ class SAC(DDPG):
     def alpha(self) -> torch.Tensor:
         return self.log_alpha.exp()
 
-    def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
-        s = self._scaled(obs, env)
-        occupied = torch.from_numpy(obs[:, self.layout.weighted_cost] > 0).view(self.k, -1, self.n)
-        e = s.shape[1]
-        if env_steps < self.config.learning_starts:
-            fraction = simplex_splits(self.generators.exponential(e, self.n + 1), occupied)
-        else:
-            with torch.no_grad():
-                fraction, _ = squashed_sample(self.actor(s), self.generators.normal(e, self.n), occupied)
-        self._acted = (s, occupied, fraction)
-        if self.config.max_track_fraction is not None:  # the env executes the capped request
-            fraction = executed_fractions_t(fraction, occupied, self.config.max_track_fraction)
-        return fraction.reshape(-1, self.n).double().numpy() * self.t0
+    @torch.no_grad()
+    def _explore(self, s: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
+        """A sample of the policy: it explores by its own spread, not by added noise."""
+        fraction, _ = squashed_sample(self.actor(s), self.generators.normal(s.shape[1], self.n), occupied)
+        return fraction
 
     def _min_q(self, first: BatchedMLP, second: BatchedMLP, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         x = torch.cat([obs, action], -1)
@@ -135,14 +129,9 @@ class SAC(DDPG):
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, n, gens, cost = self.config, self.n, self.generators, self.layout.weighted_cost
-        if bool((self.replay.size == 0).any()):
-            return {}  # as DDPG's: a resumed run's replay, or an n-step window, not yet filled
-        b = self.replay.sample(gens.uniform(cfg.batch_size, dtype=torch.float64))
-        obs, action, reward, next_obs = b["obs"], b["action"], b["reward"], b["next_obs"]
-        if cfg.relabel_slots:
-            perm = gens.permutations(cfg.batch_size, n)
-            blocks = (cost.start, self.layout.dwell_s.start)
-            obs, action, next_obs = relabel_slots(perm, (obs, blocks), (action, (0,)), (next_obs, blocks))
+        if (batch := self._minibatch()) is None:
+            return {}
+        obs, action, reward, next_obs = batch
         alpha = self.alpha.detach().unsqueeze(-1)
         target = self.td_target(reward, next_obs, alpha)
         x = torch.cat([obs, action], -1)
@@ -216,11 +205,6 @@ class SAC(DDPG):
         saved, (m, v, t) = state["log_alpha"], self._alpha_moments
         self.log_alpha[k], m[k], v[k] = saved["value"], saved["exp_avg"], saved["exp_avg_sq"]
         t.fill_(saved["step"])
-
-    @torch.no_grad()
-    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        fractions = torch.sigmoid(self.actor(self._scaled(obs, env))[..., : self.n]).reshape(-1, self.n)
-        return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
 
 
 class _SacMember(torch.nn.Module):
