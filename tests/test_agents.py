@@ -139,6 +139,47 @@ def test_dueling_seeds_stack_and_act_as_each_alone(tmp_path: Path) -> None:
         obs, *_ = env.step(a)
 
 
+def test_range_features_hold_each_rows_own_range_then_every_slots() -> None:
+    """The extended per-target row: the scaled observation, its own track's range, then every
+    slot's, each the track state's distance over 20 km and 0 for an empty slot."""
+    env = cdrl.RadarVectorEnv(3, "case1", seed=4, observation="per_target", action_space="seconds")
+    obs, _ = env.reset(seed=4)
+    for _ in range(400):
+        obs, *_ = env.step(env.baseline_actions("oa"))
+    scaling = Scaling(5, env.scenario.revisit_interval_s)
+    x = dqn.features(obs, env, scaling, ranges=True)
+    tracks = env.tracks()
+    r = np.where(tracks["active"], np.linalg.norm(tracks["state"][..., :2], axis=-1), 0.0) / 20_000.0
+    assert x.shape == (3, 5, 3 * 5 + 3) == (3, 5, dqn.row_length(5, True)) and tracks["active"].any()
+    np.testing.assert_array_equal(x[..., :12], scaling.per_target(obs))
+    np.testing.assert_allclose(x[..., 12], r, rtol=1e-6)
+    np.testing.assert_allclose(x[..., 13:], np.broadcast_to(r[:, None, :], (3, 5, 5)), rtol=1e-6)
+    np.testing.assert_array_equal(dqn.features(obs, None, scaling, ranges=False), scaling.per_target(obs))
+    with pytest.raises(ValueError, match="needs the env"):
+        dqn.features(obs, None, scaling, ranges=True)
+
+
+def test_a_range_observing_dql_trains_stacks_and_needs_its_env(tmp_path: Path) -> None:
+    from cdrl.policies import stack
+
+    config = dqn.DQNConfig(**TINY, observe_range=True, relabel_slots=True)
+    dqn.train(config, tmp_path / "range", seeds=[0, 1], progress=False)
+    members = [p for _, p in agents.load_seeds(tmp_path / "range")]
+    assert [m.name for m in members] == ["CDRL-DQL+R"] * 2 and members[0].q.net[0].in_features == 18
+    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
+    assert stack([members[0], agents.load(plain)], 3) is None
+    together = stack(members, 3)
+    env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="per_target", action_space=action_space_of(members[0]))
+    obs, _ = env.reset(seed=2)
+    for _ in range(60):
+        a = together.act(obs, env)
+        for k, m in enumerate(members):
+            np.testing.assert_array_equal(a[3 * k : 3 * (k + 1)], m.act(obs, env)[3 * k : 3 * (k + 1)])
+        obs, *_ = env.step(a)
+    with pytest.raises(ValueError, match="needs the env"):
+        members[0].act(obs)
+
+
 def test_resume_restores_lambda(tmp_path: Path) -> None:
     [path] = ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "run", progress=False)
     state = checkpoint.load(path)

@@ -12,7 +12,7 @@ from cdrl import agents
 from cdrl.agents import ddpg, dqn
 from cdrl.agents.batched import BatchedMLP
 from cdrl.agents.networks import Actor
-from cdrl.agents.occupancy import LevelActions, cap_track_time
+from cdrl.agents.occupancy import LevelActions, cap_track_time, fill_track_time
 from cdrl.agents.population import MemberGenerators, member_seeds
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.warm_start import clone, demonstrations
@@ -61,6 +61,38 @@ def test_capped_dqn_trains_and_acts_within_the_cap(tmp_path) -> None:
         assert (info["scan_time_s"] >= 0.2 * env.scenario.revisit_interval_s - 1e-9).all()
     with pytest.raises(ValueError, match="max_track_fraction"):
         dqn.train(dqn.DQNConfig(**TINY, max_track_fraction=2.0), tmp_path / "bad", progress=False)
+
+
+def test_filling_scales_every_row_with_a_dwell_to_the_cap_and_keeps_its_proportions() -> None:
+    rng = np.random.default_rng(1)
+    d = rng.uniform(0.0, 1.2, size=(1000, 5)) * (rng.uniform(size=(1000, 1)) > 0.1)
+    filled = fill_track_time(d, 2.25)
+    some = d.sum(1) > 0
+    np.testing.assert_allclose(filled[some].sum(1), 2.25, rtol=1e-12)  # up and down alike
+    np.testing.assert_allclose(filled[some] / 2.25, d[some] / d[some].sum(1, keepdims=True), rtol=1e-12)
+    np.testing.assert_array_equal(filled[~some], 0.0)
+    assert (~some).any() and (d[some].sum(1) < 2.25).any() and (d[some].sum(1) > 2.25).any()
+    fill = LevelActions(2.5, 11, 0.9, fill=True)
+    np.testing.assert_allclose(fill(np.array([[1, 2, 0, 0, 0], [0, 0, 0, 0, 0]])), [[0.75, 1.5, 0, 0, 0], [0, 0, 0, 0, 0]])
+    with pytest.raises(ValueError, match="needs a cap"):
+        LevelActions(2.5, 11, None, fill=True)
+
+
+def test_a_filling_dqn_spends_exactly_the_cap_whenever_it_tracks(tmp_path) -> None:
+    config = dqn.DQNConfig(**TINY, max_track_fraction=0.9, fill_track_fraction=True)
+    policy = agents.load(dqn.train(config, tmp_path / "dqn", progress=False)[0])
+    env = cdrl.RadarVectorEnv(4, "case1", seed=1, observation=policy.observation, action_space=action_space_of(policy))
+    obs, _ = env.reset(seed=1)
+    t0, tracked = env.scenario.revisit_interval_s, 0
+    for _ in range(200):
+        dwells = policy.act(obs, env)
+        some = dwells.sum(1) > 0
+        np.testing.assert_allclose(dwells[some].sum(1), 0.9 * t0, rtol=1e-12)
+        tracked += int(some.sum())
+        obs, _, _, _, _ = env.step(dwells)
+    assert tracked > 0
+    with pytest.raises(ValueError, match="needs a cap"):
+        dqn.train(dqn.DQNConfig(**TINY, max_track_fraction=None, fill_track_fraction=True), tmp_path / "bad", progress=False)
 
 
 def test_capped_ddpg_trains_stores_and_acts_within_the_cap(tmp_path) -> None:

@@ -16,7 +16,7 @@ import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -32,6 +32,13 @@ from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, linear_schedule, run_members
 from cdrl.envs.spaces import observation_layout
+
+if TYPE_CHECKING:
+    from cdrl.envs.vector import RadarVectorEnv
+
+#: Ranges enter the extended observation as r / RANGE_SCALE_M, the surveillance disc's radius
+#: (docs/model.md §4), so that every range the radar tracks lies in about [0, 1].
+RANGE_SCALE_M = 20_000.0
 
 
 @dataclass
@@ -72,17 +79,65 @@ class DQNConfig(TrainConfig, NStepOption):
     advantages, so every transition moves every level's Q-value through V, however small the
     gaps between neighbouring levels (docs/training.md, "A dueling head"). The paper's DQN has
     the plain head."""
+    observe_range: bool = option(False, "also observe each track's estimated range, its own and every slot's (beyond the paper)")
+    """Extend every per-target row by its own track's estimated range and every track slot's
+    (``r / 20 km``, 0 for an empty slot; :func:`range_features`), which set each dwell's SNR
+    and which the radar knows (docs/training.md, "The tracks' ranges"). Off: the paper's
+    observation."""
     max_track_fraction: float | None = option(
         0.95, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
     )
     """The agents' cap on Σ τ / T0 per slot (``agents.occupancy``): the levels' dwells are
     scaled down to it when they sum to more, so that every slot keeps a scan. ``None``: the
     paper's agents, whose levels the env executes as they are (a sum above T0 scaled to T0)."""
+    fill_track_fraction: bool = option(
+        False,
+        "scale the agents' dwells to exactly the cap whenever a track is held: the levels become shares (beyond the paper)",
+    )
+    """Fill the cap (``agents.occupancy``): whenever any agent's level is positive, the slot's
+    dwells are scaled to exactly ``max_track_fraction · T0``, so the agents choose the split and
+    the slot's budget is the baselines' (docs/training.md, "Longer training, more updates,
+    filling the cap"). Off: the paper's agents choose their dwells, and so the budget,
+    themselves."""
 
     def validate(self) -> None:
         super().validate()
         check_track_fraction(self.max_track_fraction)
+        if self.fill_track_fraction and self.max_track_fraction is None:
+            raise ValueError("fill_track_fraction needs a cap: set max_track_fraction")
         check_horizon(self.n_step)
+
+
+def track_ranges(env: RadarVectorEnv) -> np.ndarray:
+    """Each track slot's estimated range (m, from the track's state; 0 for an empty slot),
+    ``(num_envs, N)``."""
+    tracks = env.tracks()
+    state = tracks["state"]
+    return np.where(tracks["active"], np.hypot(state[..., 0], state[..., 1]), 0.0)
+
+
+def range_features(scaled: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """Scaled per-target rows ``(M, N, 2N+2)`` extended by the ranges ``(M, N)`` (m): each row's
+    own track's, then every slot's, each over :data:`RANGE_SCALE_M` (float32, ``(M, N, 3N+3)``)."""
+    r = (ranges / RANGE_SCALE_M).astype(np.float32)
+    m, n = r.shape
+    return np.concatenate([scaled, r[:, :, None], np.broadcast_to(r[:, None, :], (m, n, n))], axis=-1)
+
+
+def features(obs: np.ndarray, env: RadarVectorEnv | None, scaling: Scaling, ranges: bool) -> np.ndarray:
+    """The DQN's input for the per-target observations ``obs`` of ``env``: the scaled rows, with
+    the tracks' ranges when ``ranges`` (:func:`range_features`)."""
+    scaled = scaling.per_target(np.asarray(obs))
+    if not ranges:
+        return scaled
+    if env is None:
+        raise ValueError("an agent that observes the tracks' ranges needs the env it acts in")
+    return range_features(scaled, track_ranges(env))
+
+
+def row_length(n: int, ranges: bool) -> int:
+    """Entries of the DQN's input row for ``n`` track slots (:func:`features`)."""
+    return observation_layout("per_target", n).row_len + (n + 1 if ranges else 0)
 
 
 def active_rows(obs: np.ndarray) -> np.ndarray:
@@ -91,55 +146,71 @@ def active_rows(obs: np.ndarray) -> np.ndarray:
     return obs[..., observation_layout("per_target", obs.shape[-2]).own_weighted_cost] > 0
 
 
+def display_name(ranges: bool) -> str:
+    """The table name of a CDRL-DQL agent: ``CDRL-DQL``, or ``CDRL-DQL+R`` with the ranges."""
+    return "CDRL-DQL+R" if ranges else "CDRL-DQL"
+
+
 class DQNPolicy:
     """The trained DQN as a policy: each active slot's greedy dwell level (0 for empty slots),
     as the levels or, with the agents' cap, as capped dwell times (``agents.occupancy``)."""
 
-    name = "CDRL-DQL"
     observation = "per_target"
 
-    def __init__(self, q: QNetwork, scaling: Scaling, to_actions: LevelActions) -> None:
+    def __init__(self, q: QNetwork, scaling: Scaling, to_actions: LevelActions, ranges: bool = False) -> None:
         self.q = q.eval()
         self.scaling = scaling
         self.max_tracks = scaling.n
         self.to_actions = to_actions
         self.action_space = to_actions.action_space
+        self.ranges = ranges
+        self.name = display_name(ranges)
 
     @torch.inference_mode()
-    def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
+    def act(self, observations: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
         obs = np.asarray(observations)
-        levels = self.q(torch.as_tensor(self.scaling.per_target(obs))).argmax(-1).numpy()
+        levels = self.q(torch.as_tensor(features(obs, env, self.scaling, self.ranges))).argmax(-1).numpy()
         return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
 
     @classmethod
     def stacked(cls, members: list[DQNPolicy], envs_each: int) -> StackedDQNPolicy | None:
         """The members' Q-networks as one batched network (:func:`cdrl.policies.stack`);
         ``None`` unless they share the scaling, the level actions and the layer sizes."""
-        sizes = {(layer_sizes(m.q.net), m.q.dueling) for m in members}
+        sizes = {(layer_sizes(m.q.net), m.q.dueling, m.ranges) for m in members}
         if len({m.scaling for m in members}) != 1 or len({m.to_actions for m in members}) != 1 or len(sizes) != 1:
             return None
-        q = BatchedMLP(layer_sizes(members[0].q.net), [m.q.net for m in members]).eval()
-        return StackedDQNPolicy(q, members[0].scaling, members[0].to_actions, envs_each, members[0].q.dueling)
+        first = members[0]
+        q = BatchedMLP(layer_sizes(first.q.net), [m.q.net for m in members]).eval()
+        return StackedDQNPolicy(q, first.scaling, first.to_actions, envs_each, first.q.dueling, first.ranges)
 
 
 class StackedDQNPolicy:
     """K Q-networks on one env of K·E radars (member k on envs ``[k·E, (k + 1)·E)``), one
     batched forward pass per slot for every member's per-target agents."""
 
-    name = "CDRL-DQL (stacked)"
     observation = "per_target"
 
-    def __init__(self, q: BatchedMLP, scaling: Scaling, to_actions: LevelActions, envs_each: int, dueling: bool = False) -> None:
+    def __init__(
+        self,
+        q: BatchedMLP,
+        scaling: Scaling,
+        to_actions: LevelActions,
+        envs_each: int,
+        dueling: bool = False,
+        ranges: bool = False,
+    ) -> None:
         self.members, self.scaling, self.to_actions, self.envs_each = q.members, scaling, to_actions, envs_each
         self._q = q.frozen()
-        self.dueling = dueling
+        self.dueling, self.ranges = dueling, ranges
+        self.name = f"{display_name(ranges)} (stacked)"
         self.max_tracks = scaling.n
         self.action_space = to_actions.action_space
 
     @torch.inference_mode()
-    def act(self, observations: np.ndarray, env: object = None) -> np.ndarray:
+    def act(self, observations: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
         obs = np.asarray(observations)
-        s = torch.from_numpy(self.scaling.per_target(obs)).view(self.members, -1, obs.shape[-1])
+        x = features(obs, env, self.scaling, self.ranges)
+        s = torch.from_numpy(x).view(self.members, -1, x.shape[-1])
         levels = q_values(self._q(s), self.dueling).argmax(-1).reshape(obs.shape[:2]).numpy()
         return self.to_actions(np.where(active_rows(obs), levels, 0).astype(np.int64))
 
@@ -156,9 +227,13 @@ class DQN:
         self.config, self.k = config, len(members)
         self.n, self.levels = scenario.max_tracks, scenario.dwell_levels
         self.layout = observation_layout("per_target", self.n)
-        self.row = self.layout.row_len
+        self.ranges = config.observe_range
+        self.row = row_length(self.n, self.ranges)
+        self.name = display_name(self.ranges)
         self.scaling = Scaling(self.n, scenario.revisit_interval_s)
-        self.to_actions = LevelActions(scenario.revisit_interval_s, self.levels, config.max_track_fraction)
+        self.to_actions = LevelActions(
+            scenario.revisit_interval_s, self.levels, config.max_track_fraction, config.fill_track_fraction
+        )
         self.action_space = self.to_actions.action_space
         self.dueling = config.dueling
         plain = build_members(members, lambda: QNetwork(self.row, self.levels, self.dueling))
@@ -181,16 +256,17 @@ class DQN:
         """The Q-values ``(..., L)`` of a network's outputs (a dueling head's combined)."""
         return q_values(out, self.dueling)
 
-    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
-        """``(K·E, N, 2N+2)`` observations → ``(K, E·N, 2N+2)`` network inputs (one row per agent)."""
-        return torch.from_numpy(self.scaling.per_target(obs)).view(self.k, -1, self.row)
+    def _scaled(self, obs: np.ndarray, env: RadarVectorEnv | None) -> torch.Tensor:
+        """``(K·E, N, 2N+2)`` observations of ``env`` → ``(K, E·N, row)`` network inputs (one row
+        per agent; :func:`features`)."""
+        return torch.from_numpy(features(obs, env, self.scaling, self.ranges)).view(self.k, -1, self.row)
 
     def epsilon(self, env_steps: int) -> float:
         cfg = self.config
         return linear_schedule(cfg.epsilon_start, cfg.epsilon, cfg.exploration_fraction, env_steps / cfg.total_steps)
 
-    def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
-        s = self._scaled(obs)
+    def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv | None = None) -> np.ndarray:
+        s = self._scaled(obs, env)
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
         rows = s.shape[1]
         with torch.no_grad():
@@ -208,7 +284,7 @@ class DQN:
         rewards: np.ndarray,
         next_obs: np.ndarray,
         infos: dict[str, Any],
-        env: object = None,
+        env: RadarVectorEnv | None = None,
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
@@ -221,7 +297,7 @@ class DQN:
             # track was deleted continues the window, as a 1-step transition continues it).
             keep, reward, first = self.window.push(keep, reward, obs=s, level=level)
             s, level = first["obs"], first["level"]
-        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(next_obs))
+        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(next_obs, env))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, gens = self.config, self.generators
@@ -239,7 +315,9 @@ class DQN:
         if cfg.relabel_slots:
             perm = gens.permutations(cfg.batch_size, self.n)
             # The centralized part's per-track-slot blocks move; each row's own cost stays its own.
-            blocks = (self.layout.weighted_cost.start, self.layout.dwell_s.start)
+            blocks: tuple[int, ...] = (self.layout.weighted_cost.start, self.layout.dwell_s.start)
+            if self.ranges:  # every slot's range, after the row's own
+                blocks += (self.layout.row_len + 1,)
             obs, next_obs = relabel_slots(perm, (obs, blocks), (next_obs, blocks))
         target = self.td_target(reward, next_obs)
         out, inputs = self.q.forward_keeping(obs)
@@ -302,9 +380,9 @@ class DQN:
         self.updates = int(state["algorithm_updates"])
 
     @torch.no_grad()
-    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
+    def greedy(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
-        greedy = self._values(self.q(self._scaled(obs))).argmax(-1)
+        greedy = self._values(self.q(self._scaled(obs, env))).argmax(-1)
         return self.to_actions(torch.where(active, greedy, 0).view(-1, self.n).numpy())
 
 
@@ -324,8 +402,12 @@ def policy_from_checkpoint(state: dict) -> DQNPolicy:
     scaling = Scaling(**state["scaling"])
     config = state.get("config", {})
     # Checkpoints from before the dueling head existed have the plain one.
-    q = QNetwork(observation_layout("per_target", scaling.n).row_len, state["levels"], bool(config.get("dueling", False)))
+    # Checkpoints from before the extended observations existed see the paper's.
+    ranges = bool(config.get("observe_range", False))
+    q = QNetwork(row_length(scaling.n, ranges), state["levels"], bool(config.get("dueling", False)))
     q.load_state_dict(state["networks"]["q"])
     # Checkpoints from before the cap existed hold none: their agents act as they were trained.
     cap = config.get("max_track_fraction")
-    return DQNPolicy(q, scaling, LevelActions(scaling.revisit_interval_s, state["levels"], cap))
+    # Checkpoints from before the fill option existed do not fill.
+    fill = bool(config.get("fill_track_fraction", False))
+    return DQNPolicy(q, scaling, LevelActions(scaling.revisit_interval_s, state["levels"], cap, fill), ranges)

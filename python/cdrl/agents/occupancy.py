@@ -9,6 +9,12 @@ other slot leaves a new target waiting for hundreds of slots: the shortcut the m
 scheduler reserves a search floor: it scales the dwells down proportionally whenever their sum
 exceeds ``max_track_fraction · T0``, so every slot keeps at least ``1 − max_track_fraction`` of
 T0 for the scan.
+
+**Filling the cap** (an option, beyond the paper): the levels become each track's share of the
+cap, and a row with any positive level is scaled to exactly ``max_track_fraction · T0``, up or
+down, as EA, DA and OA spend Θmax of every slot that holds a track. The agents then choose only
+the split; the budget and the scan are the baselines' (docs/training.md, "Longer training, more
+updates, filling the cap").
 """
 
 from __future__ import annotations
@@ -28,6 +34,14 @@ def cap_track_time(dwells: np.ndarray, cap_s: float) -> np.ndarray:
     return np.where(over, dwells * (cap_s / np.where(over, total, 1.0)), dwells)
 
 
+def fill_track_time(dwells: np.ndarray, fill_s: float) -> np.ndarray:
+    """``dwells`` (s, ``(..., N)``) with every row whose sum is positive scaled to sum to
+    exactly ``fill_s`` (s); an all-zero row (nothing tracked, or every agent at level 0) stays 0."""
+    total = dwells.sum(axis=-1, keepdims=True)
+    some = total > 0.0
+    return np.where(some, dwells * (fill_s / np.where(some, total, 1.0)), dwells)
+
+
 def check_track_fraction(cap: float | None) -> None:
     """``ValueError`` unless ``cap`` is ``None`` or lies in (0, 1]."""
     if cap is not None and not 0.0 < cap <= 1.0:
@@ -45,10 +59,15 @@ class LevelActions:
     """Number of dwell levels L (level l is l·T0/(L−1) s)."""
     max_track_fraction: float | None
     """The cap on Σ τ / T0, in (0, 1]; ``None`` for none (the env's own rule)."""
+    fill: bool = False
+    """Scale every row with a positive level to exactly the cap, up as well as down (the module
+    docs); needs a cap."""
     _level_s: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_track_fraction(self.max_track_fraction)
+        if self.fill and self.max_track_fraction is None:
+            raise ValueError("filling the cap needs a cap: set max_track_fraction")
         # Frozen: the table of level times is set once here, not per call.
         object.__setattr__(self, "_level_s", level_dwell_times(self.revisit_interval_s, self.levels))
 
@@ -61,4 +80,6 @@ class LevelActions:
         if self.max_track_fraction is None:
             return levels
         dwells = self._level_s[levels]
+        if self.fill:
+            return fill_track_time(dwells, self.max_track_fraction * self.revisit_interval_s)
         return cap_track_time(dwells, self.max_track_fraction * self.revisit_interval_s)
