@@ -129,14 +129,26 @@ def test_dueling_seeds_stack_and_act_as_each_alone(tmp_path: Path) -> None:
     members = [p for _, p in agents.load_seeds(tmp_path / "duel")]
     assert all(m.q.dueling for m in members) and not agents.load(plain).q.dueling
     assert stack([members[0], agents.load(plain)], 3) is None
+    assert_stack_acts_as_each_alone(members, sliced=True)
+
+
+def assert_stack_acts_as_each_alone(members: list, sliced: bool) -> cdrl.RadarVectorEnv:
+    """Two CDRL-DQL seeds stacked on one env of 6 radars pick, for 60 slots of Case I, the levels
+    each picks alone on its 3 (``sliced``: from its own rows of the observation; otherwise from
+    the whole env's, for agents that read the env beyond it); returns the env."""
+    from cdrl.policies import stack
+
     together = stack(members, 3)
     env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="per_target", action_space=action_space_of(members[0]))
     obs, _ = env.reset(seed=2)
     for _ in range(60):
         a = together.act(obs, env)
         for k, m in enumerate(members):
-            np.testing.assert_array_equal(a[3 * k : 3 * (k + 1)], m.act(obs[3 * k : 3 * (k + 1)], env))
+            rows = slice(3 * k, 3 * (k + 1))
+            alone = m.act(obs[rows], env) if sliced else m.act(obs, env)[rows]
+            np.testing.assert_array_equal(a[rows], alone)
         obs, *_ = env.step(a)
+    return env
 
 
 def test_range_features_hold_each_rows_own_range_then_every_slots() -> None:
@@ -168,16 +180,9 @@ def test_a_range_observing_dql_trains_stacks_and_needs_its_env(tmp_path: Path) -
     assert [m.name for m in members] == ["CDRL-DQL+R"] * 2 and members[0].q.net[0].in_features == 18
     [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
     assert stack([members[0], agents.load(plain)], 3) is None
-    together = stack(members, 3)
-    env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="per_target", action_space=action_space_of(members[0]))
-    obs, _ = env.reset(seed=2)
-    for _ in range(60):
-        a = together.act(obs, env)
-        for k, m in enumerate(members):
-            np.testing.assert_array_equal(a[3 * k : 3 * (k + 1)], m.act(obs, env)[3 * k : 3 * (k + 1)])
-        obs, *_ = env.step(a)
+    env = assert_stack_acts_as_each_alone(members, sliced=False)
     with pytest.raises(ValueError, match="needs the env"):
-        members[0].act(obs)
+        members[0].act(env.observe())
 
 
 def test_resume_restores_lambda(tmp_path: Path) -> None:
