@@ -195,7 +195,7 @@ def test_dqn_stores_each_track_slots_n_step_transitions() -> None:
                 obs=s[0].numpy().copy(),
                 action=level[0].numpy().copy(),
                 reward=np.repeat(algo.scaling.reward(rewards).astype(np.float32), algo.n),
-                next_obs=algo._scaled(next_obs)[0].numpy().copy(),
+                next_obs=algo._scaled(next_obs, env)[0].numpy().copy(),
             )
         )
         obs = next_obs

@@ -256,7 +256,7 @@ class DQN:
         """The Q-values ``(..., L)`` of a network's outputs (a dueling head's combined)."""
         return q_values(out, self.dueling)
 
-    def _scaled(self, obs: np.ndarray, env: RadarVectorEnv | None) -> torch.Tensor:
+    def _scaled(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> torch.Tensor:
         """``(K·E, N, 2N+2)`` observations of ``env`` → ``(K, E·N, row)`` network inputs (one row
         per agent; :func:`features`)."""
         return torch.from_numpy(features(obs, env, self.scaling, self.ranges)).view(self.k, -1, self.row)
