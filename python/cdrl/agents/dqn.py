@@ -102,9 +102,7 @@ class DQNConfig(TrainConfig, NStepOption):
 
     def validate(self) -> None:
         super().validate()
-        check_track_fraction(self.max_track_fraction)
-        if self.fill_track_fraction and self.max_track_fraction is None:
-            raise ValueError("fill_track_fraction needs a cap: set max_track_fraction")
+        check_track_fraction(self.max_track_fraction, self.fill_track_fraction)
         check_horizon(self.n_step)
 
 
@@ -237,7 +235,7 @@ class DQN:
         self.action_space = self.to_actions.action_space
         self.dueling = config.dueling
         plain = build_members(members, lambda: QNetwork(self.row, self.levels, self.dueling))
-        self.q = BatchedMLP((self.row, *QNetwork.HIDDEN, self.levels + int(self.dueling)), [p.net for p in plain])
+        self.q = BatchedMLP(layer_sizes(plain[0].net), [p.net for p in plain])
         self.q_target = copy.deepcopy(self.q)
         self.optimizer = Adam([self.q], config.lr)
         self.generators = MemberGenerators(members)

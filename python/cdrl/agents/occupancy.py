@@ -29,23 +29,30 @@ from cdrl.envs.spaces import level_dwell_times
 def cap_track_time(dwells: np.ndarray, cap_s: float) -> np.ndarray:
     """``dwells`` (s, ``(..., N)``) with every row whose sum exceeds ``cap_s`` (s) scaled down
     proportionally to sum to ``cap_s``; rows within the cap are returned unchanged."""
-    total = dwells.sum(axis=-1, keepdims=True)
-    over = total > cap_s
-    return np.where(over, dwells * (cap_s / np.where(over, total, 1.0)), dwells)
+    return _scale_rows_above(dwells, cap_s, cap_s)
 
 
 def fill_track_time(dwells: np.ndarray, fill_s: float) -> np.ndarray:
     """``dwells`` (s, ``(..., N)``) with every row whose sum is positive scaled to sum to
     exactly ``fill_s`` (s); an all-zero row (nothing tracked, or every agent at level 0) stays 0."""
+    return _scale_rows_above(dwells, 0.0, fill_s)
+
+
+def _scale_rows_above(dwells: np.ndarray, above_s: float, to_s: float) -> np.ndarray:
+    """``dwells`` with every row whose sum exceeds ``above_s`` scaled proportionally to sum to
+    ``to_s`` (s); the other rows unchanged."""
     total = dwells.sum(axis=-1, keepdims=True)
-    some = total > 0.0
-    return np.where(some, dwells * (fill_s / np.where(some, total, 1.0)), dwells)
+    scaled = total > above_s
+    return np.where(scaled, dwells * (to_s / np.where(scaled, total, 1.0)), dwells)
 
 
-def check_track_fraction(cap: float | None) -> None:
-    """``ValueError`` unless ``cap`` is ``None`` or lies in (0, 1]."""
+def check_track_fraction(cap: float | None, fill: bool = False) -> None:
+    """``ValueError`` unless ``cap`` is ``None`` or lies in (0, 1], and is not ``None`` when
+    ``fill`` asks to fill it."""
     if cap is not None and not 0.0 < cap <= 1.0:
         raise ValueError(f"max_track_fraction must lie in (0, 1] or be None, got {cap!r}")
+    if fill and cap is None:
+        raise ValueError("fill_track_fraction needs a cap: set max_track_fraction")
 
 
 @dataclass(frozen=True)
@@ -65,9 +72,7 @@ class LevelActions:
     _level_s: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        check_track_fraction(self.max_track_fraction)
-        if self.fill and self.max_track_fraction is None:
-            raise ValueError("filling the cap needs a cap: set max_track_fraction")
+        check_track_fraction(self.max_track_fraction, self.fill)
         # Frozen: the table of level times is set once here, not per call.
         object.__setattr__(self, "_level_s", level_dwell_times(self.revisit_interval_s, self.levels))
 
