@@ -21,7 +21,7 @@ def test_every_option_is_a_field_of_each_trainer_that_takes_it_with_its_default(
     made = agents.train_options()
     named = {"scenario", "total_steps", "num_envs", "seed", "gamma", "warm_start", "max_track_fraction", "generations"}
     assert named <= set(made)
-    assert set(made["max_track_fraction"].defaults) == {"ddpg", "dqn", "sac"}
+    assert set(made["max_track_fraction"].defaults) == {"ddpg", "dqn", "sac", "pqn", "ppo"}
     for name, opt in made.items():
         for algo, default in opt.defaults.items():
             assert getattr(configs[algo](), name) == default

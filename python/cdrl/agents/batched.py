@@ -123,6 +123,134 @@ def _layers_forward(layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Te
     return x
 
 
+class BatchedLayerNormMLP(nn.Module):
+    """K MLPs with layer sizes ``sizes`` and a LayerNorm (each member's own scale and shift)
+    before every ReLU, ``(K, B, in) → (K, B, out)``: the batched form of
+    ``mlp(sizes, layer_norm=True)`` (CDRL-PQN's network). It trains through autograd (no
+    hand-written backward), and converts to and from the plain layout as :class:`BatchedMLP`."""
+
+    EPS = 1e-5
+    """``nn.LayerNorm``'s default ε, so a member computes what its plain network does."""
+
+    def __init__(self, sizes: Sequence[int], members: Sequence[nn.Sequential] | int) -> None:
+        super().__init__()
+        self.sizes = tuple(int(s) for s in sizes)
+        count = members if isinstance(members, int) else len(members)
+        if count < 1:
+            raise ValueError(f"a population needs at least one member, got {count}")
+        hidden = self.sizes[1:-1]
+        self.weights = nn.ParameterList(
+            nn.Parameter(torch.zeros(count, self.sizes[i], self.sizes[i + 1])) for i in range(len(self.sizes) - 1)
+        )
+        self.biases = nn.ParameterList(nn.Parameter(torch.zeros(count, 1, w)) for w in self.sizes[1:])
+        self.scales = nn.ParameterList(nn.Parameter(torch.ones(count, 1, w)) for w in hidden)
+        self.shifts = nn.ParameterList(nn.Parameter(torch.zeros(count, 1, w)) for w in hidden)
+        if not isinstance(members, int):
+            for k, m in enumerate(members):
+                self.load_member(k, m.state_dict())
+
+    @property
+    def members(self) -> int:
+        """K, the population size."""
+        return int(self.weights[0].shape[0])
+
+    def _plain_keys(self) -> list[tuple[str, str | None]]:
+        """Per layer: the plain ``mlp``'s Linear index and its LayerNorm's (``None`` after the
+        last layer), as state-dict key prefixes (Linear, LayerNorm, ReLU per hidden layer)."""
+        last = len(self.weights) - 1
+        return [(f"{3 * i}", f"{3 * i + 1}" if i < last else None) for i in range(last + 1)]
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return _layer_norm_forward(list(self.weights), list(self.biases), list(self.scales), list(self.shifts), x)
+
+    def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
+        """The forward pass on detached parameters, for inference."""
+        weights, biases, scales, shifts = (
+            [p.detach() for p in group] for group in (self.weights, self.biases, self.scales, self.shifts)
+        )
+        return functools.partial(_layer_norm_forward, weights, biases, scales, shifts)
+
+    def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
+        """Member ``k``'s parameters as the state dict of a plain ``mlp(sizes, layer_norm=True)``."""
+        out: dict[str, torch.Tensor] = {}
+        for i, (linear, norm) in enumerate(self._plain_keys()):
+            out[f"{linear}.weight"] = self.weights[i][k].detach().T.contiguous().clone()
+            out[f"{linear}.bias"] = self.biases[i][k, 0].detach().clone()
+            if norm is not None:
+                out[f"{norm}.weight"] = self.scales[i][k, 0].detach().clone()
+                out[f"{norm}.bias"] = self.shifts[i][k, 0].detach().clone()
+        return out
+
+    @torch.no_grad()
+    def load_member(self, k: int, state: dict[str, torch.Tensor]) -> None:
+        """Sets member ``k`` from the state dict of a plain ``mlp(sizes, layer_norm=True)``."""
+        for i, (linear, norm) in enumerate(self._plain_keys()):
+            self.weights[i][k].copy_(state[f"{linear}.weight"].T)
+            self.biases[i][k, 0].copy_(state[f"{linear}.bias"])
+            if norm is not None:
+                self.scales[i][k, 0].copy_(state[f"{norm}.weight"])
+                self.shifts[i][k, 0].copy_(state[f"{norm}.bias"])
+
+
+def _layer_norm_forward(
+    weights: Sequence[torch.Tensor],
+    biases: Sequence[torch.Tensor],
+    scales: Sequence[torch.Tensor],
+    shifts: Sequence[torch.Tensor],
+    x: torch.Tensor,
+) -> torch.Tensor:
+    """``(K, B, in) → (K, B, out)``: Linear, then LayerNorm and ReLU after every hidden layer."""
+    last = len(weights) - 1
+    for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
+        x = torch.baddbmm(b, x, w)
+        if i < last:
+            x = torch.nn.functional.layer_norm(x, x.shape[-1:], eps=BatchedLayerNormMLP.EPS)
+            x = torch.relu(x * scales[i] + shifts[i])
+    return x
+
+
+@torch.no_grad()
+def clip_member_norms(grads: Sequence[torch.Tensor], max_norm: float) -> None:
+    """Scales each member's gradient in place to a norm (over all of ``grads``, each ``(K, ...)``)
+    of at most ``max_norm``: the bound of every member depends on its own gradient alone, as
+    ``clip_grad_norm_`` on the member's own network would (up to its ε)."""
+    k = grads[0].shape[0]
+    norm = torch.stack([(g.reshape(k, -1) ** 2).sum(1) for g in grads]).sum(0).sqrt()
+    factor = (max_norm / (norm + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(factor.view(k, *([1] * (g.dim() - 1))))
+
+
+def optimizer_member_state(optimizer: torch.optim.Optimizer, named: Sequence[tuple[str, torch.Tensor]], k: int) -> dict:
+    """Member ``k``'s slice of a ``torch.optim`` Adam-family optimizer's moments over population
+    parameters ``named`` (``(name, (K, ...) parameter)``), by name, and the shared step count
+    (the moments of a parameter not stepped yet are left out)."""
+    moments: dict[str, Any] = {"step": 0.0, "exp_avg": {}, "exp_avg_sq": {}}
+    for name, p in named:
+        if state := optimizer.state.get(p):
+            moments["step"] = float(state["step"])
+            moments["exp_avg"][name] = state["exp_avg"][k].clone()
+            moments["exp_avg_sq"][name] = state["exp_avg_sq"][k].clone()
+    return moments
+
+
+@torch.no_grad()
+def load_optimizer_member_state(
+    optimizer: torch.optim.Optimizer, named: Sequence[tuple[str, torch.Tensor]], k: int, moments: dict
+) -> None:
+    """The inverse of :func:`optimizer_member_state` (a population resumes in lockstep, so every
+    member carries the same step count)."""
+    for name, p in named:
+        if name not in moments["exp_avg"]:
+            continue
+        state = optimizer.state.setdefault(p, {})
+        if not state:
+            state.update(step=torch.tensor(0.0), exp_avg=torch.zeros_like(p), exp_avg_sq=torch.zeros_like(p))
+        state["step"].fill_(moments["step"])
+        state["exp_avg"][k].copy_(moments["exp_avg"][name])
+        state["exp_avg_sq"][k].copy_(moments["exp_avg_sq"][name])
+
+
 def member_networks(nets: dict[str, BatchedMLP], k: int) -> dict[str, dict[str, torch.Tensor]]:
     """Member ``k`` of every named network, each as the state dict of a plain module that holds
     its ``mlp`` as ``net`` (``Actor``, ``Critic``, ``QNetwork``), for a checkpoint."""

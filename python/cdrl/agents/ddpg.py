@@ -169,19 +169,26 @@ class DDPGPolicy:
         if len({(m.scaling, m.confirming, m.cap) for m in members}) != 1 or len(sizes) != 1:
             return None
         actors = BatchedMLP(sizes.pop(), [m.actor.net for m in members]).eval()
-        return StackedDDPGPolicy(actors, members[0].scaling, envs_each, members[0].confirming, members[0].cap)
+        first = members[0]
+        return StackedDDPGPolicy(actors, first.scaling, envs_each, first.confirming, first.cap, first.name)
 
 
 class StackedDDPGPolicy:
     """K actors on one env of K·E radars (member k on envs ``[k·E, (k + 1)·E)``), one batched
     forward pass per slot."""
 
-    name = "CDRL-DDPG (stacked)"
     observation = "centralized"
 
     def __init__(
-        self, actors: BatchedMLP, scaling: Scaling, envs_each: int, confirming: bool = False, cap: float | None = None
+        self,
+        actors: BatchedMLP,
+        scaling: Scaling,
+        envs_each: int,
+        confirming: bool = False,
+        cap: float | None = None,
+        name: str = "CDRL-DDPG",
     ) -> None:
+        self.name = f"{name} (stacked)"
         self.members, self.scaling, self.envs_each = actors.members, scaling, envs_each
         self.max_tracks = scaling.n
         self.confirming = confirming

@@ -22,8 +22,8 @@ import numpy as np
 import torch
 
 from cdrl import scenarios
-from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.networks import QNetwork, dueling_q_gradient, layer_sizes, q_values, soft_update
+from cdrl.agents.batched import Adam, BatchedLayerNormMLP, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.networks import QNetwork, dueling_q_gradient, has_layer_norm, layer_sizes, q_values, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction
 from cdrl.agents.options import option
@@ -155,14 +155,16 @@ class DQNPolicy:
 
     observation = "per_target"
 
-    def __init__(self, q: QNetwork, scaling: Scaling, to_actions: LevelActions, ranges: bool = False) -> None:
+    def __init__(
+        self, q: QNetwork, scaling: Scaling, to_actions: LevelActions, ranges: bool = False, name: str | None = None
+    ) -> None:
         self.q = q.eval()
         self.scaling = scaling
         self.max_tracks = scaling.n
         self.to_actions = to_actions
         self.action_space = to_actions.action_space
         self.ranges = ranges
-        self.name = display_name(ranges)
+        self.name = display_name(ranges) if name is None else name
 
     @torch.inference_mode()
     def act(self, observations: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
@@ -173,13 +175,15 @@ class DQNPolicy:
     @classmethod
     def stacked(cls, members: list[DQNPolicy], envs_each: int) -> StackedDQNPolicy | None:
         """The members' Q-networks as one batched network (:func:`cdrl.policies.stack`);
-        ``None`` unless they share the scaling, the level actions and the layer sizes."""
-        sizes = {(layer_sizes(m.q.net), m.q.dueling, m.ranges) for m in members}
+        ``None`` unless they share the scaling, the level actions, the layer sizes and whether
+        the networks have LayerNorms (CDRL-PQN's)."""
+        sizes = {(layer_sizes(m.q.net), has_layer_norm(m.q.net), m.q.dueling, m.ranges) for m in members}
         if len({m.scaling for m in members}) != 1 or len({m.to_actions for m in members}) != 1 or len(sizes) != 1:
             return None
         first = members[0]
-        q = BatchedMLP(layer_sizes(first.q.net), [m.q.net for m in members]).eval()
-        return StackedDQNPolicy(q, first.scaling, first.to_actions, envs_each, first.q.dueling, first.ranges)
+        batched = BatchedLayerNormMLP if has_layer_norm(first.q.net) else BatchedMLP
+        q = batched(layer_sizes(first.q.net), [m.q.net for m in members]).eval()
+        return StackedDQNPolicy(q, first.scaling, first.to_actions, envs_each, first.q.dueling, first.ranges, first.name)
 
 
 class StackedDQNPolicy:
@@ -190,17 +194,18 @@ class StackedDQNPolicy:
 
     def __init__(
         self,
-        q: BatchedMLP,
+        q: BatchedMLP | BatchedLayerNormMLP,
         scaling: Scaling,
         to_actions: LevelActions,
         envs_each: int,
         dueling: bool = False,
         ranges: bool = False,
+        name: str | None = None,
     ) -> None:
         self.members, self.scaling, self.to_actions, self.envs_each = q.members, scaling, to_actions, envs_each
         self._q = q.frozen()
         self.dueling, self.ranges = dueling, ranges
-        self.name = f"{display_name(ranges)} (stacked)"
+        self.name = f"{display_name(ranges) if name is None else name} (stacked)"
         self.max_tracks = scaling.n
         self.action_space = to_actions.action_space
 

@@ -6,14 +6,22 @@ import torch
 from torch import nn
 
 
-def mlp(sizes: list[int]) -> nn.Sequential:
-    """Linear layers with ReLU between them (none after the last)."""
+def mlp(sizes: list[int], layer_norm: bool = False) -> nn.Sequential:
+    """Linear layers with ReLU between them (none after the last); with ``layer_norm``, a
+    LayerNorm (with its affine scale and shift) before every ReLU, as PQN's network has."""
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
         if i < len(sizes) - 2:
+            if layer_norm:
+                layers.append(nn.LayerNorm(sizes[i + 1]))
             layers.append(nn.ReLU())
     return nn.Sequential(*layers)
+
+
+def has_layer_norm(net: nn.Sequential) -> bool:
+    """Whether an :func:`mlp` was built with ``layer_norm``."""
+    return any(isinstance(m, nn.LayerNorm) for m in net)
 
 
 def layer_sizes(net: nn.Sequential) -> tuple[int, ...]:
@@ -47,14 +55,15 @@ def dueling_q_gradient(grad_q: torch.Tensor) -> torch.Tensor:
 
 class QNetwork(nn.Module):
     """One DQN shared by every per-target agent: (2N+2) → 64 → 64 → L Q-values, or with
-    ``dueling`` → 1 + L outputs combined by :func:`dueling_q`."""
+    ``dueling`` → 1 + L outputs combined by :func:`dueling_q`; with ``layer_norm``, a LayerNorm
+    before each ReLU (CDRL-PQN's)."""
 
     HIDDEN = (64, 64)
 
-    def __init__(self, obs_dim: int, levels: int, dueling: bool = False) -> None:
+    def __init__(self, obs_dim: int, levels: int, dueling: bool = False, layer_norm: bool = False) -> None:
         super().__init__()
         self.dueling = dueling
-        self.net = mlp([obs_dim, *self.HIDDEN, levels + int(dueling)])
+        self.net = mlp([obs_dim, *self.HIDDEN, levels + int(dueling)], layer_norm)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return q_values(self.net(obs), self.dueling)

@@ -1,0 +1,321 @@
+"""CDRL-PPO, beyond the paper: proximal policy optimisation (Schulman et al. 2017) of one
+centralized agent over many envs, with the env's dual variable λ in the reward (the Lagrangian
+of CDRL-DDPG's construction, updated every slot by the env), for a population of K seeds.
+
+What it keeps from CDRL-DDPG (``agents.ddpg``): the paper's centralized observation, the actor
+network (2N+1 → 256 → 128 → N, a sigmoid to each slot's dwell fraction), the actor's scan
+floor (``max_track_fraction``: executed fractions scaled down to it), and the trained policy,
+``sigmoid(μ)`` capped (a :class:`~cdrl.agents.ddpg.DDPGPolicy`).
+
+What differs: the policy is a Gaussian in the sigmoid's input, ``u ~ N(μ(s), σ²)`` with one
+learned log σ per track slot, each occupied slot's fraction ``sigmoid(u)``; it learns on-policy
+from rollouts of ``rollout_steps`` vector steps of ``num_envs`` envs per member — the clipped
+surrogate objective on GAE(λ) advantages, a value network (2N+1 → 100 → 100 → 1) on the
+discounted returns — with no replay. The ratio of two policies' densities of the same ``u`` is
+that of the fractions (the sigmoid's Jacobian cancels), so the density is taken in ``u``, over
+the occupied slots only. Checkpoints fall between rollouts, as CDRL-PQN's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cdrl import scenarios
+from cdrl.agents.batched import BatchedMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
+from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t
+from cdrl.agents.networks import Actor, mlp
+from cdrl.agents.occupancy import check_track_fraction
+from cdrl.agents.options import option
+from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRollout, build_members, minibatch_indices
+from cdrl.agents.scaling import Scaling
+from cdrl.agents.training import TrainConfig, check_positive_integers, check_whole_rollouts, run_members
+from cdrl.envs.spaces import observation_layout
+
+ALGO = "ppo"
+NAME = "CDRL-PPO"
+#: The value network's hidden widths: the paper's critic's, without the action input.
+VALUE_HIDDEN = (100, 100)
+
+
+@dataclass
+class PPOConfig(TrainConfig):
+    """CDRL-PPO hyperparameters: the task's where the paper fixes them (γ, the observation, the
+    actor's widths), PPO's common continuous-control defaults otherwise (GAE λ 0.95, clip 0.2,
+    10 epochs of 32 minibatches, Adam 3e-4 decaying to 0, gradient norm 0.5, value weight 0.5,
+    log σ starting at 0), over 64 envs × 64-step rollouts."""
+
+    num_envs: int = 64
+    """Envs per member."""
+    total_steps: int = 802_816
+    """Env steps per member: 196 rollouts of 64 envs × 64 steps (CDRL-DDPG: 800 000)."""
+    eval_every: int = 49_152
+    """Env steps between log rows and checkpoints: 12 rollouts."""
+    updates_per_step: int = 1
+    """Calls of :meth:`PPO.update` per vector step: it learns when a rollout is complete."""
+    learning_starts: int = 0
+    """PPO learns from the first rollout on."""
+    rollout_steps: int = 64
+    """Vector steps per rollout."""
+    epochs: int = 10
+    """Passes over each rollout."""
+    minibatches: int = 32
+    """Minibatches per pass."""
+    lr: float = 3e-4
+    """Adam's step size at the start (actor, value network and log σ)."""
+    lr_decay: bool = True
+    """Decay the step size linearly to 0 over training."""
+    gae_lambda: float = option(0.95, "λ of CDRL-PPO's GAE advantages")
+    """λ of the GAE advantages."""
+    clip: float = 0.2
+    """The surrogate's clip on the probability ratio, 1 ± this."""
+    value_weight: float = 0.5
+    """Weight of the value network's squared error in the loss."""
+    max_grad_norm: float = 0.5
+    """Each member's gradient is scaled down to this norm (over all its parameters) when longer."""
+    initial_log_std: float = 0.0
+    """log σ of every slot's Gaussian at the start (in the sigmoid's input)."""
+    max_track_fraction: float | None = option(
+        0.9, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
+    )
+    """The actor's cap on Σ τ / T0 per slot (CDRL-DDPG's scan floor); ``None``: none."""
+
+    @property
+    def rollout_env_steps(self) -> int:
+        """Env steps (per member) in one rollout."""
+        return self.num_envs * self.rollout_steps
+
+    def validate(self) -> None:
+        super().validate()
+        check_positive_integers(self, ("rollout_steps", "epochs", "minibatches"))
+        check_track_fraction(self.max_track_fraction)
+        if not 0.0 <= self.gae_lambda <= 1.0:
+            raise ValueError(f"gae_lambda must lie in [0, 1], got {self.gae_lambda}")
+        for name in ("lr", "clip", "value_weight", "max_grad_norm"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        check_whole_rollouts(self)
+
+
+def gae_advantages(
+    reward: torch.Tensor, value: torch.Tensor, next_value: torch.Tensor, continues: torch.Tensor, gamma: float, lam: float
+) -> torch.Tensor:
+    """GAE(λ) advantages ``(..., T, E)`` of a rollout of T steps of E envs.
+
+    ``value[t]`` is V(s_t), ``next_value[t]`` V(s_{t+1}) (the state step t leads to, a truncated
+    episode's last state included), and ``continues[t]`` whether step t + 1 is the next
+    transition of the same episode (false at the rollout's last step and before a reset step):
+    ``A_t = δ_t + γ λ A_{t+1}`` where it continues, else ``δ_t``, with
+    ``δ_t = r_t + γ V(s_{t+1}) − V(s_t)`` (the task has no terminal state: every step bootstraps).
+    """
+    steps = reward.shape[-2]
+    delta = reward + gamma * next_value - value
+    advantages = torch.empty_like(reward)
+    later = torch.zeros_like(delta[..., 0, :])
+    for t in range(steps - 1, -1, -1):
+        later = delta[..., t, :] + gamma * lam * torch.where(continues[..., t, :], later, 0.0)
+        advantages[..., t, :] = later
+    return advantages
+
+
+def gaussian_log_density(u: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
+    """The log-density ``(...)`` of ``u`` ``(..., N)`` under N(mean, exp(log_std)²), summed over
+    the occupied slots."""
+    z = (u - mean) / log_std.exp()
+    per_slot = -0.5 * z**2 - log_std - 0.5 * math.log(2.0 * math.pi)
+    return (per_slot * occupied).sum(-1)
+
+
+class PPO:
+    """CDRL-PPO for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
+    the training loop drives; see the module docs)."""
+
+    algo, name, observation, action_space = ALGO, NAME, "centralized", "seconds"
+    loss_names: tuple[str, ...] = ("losses/policy", "losses/value", "std")
+
+    def __init__(self, config: PPOConfig, members: Sequence[MemberSeeds]) -> None:
+        scenario = scenarios.load(config.scenario)
+        self.config, self.k = config, len(members)
+        self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
+        self.layout = observation_layout("centralized", self.n)
+        self.d = self.layout.row_len
+        self.scaling = Scaling(self.n, self.t0)
+        plain = build_members(members, lambda: _PlainPair(self.d, self.n))
+        self.actor = BatchedMLP((self.d, *Actor.HIDDEN, self.n), [p.actor.net for p in plain])
+        self.value = BatchedMLP((self.d, *VALUE_HIDDEN, 1), [p.value for p in plain])
+        self.log_std = torch.nn.Parameter(torch.full((self.k, 1, self.n), float(config.initial_log_std)))
+        self.params = [*self.actor.parameters(), *self.value.parameters(), self.log_std]
+        self.optimizer = torch.optim.Adam(self.params, lr=config.lr)
+        self.generators = MemberGenerators(members)
+        e, f32 = config.num_envs, torch.float32
+        fields: dict[str, tuple[tuple[int, ...], torch.dtype]] = {
+            "obs": ((e, self.d), f32),
+            "u": ((e, self.n), f32),
+            "occupied": ((e, self.n), torch.bool),
+        }
+        fields |= {"log_prob": ((e,), f32), "value": ((e,), f32), "reward": ((e,), f32), "keep": ((e,), torch.bool)}
+        self.rollout = PopulationRollout(self.k, config.rollout_steps, fields)
+        self.updates = 0  # rollouts learned from
+        self.total_rollouts = config.total_steps // config.rollout_env_steps
+        self._acted: tuple[torch.Tensor, ...] | None = None
+        self._last_obs: torch.Tensor | None = None
+
+    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(self.scaling.centralized(np.asarray(obs))).view(self.k, -1, self.d)
+
+    def _occupied(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.asarray(obs)[:, self.layout.weighted_cost] > 0).view(self.k, -1, self.n)
+
+    def lr(self) -> float:
+        """The step size of the next rollout's updates."""
+        cfg = self.config
+        return cfg.lr * (1.0 - self.updates / self.total_rollouts) if cfg.lr_decay else cfg.lr
+
+    def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
+        s, occupied = self._scaled(obs), self._occupied(obs)
+        with torch.no_grad():
+            mean = self.actor(s)
+            u = mean + self.log_std.exp() * self.generators.normal(s.shape[1], self.n)
+            log_prob = gaussian_log_density(u, mean, self.log_std, occupied)
+            value = self.value(s).squeeze(-1)
+        self._acted = (s, u, occupied, log_prob, value)
+        fraction = executed_fractions_t(torch.sigmoid(u), occupied, self.config.max_track_fraction)
+        return fraction.reshape(-1, self.n).double().numpy() * self.t0
+
+    def store(
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        infos: dict[str, Any],
+        env: object = None,
+    ) -> None:
+        assert self._acted is not None, "store() follows act()"
+        s, u, occupied, log_prob, value = self._acted
+        # A NEXT_STEP reset step (its action ignored) is not a transition.
+        keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
+        reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
+        self.rollout.add(obs=s, u=u, occupied=occupied, log_prob=log_prob, value=value, reward=reward, keep=keep)
+        self._last_obs = self._scaled(next_obs)
+
+    def update(self) -> dict[str, torch.Tensor]:
+        """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""
+        cfg, r = self.config, self.rollout.data
+        if not self.rollout.full:
+            return {}
+        assert self._last_obs is not None
+        k, t, e = self.k, cfg.rollout_steps, cfg.num_envs
+        with torch.no_grad():
+            # s_{t+1} is the next step's observation (the loop acts on what the env returned,
+            # a truncated episode's last state included), and after the last step the env's now.
+            last_value = self.value(self._last_obs).squeeze(-1)
+            next_value = torch.cat([r["value"][:, 1:], last_value[:, None]], dim=1)
+            continues = torch.zeros_like(r["keep"])
+            continues[:, :-1] = r["keep"][:, 1:]
+            advantages = gae_advantages(r["reward"], r["value"], next_value, continues, cfg.gamma, cfg.gae_lambda)
+            returns = advantages + r["value"]
+        flat = {name: v.flatten(1, 2) for name, v in r.items()}
+        advantages, returns = advantages.flatten(1, 2), returns.flatten(1, 2)
+        keep = flat["keep"].to(torch.float32)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.lr()
+        members = torch.arange(k)[:, None]
+        sums = {name: torch.zeros(k) for name in ("losses/policy", "losses/value")}
+        for _ in range(cfg.epochs):
+            for idx in minibatch_indices(self.generators, t * e, cfg.minibatches):
+                mask = keep[members, idx]
+                count = mask.sum(1).clamp(min=1.0)
+                adv = advantages[members, idx]
+                # Each member's advantages normalised over its own minibatch's transitions.
+                mean = (adv * mask).sum(1, keepdim=True) / count[:, None]
+                std = (((adv - mean) ** 2 * mask).sum(1, keepdim=True) / count[:, None]).sqrt()
+                adv = (adv - mean) / (std + 1e-8)
+                obs = flat["obs"][members, idx]
+                new_log_prob = gaussian_log_density(
+                    flat["u"][members, idx], self.actor(obs), self.log_std, flat["occupied"][members, idx]
+                )
+                ratio = (new_log_prob - flat["log_prob"][members, idx]).exp()
+                surrogate = torch.minimum(ratio * adv, ratio.clamp(1.0 - cfg.clip, 1.0 + cfg.clip) * adv)
+                policy_loss = -(surrogate * mask).sum(1) / count
+                value_loss = 0.5 * (((self.value(obs).squeeze(-1) - returns[members, idx]) ** 2) * mask).sum(1) / count
+                loss = policy_loss + cfg.value_weight * value_loss
+                grads = list(torch.autograd.grad(loss.sum(), self.params))
+                clip_member_norms(grads, cfg.max_grad_norm)
+                for p, g in zip(self.params, grads, strict=True):
+                    p.grad = g
+                self.optimizer.step()
+                sums["losses/policy"] += policy_loss.detach()
+                sums["losses/value"] += value_loss.detach()
+        self.rollout.clear()
+        self.updates += 1
+        per = cfg.epochs * cfg.minibatches
+        return {name: v / per for name, v in sums.items()} | {"std": self.log_std.detach().exp().mean(dim=(1, 2))}
+
+    def log_extras(self, env_steps: int) -> dict[str, float]:
+        return {"lr": self.lr()}
+
+    def _named_parameters(self) -> list[tuple[str, torch.Tensor]]:
+        """Every trained parameter by name, in :attr:`params` order (the optimizer's moments)."""
+        named: list[tuple[str, torch.Tensor]] = [(f"actor.{n}", p) for n, p in self.actor.named_parameters()]
+        return named + [(f"value.{n}", p) for n, p in self.value.named_parameters()] + [("log_std", self.log_std)]
+
+    def member_state(self, k: int) -> dict[str, Any]:
+        return {
+            "scaling": self.scaling.to_dict(),
+            "networks": {
+                "actor": {f"net.{key}": v for key, v in self.actor.member_state_dict(k).items()},
+                "value": self.value.member_state_dict(k),
+            },
+            "log_std": self.log_std.detach()[k, 0].clone(),
+            "optimizers": {"all": optimizer_member_state(self.optimizer, self._named_parameters(), k)},
+            "generator": self.generators.get_state(k),
+            "algorithm_updates": self.updates,
+        }
+
+    def load_member_state(self, k: int, state: dict[str, Any]) -> None:
+        self.actor.load_member(k, {key.removeprefix("net."): v for key, v in state["networks"]["actor"].items()})
+        self.value.load_member(k, state["networks"]["value"])
+        with torch.no_grad():
+            self.log_std[k, 0].copy_(state["log_std"])
+        load_optimizer_member_state(self.optimizer, self._named_parameters(), k, state["optimizers"]["all"])
+        self.generators.set_state(k, state["generator"])
+        self.updates = int(state["algorithm_updates"])
+
+    @torch.no_grad()
+    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
+        fractions = torch.sigmoid(self.actor(self._scaled(obs))).reshape(-1, self.n)
+        return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
+
+
+class _PlainPair(torch.nn.Module):
+    """One member's freshly initialised actor and value network (initialised in this order)."""
+
+    def __init__(self, d: int, n: int) -> None:
+        super().__init__()
+        self.actor, self.value = Actor(d, n), mlp([d, *VALUE_HIDDEN, 1])
+
+
+def train(
+    config: PPOConfig,
+    out: str | Path,
+    seeds: Sequence[int] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> list[Path]:
+    """Trains CDRL-PPO for ``seeds`` (as :func:`cdrl.agents.ddpg.train`); returns the checkpoints."""
+    return run_members(lambda members: PPO(config, members), config, out, seeds, resume, progress)
+
+
+def policy_from_checkpoint(state: dict) -> DDPGPolicy:
+    """The mean's policy, ``sigmoid(μ)``, capped as trained."""
+    scaling = Scaling(**state["scaling"])
+    actor = Actor(observation_layout("centralized", scaling.n).row_len, scaling.n)
+    actor.load_state_dict(state["networks"]["actor"])
+    return DDPGPolicy(actor, scaling, NAME, cap=state.get("config", {}).get("max_track_fraction"))

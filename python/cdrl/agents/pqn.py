@@ -1,0 +1,298 @@
+"""CDRL-PQN, beyond the paper: CDRL-DQL's per-target agents and shared reward learned by PQN
+(Gallici et al. 2025, "Simplifying Deep Temporal Difference Learning") instead of DQN, for a
+population of K seeds at once.
+
+What it keeps from CDRL-DQL (``agents.dqn``): one Q-network shared by every track slot's agent,
+each active slot's agent picking a dwell level ε-greedily from its own observation row, the
+env's dual variable λ in the shared reward, the reward scaling, the agents' cap on the slot's
+tracking time and the greedy policy (a :class:`~cdrl.agents.dqn.DQNPolicy`).
+
+What differs — PQN's three changes to DQN:
+
+* **no replay and no target network**: the population collects ``rollout_steps`` vector steps
+  from ``num_envs`` envs per member, learns from that rollout alone for ``epochs`` passes of
+  ``minibatches`` minibatches, and drops it;
+* **Q(λ) targets**: each agent's return mixes the one-step bootstrap with the rest of its own
+  rollout, ``G_t = r_t + γ [(1 − λ) max_a Q(s_{t+1}, a) + λ G_{t+1}]``
+  (:func:`q_lambda_returns`), with the Q-values of the network that collected the rollout;
+* **LayerNorm** before every ReLU of the paper's 64-64 network, which is what lets PQN drop the
+  target network (the paper's analysis) — RAdam, a gradient-norm bound per member and a linearly
+  decaying step size, as PQN's published configurations.
+
+Checkpoints fall between rollouts (:meth:`PQNConfig.validate` asks ``eval_every`` and
+``total_steps`` to be whole rollouts), so that none holds half a rollout: a resumed run restarts
+its envs from their seeds with the checkpoint's λ, as every trainer's does, and loses no
+collected experience it has not learned from.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from cdrl import scenarios
+from cdrl.agents.batched import BatchedLayerNormMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
+from cdrl.agents.dqn import DQNPolicy, active_rows, features, row_length
+from cdrl.agents.networks import QNetwork, layer_sizes
+from cdrl.agents.occupancy import LevelActions, check_track_fraction
+from cdrl.agents.options import option
+from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRollout, build_members, minibatch_indices
+from cdrl.agents.scaling import Scaling
+from cdrl.agents.training import TrainConfig, check_positive_integers, check_whole_rollouts, linear_schedule, run_members
+
+if TYPE_CHECKING:
+    from cdrl.envs.vector import RadarVectorEnv
+
+ALGO = "pqn"
+NAME = "CDRL-PQN"
+
+
+@dataclass
+class PQNConfig(TrainConfig):
+    """CDRL-PQN hyperparameters: the task's where the paper fixes them (γ, the levels, the
+    network's widths), PQN's published MinAtar configuration otherwise (32-step rollouts, 2
+    epochs of 32 minibatches, λ = 0.65, step 5e-4 decaying to 0, gradient norm 10, ε from 1 to
+    0.05 over the first tenth), but 32 envs where it has 128: the best of six one-change
+    variants screened on the training scenarios (docs/training.md, "CDRL-PQN")."""
+
+    scenario: str = "train_long"
+    """Training scenario (CDRL-DQL's; never a case file)."""
+    eval_scenario: str | None = "train"
+    """The learning curves' held-out episodes (CDRL-DQL's)."""
+    num_envs: int = 32
+    """Envs per member (PQN learns from many envs' fresh experience instead of a replay): with
+    32, four times the updates per env step of PQN's 128, which scored higher on both training
+    scenarios."""
+    total_steps: int = 802_816
+    """Env steps per member: 784 rollouts of 32 envs × 32 steps (CDRL-DQL: 800 000)."""
+    eval_every: int = 49_152
+    """Env steps between log rows and checkpoints: 48 rollouts."""
+    updates_per_step: int = 1
+    """Calls of :meth:`PQN.update` per vector step: it learns when a rollout is complete."""
+    learning_starts: int = 0
+    """PQN learns from the first rollout on."""
+    rollout_steps: int = 32
+    """Vector steps per rollout."""
+    epochs: int = 2
+    """Passes over each rollout."""
+    minibatches: int = 32
+    """Minibatches per pass (each holds 1/32 of the rollout's agent rows; empty slots' rows
+    are masked out)."""
+    lr: float = 5e-4
+    """RAdam's step size at the start."""
+    lr_decay: bool = True
+    """Decay the step size linearly to 0 over training."""
+    td_lambda: float = option(0.65, "λ of CDRL-PQN's Q(λ) targets (0: one-step, 1: the rollout's return)")
+    """λ of the Q(λ) targets (:func:`q_lambda_returns`)."""
+    max_grad_norm: float = 10.0
+    """Each member's gradient is scaled down to this norm (over all its parameters) when longer."""
+    epsilon: float = 0.05
+    """Final exploration rate."""
+    epsilon_start: float = 1.0
+    """Initial exploration rate, decayed linearly to ``epsilon``."""
+    exploration_fraction: float = 0.1
+    """Fraction of training over which ε decays."""
+    max_track_fraction: float | None = option(
+        0.95, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
+    )
+    """The agents' cap on Σ τ / T0 per slot (CDRL-DQL's, ``agents.occupancy``); ``None``: none."""
+
+    @property
+    def rollout_env_steps(self) -> int:
+        """Env steps (per member) in one rollout."""
+        return self.num_envs * self.rollout_steps
+
+    def validate(self) -> None:
+        super().validate()
+        check_positive_integers(self, ("rollout_steps", "epochs", "minibatches"))
+        check_track_fraction(self.max_track_fraction)
+        if not 0.0 <= self.td_lambda <= 1.0:
+            raise ValueError(f"td_lambda must lie in [0, 1], got {self.td_lambda}")
+        if not self.lr > 0.0 or not self.max_grad_norm > 0.0:
+            raise ValueError(f"lr and max_grad_norm must be positive, got {self.lr}, {self.max_grad_norm}")
+        if not 0.0 <= self.epsilon <= 1.0 or not 0.0 <= self.epsilon_start <= 1.0:
+            raise ValueError(f"epsilon and epsilon_start must lie in [0, 1], got {self.epsilon}, {self.epsilon_start}")
+        check_whole_rollouts(self)
+
+
+def q_lambda_returns(
+    reward: torch.Tensor, next_q: torch.Tensor, continues: torch.Tensor, gamma: float, lam: float
+) -> torch.Tensor:
+    """Q(λ) returns ``(..., T, R)`` of a rollout of T steps of R agents.
+
+    ``reward[t]`` is step t's reward, ``next_q[t]`` = max_a Q(s_{t+1}, a) the bootstrap after it,
+    and ``continues[t]`` whether step t + 1 is the same agent's next transition in the rollout
+    (false at the last step, after a reset and where the slot's track is gone). Backwards from
+    the end: ``G_t = r_t + γ [(1 − λ) q_{t+1} + λ G_{t+1}]`` where the agent continues, else
+    ``r_t + γ q_{t+1}``; λ = 0 is the one-step target, λ = 1 the rollout's discounted return
+    bootstrapped where it stops.
+    """
+    steps = reward.shape[-2]
+    returns = torch.empty_like(reward)
+    later = next_q[..., steps - 1, :]
+    for t in range(steps - 1, -1, -1):
+        bootstrap = next_q[..., t, :]
+        if t < steps - 1:
+            bootstrap = torch.where(continues[..., t, :], (1.0 - lam) * bootstrap + lam * later, bootstrap)
+        later = reward[..., t, :] + gamma * bootstrap
+        returns[..., t, :] = later
+    return returns
+
+
+class PQN:
+    """CDRL-PQN for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
+    the training loop drives; see the module docs)."""
+
+    algo, name, observation = ALGO, NAME, "per_target"
+    loss_names: tuple[str, ...] = ("losses/q",)
+
+    def __init__(self, config: PQNConfig, members: Sequence[MemberSeeds]) -> None:
+        scenario = scenarios.load(config.scenario)
+        self.config, self.k = config, len(members)
+        self.n, self.levels = scenario.max_tracks, scenario.dwell_levels
+        self.row = row_length(self.n, False)
+        self.scaling = Scaling(self.n, scenario.revisit_interval_s)
+        self.to_actions = LevelActions(scenario.revisit_interval_s, self.levels, config.max_track_fraction)
+        self.action_space = self.to_actions.action_space
+        plain = build_members(members, lambda: QNetwork(self.row, self.levels, layer_norm=True))
+        self.q = BatchedLayerNormMLP(layer_sizes(plain[0].net), [p.net for p in plain])
+        self.params = list(self.q.parameters())
+        self.optimizer = torch.optim.RAdam(self.params, lr=config.lr)
+        self.generators = MemberGenerators(members)
+        rows, f32 = config.num_envs * self.n, torch.float32
+        fields: dict[str, tuple[tuple[int, ...], torch.dtype]] = {
+            "obs": ((rows, self.row), f32),
+            "next_obs": ((rows, self.row), f32),
+            "reward": ((rows,), f32),
+        }
+        fields |= {"level": ((rows,), torch.long), "keep": ((rows,), torch.bool)}
+        self.rollout = PopulationRollout(self.k, config.rollout_steps, fields)
+        self.updates = 0  # rollouts learned from
+        self.total_rollouts = config.total_steps // config.rollout_env_steps
+        self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+
+    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
+        """``(K·E, N, 2N+2)`` observations → ``(K, E·N, row)`` network inputs, one row per agent."""
+        return torch.from_numpy(features(obs, None, self.scaling, False)).view(self.k, -1, self.row)
+
+    def epsilon(self, env_steps: int) -> float:
+        cfg = self.config
+        return linear_schedule(cfg.epsilon_start, cfg.epsilon, cfg.exploration_fraction, env_steps / cfg.total_steps)
+
+    def lr(self) -> float:
+        """The step size of the next rollout's updates."""
+        cfg = self.config
+        return cfg.lr * (1.0 - self.updates / self.total_rollouts) if cfg.lr_decay else cfg.lr
+
+    def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv | None = None) -> np.ndarray:
+        s = self._scaled(obs)
+        active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
+        rows = s.shape[1]
+        with torch.no_grad():
+            greedy = self.q(s).argmax(-1)
+        explore = self.generators.uniform(rows) < self.epsilon(env_steps)
+        random_level = (self.generators.uniform(rows, dtype=torch.float64) * self.levels).long()
+        level = torch.where(active, torch.where(explore, random_level, greedy), 0)
+        self._acted = (s, active, level)
+        return self.to_actions(level.view(-1, self.n).numpy())
+
+    def store(
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        infos: dict[str, Any],
+        env: RadarVectorEnv | None = None,
+    ) -> None:
+        assert self._acted is not None, "store() follows act()"
+        s, active, level = self._acted
+        # One transition per active agent with the shared reward, none across a reset step.
+        keep = active & torch.from_numpy(~infos["resets"]).repeat_interleave(self.n).view(self.k, -1)
+        reward = torch.from_numpy(self.scaling.reward(rewards)).repeat_interleave(self.n).view(self.k, -1)
+        self.rollout.add(obs=s, level=level, reward=reward, keep=keep, next_obs=self._scaled(next_obs))
+
+    def update(self) -> dict[str, torch.Tensor]:
+        """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""
+        cfg, r = self.config, self.rollout.data
+        if not self.rollout.full:
+            return {}
+        k, t, rows = self.k, cfg.rollout_steps, r["keep"].shape[-1]
+        with torch.no_grad():
+            next_q = self.q(r["next_obs"].view(k, t * rows, self.row)).max(-1).values.view(k, t, rows)
+            # Step t + 1's row continues step t's agent when it is kept (a track held, no reset).
+            continues = torch.zeros_like(r["keep"])
+            continues[:, :-1] = r["keep"][:, 1:]
+            returns = q_lambda_returns(r["reward"], next_q, continues, cfg.gamma, cfg.td_lambda).view(k, -1)
+        obs, level = r["obs"].view(k, t * rows, self.row), r["level"].view(k, -1)
+        keep = r["keep"].view(k, -1).to(torch.float32)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.lr()
+        members = torch.arange(k)[:, None]
+        total = torch.zeros(k)
+        for _ in range(cfg.epochs):
+            for idx in minibatch_indices(self.generators, t * rows, cfg.minibatches):
+                q = self.q(obs[members, idx]).gather(-1, level[members, idx].unsqueeze(-1)).squeeze(-1)
+                mask = keep[members, idx]
+                # Each member's mean squared error over its kept rows; their sum's gradient is
+                # each member's own.
+                loss = 0.5 * (mask * (q - returns[members, idx]) ** 2).sum(1) / mask.sum(1).clamp(min=1.0)
+                grads = torch.autograd.grad(loss.sum(), self.params)
+                clip_member_norms(grads, cfg.max_grad_norm)
+                for p, g in zip(self.params, grads, strict=True):
+                    p.grad = g
+                self.optimizer.step()
+                total += loss.detach()
+        self.rollout.clear()
+        self.updates += 1
+        return {"losses/q": total / (cfg.epochs * cfg.minibatches)}
+
+    def log_extras(self, env_steps: int) -> dict[str, float]:
+        return {"epsilon": self.epsilon(env_steps), "lr": self.lr()}
+
+    def member_state(self, k: int) -> dict[str, Any]:
+        return {
+            "scaling": self.scaling.to_dict(),
+            "levels": self.levels,
+            "networks": {"q": {f"net.{key}": v for key, v in self.q.member_state_dict(k).items()}},
+            "optimizers": {"q": optimizer_member_state(self.optimizer, list(self.q.named_parameters()), k)},
+            "generator": self.generators.get_state(k),
+            "algorithm_updates": self.updates,
+        }
+
+    def load_member_state(self, k: int, state: dict[str, Any]) -> None:
+        self.q.load_member(k, {key.removeprefix("net."): v for key, v in state["networks"]["q"].items()})
+        load_optimizer_member_state(self.optimizer, list(self.q.named_parameters()), k, state["optimizers"]["q"])
+        self.generators.set_state(k, state["generator"])
+        self.updates = int(state["algorithm_updates"])
+
+    @torch.no_grad()
+    def greedy(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
+        active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
+        greedy = self.q(self._scaled(obs)).argmax(-1)
+        return self.to_actions(torch.where(active, greedy, 0).view(-1, self.n).numpy())
+
+
+def train(
+    config: PQNConfig,
+    out: str | Path,
+    seeds: Sequence[int] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> list[Path]:
+    """Trains CDRL-PQN for ``seeds`` (as :func:`cdrl.agents.dqn.train`); returns the checkpoints."""
+    return run_members(lambda members: PQN(config, members), config, out, seeds, resume, progress)
+
+
+def policy_from_checkpoint(state: dict) -> DQNPolicy:
+    """The greedy policy of the trained Q-network (with its LayerNorms), capped as trained."""
+    scaling = Scaling(**state["scaling"])
+    q = QNetwork(row_length(scaling.n, False), state["levels"], layer_norm=True)
+    q.load_state_dict(state["networks"]["q"])
+    cap = state.get("config", {}).get("max_track_fraction")
+    return DQNPolicy(q, scaling, LevelActions(scaling.revisit_interval_s, state["levels"], cap), name=NAME)
