@@ -224,7 +224,7 @@ def test_ppo_trains_resumes_and_acts_as_its_capped_mean(tmp_path: Path) -> None:
         ({"total_steps": 400}, "whole number of rollouts"),
         ({"learning_starts": 64}, "learns once per rollout"),
         ({"gae_lambda": -0.1}, "gae_lambda must lie in"),
-        ({"clip": 0.0}, "clip must be positive"),
+        ({"clip": 0.0}, "clip and value_weight must be positive"),
     ],
 )
 def test_bad_ppo_configs_are_refused_by_name(change: dict, message: str, tmp_path: Path) -> None:

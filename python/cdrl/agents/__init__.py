@@ -48,17 +48,13 @@ class Trainer:
 
 def trainers() -> dict[str, Trainer]:
     """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
-    from cdrl.agents import cem_oa, ddpg, dqn, ppo, pqn, residual, sac, set_ddpg, training
+    from cdrl.agents import cem_oa, ddpg, dqn, on_policy, ppo, pqn, residual, sac, set_ddpg, training
 
     return {
         "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort, training.finished),
         "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",), training.effort, training.finished),
-        pqn.ALGO: Trainer(
-            pqn.PQNConfig, pqn.train, pqn.policy_from_checkpoint, ("q",), training.rollout_effort, training.finished
-        ),
-        ppo.ALGO: Trainer(
-            ppo.PPOConfig, ppo.train, ppo.policy_from_checkpoint, ("actor",), training.rollout_effort, training.finished
-        ),
+        pqn.ALGO: Trainer(pqn.PQNConfig, pqn.train, pqn.policy_from_checkpoint, ("q",), on_policy.effort, training.finished),
+        ppo.ALGO: Trainer(ppo.PPOConfig, ppo.train, ppo.policy_from_checkpoint, ("actor",), on_policy.effort, training.finished),
         cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort, cem_oa.finished),
         sac.ALGO: Trainer(sac.SACConfig, sac.train, sac.policy_from_checkpoint, ("actor",), training.effort, training.finished),
         residual.ALGO: Trainer(

@@ -149,6 +149,16 @@ def display_name(ranges: bool) -> str:
     return "CDRL-DQL+R" if ranges else "CDRL-DQL"
 
 
+def epsilon_greedy(values: torch.Tensor, active: torch.Tensor, generators: MemberGenerators, epsilon: float) -> torch.Tensor:
+    """Each agent's level ``(K, R)`` from its Q-values ``(K, R, L)``: with probability
+    ``epsilon`` a uniform level, else the greedy one, and 0 for the rows not ``active`` (two
+    draws per row from each member's generator, whatever the row's activity)."""
+    rows, levels = values.shape[1], values.shape[-1]
+    explore = generators.uniform(rows) < epsilon
+    random_level = (generators.uniform(rows, dtype=torch.float64) * levels).long()
+    return torch.where(active, torch.where(explore, random_level, values.argmax(-1)), 0)
+
+
 class DQNPolicy:
     """The trained DQN as a policy: each active slot's greedy dwell level (0 for empty slots),
     as the levels or, with the agents' cap, as capped dwell times (``agents.occupancy``)."""
@@ -271,12 +281,9 @@ class DQN:
     def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv | None = None) -> np.ndarray:
         s = self._scaled(obs, env)
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
-        rows = s.shape[1]
         with torch.no_grad():
-            greedy = self._values(self.q(s)).argmax(-1)
-        explore = self.generators.uniform(rows) < self.epsilon(env_steps)
-        random_level = (self.generators.uniform(rows, dtype=torch.float64) * self.levels).long()
-        level = torch.where(active, torch.where(explore, random_level, greedy), 0)
+            values = self._values(self.q(s))
+        level = epsilon_greedy(values, active, self.generators, self.epsilon(env_steps))
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())
 

@@ -146,39 +146,6 @@ class PopulationReplay:
         return int(self.size.min())
 
 
-class PopulationRollout:
-    """K members' on-policy rollouts of ``steps`` vector steps (PQN's, PPO's) in one set of
-    ``(K, steps, ...)`` tensors: :meth:`add` writes the next step of every field, and the
-    learner reads :attr:`data` once :attr:`full`, then :meth:`clear` starts the next rollout."""
-
-    def __init__(self, members: int, steps: int, fields: dict[str, tuple[tuple[int, ...], torch.dtype]]) -> None:
-        self.steps = int(steps)
-        self.data = {name: torch.zeros((members, steps, *shape), dtype=dtype) for name, (shape, dtype) in fields.items()}
-        self.filled = 0
-
-    @property
-    def full(self) -> bool:
-        return self.filled == self.steps
-
-    def add(self, **values: torch.Tensor) -> None:
-        """Writes one vector step: every field's ``(K, ...)`` value."""
-        if self.full:
-            raise RuntimeError("the rollout is full: learn from it and clear() it first")
-        for name, v in values.items():
-            self.data[name][:, self.filled] = v
-        self.filled += 1
-
-    def clear(self) -> None:
-        self.filled = 0
-
-
-def minibatch_indices(generators: MemberGenerators, count: int, minibatches: int) -> tuple[torch.Tensor, ...]:
-    """One pass over ``count`` rows in ``minibatches`` near-equal minibatches: ``(K, ~count /
-    minibatches)`` row indices each, every member's order a uniform permutation from its own
-    generator."""
-    return torch.argsort(generators.uniform(count), dim=-1).tensor_split(minibatches, dim=1)
-
-
 def build_members(members: Sequence[MemberSeeds], make: Callable[[], T]) -> list[T]:
     """``make()`` once per member under torch's global seed ``member.init`` (layers initialise
     from the global generator), restoring the global generator's state afterwards."""

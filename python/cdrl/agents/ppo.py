@@ -31,11 +31,11 @@ from cdrl import scenarios
 from cdrl.agents.batched import BatchedMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
 from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t
 from cdrl.agents.networks import Actor, mlp
-from cdrl.agents.occupancy import check_track_fraction
+from cdrl.agents.on_policy import OnPolicyConfig, Rollout, minibatch_indices, step_size
 from cdrl.agents.options import option
-from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRollout, build_members, minibatch_indices
+from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import TrainConfig, check_positive_integers, check_whole_rollouts, run_members
+from cdrl.agents.training import run_members
 from cdrl.envs.spaces import observation_layout
 
 ALGO = "ppo"
@@ -45,62 +45,38 @@ VALUE_HIDDEN = (100, 100)
 
 
 @dataclass
-class PPOConfig(TrainConfig):
+class PPOConfig(OnPolicyConfig):
     """CDRL-PPO hyperparameters: the task's where the paper fixes them (γ, the observation, the
-    actor's widths), PPO's common continuous-control defaults otherwise (GAE λ 0.95, clip 0.2,
-    10 epochs of 32 minibatches, Adam 3e-4 decaying to 0, gradient norm 0.5, value weight 0.5,
-    log σ starting at 0), over 64 envs × 64-step rollouts."""
+    actor's widths, CDRL-DDPG's training scenario and scan floor), PPO's common continuous-control
+    defaults otherwise (GAE λ 0.95, clip 0.2, 10 epochs of 32 minibatches, Adam 3e-4 decaying to
+    0, gradient norm 0.5, value weight 0.5, no entropy bonus, log σ starting at 0), over 64 envs
+    × 64-step rollouts."""
 
     num_envs: int = 64
     """Envs per member."""
-    total_steps: int = 802_816
-    """Env steps per member: 196 rollouts of 64 envs × 64 steps (CDRL-DDPG: 800 000)."""
-    eval_every: int = 49_152
-    """Env steps between log rows and checkpoints: 12 rollouts."""
-    updates_per_step: int = 1
-    """Calls of :meth:`PPO.update` per vector step: it learns when a rollout is complete."""
-    learning_starts: int = 0
-    """PPO learns from the first rollout on."""
     rollout_steps: int = 64
     """Vector steps per rollout."""
     epochs: int = 10
     """Passes over each rollout."""
-    minibatches: int = 32
-    """Minibatches per pass."""
     lr: float = 3e-4
     """Adam's step size at the start (actor, value network and log σ)."""
-    lr_decay: bool = True
-    """Decay the step size linearly to 0 over training."""
+    max_grad_norm: float = 0.5
+    """Each member's gradient is scaled down to this norm when longer."""
     gae_lambda: float = option(0.95, "λ of CDRL-PPO's GAE advantages")
     """λ of the GAE advantages."""
     clip: float = 0.2
     """The surrogate's clip on the probability ratio, 1 ± this."""
     value_weight: float = 0.5
     """Weight of the value network's squared error in the loss."""
-    max_grad_norm: float = 0.5
-    """Each member's gradient is scaled down to this norm (over all its parameters) when longer."""
     initial_log_std: float = 0.0
     """log σ of every slot's Gaussian at the start (in the sigmoid's input)."""
-    max_track_fraction: float | None = option(
-        0.9, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
-    )
-    """The actor's cap on Σ τ / T0 per slot (CDRL-DDPG's scan floor); ``None``: none."""
-
-    @property
-    def rollout_env_steps(self) -> int:
-        """Env steps (per member) in one rollout."""
-        return self.num_envs * self.rollout_steps
 
     def validate(self) -> None:
         super().validate()
-        check_positive_integers(self, ("rollout_steps", "epochs", "minibatches"))
-        check_track_fraction(self.max_track_fraction)
         if not 0.0 <= self.gae_lambda <= 1.0:
             raise ValueError(f"gae_lambda must lie in [0, 1], got {self.gae_lambda}")
-        for name in ("lr", "clip", "value_weight", "max_grad_norm"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        check_whole_rollouts(self)
+        if not self.clip > 0.0 or not self.value_weight > 0.0:
+            raise ValueError(f"clip and value_weight must be positive, got {self.clip}, {self.value_weight}")
 
 
 def gae_advantages(
@@ -160,9 +136,8 @@ class PPO:
             "occupied": ((e, self.n), torch.bool),
         }
         fields |= {"log_prob": ((e,), f32), "value": ((e,), f32), "reward": ((e,), f32), "keep": ((e,), torch.bool)}
-        self.rollout = PopulationRollout(self.k, config.rollout_steps, fields)
+        self.rollout = Rollout(self.k, config.rollout_steps, fields)
         self.updates = 0  # rollouts learned from
-        self.total_rollouts = config.total_steps // config.rollout_env_steps
         self._acted: tuple[torch.Tensor, ...] | None = None
         self._last_obs: torch.Tensor | None = None
 
@@ -174,8 +149,7 @@ class PPO:
 
     def lr(self) -> float:
         """The step size of the next rollout's updates."""
-        cfg = self.config
-        return cfg.lr * (1.0 - self.updates / self.total_rollouts) if cfg.lr_decay else cfg.lr
+        return step_size(self.config, self.updates)
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
         s, occupied = self._scaled(obs), self._occupied(obs)

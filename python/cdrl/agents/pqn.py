@@ -37,13 +37,14 @@ import torch
 
 from cdrl import scenarios
 from cdrl.agents.batched import BatchedLayerNormMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
-from cdrl.agents.dqn import DQNPolicy, active_rows, features, row_length
+from cdrl.agents.dqn import DQNPolicy, active_rows, epsilon_greedy, features, row_length
 from cdrl.agents.networks import QNetwork, layer_sizes
-from cdrl.agents.occupancy import LevelActions, check_track_fraction
+from cdrl.agents.occupancy import LevelActions
+from cdrl.agents.on_policy import OnPolicyConfig, Rollout, minibatch_indices, step_size
 from cdrl.agents.options import option
-from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRollout, build_members, minibatch_indices
+from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import TrainConfig, check_positive_integers, check_whole_rollouts, linear_schedule, run_members
+from cdrl.agents.training import linear_schedule, run_members
 
 if TYPE_CHECKING:
     from cdrl.envs.vector import RadarVectorEnv
@@ -53,10 +54,10 @@ NAME = "CDRL-PQN"
 
 
 @dataclass
-class PQNConfig(TrainConfig):
+class PQNConfig(OnPolicyConfig):
     """CDRL-PQN hyperparameters: the task's where the paper fixes them (γ, the levels, the
     network's widths), PQN's published MinAtar configuration otherwise (32-step rollouts, 2
-    epochs of 32 minibatches, λ = 0.65, step 5e-4 decaying to 0, gradient norm 10, ε from 1 to
+    epochs of 32 minibatches, λ = 0.65, RAdam 5e-4 decaying to 0, gradient norm 10, ε from 1 to
     0.05 over the first tenth), but 32 envs where it has 128: the best of six one-change
     variants screened on the training scenarios (docs/training.md, "CDRL-PQN")."""
 
@@ -65,59 +66,25 @@ class PQNConfig(TrainConfig):
     eval_scenario: str | None = "train"
     """The learning curves' held-out episodes (CDRL-DQL's)."""
     num_envs: int = 32
-    """Envs per member (PQN learns from many envs' fresh experience instead of a replay): with
-    32, four times the updates per env step of PQN's 128, which scored higher on both training
-    scenarios."""
-    total_steps: int = 802_816
-    """Env steps per member: 784 rollouts of 32 envs × 32 steps (CDRL-DQL: 800 000)."""
-    eval_every: int = 49_152
-    """Env steps between log rows and checkpoints: 48 rollouts."""
-    updates_per_step: int = 1
-    """Calls of :meth:`PQN.update` per vector step: it learns when a rollout is complete."""
-    learning_starts: int = 0
-    """PQN learns from the first rollout on."""
-    rollout_steps: int = 32
-    """Vector steps per rollout."""
-    epochs: int = 2
-    """Passes over each rollout."""
-    minibatches: int = 32
-    """Minibatches per pass (each holds 1/32 of the rollout's agent rows; empty slots' rows
-    are masked out)."""
-    lr: float = 5e-4
-    """RAdam's step size at the start."""
-    lr_decay: bool = True
-    """Decay the step size linearly to 0 over training."""
+    """Envs per member: four times the updates per env step of PQN's 128, which scored higher
+    on both training scenarios."""
     td_lambda: float = option(0.65, "λ of CDRL-PQN's Q(λ) targets (0: one-step, 1: the rollout's return)")
     """λ of the Q(λ) targets (:func:`q_lambda_returns`)."""
-    max_grad_norm: float = 10.0
-    """Each member's gradient is scaled down to this norm (over all its parameters) when longer."""
     epsilon: float = 0.05
     """Final exploration rate."""
     epsilon_start: float = 1.0
     """Initial exploration rate, decayed linearly to ``epsilon``."""
     exploration_fraction: float = 0.1
     """Fraction of training over which ε decays."""
-    max_track_fraction: float | None = option(
-        0.95, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
-    )
-    """The agents' cap on Σ τ / T0 per slot (CDRL-DQL's, ``agents.occupancy``); ``None``: none."""
-
-    @property
-    def rollout_env_steps(self) -> int:
-        """Env steps (per member) in one rollout."""
-        return self.num_envs * self.rollout_steps
+    max_track_fraction: float | None = 0.95
+    """The agents' cap on Σ τ / T0 per slot (CDRL-DQL's)."""
 
     def validate(self) -> None:
         super().validate()
-        check_positive_integers(self, ("rollout_steps", "epochs", "minibatches"))
-        check_track_fraction(self.max_track_fraction)
         if not 0.0 <= self.td_lambda <= 1.0:
             raise ValueError(f"td_lambda must lie in [0, 1], got {self.td_lambda}")
-        if not self.lr > 0.0 or not self.max_grad_norm > 0.0:
-            raise ValueError(f"lr and max_grad_norm must be positive, got {self.lr}, {self.max_grad_norm}")
         if not 0.0 <= self.epsilon <= 1.0 or not 0.0 <= self.epsilon_start <= 1.0:
             raise ValueError(f"epsilon and epsilon_start must lie in [0, 1], got {self.epsilon}, {self.epsilon_start}")
-        check_whole_rollouts(self)
 
 
 def q_lambda_returns(
@@ -171,9 +138,8 @@ class PQN:
             "reward": ((rows,), f32),
         }
         fields |= {"level": ((rows,), torch.long), "keep": ((rows,), torch.bool)}
-        self.rollout = PopulationRollout(self.k, config.rollout_steps, fields)
+        self.rollout = Rollout(self.k, config.rollout_steps, fields)
         self.updates = 0  # rollouts learned from
-        self.total_rollouts = config.total_steps // config.rollout_env_steps
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
@@ -186,18 +152,14 @@ class PQN:
 
     def lr(self) -> float:
         """The step size of the next rollout's updates."""
-        cfg = self.config
-        return cfg.lr * (1.0 - self.updates / self.total_rollouts) if cfg.lr_decay else cfg.lr
+        return step_size(self.config, self.updates)
 
     def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv | None = None) -> np.ndarray:
         s = self._scaled(obs)
         active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
-        rows = s.shape[1]
         with torch.no_grad():
-            greedy = self.q(s).argmax(-1)
-        explore = self.generators.uniform(rows) < self.epsilon(env_steps)
-        random_level = (self.generators.uniform(rows, dtype=torch.float64) * self.levels).long()
-        level = torch.where(active, torch.where(explore, random_level, greedy), 0)
+            values = self.q(s)
+        level = epsilon_greedy(values, active, self.generators, self.epsilon(env_steps))
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())
 

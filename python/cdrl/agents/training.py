@@ -189,36 +189,6 @@ def held_out_evaluation(
     return {f"eval_{reported(m)}": v for m, v in sums.means().items()}
 
 
-def check_whole_rollouts(config: Any) -> None:
-    """``ValueError`` unless an on-policy learner's ``config`` (CDRL-PQN's, CDRL-PPO's: fields
-    ``num_envs`` and ``rollout_steps``) learns once per vector step from the start and its
-    ``total_steps`` and ``eval_every`` are whole rollouts of ``num_envs × rollout_steps`` env
-    steps, so that every checkpoint falls between rollouts (none holds experience not learned from
-    yet, which a resumed run would lose)."""
-    if config.updates_per_step != 1 or config.learning_starts != 0:
-        raise ValueError("an on-policy learner learns once per rollout: updates_per_step must be 1 and learning_starts 0")
-    rollout = config.num_envs * config.rollout_steps
-    for name in ("total_steps", "eval_every"):
-        value = getattr(config, name)
-        if value % rollout:
-            lower, upper = value // rollout * rollout, (value // rollout + 1) * rollout
-            raise ValueError(
-                f"{name} must be a whole number of rollouts of num_envs × rollout_steps = {rollout} env steps, "
-                f"so that every checkpoint falls between rollouts; got {value} (try {lower or upper} or {upper})"
-            )
-
-
-def rollout_effort(state: dict[str, Any]) -> tuple[str, str]:
-    """What an on-policy checkpoint's training took (CDRL-PQN's, CDRL-PPO's, whose update count is
-    of rollouts): its env steps, rollouts and gradient updates per member, and the wall time."""
-    cfg, rollouts = state["config"], int(state["updates"])
-    work = (
-        f"{state['env_steps']:,} env steps over {cfg['num_envs']} envs, {rollouts:,} rollouts, "
-        f"{rollouts * cfg['epochs'] * cfg['minibatches']:,} gradient updates"
-    )
-    return work, f"{state['wall_s'] / 60:.1f} min for the whole population"
-
-
 def linear_schedule(start: float, end: float, fraction: float, progress: float) -> float:
     """``start`` → ``end`` linearly over the first ``fraction`` of training, then ``end``."""
     if fraction <= 0:
