@@ -159,6 +159,18 @@ def epsilon_greedy(values: torch.Tensor, active: torch.Tensor, generators: Membe
     return torch.where(active, torch.where(explore, random_level, values.argmax(-1)), 0)
 
 
+def agent_transitions(
+    active: torch.Tensor, resets: np.ndarray, rewards: np.ndarray, scaling: Scaling
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Which agent rows ``(K, E·N)`` of a vector step make a transition, and their reward: one
+    per active agent, none across a reset step (``resets``, ``(K·E,)``), each with its env's
+    shared reward (``rewards``, ``(K·E,)``) scaled."""
+    k, rows = active.shape
+    n = rows * k // len(resets)
+    keep = active & torch.from_numpy(~resets).repeat_interleave(n).view(k, -1)
+    return keep, torch.from_numpy(scaling.reward(rewards)).repeat_interleave(n).view(k, -1)
+
+
 class DQNPolicy:
     """The trained DQN as a policy: each active slot's greedy dwell level (0 for empty slots),
     as the levels or, with the agents' cap, as capped dwell times (``agents.occupancy``)."""
@@ -298,9 +310,7 @@ class DQN:
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
-        # One transition per active agent with the shared reward, not across a reset step.
-        keep = active & torch.from_numpy(~infos["resets"]).repeat_interleave(self.n).view(self.k, -1)
-        reward = torch.from_numpy(self.scaling.reward(rewards)).repeat_interleave(self.n).view(self.k, -1)
+        keep, reward = agent_transitions(active, infos["resets"], rewards, self.scaling)
         if self.window is not None:
             # Each slot's agent's window: it breaks where the slot holds no track, so it spans
             # one track's life (a track confirmed into a slot in the very slot its previous

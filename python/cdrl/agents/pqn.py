@@ -37,7 +37,7 @@ import torch
 
 from cdrl import scenarios
 from cdrl.agents.batched import BatchedLayerNormMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
-from cdrl.agents.dqn import DQNPolicy, active_rows, epsilon_greedy, features, row_length
+from cdrl.agents.dqn import DQNPolicy, active_rows, agent_transitions, epsilon_greedy, features, row_length
 from cdrl.agents.networks import QNetwork, layer_sizes
 from cdrl.agents.occupancy import LevelActions
 from cdrl.agents.on_policy import OnPolicyConfig, Rollout, minibatch_indices, step_size
@@ -174,9 +174,7 @@ class PQN:
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
-        # One transition per active agent with the shared reward, none across a reset step.
-        keep = active & torch.from_numpy(~infos["resets"]).repeat_interleave(self.n).view(self.k, -1)
-        reward = torch.from_numpy(self.scaling.reward(rewards)).repeat_interleave(self.n).view(self.k, -1)
+        keep, reward = agent_transitions(active, infos["resets"], rewards, self.scaling)
         self.rollout.add(obs=s, level=level, reward=reward, keep=keep, next_obs=self._scaled(next_obs))
 
     def update(self) -> dict[str, torch.Tensor]:
