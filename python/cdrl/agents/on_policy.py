@@ -12,11 +12,13 @@ when the rollout is full. A checkpoint falls between rollouts
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import torch
 
+from cdrl.agents.batched import clip_member_norms
 from cdrl.agents.occupancy import check_track_fraction
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators
@@ -120,6 +122,37 @@ def minibatch_indices(generators: MemberGenerators, count: int, minibatches: int
     minibatches)`` row indices each, every member's order a uniform permutation from its own
     generator."""
     return torch.argsort(generators.uniform(count), dim=-1).tensor_split(minibatches, dim=1)
+
+
+def following(values: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+    """What step t + 1 holds, per step t of a rollout's ``values`` ``(K, T, ...)``: step t + 1's
+    own for t < T − 1 (the loop acts on what the env returned, so step t's next state is step
+    t + 1's state), and ``last`` ``(K, ...)``, the state after the rollout, for the last step."""
+    return torch.cat([values[:, 1:], last[:, None]], dim=1)
+
+
+def continuing(keep: torch.Tensor) -> torch.Tensor:
+    """Whether each step t of a rollout ``(K, T, ...)`` is followed by a kept transition of the
+    same agent or episode (step t + 1 kept); never at the rollout's last step."""
+    out = torch.zeros_like(keep)
+    out[:, :-1] = keep[:, 1:]
+    return out
+
+
+def set_step_size(optimizer: torch.optim.Optimizer, lr: float) -> None:
+    """Every parameter group's step size to ``lr``."""
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+
+
+def clipped_step(optimizer: torch.optim.Optimizer, params: Sequence[torch.Tensor], loss: torch.Tensor, max_norm: float) -> None:
+    """One optimizer step on the gradient of the members' summed ``loss`` ``(K,)`` (each member's
+    gradient its own), each member's bounded to norm ``max_norm`` (``batched.clip_member_norms``)."""
+    grads = torch.autograd.grad(loss.sum(), list(params))
+    clip_member_norms(grads, max_norm)
+    for p, g in zip(params, grads, strict=True):
+        p.grad = g
+    optimizer.step()
 
 
 def effort(state: dict[str, Any]) -> tuple[str, str]:

@@ -28,10 +28,19 @@ import numpy as np
 import torch
 
 from cdrl import scenarios
-from cdrl.agents.batched import BatchedMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
+from cdrl.agents.batched import BatchedMLP, load_optimizer_member_state, optimizer_member_state
 from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t
 from cdrl.agents.networks import Actor, mlp
-from cdrl.agents.on_policy import OnPolicyConfig, Rollout, minibatch_indices, step_size
+from cdrl.agents.on_policy import (
+    OnPolicyConfig,
+    Rollout,
+    clipped_step,
+    continuing,
+    following,
+    minibatch_indices,
+    set_step_size,
+    step_size,
+)
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
@@ -139,7 +148,8 @@ class PPO:
         self.rollout = Rollout(self.k, config.rollout_steps, fields)
         self.updates = 0  # rollouts learned from
         self._acted: tuple[torch.Tensor, ...] | None = None
-        self._last_obs: torch.Tensor | None = None
+        # The env's observation after the latest step: the state after the rollout once it is full.
+        self._next_obs: np.ndarray | None = None
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(self.scaling.centralized(np.asarray(obs))).view(self.k, -1, self.d)
@@ -177,29 +187,25 @@ class PPO:
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
         reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
         self.rollout.add(obs=s, u=u, occupied=occupied, log_prob=log_prob, value=value, reward=reward, keep=keep)
-        self._last_obs = self._scaled(next_obs)
+        self._next_obs = next_obs
 
     def update(self) -> dict[str, torch.Tensor]:
         """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""
         cfg, r = self.config, self.rollout.data
         if not self.rollout.full:
             return {}
-        assert self._last_obs is not None
+        assert self._next_obs is not None
         k, t, e = self.k, cfg.rollout_steps, cfg.num_envs
         with torch.no_grad():
             # s_{t+1} is the next step's observation (the loop acts on what the env returned,
             # a truncated episode's last state included), and after the last step the env's now.
-            last_value = self.value(self._last_obs).squeeze(-1)
-            next_value = torch.cat([r["value"][:, 1:], last_value[:, None]], dim=1)
-            continues = torch.zeros_like(r["keep"])
-            continues[:, :-1] = r["keep"][:, 1:]
-            advantages = gae_advantages(r["reward"], r["value"], next_value, continues, cfg.gamma, cfg.gae_lambda)
+            next_value = following(r["value"], self.value(self._scaled(self._next_obs)).squeeze(-1))
+            advantages = gae_advantages(r["reward"], r["value"], next_value, continuing(r["keep"]), cfg.gamma, cfg.gae_lambda)
             returns = advantages + r["value"]
         flat = {name: v.flatten(1, 2) for name, v in r.items()}
         advantages, returns = advantages.flatten(1, 2), returns.flatten(1, 2)
         keep = flat["keep"].to(torch.float32)
-        for group in self.optimizer.param_groups:
-            group["lr"] = self.lr()
+        set_step_size(self.optimizer, self.lr())
         members = torch.arange(k)[:, None]
         sums = {name: torch.zeros(k) for name in ("losses/policy", "losses/value")}
         for _ in range(cfg.epochs):
@@ -220,11 +226,7 @@ class PPO:
                 policy_loss = -(surrogate * mask).sum(1) / count
                 value_loss = 0.5 * (((self.value(obs).squeeze(-1) - returns[members, idx]) ** 2) * mask).sum(1) / count
                 loss = policy_loss + cfg.value_weight * value_loss
-                grads = list(torch.autograd.grad(loss.sum(), self.params))
-                clip_member_norms(grads, cfg.max_grad_norm)
-                for p, g in zip(self.params, grads, strict=True):
-                    p.grad = g
-                self.optimizer.step()
+                clipped_step(self.optimizer, self.params, loss, cfg.max_grad_norm)
                 sums["losses/policy"] += policy_loss.detach()
                 sums["losses/value"] += value_loss.detach()
         self.rollout.clear()

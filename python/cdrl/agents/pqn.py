@@ -36,11 +36,20 @@ import numpy as np
 import torch
 
 from cdrl import scenarios
-from cdrl.agents.batched import BatchedLayerNormMLP, clip_member_norms, load_optimizer_member_state, optimizer_member_state
+from cdrl.agents.batched import BatchedLayerNormMLP, load_optimizer_member_state, optimizer_member_state
 from cdrl.agents.dqn import DQNPolicy, active_rows, agent_transitions, epsilon_greedy, features, row_length
 from cdrl.agents.networks import QNetwork, layer_sizes
 from cdrl.agents.occupancy import LevelActions
-from cdrl.agents.on_policy import OnPolicyConfig, Rollout, minibatch_indices, step_size
+from cdrl.agents.on_policy import (
+    OnPolicyConfig,
+    Rollout,
+    clipped_step,
+    continuing,
+    following,
+    minibatch_indices,
+    set_step_size,
+    step_size,
+)
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
@@ -132,15 +141,14 @@ class PQN:
         self.optimizer = torch.optim.RAdam(self.params, lr=config.lr)
         self.generators = MemberGenerators(members)
         rows, f32 = config.num_envs * self.n, torch.float32
-        fields: dict[str, tuple[tuple[int, ...], torch.dtype]] = {
-            "obs": ((rows, self.row), f32),
-            "next_obs": ((rows, self.row), f32),
-            "reward": ((rows,), f32),
-        }
+        fields: dict[str, tuple[tuple[int, ...], torch.dtype]] = {"obs": ((rows, self.row), f32), "reward": ((rows,), f32)}
         fields |= {"level": ((rows,), torch.long), "keep": ((rows,), torch.bool)}
         self.rollout = Rollout(self.k, config.rollout_steps, fields)
         self.updates = 0  # rollouts learned from
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        # The env's observation after the latest step: the state after the rollout once it is
+        # full (every earlier step's next state is the next step's own, ``on_policy.following``).
+        self._next_obs: np.ndarray | None = None
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
         """``(K·E, N, 2N+2)`` observations → ``(K, E·N, row)`` network inputs, one row per agent."""
@@ -175,24 +183,24 @@ class PQN:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
         keep, reward = agent_transitions(active, infos["resets"], rewards, self.scaling)
-        self.rollout.add(obs=s, level=level, reward=reward, keep=keep, next_obs=self._scaled(next_obs))
+        self.rollout.add(obs=s, level=level, reward=reward, keep=keep)
+        self._next_obs = next_obs
 
     def update(self) -> dict[str, torch.Tensor]:
         """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""
         cfg, r = self.config, self.rollout.data
         if not self.rollout.full:
             return {}
+        assert self._next_obs is not None
         k, t, rows = self.k, cfg.rollout_steps, r["keep"].shape[-1]
         with torch.no_grad():
-            next_q = self.q(r["next_obs"].view(k, t * rows, self.row)).max(-1).values.view(k, t, rows)
+            next_rows = following(r["obs"], self._scaled(self._next_obs)).view(k, t * rows, self.row)
+            next_q = self.q(next_rows).max(-1).values.view(k, t, rows)
             # Step t + 1's row continues step t's agent when it is kept (a track held, no reset).
-            continues = torch.zeros_like(r["keep"])
-            continues[:, :-1] = r["keep"][:, 1:]
-            returns = q_lambda_returns(r["reward"], next_q, continues, cfg.gamma, cfg.td_lambda).view(k, -1)
+            returns = q_lambda_returns(r["reward"], next_q, continuing(r["keep"]), cfg.gamma, cfg.td_lambda).view(k, -1)
         obs, level = r["obs"].view(k, t * rows, self.row), r["level"].view(k, -1)
         keep = r["keep"].view(k, -1).to(torch.float32)
-        for group in self.optimizer.param_groups:
-            group["lr"] = self.lr()
+        set_step_size(self.optimizer, self.lr())
         members = torch.arange(k)[:, None]
         total = torch.zeros(k)
         for _ in range(cfg.epochs):
@@ -202,11 +210,7 @@ class PQN:
                 # Each member's mean squared error over its kept rows; their sum's gradient is
                 # each member's own.
                 loss = 0.5 * (mask * (q - returns[members, idx]) ** 2).sum(1) / mask.sum(1).clamp(min=1.0)
-                grads = torch.autograd.grad(loss.sum(), self.params)
-                clip_member_norms(grads, cfg.max_grad_norm)
-                for p, g in zip(self.params, grads, strict=True):
-                    p.grad = g
-                self.optimizer.step()
+                clipped_step(self.optimizer, self.params, loss, cfg.max_grad_norm)
                 total += loss.detach()
         self.rollout.clear()
         self.updates += 1
