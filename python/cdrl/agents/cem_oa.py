@@ -6,11 +6,12 @@ OA spends δ = Θmax of every slot that holds a track and nothing of a slot that
 the budget an empty slot leaves is lost, and the scan gets the same 1 − Θmax of T0 whether the
 radar is confirming a new target or not. The rule changes both, with what the radar knows:
 
-* **A budget bank.** Every slot pays ``Θmax − Σ τ / T0`` into the env's bank (an empty slot
-  pays Θmax). A slot with no tentative buffer tracks with ``δ = min(cap, Θmax + bank / H)``:
-  the bank is spent over about ``H`` slots, never borrowed from. With ``bank ≥ 0`` throughout,
-  the episode's mean budget ``Σ_t Σ τ / (T T0) = Θmax − bank_T / T`` never exceeds Θmax:
-  the constraint holds by construction, in any scenario.
+* **A budget bank** (:class:`~cdrl.agents.bank.BudgetBank`). Every slot pays ``Θmax − Σ τ / T0``
+  into the env's bank (an empty slot pays Θmax). A slot with no tentative buffer tracks with
+  ``δ = min(cap, Θmax + bank / H)``: the bank is spent over about ``H`` slots, never borrowed
+  from. With ``bank ≥ 0`` throughout, the episode's mean budget
+  ``Σ_t Σ τ / (T T0) = Θmax − bank_T / T`` never exceeds Θmax: the constraint holds by
+  construction, in any scenario.
 * **Scan while confirming.** While the radar holds a tentative initiation buffer (a detection it
   is confirming, ``RadarVectorEnv.tentative_buffers``), the slot tracks with
   ``δ = min(tentative_fraction, Θmax)`` and leaves the rest to the scan, whose longer beams raise
@@ -46,6 +47,7 @@ from tqdm import tqdm
 
 from cdrl import scenarios
 from cdrl.agents import checkpoint
+from cdrl.agents.bank import BudgetBank
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.options import RunConfig, option
 from cdrl.agents.population import member_seeds
@@ -139,7 +141,7 @@ class CemOaPolicy:
         self._horizon = np.array([r.horizon_slots for r in listed])
         self._price = np.array([r.price for r in listed])
         self._price_scale = np.array([r.price_scale for r in listed])
-        self._bank: np.ndarray | None = None
+        self._bank = BudgetBank()
 
     @property
     def name(self) -> str:
@@ -157,27 +159,20 @@ class CemOaPolicy:
     def bank(self) -> np.ndarray | None:
         """Each env's saved budget: Σ (Θmax − Σ τ / T0) over its episode so far (fractions of T0), or
         ``None`` before the first slot."""
-        return self._bank
+        return self._bank.saved
 
     def track_fractions(self, env: RadarVectorEnv) -> np.ndarray:
         """Each env's δ for its next slot (fraction of T0), from its bank and buffers."""
         m = env.num_envs
         if len(self.rules) not in (1, m):
             raise ValueError(f"{len(self.rules)} rules for {m} envs: give one rule, or one per env")
-        if self._bank is None or self._bank.shape != (m,):
-            self._bank = np.zeros(m)
-        self._bank[env.slots() == 0] = 0.0
-        limit = env.scenario.budget_limit
-        spend = np.clip(limit + self._bank / self._horizon, 0.0, self._cap)
-        confirming = env.tentative_buffers() > 0
         # Never above Θmax while confirming, nor above the bank's Θmax + bank / H: the bank stays ≥ 0.
-        return np.where(confirming, np.minimum(np.minimum(self._tentative, limit), spend), spend)
+        return self._bank.limits(env, self._cap, self._horizon, while_confirming=self._tentative)
 
     def pay(self, env: RadarVectorEnv, actions: np.ndarray) -> None:
         """Pays the slot whose dwells (s, ``(num_envs, N)``) are ``actions`` into the bank:
         ``Θmax − Σ τ / T0`` per env. Follows :meth:`track_fractions` for the same slot."""
-        assert self._bank is not None, "pay() follows track_fractions()"
-        self._bank += env.scenario.budget_limit - np.asarray(actions).sum(axis=1) / env.scenario.revisit_interval_s
+        self._bank.pay(env, actions)
 
     @property
     def priced(self) -> np.ndarray:
@@ -188,8 +183,9 @@ class CemOaPolicy:
         """OA's dwell times (s), ``(num_envs, N)``, at the δ ``fractions`` of
         :meth:`track_fractions` (which sizes the bank) and each env's price at its bank (a slot
         may spend less than δ T0)."""
-        assert self._bank is not None, "oa_dwells() follows track_fractions()"
-        prices = self._price * np.exp(-self._bank / self._price_scale)
+        bank = self._bank.saved
+        assert bank is not None, "oa_dwells() follows track_fractions()"
+        prices = self._price * np.exp(-bank / self._price_scale)
         return env.baseline_actions("oa", fractions, prices)
 
     def act(self, observations: np.ndarray, env: RadarVectorEnv) -> np.ndarray:
