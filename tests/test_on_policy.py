@@ -1,7 +1,9 @@
 """The on-policy learners, CDRL-PQN and CDRL-PPO: the Q(λ) returns and the GAE advantages
 against direct sums and closed forms, the Gaussian density against torch's, the batched
 LayerNorm network against the plain one, and short runs that train, resume exactly, keep the
-members independent, and load and stack as the paper's agents' policies do."""
+members independent, and load and stack as the paper's agents' policies do. CDRL-PPO+B: its
+policy against the bank and features rebuilt from what the env reports, the mean budget's
+bound, and the learned miss price's update against its formula."""
 
 from pathlib import Path
 
@@ -10,11 +12,13 @@ import pytest
 import torch
 
 import cdrl
-from cdrl import agents
+from cdrl import agents, scenarios
 from cdrl.agents import checkpoint, ppo, pqn
 from cdrl.agents.batched import BatchedLayerNormMLP
 from cdrl.agents.networks import Actor, mlp
+from cdrl.agents.population import member_seeds
 from cdrl.agents.scaling import Scaling
+from cdrl.envs.spaces import observation_layout
 from test_agents import assert_stack_acts_as_each_alone
 
 # The busy skies of ``train``: tracks from the first slots on, so that the tiny runs learn.
@@ -231,3 +235,117 @@ def test_bad_ppo_configs_are_refused_by_name(change: dict, message: str, tmp_pat
     with pytest.raises(ValueError, match=message):
         ppo.train(ppo.PPOConfig(**(PPO_TINY | change)), tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()
+
+
+def test_ppo_with_the_bank_learns_from_the_utility_and_spends_only_what_was_saved(tmp_path: Path) -> None:
+    config = ppo.PPOConfig(**(PPO_TINY | {"bank": True, "max_track_fraction": 0.97}))
+    # What it stores is the utility, not the λ-priced reward: the bank holds the constraint.
+    learner = ppo.PPO(config, [member_seeds(0)])
+    env = cdrl.RadarVectorEnv(8, config.scenario, observation="centralized", action_space="seconds")
+    obs, _ = env.reset(seed=0)
+    priced = []
+    for t in range(3):
+        actions = learner.act(obs, 0, env)
+        next_obs, rewards, _, _, infos = env.step(actions)
+        learner.store(obs, actions, rewards, next_obs, infos, env)
+        obs = next_obs
+        priced.append(not np.allclose(rewards, infos["utility"]))
+        np.testing.assert_array_equal(learner.rollout.data["reward"][0, t].numpy(), learner.scaling.reward(infos["utility"]))
+    assert priced[0]  # λ0 > 0 prices the env's first reward
+
+    paths = ppo.train(config, tmp_path / "pair", seeds=[0, 1], progress=False)
+    members = [p for _, p in agents.load_seeds(tmp_path / "pair")]
+    assert [m.name for m in members] == ["CDRL-PPO+B"] * 2
+    with pytest.raises(ValueError, match="needs the env it acts in"):
+        members[0].act(obs)
+    # The policy, against the bank and the features rebuilt here from what the env reports.
+    scen = scenarios.load("case1", time={"episode_slots": 400})
+    env = cdrl.RadarVectorEnv(6, scen, seed=2, observation="centralized", action_space="seconds")
+    obs, _ = env.reset(seed=2)
+    state = checkpoint.load(paths[0])
+    scaling, t0, limit = Scaling(**state["scaling"]), scen.revisit_interval_s, scen.budget_limit
+    actor = Actor(scaling.centralized(obs).shape[-1] + 1, scaling.n)
+    actor.load_state_dict(state["networks"]["actor"])
+    at = observation_layout("centralized", scaling.n)
+    saved, budgets, confirmations = np.zeros(6), [], 0
+    for _ in range(scen.episode_slots):
+        x = scaling.centralized(obs)
+        x[:, at.multiplier] = np.log1p(saved) / np.log1p(100.0)
+        confirming = env.tentative_buffers() > 0
+        x = np.concatenate([x, confirming[:, None]], axis=1).astype(np.float32)
+        with torch.no_grad():
+            mean = actor(torch.from_numpy(x)).double().numpy()
+        occupied = obs[:, : scaling.n] > 0
+        # Up to Θmax + bank, at most the cap, and Θmax while a detection is being confirmed.
+        room = np.where(confirming, limit, np.minimum(0.97, limit + saved))[:, None]
+        total = (mean * occupied).sum(-1, keepdims=True)
+        expected = mean * occupied * np.where(total > room, room / np.maximum(total, 1e-12), 1.0) * t0
+        ours = members[0].act(obs, env)
+        np.testing.assert_allclose(ours, expected, rtol=1e-5, atol=1e-9)
+        confirmations += int((confirming & occupied.any(-1)).sum())
+        obs, _, _, _, infos = env.step(ours)
+        budgets.append(infos["budget_fraction"])
+        saved += limit - infos["budget_fraction"]
+    budgets_ = np.array(budgets)
+    assert (budgets_ > limit + 1e-9).any() and confirmations > 0  # it spends above Θmax where the bank allows
+    assert (budgets_.mean(axis=0) <= limit + 1e-12).all()
+    np.testing.assert_allclose(members[0].bank, limit * scen.episode_slots - budgets_.sum(axis=0), atol=1e-9)
+    # Stacked, each member's envs see what that member alone would do there (its bank included).
+    from cdrl.policies import stack
+
+    together = stack(members, 3)
+    assert together is not None and together.name == "CDRL-PPO+B (stacked)"
+    env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="centralized", action_space="seconds")
+    obs, _ = env.reset(seed=2)
+    for _ in range(60):
+        a = together.act(obs, env)
+        for k, m in enumerate(members):  # to the rounding of a batched matmul
+            rows = slice(3 * k, 3 * (k + 1))
+            np.testing.assert_allclose(a[rows], m.act(obs, env)[rows], rtol=1e-5, atol=1e-9)
+        obs, *_ = env.step(a)
+
+
+@pytest.mark.parametrize("cap", [0.9, None])
+def test_a_bank_needs_a_cap_above_the_budget_limit(cap: float | None, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="must lie above it"):
+        ppo.train(ppo.PPOConfig(**(PPO_TINY | {"bank": True, "max_track_fraction": cap})), tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()
+
+
+def test_the_miss_price_rises_by_its_step_times_the_excess_over_oas_n_miss() -> None:
+    config = ppo.PPOConfig(**(PPO_TINY | {"miss_multiplier_step": 2e5, "eval_seed": 7}))
+    learner = ppo.PPO(config, [member_seeds(0), member_seeds(1)])
+    # OA's level: its mean N_miss over whole episodes of the training scenario, seed (7, j).
+    scen = scenarios.load(config.scenario)
+    env = cdrl.RadarVectorEnv(config.num_envs, scen)
+    env.reset(seed=7)
+    missed = sum(env.step(env.baseline_actions("oa"))[4]["n_miss"].sum() for _ in range(scen.episode_slots))
+    assert learner.miss_target == pytest.approx(missed / (config.num_envs * scen.episode_slots), rel=1e-12)
+    assert learner.loss_names[-1] == "miss_multiplier"
+    env = cdrl.RadarVectorEnv(2 * config.num_envs, scen, observation="centralized", action_space="seconds")
+    obs, _ = env.reset(seed=[0, 1])
+    for _ in range(2):
+        price = learner.miss_multiplier.numpy().copy()
+        n_miss = []
+        for t in range(config.rollout_steps):
+            actions = learner.act(obs, 0, env)
+            next_obs, rewards, _, _, infos = env.step(actions)
+            learner.store(obs, actions, rewards, next_obs, infos, env)
+            obs = next_obs
+            n_miss.append(infos["n_miss"].reshape(2, -1))
+            # The reward it learns from is the env's less μ per missed target-slot.
+            expected = learner.scaling.reward(rewards.reshape(2, -1) - price[:, None] * n_miss[-1])
+            np.testing.assert_array_equal(learner.rollout.data["reward"][:, t].numpy(), expected)
+        out = learner.update()
+        excess = np.stack(n_miss).mean(axis=(0, 2)) - learner.miss_target  # no reset step in 8 slots
+        np.testing.assert_allclose(learner.miss_multiplier.numpy(), np.maximum(0.0, price + 2e5 * excess), rtol=1e-12)
+        np.testing.assert_array_equal(out["miss_multiplier"].numpy(), learner.miss_multiplier.numpy())
+    assert (learner.miss_multiplier > 0).all()  # the first slots of `train` miss every target
+    restored = ppo.PPO(config, [member_seeds(0), member_seeds(1)])
+    restored.load_member_state(1, learner.member_state(1))
+    assert restored.miss_multiplier[1] == learner.miss_multiplier[1] and restored.miss_multiplier[0] == 0
+
+
+def test_a_negative_miss_price_step_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="miss_multiplier_step must be"):
+        ppo.train(ppo.PPOConfig(**(PPO_TINY | {"miss_multiplier_step": -1.0})), tmp_path / "run", progress=False)

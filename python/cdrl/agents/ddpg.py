@@ -211,9 +211,10 @@ def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.
     return e[..., :-1] / e.sum(dim=-1, keepdim=True)
 
 
-def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor, cap: float | None = None) -> torch.Tensor:
+def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor, cap: float | torch.Tensor | None = None) -> torch.Tensor:
     """What the env executes (docs/model.md §6): empty slots 0, scaled down to sum 1 when above;
-    with a ``cap`` (the agent's scan floor, in (0, 1]), scaled down to sum ``cap`` when above."""
+    with a ``cap`` (the agent's scan floor, in (0, 1]; or one per env, shaped to broadcast over
+    the slots), scaled down to sum ``cap`` when above."""
     f = fraction * occupied
     total = f.sum(-1, keepdim=True)
     return f / torch.clamp(total if cap is None else total / cap, min=1.0)

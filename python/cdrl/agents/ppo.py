@@ -14,23 +14,45 @@ surrogate objective on GAE(λ) advantages, a value network (2N+1 → 100 → 100
 discounted returns — with no replay. The ratio of two policies' densities of the same ``u`` is
 that of the fractions (the sigmoid's Jacobian cancels), so the density is taken in ``u``, over
 the occupied slots only. Checkpoints fall between rollouts, as CDRL-PQN's.
+
+**CDRL-PPO+B** (``bank=True``) acts on two things the radar knows beyond the paper's
+observation, the two signals CEM-OA's rule uses (:mod:`cdrl.agents.cem_oa`):
+
+* a budget bank (:class:`~cdrl.agents.bank.BudgetBank`): a slot may track with up to
+  ``min(max_track_fraction, Θmax + bank)`` of T0, so the budget empty and frugal slots left is
+  spent later, and the episode's mean budget stays ≤ Θmax by construction. While the radar
+  confirms a detection, the slot tracks with at most Θmax, as CEM-OA's does: spending the bank
+  then starves the confirmation (docs/training.md, "CDRL-PPO+B"). The bank replaces λ
+  in the observation, and the agent learns from the utility, not the λ-priced reward: the
+  constraint is held by the bank, and the env's λ, updated from each slot alone, would price
+  every slot that spends the surplus;
+* the confirmation signal (``ddpg.features``): 1 while the radar holds a tentative initiation
+  buffer, a detection it is still confirming.
+
+A learned price of missed targets (``miss_multiplier_step > 0``, either learner) holds N_miss at
+OA's level, goal 4's constraint: the reward is ``r − μ N_miss``, with one μ per member updated
+after each rollout, ``μ ← max(0, μ + step · (N̄_miss − N_miss^OA))``, where N̄_miss is the
+rollout's mean and N_miss^OA OA's on episodes of the training scenario that training never
+uses (:func:`oa_n_miss`). Without it an agent that sees when a detection is about to become a
+track can learn to leave it unconfirmed (docs/findings.md, finding 5).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from cdrl import scenarios
+from cdrl.agents.bank import BudgetBank
 from cdrl.agents.batched import BatchedMLP, load_optimizer_member_state, optimizer_member_state
-from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t
-from cdrl.agents.networks import Actor, mlp
+from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t, features
+from cdrl.agents.networks import Actor, layer_sizes, mlp
 from cdrl.agents.on_policy import (
     OnPolicyConfig,
     Rollout,
@@ -45,7 +67,13 @@ from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.training import run_members
+from cdrl.baselines import baseline
 from cdrl.envs.spaces import observation_layout
+from cdrl.envs.vector import RadarVectorEnv
+from cdrl.rollouts.loop import MetricSums, run
+
+if TYPE_CHECKING:
+    from cdrl._core import Scenario
 
 ALGO = "ppo"
 NAME = "CDRL-PPO"
@@ -61,6 +89,9 @@ class PPOConfig(OnPolicyConfig):
     0, gradient norm 0.5, value weight 0.5, no entropy bonus, log σ starting at 0), over 64 envs
     × 64-step rollouts."""
 
+    eval_scenario: str | None = "train"
+    """The learning curves' held-out episodes: ``train``'s, whatever the training scenario (500
+    slots of ``train_long`` from an empty sky rarely hold a confirmed track)."""
     num_envs: int = 64
     """Envs per member."""
     rollout_steps: int = 64
@@ -79,9 +110,33 @@ class PPOConfig(OnPolicyConfig):
     """Weight of the value network's squared error in the loss."""
     initial_log_std: float = 0.0
     """log σ of every slot's Gaussian at the start (in the sigmoid's input)."""
+    bank: bool = option(
+        False,
+        "observe a budget bank and the confirmation signal, and spend the bank above Θmax up to "
+        "--max-track-fraction (CDRL-PPO+B, beyond the paper)",
+    )
+    """CDRL-PPO+B (see the module docs): the bank and the confirmation signal in the
+    observation, each slot's tracking fraction up to ``min(max_track_fraction, Θmax + bank)``,
+    the utility as the reward."""
+
+    miss_multiplier_step: float = option(
+        0.0,
+        "step of a learned price of missed targets that holds N_miss at OA's on the training scenario "
+        "(utility per missed target-slot, per unit of excess N_miss; 0: none; beyond the paper)",
+    )
+    """Step of μ, the learned price of a missed target-slot (see the module docs); 0: none."""
 
     def validate(self) -> None:
         super().validate()
+        if not (math.isfinite(self.miss_multiplier_step) and self.miss_multiplier_step >= 0.0):
+            raise ValueError(f"miss_multiplier_step must be a finite number ≥ 0, got {self.miss_multiplier_step}")
+        if self.bank:
+            limit = scenarios.load(self.scenario).budget_limit
+            if self.max_track_fraction is None or self.max_track_fraction <= limit:
+                raise ValueError(
+                    f"bank spends the budget above Θmax = {limit:g} up to max_track_fraction, which must lie "
+                    f"above it (e.g. 0.97), got {self.max_track_fraction}"
+                )
         if not 0.0 <= self.gae_lambda <= 1.0:
             raise ValueError(f"gae_lambda must lie in [0, 1], got {self.gae_lambda}")
         if not self.clip > 0.0 or not self.value_weight > 0.0:
@@ -117,6 +172,21 @@ def gaussian_log_density(u: torch.Tensor, mean: torch.Tensor, log_std: torch.Ten
     return (per_slot * occupied).sum(-1)
 
 
+def display_name(bank: bool) -> str:
+    """CDRL-PPO, or CDRL-PPO+B with the bank."""
+    return f"{NAME}+B" if bank else NAME
+
+
+def oa_n_miss(scenario: Scenario, envs: int, seed: int) -> float:
+    """OA's mean N_miss per slot (missed target-slots) over ``envs`` whole episodes of
+    ``scenario`` on streams ``(seed, j)``: the level a learned miss price holds an agent to."""
+    env = RadarVectorEnv(envs, scenario, infos=("n_miss",))
+    obs, _ = env.reset(seed=seed)
+    sums = MetricSums(envs, metrics=("n_miss",))
+    run(baseline("oa").act, env, obs, scenario.episode_slots, observers=(sums,))
+    return float(np.mean(sums.means()["n_miss"]))
+
+
 class PPO:
     """CDRL-PPO for the population ``members`` (the :class:`~cdrl.agents.training.Algorithm`
     the training loop drives; see the module docs)."""
@@ -129,8 +199,11 @@ class PPO:
         self.config, self.k = config, len(members)
         self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
         self.layout = observation_layout("centralized", self.n)
-        self.d = self.layout.row_len
+        self.d = self.layout.row_len + int(config.bank)
         self.scaling = Scaling(self.n, self.t0)
+        self.name = display_name(config.bank)
+        # The bank of the training envs, and that of the greedy policy's held-out envs.
+        self._banks = {"train": BudgetBank(), "greedy": BudgetBank()}
         plain = build_members(members, lambda: _PlainPair(self.d, self.n))
         self.actor = BatchedMLP((self.d, *Actor.HIDDEN, self.n), [p.actor.net for p in plain])
         self.value = BatchedMLP((self.d, *VALUE_HIDDEN, 1), [p.value for p in plain])
@@ -145,14 +218,42 @@ class PPO:
             "occupied": ((e, self.n), torch.bool),
         }
         fields |= {"log_prob": ((e,), f32), "value": ((e,), f32), "reward": ((e,), f32), "keep": ((e,), torch.bool)}
+        fields |= {"n_miss": ((e,), f32)}
         self.rollout = Rollout(self.k, config.rollout_steps, fields)
         self.updates = 0  # rollouts learned from
+        # The learned price of a missed target-slot, one per member, and the level it holds.
+        self.miss_multiplier = torch.zeros(self.k, dtype=torch.float64)
+        self.miss_target = math.nan
+        if config.miss_multiplier_step > 0:
+            self.miss_target = oa_n_miss(scenario, config.num_envs, config.eval_seed)
+            self.loss_names = (*PPO.loss_names, "miss_multiplier")
         self._acted: tuple[torch.Tensor, ...] | None = None
         # The env's observation after the latest step: the state after the rollout once it is full.
         self._next_obs: np.ndarray | None = None
+        self._next_env: RadarVectorEnv | None = None
 
-    def _scaled(self, obs: np.ndarray) -> torch.Tensor:
-        return torch.from_numpy(self.scaling.centralized(np.asarray(obs))).view(self.k, -1, self.d)
+    def _scaled(self, obs: np.ndarray, env: RadarVectorEnv | None = None, bank: BudgetBank | None = None) -> torch.Tensor:
+        """The networks' input, ``(K, E, d)``; with the bank, ``bank`` opened at ``env``'s slot."""
+        if not self.config.bank:
+            return torch.from_numpy(self.scaling.centralized(np.asarray(obs))).view(self.k, -1, self.d)
+        assert env is not None and bank is not None, "CDRL-PPO+B observes the env's bank"
+        return torch.from_numpy(banked_features(obs, env, bank, self.scaling)).view(self.k, -1, self.d)
+
+    def _cap(self, env: RadarVectorEnv | None, bank: BudgetBank | None) -> float | torch.Tensor | None:
+        """The most each env's slot tracks with: the scan floor, or with the bank its limit
+        ``(K, E, 1)`` (after :meth:`_scaled` opened it)."""
+        if not self.config.bank:
+            return self.config.max_track_fraction
+        assert env is not None and bank is not None and self.config.max_track_fraction is not None
+        return torch.from_numpy(bank_limits(env, bank, self.config.max_track_fraction)).view(self.k, -1, 1)
+
+    def _dwells(self, fraction: torch.Tensor, env: RadarVectorEnv | None, bank: BudgetBank | None) -> np.ndarray:
+        """The slot's dwells (s) for the executed ``fraction`` ``(K, E, N)``, paid into the bank."""
+        dwells = fraction.reshape(-1, self.n).double().numpy() * self.t0
+        if self.config.bank:
+            assert env is not None and bank is not None
+            bank.pay(env, dwells)
+        return dwells
 
     def _occupied(self, obs: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(np.asarray(obs)[:, self.layout.weighted_cost] > 0).view(self.k, -1, self.n)
@@ -161,16 +262,17 @@ class PPO:
         """The step size of the next rollout's updates."""
         return step_size(self.config, self.updates)
 
-    def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
-        s, occupied = self._scaled(obs), self._occupied(obs)
+    def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv | None = None) -> np.ndarray:
+        bank = self._banks["train"]
+        s, occupied = self._scaled(obs, env, bank), self._occupied(obs)
         with torch.no_grad():
             mean = self.actor(s)
             u = mean + self.log_std.exp() * self.generators.normal(s.shape[1], self.n)
             log_prob = gaussian_log_density(u, mean, self.log_std, occupied)
             value = self.value(s).squeeze(-1)
         self._acted = (s, u, occupied, log_prob, value)
-        fraction = executed_fractions_t(torch.sigmoid(u), occupied, self.config.max_track_fraction)
-        return fraction.reshape(-1, self.n).double().numpy() * self.t0
+        fraction = executed_fractions_t(torch.sigmoid(u), occupied, self._cap(env, bank))
+        return self._dwells(fraction, env, bank)
 
     def store(
         self,
@@ -179,15 +281,21 @@ class PPO:
         rewards: np.ndarray,
         next_obs: np.ndarray,
         infos: dict[str, Any],
-        env: object = None,
+        env: RadarVectorEnv | None = None,
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, u, occupied, log_prob, value = self._acted
         # A NEXT_STEP reset step (its action ignored) is not a transition.
         keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
-        reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
-        self.rollout.add(obs=s, u=u, occupied=occupied, log_prob=log_prob, value=value, reward=reward, keep=keep)
+        # CDRL-PPO+B learns from the utility: its bank holds the constraint (module docs).
+        earned = np.asarray(infos["utility"] if self.config.bank else rewards, np.float64).reshape(self.k, -1)
+        n_miss = np.asarray(infos["n_miss"], np.float64).reshape(self.k, -1)
+        if self.config.miss_multiplier_step > 0:
+            earned = earned - self.miss_multiplier.numpy()[:, None] * n_miss
+        reward, missed = torch.from_numpy(self.scaling.reward(earned)), torch.from_numpy(n_miss)
+        self.rollout.add(obs=s, u=u, occupied=occupied, log_prob=log_prob, value=value, reward=reward, keep=keep, n_miss=missed)
         self._next_obs = next_obs
+        self._next_env = env
 
     def update(self) -> dict[str, torch.Tensor]:
         """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""
@@ -199,7 +307,8 @@ class PPO:
         with torch.no_grad():
             # s_{t+1} is the next step's observation (the loop acts on what the env returned,
             # a truncated episode's last state included), and after the last step the env's now.
-            next_value = following(r["value"], self.value(self._scaled(self._next_obs)).squeeze(-1))
+            last = self._scaled(self._next_obs, self._next_env, self._banks["train"])
+            next_value = following(r["value"], self.value(last).squeeze(-1))
             advantages = gae_advantages(r["reward"], r["value"], next_value, continuing(r["keep"]), cfg.gamma, cfg.gae_lambda)
             returns = advantages + r["value"]
         flat = {name: v.flatten(1, 2) for name, v in r.items()}
@@ -229,10 +338,16 @@ class PPO:
                 clipped_step(self.optimizer, self.params, loss, cfg.max_grad_norm)
                 sums["losses/policy"] += policy_loss.detach()
                 sums["losses/value"] += value_loss.detach()
+        per = cfg.epochs * cfg.minibatches
+        out = {name: v / per for name, v in sums.items()} | {"std": self.log_std.detach().exp().mean(dim=(1, 2))}
+        if cfg.miss_multiplier_step > 0:
+            # Each member's μ from its own rollout's mean N_miss over its transitions.
+            mean = (r["n_miss"].double() * keep.view(k, t, e)).sum((1, 2)) / keep.view(k, t, e).sum((1, 2)).clamp(min=1.0)
+            self.miss_multiplier = (self.miss_multiplier + cfg.miss_multiplier_step * (mean - self.miss_target)).clamp(min=0.0)
+            out["miss_multiplier"] = self.miss_multiplier.clone()
         self.rollout.clear()
         self.updates += 1
-        per = cfg.epochs * cfg.minibatches
-        return {name: v / per for name, v in sums.items()} | {"std": self.log_std.detach().exp().mean(dim=(1, 2))}
+        return out
 
     def log_extras(self, env_steps: int) -> dict[str, float]:
         return {"lr": self.lr()}
@@ -253,6 +368,7 @@ class PPO:
             "optimizers": {"all": optimizer_member_state(self.optimizer, self._named_parameters(), k)},
             "generator": self.generators.get_state(k),
             "algorithm_updates": self.updates,
+            "miss_multiplier": float(self.miss_multiplier[k]),
         }
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
@@ -263,11 +379,15 @@ class PPO:
         load_optimizer_member_state(self.optimizer, self._named_parameters(), k, state["optimizers"]["all"])
         self.generators.set_state(k, state["generator"])
         self.updates = int(state["algorithm_updates"])
+        self.miss_multiplier[k] = float(state.get("miss_multiplier", 0.0))
 
     @torch.no_grad()
-    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        fractions = torch.sigmoid(self.actor(self._scaled(obs))).reshape(-1, self.n)
-        return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
+    def greedy(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
+        bank = self._banks["greedy"]
+        fractions = torch.sigmoid(self.actor(self._scaled(obs, env, bank)))
+        if not self.config.bank:  # without a scan floor the env scales a sum above 1 itself
+            return capped(fractions.reshape(-1, self.n), obs, self.config.max_track_fraction).double().numpy() * self.t0
+        return self._dwells(executed_fractions_t(fractions, self._occupied(obs), self._cap(env, bank)), env, bank)
 
 
 class _PlainPair(torch.nn.Module):
@@ -289,9 +409,79 @@ def train(
     return run_members(lambda members: PPO(config, members), config, out, seeds, resume, progress)
 
 
-def policy_from_checkpoint(state: dict) -> DDPGPolicy:
-    """The mean's policy, ``sigmoid(μ)``, capped as trained."""
+def banked_features(obs: np.ndarray, env: RadarVectorEnv, bank: BudgetBank, scaling: Scaling) -> np.ndarray:
+    """CDRL-PPO+B's input ``(num_envs, 2N+2)``: the scaled observation with the bank (opened at
+    ``env``'s slot) in λ's place, and the confirmation signal (``ddpg.features``)."""
+    out = features(obs, env, scaling, confirming=True)
+    bank.open(env)
+    out[:, observation_layout("centralized", scaling.n).multiplier] = bank.feature()
+    return out
+
+
+def bank_limits(env: RadarVectorEnv, bank: BudgetBank, cap: float) -> np.ndarray:
+    """The most each env's next slot may track with (fraction of T0): ``min(cap, Θmax + bank)``,
+    Θmax while the radar confirms a detection."""
+    return bank.limits(env, cap, while_confirming=1.0)
+
+
+class BankedPolicy:
+    """CDRL-PPO+B's trained policy: ``sigmoid(μ)`` of its observation, each env's slot scaled
+    down to its bank's limit, the slot paid into the bank. It keeps each env's bank between calls
+    (:class:`~cdrl.agents.bank.BudgetBank`), so one instance serves episodes in sequence."""
+
+    observation = "centralized"
+
+    def __init__(self, actor: Actor, scaling: Scaling, cap: float, name: str = display_name(True)) -> None:
+        self.name = name
+        self.actor = actor.eval()
+        self.scaling = scaling
+        self.max_tracks = scaling.n
+        self.cap = cap
+        self._bank = BudgetBank()
+        # The sigmoid's inputs for a batch of inputs: one actor's, or a stack's (``stacked``).
+        self._preactivations: Callable[[torch.Tensor], torch.Tensor] = self.actor.net
+
+    @classmethod
+    def stacked(cls, members: list[BankedPolicy], envs_each: int) -> BankedPolicy | None:
+        """The members' actors as one batched network, member k on envs ``[k·E, (k + 1)·E)``
+        (:func:`cdrl.policies.stack`); ``None`` unless they share the scaling, the cap and the
+        layer sizes."""
+        sizes = {layer_sizes(m.actor.net) for m in members}
+        if len({(m.scaling, m.cap) for m in members}) != 1 or len(sizes) != 1:
+            return None
+        forward, k = BatchedMLP(sizes.pop(), [m.actor.net for m in members]).eval().frozen(), len(members)
+        first = members[0]
+        policy = cls(first.actor, first.scaling, first.cap, f"{first.name} (stacked)")
+        policy._preactivations = lambda s: forward(s.view(k, envs_each, -1)).reshape(k * envs_each, -1)
+        return policy
+
+    @property
+    def bank(self) -> np.ndarray | None:
+        """Each env's bank (fractions of T0), or ``None`` before the first slot."""
+        return self._bank.saved
+
+    @torch.inference_mode()
+    def act(self, observations: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
+        if env is None:
+            raise ValueError(f"{self.name} observes the radar's bank and buffers: it needs the env it acts in")
+        s = torch.from_numpy(banked_features(observations, env, self._bank, self.scaling))
+        at = observation_layout("centralized", self.max_tracks)
+        occupied = torch.from_numpy(np.asarray(observations)[:, at.weighted_cost] > 0)
+        limit = torch.from_numpy(bank_limits(env, self._bank, self.cap))[:, None]
+        # In float64, as DDPGPolicy's cap: a float32 sum scaled to the limit lands above it.
+        fractions = executed_fractions_t(torch.sigmoid(self._preactivations(s)).double(), occupied, limit)
+        dwells = fractions.numpy() * self.scaling.revisit_interval_s
+        self._bank.pay(env, dwells)
+        return dwells
+
+
+def policy_from_checkpoint(state: dict) -> DDPGPolicy | BankedPolicy:
+    """The mean's policy, ``sigmoid(μ)``, capped as trained (with the bank: a :class:`BankedPolicy`)."""
     scaling = Scaling(**state["scaling"])
-    actor = Actor(observation_layout("centralized", scaling.n).row_len, scaling.n)
+    config = state.get("config", {})
+    bank = bool(config.get("bank", False))
+    actor = Actor(observation_layout("centralized", scaling.n).row_len + int(bank), scaling.n)
     actor.load_state_dict(state["networks"]["actor"])
-    return DDPGPolicy(actor, scaling, NAME, cap=state.get("config", {}).get("max_track_fraction"))
+    if bank:
+        return BankedPolicy(actor, scaling, float(config["max_track_fraction"]))
+    return DDPGPolicy(actor, scaling, NAME, cap=config.get("max_track_fraction"))
