@@ -220,10 +220,10 @@ def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor, cap: fl
     return f / torch.clamp(total if cap is None else total / cap, min=1.0)
 
 
-def capped(fractions: torch.Tensor, observations: np.ndarray, cap: float | None) -> torch.Tensor:
+def capped(fractions: torch.Tensor, observations: np.ndarray, cap: float | torch.Tensor | None) -> torch.Tensor:
     """A policy's dwell fractions ``(E, N)`` for the centralized ``observations`` with the scan
-    floor ``cap`` applied (:func:`executed_fractions_t`); unchanged without one (the env then
-    scales a sum above 1 itself)."""
+    floor ``cap`` (one for all, or ``(E, 1)``, one per env) applied (:func:`executed_fractions_t`);
+    unchanged without one (the env then scales a sum above 1 itself)."""
     if cap is None:
         return fractions
     n = fractions.shape[-1]

@@ -342,7 +342,8 @@ class PPO:
         out = {name: v / per for name, v in sums.items()} | {"std": self.log_std.detach().exp().mean(dim=(1, 2))}
         if cfg.miss_multiplier_step > 0:
             # Each member's μ from its own rollout's mean N_miss over its transitions.
-            mean = (r["n_miss"].double() * keep.view(k, t, e)).sum((1, 2)) / keep.view(k, t, e).sum((1, 2)).clamp(min=1.0)
+            kept = r["keep"].double()
+            mean = (r["n_miss"].double() * kept).sum((1, 2)) / kept.sum((1, 2)).clamp(min=1.0)
             self.miss_multiplier = (self.miss_multiplier + cfg.miss_multiplier_step * (mean - self.miss_target)).clamp(min=0.0)
             out["miss_multiplier"] = self.miss_multiplier.clone()
         self.rollout.clear()
@@ -465,11 +466,9 @@ class BankedPolicy:
         if env is None:
             raise ValueError(f"{self.name} observes the radar's bank and buffers: it needs the env it acts in")
         s = torch.from_numpy(banked_features(observations, env, self._bank, self.scaling))
-        at = observation_layout("centralized", self.max_tracks)
-        occupied = torch.from_numpy(np.asarray(observations)[:, at.weighted_cost] > 0)
         limit = torch.from_numpy(bank_limits(env, self._bank, self.cap))[:, None]
         # In float64, as DDPGPolicy's cap: a float32 sum scaled to the limit lands above it.
-        fractions = executed_fractions_t(torch.sigmoid(self._preactivations(s)).double(), occupied, limit)
+        fractions = capped(torch.sigmoid(self._preactivations(s)).double(), observations, limit)
         dwells = fractions.numpy() * self.scaling.revisit_interval_s
         self._bank.pay(env, dwells)
         return dwells
