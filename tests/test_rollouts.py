@@ -335,7 +335,7 @@ def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypat
     assert ds.observation_space.shape == (5, 12) and next(ds.iterate_episodes()).observations.shape == (61, 5, 12)
     assert recovered.unwrapped.observation == "per_target"
     for bad in ("dqn:99", "ppo:0", "dqn:x", "dqn:0:seconds", "ddpg:0:levels"):
-        with pytest.raises(ValueError, match=r"dataset policy|shipped seeds|acts in dwell levels"):
+        with pytest.raises(ValueError, match=r"unknown policy|shipped seeds|acts in dwell levels"):
             rollouts.write_dataset(tmp_path / bad.replace(":", "_"), bad, "case1", **kwargs)
 
 

@@ -13,12 +13,15 @@ cdrl rollouts --policy oa --episodes N --out D  a rollout dataset (Parquet or Mi
 from __future__ import annotations
 
 import argparse
+import os
+import re
+import shutil
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cdrl import files, reporting, scenarios
+from cdrl import files, names, reporting, scenarios
 from cdrl.baselines import BASELINES, baseline
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
@@ -37,22 +40,27 @@ SUMMARY_ROWS = (
 
 def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
     """The policies a command-line name stands for, with their training seeds: a baseline
-    (``ea``, ``da``, ``oa``; no seed), a shipped agent (a key of ``pretrained.AGENTS``: every shipped seed),
-    a population run folder (every ``seed_*/``) or a checkpoint path."""
-    from cdrl import agents, pretrained
+    (``ea``, ``da``, ``oa``; no seed), a shipped agent (a key of ``pretrained.AGENTS``: every shipped seed;
+    ``ddpg:3``: one), a population run folder (every ``seed_*/``) or a checkpoint path. Read by
+    :func:`cdrl.names.load_members`, the resolver ``cdrl rollouts`` reads its specs with too."""
+    return names.load_members(spec, track_fraction)
 
-    if spec.lower() in BASELINES:
-        return [(None, baseline(spec, track_fraction))]
-    if spec.lower() in pretrained.AGENTS:
-        return list(agents.load_seeds(spec.lower()))
-    if Path(spec).exists():
-        if Path(spec).suffix == ".zip":
-            return [(None, agents.load(spec))]
-        return list(agents.load_seeds(Path(spec)))
-    raise ValueError(
-        f"unknown policy {spec!r}: expected one of {', '.join([*BASELINES, *pretrained.AGENTS])}, "
-        "a run folder or a checkpoint path"
-    )
+
+def writable_folder(path: Path, option: str) -> Path:
+    """``path`` if a command can write its output folder there; otherwise a one-line
+    :class:`ValueError` naming ``option``, the path and what is wrong: it, or a folder above it,
+    is a file, or the nearest folder of it that exists is not writable. Every command that
+    writes checks its folders with this before any work starts (``main``), so a bad path costs
+    nothing and leaves nothing; it makes no folder itself."""
+    existing = path
+    while not existing.exists() and existing != existing.parent:  # "." and "/" exist
+        existing = existing.parent
+    if not existing.is_dir():
+        what = "is a file, not a folder" if existing.is_file() else "is not a folder"
+        raise ValueError(f"{option} {path}: {existing} {what}")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {path}: {existing} is not writable (permission denied)")
+    return path
 
 
 def summary_table(results: Sequence[EvaluationResult]) -> str:
@@ -146,20 +154,57 @@ def cmd_compare(args: argparse.Namespace) -> None:
 _DEFAULT = object()  # an option left at the config's default
 
 
+#: What a run folder holds once a trainer has written to it (``seed_<s>/`` folders besides).
+RUN_FILES = ("checkpoint.pt", "log.csv", "model.zip", "normalize.json", "tensorboard")
+
+
+def run_contents(folder: Path) -> list[Path]:
+    """The files and ``seed_<s>/`` folders of a training run in ``folder`` (empty: no run there)."""
+    if not folder.is_dir():
+        return []
+    found = [folder / name for name in RUN_FILES if (folder / name).exists()]
+    return found + sorted(d for d in folder.glob("seed_*") if d.is_dir() and re.fullmatch(r"seed_\d+", d.name))
+
+
+def refuse_test_scenario(scenario: str, allowed: bool) -> None:
+    """A :class:`ValueError` for training on a test case unless ``allowed``
+    (``--allow-test-scenario``): the case files are the episodes every result is reported on,
+    so an agent trained on one would be tested on its training data."""
+    if names.is_test_scenario(scenario) and not allowed:
+        raise ValueError(
+            f"--scenario {scenario} is a test case, not a training scenario "
+            "(--allow-test-scenario trains on it anyway; its results are then not held out)"
+        )
+
+
 def cmd_train(args: argparse.Namespace) -> None:
     from cdrl.agents import options, sb3, train_configs, train_options, trainers
     from cdrl.agents.population import parse_seeds
 
+    args.algo = names.choose("--algo", args.algo, tuple(train_configs()))
     out = args.resume or args.out
     if out is None:
         raise ValueError("train needs --out DIR (or --resume DIR to continue a run)")
+    if args.resume and args.overwrite:
+        raise ValueError("--resume continues the run in DIR and --overwrite replaces it: give one of them")
+    if args.resume and not args.resume.is_dir():
+        raise FileNotFoundError(f"--resume {args.resume}: no such folder")
     config = train_configs()[args.algo]()
     made = train_options()
     given = {name: getattr(args, name) for name in made if getattr(args, name) is not _DEFAULT}
     options.apply(config, args.algo, given, made)
+    refuse_test_scenario(config.scenario, args.allow_test_scenario)
+    previous = [] if args.resume else run_contents(out)
+    if previous and not args.overwrite:
+        # A new run would append to the old log.csv and mix its seed folders with the new ones.
+        raise ValueError(
+            f"--out {out} already holds a run ({', '.join(p.name for p in previous)}): "
+            f"--resume {out} continues it, --overwrite replaces it"
+        )
     if args.algo in sb3.ALGOS:
         if args.seeds or args.resume or args.ray:
             raise ValueError("--seeds, --resume and --ray are for the cdrl trainers, not SB3")
+        _remove(previous)
         path = sb3.train(args.algo, config.scenario, config.total_steps, config.seed, out, config.num_envs, progress=True)
         print(f"checkpoint: {path}\nevaluate it with `cdrl evaluate --policy {path}`")
         return
@@ -168,6 +213,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         from cdrl.agents import seed_folders
 
         seeds = [s for s, _ in seed_folders(args.resume)] or None  # a population run resumes every seed
+    config.validate()  # before --overwrite removes anything
+    _remove(previous)
     if args.ray:
         from cdrl.agents.sweeps import train_seeds_on_ray
 
@@ -179,47 +226,74 @@ def cmd_train(args: argparse.Namespace) -> None:
     print(f"evaluate with `cdrl evaluate --policy {where}`; learning curves: `cdrl plot {paths[0].parent}`")
 
 
+def _remove(previous: Sequence[Path]) -> None:
+    """Removes an old run's files and seed folders (``--overwrite``, once every check passed)."""
+    for p in previous:
+        if p.is_dir():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+
+
 def cmd_plot(args: argparse.Namespace) -> None:
     root: Path = args.result_dir
-    written: list[Path] = []
-    from cdrl.agents import seed_folders
-
-    population = [d / "log.csv" for _, d in seed_folders(root) if (d / "log.csv").exists()]
-    if population:
-        from cdrl.agents.logging import read_log
-        from cdrl.plots import plot_learning_curves
-
-        title = f"{root.name}: learning curves of {len(population)} seeds"
-        written.append(plot_learning_curves([read_log(p) for p in population], root / "learning_curves.png", title))
-    elif (root / "log.csv").exists():
-        from cdrl.agents.logging import read_log
-        from cdrl.plots import plot_learning_curves
-
-        written.append(
-            plot_learning_curves(read_log(root / "log.csv"), root / "learning_curves.png", f"{root.name}: learning curves")
-        )
-    elif (root / "result.json").exists():
-        written += plot_result(EvaluationResult.load(root), root)
-    elif root.suffix == ".json" and root.exists():
-        written.append(plot_sweep(SweepResult.load(root), root.with_suffix(".png")))
+    if not root.exists():
+        raise FileNotFoundError(f"{root}: no such file or folder")
+    writable_folder(root if root.is_dir() else root.parent, "plot")
+    if root.is_file():
+        if root.suffix != ".json":
+            raise ValueError(f"{root}: not a sweep (.json) nor a folder cdrl wrote")
+        written = [plot_sweep(SweepResult.load(root), root.with_suffix(".png"))]
     else:
-        found = sorted(p.parent for p in root.rglob("result.json"))
-        if not found:
-            raise SystemExit(f"error: no cdrl result under {root}")
+        written = plot_folder(root)
+        if not written:
+            raise ValueError(f"no cdrl result, sweep or training run under {root}")
+    print("\n".join(str(p) for p in written))
+
+
+def plot_folder(root: Path) -> list[Path]:
+    """Draws everything cdrl wrote under ``root``, whichever command wrote it, and returns the
+    figures: each training run's learning curves (a population's seeds in one figure, in the
+    run folder), each evaluation's figures (in its folder when ``root`` is one, else in
+    ``root/figures`` with a comparison per scenario of several results), and each sweep's figure
+    (beside its ``sweep_*.json``)."""
+    from cdrl.agents.logging import read_log
+    from cdrl.plots import plot_learning_curves
+
+    written: list[Path] = []
+    logs = sorted(root.rglob("log.csv"))
+    populations: dict[Path, list[Path]] = {}
+    for log in logs:
+        if re.fullmatch(r"seed_\d+", log.parent.name):
+            populations.setdefault(log.parent.parent, []).append(log)
+    for run, members in populations.items():
+        title = f"{run.name}: learning curves of {len(members)} seeds"
+        written.append(plot_learning_curves([read_log(p) for p in members], run / "learning_curves.png", title))
+    for log in logs:
+        if not re.fullmatch(r"seed_\d+", log.parent.name):
+            run = log.parent
+            written.append(plot_learning_curves(read_log(log), run / "learning_curves.png", f"{run.name}: learning curves"))
+    if (root / "result.json").exists():
+        written += plot_result(EvaluationResult.load(root), root)
+    else:
         by_case: dict[str, list[EvaluationResult]] = {}
-        for d in found:
+        for d in sorted(p.parent for p in root.rglob("result.json")):
             r = EvaluationResult.load(d)
             written += plot_result(r, root / "figures")
             by_case.setdefault(r.scenario, []).append(r)
         for case, rs in by_case.items():
             if len(rs) > 1:
                 written.append(plot_comparison(rs, root / "figures" / f"{case}_comparison.png"))
-    print("\n".join(str(p) for p in written))
+    for path in sorted(root.rglob("sweep_*.json")):
+        written.append(plot_sweep(SweepResult.load(path), path.with_suffix(".png")))
+    return written
 
 
 def cmd_reproduce(args: argparse.Namespace) -> None:
     from cdrl.reproduce import reproduce
 
+    if args.train:
+        writable_folder(Path("runs"), "--train (it trains into runs/)")
     path = reproduce(
         args.out,
         episodes=args.episodes,
@@ -239,8 +313,8 @@ def cmd_tune(args: argparse.Namespace) -> None:
     from cdrl.agents.sweeps import tune_hyperparameters
 
     known = trainers()
-    if args.algo not in known:
-        raise ValueError(f"unknown --algo {args.algo!r}; expected one of {', '.join(known)}")
+    args.algo = names.choose("--algo", args.algo, tuple(known))
+    refuse_test_scenario(args.scenario, args.allow_test_scenario)
     config = known[args.algo].config()
     given = {"scenario": args.scenario} | ({} if args.steps is None else {"total_steps": args.steps})
     options.apply(config, args.algo, given, train_options())
@@ -296,26 +370,28 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument(
         "--policy",
         required=True,
-        help=f"{', '.join(BASELINES)}, {', '.join(pretrained.AGENTS)} (every shipped seed), a run folder (every seed_*/ in it) "
-        "or a checkpoint path",
+        help=f"{', '.join(BASELINES)}, {', '.join(pretrained.AGENTS)} (every shipped seed), one shipped seed (ddpg:0), "
+        "a run folder (every seed_*/ in it) or a checkpoint path",
     )
     p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--track-fraction", type=float, default=0.9, help="baselines' tracking budget δ (fraction of T0)")
     p.add_argument("--num-envs", type=int, default=None, help="episodes run in parallel (default: all, up to 64)")
     common(p, 10)
-    p.set_defaults(func=cmd_evaluate)
+    p.set_defaults(func=cmd_evaluate, outputs=("out",))
 
     p = sub.add_parser("sweep", help="EA, DA and OA for track fractions 0.1 … 0.9")
-    p.add_argument("--scenario", default="case1")
+    p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     common(p, 5)
-    p.set_defaults(func=cmd_sweep)
+    p.set_defaults(func=cmd_sweep, outputs=("out",))
 
     p = sub.add_parser("compare", help="EA, DA and OA on every scenario file: tables and figures")
-    p.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES, metavar="CASE", help="scenarios (default: all six)")
-    p.add_argument("--track-fraction", type=float, default=0.9)
+    p.add_argument(
+        "--cases", nargs="+", default=list(CASES), metavar="CASE", help=f"scenarios among {', '.join(CASES)} (default: all six)"
+    )
+    p.add_argument("--track-fraction", type=float, default=0.9, help="the baselines' tracking budget δ (fraction of T0)")
     p.add_argument("--sweep-episodes", type=int, default=3, help="episodes per δ of the Case I sweep (0: skip it)")
     common(p, 10)
-    p.set_defaults(func=cmd_compare)
+    p.set_defaults(func=cmd_compare, outputs=("out",))
 
     p = sub.add_parser("train", help="train one of the --algo trainers (one seed or several), cdrl's or SB3's")
     if train_options:
@@ -325,7 +401,9 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
         from cdrl.agents import train_options as made
 
         algos = tuple(train_configs())
-        p.add_argument("--algo", required=True, choices=algos)
+        # Checked in cmd_train (names.choose) rather than by argparse's choices: a one-line
+        # error with the closest name, in any case.
+        p.add_argument("--algo", required=True, metavar="ALGO", help=f"the trainer: {', '.join(algos)}")
         for opt in made().values():
             opt.add_to(p, _DEFAULT, algos)
     p.add_argument(
@@ -336,9 +414,19 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=None, help="run folder, e.g. runs/ddpg")
     p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run in DIR (its checkpoints)")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run already in --out (its checkpoints, logs and seed_*/ folders are deleted first)",
+    )
+    p.add_argument(
+        "--allow-test-scenario",
+        action="store_true",
+        help="train on a test case (case*, dense_*) all the same: its results are then not held out",
+    )
     p.add_argument("--ray", action="store_true", help="run the seeds as Ray Tune trials (pip install 'cdrl[ray]')")
     p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
-    p.set_defaults(func=cmd_train)
+    p.set_defaults(func=cmd_train, outputs=("out", "resume"))
 
     p = sub.add_parser(
         "reproduce",
@@ -348,7 +436,7 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument(
         "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"
     )
-    p.add_argument("--sweep-episodes", type=int, default=3)
+    p.add_argument("--sweep-episodes", type=int, default=3, help="episodes per δ of the Case I sweep (0: skip it)")
     p.add_argument(
         "--workers",
         type=int,
@@ -356,7 +444,7 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
         help="processes for the evaluation (default: one per core, at most 2; the numbers do not depend on it)",
     )
     common(p, 10)
-    p.set_defaults(func=cmd_reproduce)
+    p.set_defaults(func=cmd_reproduce, outputs=("out",))
 
     p = sub.add_parser("tune", help="hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)")
     p.add_argument("--algo", required=True, help="a cdrl trainer (as `cdrl train --algo`)")
@@ -365,7 +453,8 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=None, help="env steps per seed and trial")
     p.add_argument("--out", type=Path, required=True, help="experiment folder (Tune's state in OUT/tune/)")
     p.add_argument("--address", default=None, help="an existing Ray cluster (default: a local instance)")
-    p.set_defaults(func=cmd_tune)
+    p.add_argument("--allow-test-scenario", action="store_true", help="search on a test case all the same")
+    p.set_defaults(func=cmd_tune, outputs=("out",))
 
     p = sub.add_parser("ship", help="maintainers: export runs/<agent>/seed_*/ as the shipped agents (source tree)")
     p.add_argument("--runs", type=Path, default=Path("runs"), help="folder with one <agent>/ population run per shipped agent")
@@ -391,12 +480,29 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--shards", type=int, default=1, help="independently seeded parts (one Ray task each with --ray)")
     p.add_argument("--ray", action="store_true", help="run the shards as Ray tasks (pip install 'cdrl[ray]')")
     p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
-    p.set_defaults(func=cmd_rollouts)
+    p.set_defaults(func=cmd_rollouts, outputs=("out",))
 
     p = sub.add_parser("plot", help="draw the figures of a saved result, sweep, results folder or training run")
-    p.add_argument("result_dir", type=Path)
-    p.set_defaults(func=cmd_plot)
+    p.add_argument(
+        "result_dir",
+        type=Path,
+        help="a folder cdrl wrote (train, evaluate, sweep, compare, reproduce; figures beside what it holds) or a sweep's .json",
+    )
+    p.set_defaults(func=cmd_plot)  # checks its own folder (an input that it writes into)
     return parser
+
+
+def preflight(args: argparse.Namespace) -> None:
+    """What every command checks before it starts any work: the scenario and case names typed
+    (any case, with the closest name in the error) read as the loaders want them, and every
+    output folder the command declares (``outputs``: argument names) writable."""
+    if isinstance(getattr(args, "scenario", None), str):  # (cdrl train's, when not given, is no text)
+        args.scenario = names.scenario_name(args.scenario)
+    if getattr(args, "cases", None):
+        args.cases = [names.choose("case", case, CASES) for case in args.cases]
+    for dest in getattr(args, "outputs", ()):
+        if getattr(args, dest) is not None:
+            writable_folder(getattr(args, dest), "--" + dest.replace("_", "-"))
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -406,10 +512,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     words = sys.argv[1:] if argv is None else list(argv)
     command = next((w for w in words if not w.startswith("-")), None)
     args = build_parser(train_options=command == "train").parse_args(words)
+    # The path errors besides FileNotFoundError are caught too: preflight refuses the output
+    # paths it can foresee, and a folder that turns read-only or a file in the way of a result's
+    # subfolder mid-run is still the user's to fix, not a traceback.
     try:
+        preflight(args)
         args.func(args)
-    except (ValueError, FileNotFoundError, TrainingInterrupted) as e:
-        print(f"cdrl {args.command}: error: {e}", file=sys.stderr)
+    except (ValueError, FileNotFoundError, NotADirectoryError, PermissionError, FileExistsError, TrainingInterrupted) as e:
+        message = " ".join(str(e).split())  # one line, whatever the message's own line breaks
+        print(f"cdrl {args.command}: error: {message}", file=sys.stderr)
         raise SystemExit(2) from None
     except KeyboardInterrupt:
         print(f"cdrl {args.command}: interrupted", file=sys.stderr)

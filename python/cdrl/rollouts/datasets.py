@@ -13,6 +13,7 @@ import dataclasses
 import json
 import os
 import shutil
+import tempfile
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -48,28 +49,20 @@ def resolve_policy(name: str) -> PolicySpec:
     sending its greedy levels themselves (the paper's action space, ``MultiDiscrete``; the env
     applies its own rule to a sum above T0, so the rollout is not the capped agent's). Only
     names a header can regenerate from are datasets' policies: any other ``Policy`` goes to
-    :func:`cdrl.rollouts.collect`."""
-    from cdrl import agents, pretrained
-    from cdrl.agents.dqn import DQNPolicy
+    :func:`cdrl.rollouts.collect`. The spec is read by :func:`cdrl.names.parse_policy`, as every
+    command reads one, so a bad one is refused in the same words everywhere."""
+    from cdrl import names, pretrained
 
-    if name.lower() in BUILT_IN:
-        return name.lower()
-    agent, sep, rest = name.partition(":")
-    seed, _, variant = rest.partition(":")
-    if sep and agent in pretrained.AGENTS and seed.isdigit() and variant in ("", "levels"):
-        if int(seed) not in pretrained.seeds_of(agent):
-            raise ValueError(f"{name!r}: shipped seeds of {agent} are {pretrained.seeds_of(agent)}")
-        policy = agents.load(pretrained.path_of(agent, int(seed)))
-        if variant:
-            if not isinstance(policy, DQNPolicy):
-                raise ValueError(f"{name!r}: only a DQN agent's seed acts in dwell levels; {agent} sends dwell times")
-            policy = DQNPolicy(policy.q, policy.scaling, dataclasses.replace(policy.to_actions, max_track_fraction=None))
-        return policy
-    shipped = ", ".join(f"{a}:<seed>" for a in pretrained.AGENTS)
-    raise ValueError(
-        f"unknown dataset policy {name!r}; expected one of {', '.join(BUILT_IN)}, a shipped agent's seed ({shipped}) "
-        "or a DQN seed's levels (dqn:<seed>:levels)"
-    )
+    spec = names.parse_policy(name, BUILT_IN, paths=False)
+    if spec.kind == "built-in":
+        return spec.name
+    if spec.seed is None:
+        # A dataset is one policy's; every shipped seed would be several.
+        raise ValueError(
+            f"policy {name!r}: a dataset holds one seed of an agent, {spec.name}:<seed>; "
+            f"shipped seeds of {spec.name} are {pretrained.seeds_of(spec.name)}"
+        )
+    return names.load_shipped_seed(spec.name, spec.seed, spec.levels)
 
 
 def _id_stem(policy: str) -> str:
@@ -323,28 +316,88 @@ def write_dataset(
         observation="centralized" if learned is None else canonical_observation(learned.observation),
         action_space="seconds" if learned is None else action_space_of(learned),
     )
-    out = Path(out)
+    given = Path(out)
+    # Absolute: Minari joins its datasets root to paths it has already joined to it, so a
+    # relative root came out doubled (ds/cdrl/train/ea-v0/data/ds/cdrl/...), and Ray's workers
+    # need not share this process's working directory.
+    out = given.absolute()
     dataset_id = dataset_id or f"cdrl/{name}/{_id_stem(spec.policy)}-v0"
-    folder = out if format == "parquet" else out / dataset_id
+    folder = given if format == "parquet" else given / dataset_id
     if format == "parquet":
         if out.exists() and any(out.glob("part-*.parquet")):
-            raise ValueError(f"{out} already holds a Parquet dataset; choose another folder")
-        out.mkdir(parents=True, exist_ok=True)
-    elif folder.exists():
-        raise ValueError(f"Minari dataset {dataset_id!r} already exists under {out}")
+            raise ValueError(f"{given} already holds a Parquet dataset; choose another folder")
+    elif (out / dataset_id).exists():
+        raise ValueError(f"Minari dataset {dataset_id!r} already exists under {given}")
 
-    def run(shard: int, report: Callable[[int], None] | None) -> int:
+    with _staged(out) as stage:
+
+        def run(shard: int, report: Callable[[int], None] | None) -> int:
+            if format == "parquet":
+                return _write_parquet_shard(spec, shard, stage, report)
+            return _write_minari_shard(spec, shard, stage, dataset_id, report)
+
+        _run_shards(run, spec, ray=ray, address=address, progress=progress)
         if format == "parquet":
-            return _write_parquet_shard(spec, shard, out, report)
-        return _write_minari_shard(spec, shard, out, dataset_id, report)
-
-    _run_shards(run, spec, ray=ray, address=address, progress=progress)
-    if format == "parquet":
-        text = json.dumps(spec.header(), indent=2) + "\n"
-        files.write_text(folder / HEADER_FILE, text)
-    elif shards > 1:
-        _combine_minari(out, dataset_id, spec)
+            _publish_parquet(stage, out, spec)
+        else:
+            if shards > 1:
+                _combine_minari(stage, dataset_id, spec)
+            _publish_minari(stage, out, dataset_id)
     return folder
+
+
+@contextmanager
+def _staged(out: Path) -> Iterator[Path]:
+    """A hidden folder inside ``out`` (made, with its parents, where missing) that a dataset is
+    written into; the caller moves the finished dataset into ``out`` before the block ends. The
+    folder is removed whatever happens, and on an error or Ctrl-C so are the folders made for
+    ``out`` (those still empty), so that a failed run leaves nothing behind: no dataset of 0
+    episodes, no shard without its header. Its name starts with ``.``, which Arrow's readers and
+    Minari's listings skip."""
+    made = [p for p in (out, *out.parents) if not p.exists()]  # the deepest first
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".cdrl-writing-"))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        for p in made:
+            try:
+                p.rmdir()
+            except OSError:  # not empty: something else was written there meanwhile
+                break
+        raise
+    shutil.rmtree(stage, ignore_errors=True)
+
+
+def _publish_parquet(stage: Path, out: Path, spec: DatasetSpec) -> None:
+    """Moves the parts written to ``stage`` into ``out``, then writes the header, the mark of a
+    finished dataset; an error on the way takes the parts moved so far back out."""
+    moved: list[Path] = []
+    try:
+        for part in sorted(stage.glob("part-*.parquet")):
+            os.replace(part, out / part.name)
+            moved.append(out / part.name)
+        files.write_text(out / HEADER_FILE, json.dumps(spec.header(), indent=2) + "\n")
+    except BaseException:
+        for p in moved:
+            p.unlink(missing_ok=True)
+        raise
+
+
+def _publish_minari(stage: Path, root: Path, dataset_id: str) -> None:
+    """Moves dataset ``dataset_id`` from the datasets root ``stage`` into ``root`` (one rename),
+    with the namespace files Minari keeps in each namespace folder above it where ``root`` has none."""
+    from minari.namespace import NAMESPACE_METADATA_FILENAME
+
+    parts = dataset_id.split("/")[:-1]
+    for k in range(1, len(parts) + 1):
+        namespace = "/".join(parts[:k])
+        (root / namespace).mkdir(exist_ok=True)
+        meta = stage / namespace / NAMESPACE_METADATA_FILENAME
+        if meta.exists() and not (root / namespace / NAMESPACE_METADATA_FILENAME).exists():
+            os.replace(meta, root / namespace / NAMESPACE_METADATA_FILENAME)
+    os.replace(stage / dataset_id, root / dataset_id)
 
 
 def _run_shards(
