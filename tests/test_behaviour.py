@@ -3,6 +3,8 @@ feature-blind and the optimal allocation score, and the confound they remove."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -100,9 +102,9 @@ def test_the_pooled_correlation_ranks_equal_allocation_above_the_optimum() -> No
     the episode that made the case (numpy seed 600's draw, the Case II of docs/findings.md's
     table, before the case calibration), whose lone early target carries a high weight."""
     from cdrl._core import Scenario
-    from cdrl.scenarios import calibrate_cases, make_cases
+    from cdrl.scenarios import make_cases
 
-    text = make_cases.case_texts(make_cases.draw(calibrate_cases.BEFORE_SEED), calibrate_cases.BEFORE_ARC)["case2"]
+    text = make_cases.case_texts(make_cases.draw(600), make_cases.Arc(10_000.0, math.pi / 4))["case2"]
     scen = Scenario.from_toml(text, [])
     ea, oa = (cdrl.evaluate(baseline(m), scen, episodes=1, progress=False) for m in ("ea", "oa"))
     assert pooled_correlation(ea) > pooled_correlation(oa) + 0.05

@@ -1,8 +1,9 @@
 """A 1000-step rollout of EA, DA and OA on every scenario, hashed: refactors of the simulator
 must leave every bit of it unchanged. The pinned digest was computed before the architecture
 rework (step-output table, roles moved out of the slot, generic batch) and after it, with the
-same result; it was re-pinned once since, when the case calibration rewrote the case files
-(docs/case-calibration.md). It depends on the platform's libm (transcendental functions): this
+same result; it was re-pinned twice since, each time the case calibration rewrote the case files
+(docs/case-calibration.md), the second time (2026-12-24) with SNR0's default moved from 2.66 to
+2.492, which changes every scenario's rollout. It depends on the platform's libm (transcendental functions): this
 is the digest of x86-64 Linux with glibc, the machines the project's CI runs on; elsewhere the
 test is skipped rather than failed."""
 
@@ -31,7 +32,7 @@ KEYS = (
     "resets",
     "cost",
 )
-DIGEST = "9a444680b1834a02935f0be2d6651ed71b6f638a03e41cecc2e986032eac0911"
+DIGEST = "c4b2c7590431983e5532e8cae1dda715e938ad737ea88e026ff5342a670b77ec"
 
 
 @pytest.mark.skipif(

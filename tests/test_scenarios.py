@@ -43,14 +43,14 @@ def test_the_dense_files_are_their_generators_and_hold_their_occupancy(tmp_path:
     assert make_dense.spawn_probability(10, lifetime) * lifetime / make_dense.INTERVAL_SLOTS == pytest.approx(8.0)
 
 
-def test_case_one_is_frozen_with_five_or_six_targets() -> None:
+def test_case_one_is_frozen_with_the_papers_five_numbered_targets() -> None:
     text = scenarios.path_of("case1").read_text()
     assert "seed" in text.splitlines()[1]
     targets = tomllib.loads(text)["targets"]
-    assert 5 <= len(targets) <= 6
-    # Cases II and IV share Case I's targets.
-    for other in ("case2", "case4"):
-        assert tomllib.loads(scenarios.path_of(other).read_text())["targets"] == targets
+    assert sorted(t["id"] for t in targets) == [1, 2, 3, 4, 5]
+    # Case II shares Case I's targets; Case IV has five of its own (docs/model.md §7).
+    assert tomllib.loads(scenarios.path_of("case2").read_text())["targets"] == targets
+    assert sorted(t["id"] for t in tomllib.loads(scenarios.path_of("case4").read_text())["targets"]) == [1, 2, 3, 4, 5]
 
 
 def test_overrides_by_section_and_dotted_key() -> None:

@@ -148,8 +148,8 @@ mod tests {
 
     #[test]
     fn snr_scales_as_the_paper_says() {
-        // The default SNR0 is the calibrated 4.25 dB; the closed forms below use 0 dB.
-        assert_eq!(MeasurementConfig::default().snr0, 2.66);
+        // The default SNR0 is the calibrated 3.97 dB; the closed forms below use 0 dB.
+        assert_eq!(MeasurementConfig::default().snr0, 2.492);
         let cfg = MeasurementConfig {
             snr0: 1.0,
             ..MeasurementConfig::default()

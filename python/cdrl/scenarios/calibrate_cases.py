@@ -2,39 +2,48 @@
 
 Run from the repository root (``pip install cma`` first; it is in the ``dev`` extra)::
 
-    python python/cdrl/scenarios/calibrate_cases.py
+    python python/cdrl/scenarios/calibrate_cases.py --case4 shared
+    python python/cdrl/scenarios/calibrate_cases.py --case4 own --write
 
 The paper fixes the spawn model, the asset, the weights, the interference regions, Case III's
 targets 3 and 5 and its arc rates, and every Table 2 parameter; it does not give the draw of
-its frozen test episode (Cases I, II and IV), the tracking SNR0, or the radius and span of
-Case III's arc. This script chooses those three so that EA, DA and OA reproduce the paper's
-Table "Comparison of Achieved Utility Function Values" (12 cells), and nothing else: **no
-learned agent is ever evaluated here** — the agents are tested on these cases, and fitting the
-cases to them would be training on the test.
+its frozen test episodes, the tracking SNR0, or the radius and span of Case III's arc. This
+script chooses those so that EA, DA and OA reproduce the paper's Table "Comparison of Achieved
+Utility Function Values" (12 cells), **under every sentence the paper writes about its
+episodes** (``narrative.SENTENCES``), and nothing else: **no learned agent is ever evaluated
+here** — the agents are tested on these cases, and fitting the cases to them would be training
+on the test.
 
-1. **Seed search.** Episodes of the spawn model (``make_cases.draw``, numpy seeds
-   ``0 … seeds − 1``) holding 5 or 6 targets with targets 1 and 2 present from the start are
-   scored by how many sentences of the paper's account (``narrative.checks``) they break; the
-   ``candidates`` least-broken ones are evaluated with the baselines.
-2. **Refinement.** CMA-ES (the ``cma`` package) moves the best candidate's targets inside the
-   spawn model's ranges (appearance on the 100-slot grid, range 5–15 km, speed 0.5–2 m/s, any
-   azimuth and heading) together with log SNR0 and the arc's radius (2–15 km) and half-span
-   (5–85°). Loss: the mean over the 12 cells of log(ours / paper)², plus a hinge on each of the
+The sentences are constraints, never a score: a candidate that breaks one is worse than every
+candidate that keeps them all (its objective is :data:`INFEASIBLE` plus how far it falls short,
+a slope back), so the Table is fitted only among episodes the paper's account allows.
+
+``--case4 shared`` keeps Case IV on Case I's episode (the paper's "Case I's targets" reading);
+``--case4 own`` gives Case IV a draw of its own, bound by its own sentences (targets 2 and 3
+inside regions 1 and 2), as its own trajectory figure allows. docs/case-calibration.md records
+both searches and why one was chosen.
+
+1. **Case III first.** Its cells depend on SNR0 and the arc alone, so CMA-ES moves log SNR0,
+   the arc's radius (2–15 km) and half-span (5–85°) on them; three cells pin SNR0, which a draw
+   with 25 numbers could absorb at any value.
+2. **Seed search.** Spawn-model episodes (``make_cases.draw``, numpy seeds ``0 … seeds − 1``)
+   holding exactly five targets, labelled by the order the sentences imply (:func:`labelled`),
+   ranked by how many sentences they break; the ``candidates`` least broken are each moved until
+   every sentence holds (CMA-ES on the shortfall and the distance from the draw, no
+   simulation) and scored with the baselines.
+3. **Refinement.** CMA-ES moves the best candidate's targets inside the spawn model's ranges
+   (appearance on the 100-slot grid, range 5–15 km, speed 0.5–2 m/s, any azimuth and heading),
+   then everything together with SNR0 and the arc, then the draw again at SNR0 rounded to four
+   digits. Loss: the mean over the 12 cells of log(ours / paper)², plus a hinge on each of the
    paper's orderings (OA best in every case; DA above EA except in Case IV, where the paper has
-   DA slightly below EA) and one unit per broken sentence of the account.
-   ``--band 10`` scores only each cell's misfit beyond 10 % (the issue's bar) instead. Tried
-   once from the record (``--from-record --snr0 2.66 --with-arc --band 10 --arc-stage
-   4:0.5:200 --final-stage 4:0.5:1500:28``, 2026-12-17): the search traded Case II (+26 to
-   +36 %) for Case IV (−21 to −27 %) and a 5.6 km arc, and left 2 cells within 10 % against the
-   record's 3 (mean squared log-ratio 0.0468 against 0.0473); not adopted.
-3. **Writing.** ``case_calibration.json`` (the record), the case files (``make_cases``) and
-   ``docs/case-calibration.md`` with the trajectory figure.
+   DA slightly below EA).
+4. **Writing** (``--write``): ``case_calibration.json`` (the record, with the calibration it
+   replaces as "before"), the case files (``make_cases``) and ``docs/case-calibration.md``.
 
-Case III's column is fitted with the slow arc target (ω = 0.005 rad/s): the Table reports both
-agents there, and only the slow variant is the paper's plain Case III (the fast one is its
-second test of the DDPG agent); the fast file shares the arc and is reported beside it.
-The baselines run inside the Rust core (``cdrl.rollouts.collect``), ``episodes`` noise
-episodes per evaluation during the search and 10 for the record.
+Case III's column is fitted with the slow arc target (ω = 0.005 rad/s): only the slow variant is
+the paper's plain Case III; the fast file shares the arc and is reported beside it. The baselines
+run inside the Rust core (``cdrl.rollouts.collect``), ``episodes`` noise episodes per evaluation
+during the search and 10 for the record.
 """
 
 from __future__ import annotations
@@ -43,8 +52,8 @@ import argparse
 import json
 import math
 import time
-from collections.abc import Sequence
-from dataclasses import asdict
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -74,20 +83,39 @@ PAPER: dict[tuple[str, str], float] = {
 }
 FITTED = ("case1", "case2", "case3_slow", "case4")
 REPORTED = (*FITTED, "case3_fast")
-#: Weight of the account's shortfall (``narrative.shortfall``), against a loss of order 0.01.
-NARRATIVE_PENALTY = 2.0
+#: A candidate breaking a sentence scores this plus its shortfall: above any feasible loss.
+INFEASIBLE = 100.0
 ORDER_PENALTY = 10.0
 RADIUS_M = (2_000.0, 15_000.0)
 HALF_SPAN_RAD = (math.radians(5.0), math.radians(85.0))
 ROOT = Path(__file__).resolve().parents[3]
-#: The cases before this calibration, the "before" column of the report and the search's start:
-#: numpy seed 600's draw (the first with one target alone early on), the SNR0 fitted on Case I
-#: alone, and a 10 km arc over azimuths 90°–180°.
-BEFORE_SEED = 600
-BEFORE_SNR0 = 2.66
-BEFORE_ARC = Arc(10_000.0, math.pi / 4)
-#: The arc the candidates are scored with (the 10 km guess is far off in Case III).
-START_ARC = Arc(6_000.0, math.pi / 4)
+#: The order of appearance the sentences imply, as the paper's numbers of a five-target draw's
+#: targets sorted by appearance: target 2 alone first, targets 1 and 3 from about slot 2000
+#: (either first), target 5 from about 6000, target 4 last (alone at the end).
+SCHEDULES = ((2, 1, 3, 5, 4), (2, 3, 1, 5, 4))
+
+
+@dataclass(frozen=True)
+class Params:
+    """What the calibration chooses: Case I's episode (``targets``, labelled), SNR0 (linear),
+    Case III's arc, and Case IV's own episode (None: Case IV shares Case I's)."""
+
+    targets: tuple[Spawn, ...]
+    snr0: float
+    arc: Arc
+    case4: tuple[Spawn, ...] | None = None
+
+    def episodes(self) -> dict[str, tuple[Spawn, ...]]:
+        """Each frozen episode and the sentences' episode name it answers to."""
+        return {"case1": self.targets} | ({} if self.case4 is None else {"case4": self.case4})
+
+    def sentences(self, episode: str) -> tuple[narrative.Sentence, ...]:
+        """The sentences binding ``episode``: all of them where Case IV shares Case I's."""
+        return narrative.SENTENCES if self.case4 is None else narrative.sentences_for(episode)
+
+    def shortfall(self, episode: str, safety: float = 0.05) -> float:
+        targets = [t.target() for t in self.episodes()[episode]]
+        return narrative.shortfall(targets, self.sentences(episode), safety)
 
 
 def _reflect(x: float, lo: float, hi: float) -> float:
@@ -97,15 +125,14 @@ def _reflect(x: float, lo: float, hi: float) -> float:
     return lo + (hi - lo) * (2.0 - u if u > 1.0 else u)
 
 
-def decode(x: Sequence[float] | np.ndarray, n: int) -> tuple[list[Spawn], float, Arc]:
-    """The targets, SNR0 and arc of a search vector (5 numbers per target, then log SNR0,
-    radius in km and half-span in rad)."""
-    x = [float(v) for v in x]
-    targets = []
-    for i in range(n):
-        slot, r, az, v, hd = x[5 * i : 5 * i + 5]
-        targets.append(
+def _decode_targets(x: Sequence[float] | np.ndarray) -> tuple[Spawn, ...]:
+    """Five targets from 25 numbers (slot / 100, km, rad, m/s, rad each), labelled 1 … 5."""
+    out = []
+    for k, label in enumerate(narrative.LABELS):
+        slot, r, az, v, hd = (float(c) for c in x[5 * k : 5 * k + 5])
+        out.append(
             Spawn(
+                label=label,
                 appear_slot=round(_reflect(slot, 0.0, 99.0)) * 100,
                 range_m=_reflect(r, 5.0, 15.0) * 1e3,
                 azimuth_rad=az % (2 * math.pi),
@@ -113,36 +140,43 @@ def decode(x: Sequence[float] | np.ndarray, n: int) -> tuple[list[Spawn], float,
                 heading_rad=hd % (2 * math.pi),
             )
         )
-    snr0 = math.exp(x[5 * n])
-    arc = Arc(
-        radius_m=_reflect(x[5 * n + 1], RADIUS_M[0] / 1e3, RADIUS_M[1] / 1e3) * 1e3,
-        half_span_rad=_reflect(x[5 * n + 2], *HALF_SPAN_RAD),
-    )
-    return targets, snr0, arc
+    return tuple(out)
 
 
-def encode(targets: Sequence[Spawn], snr0: float, arc: Arc) -> np.ndarray:
-    """The search vector of :func:`decode`."""
+def _encode_targets(targets: Sequence[Spawn]) -> list[float]:
+    by_label = {t.label: t for t in targets}
     x: list[float] = []
-    for t in targets:
+    for label in narrative.LABELS:
+        t = by_label[label]
         x += [t.appear_slot / 100.0, t.range_m / 1e3, t.azimuth_rad, t.speed_mps, t.heading_rad]
-    return np.array([*x, math.log(snr0), arc.radius_m / 1e3, arc.half_span_rad])
+    return x
 
 
-def ordered(targets: Sequence[Spawn]) -> list[Spawn]:
-    """Targets in order of appearance (the paper's numbering), ties in list order."""
-    return sorted(targets, key=lambda t: t.appear_slot)
+def decode(x: Sequence[float] | np.ndarray, own4: bool) -> Params:
+    """The parameters of a search vector: Case I's targets (25 numbers), Case IV's (25 more
+    where ``own4``), then log SNR0, the arc's radius in km and half-span in rad."""
+    x = [float(v) for v in x]
+    n = 25 * (2 if own4 else 1)
+    arc = Arc(
+        radius_m=_reflect(x[n + 1], RADIUS_M[0] / 1e3, RADIUS_M[1] / 1e3) * 1e3,
+        half_span_rad=_reflect(x[n + 2], *HALF_SPAN_RAD),
+    )
+    return Params(_decode_targets(x[:25]), math.exp(x[n]), arc, _decode_targets(x[25:50]) if own4 else None)
 
 
-def utilities(
-    targets: Sequence[Spawn], snr0: float, arc: Arc, episodes: int, cases: Sequence[str] = FITTED
-) -> dict[tuple[str, str], float]:
+def encode(p: Params) -> np.ndarray:
+    """The search vector of :func:`decode`."""
+    x = _encode_targets(p.targets) + ([] if p.case4 is None else _encode_targets(p.case4))
+    return np.array([*x, math.log(p.snr0), p.arc.radius_m / 1e3, p.arc.half_span_rad])
+
+
+def utilities(p: Params, episodes: int, cases: Sequence[str] = FITTED) -> dict[tuple[str, str], float]:
     """Mean utility per slot of EA, DA and OA (δ = 0.9) over ``episodes`` episodes (seed 0, as
     ``cdrl reproduce`` runs them) on each case."""
-    texts = make_cases.case_texts(ordered(targets), arc)
+    texts = make_cases.case_texts(p.targets, p.arc, case4_targets=p.case4)
     out = {}
     for case in cases:
-        scen = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(snr0)))])
+        scen = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(p.snr0)))])
         for rule in RULES:
             batch = collect(rule, scen, num_envs=episodes, slots=scen.episode_slots, seed=0, record=())
             out[case, rule] = float(np.mean(batch.episodes["utility"]))
@@ -163,16 +197,29 @@ BAND_TIE_BREAK = 0.1
 
 def search_loss(cells: dict[tuple[str, str], float], band: float) -> float:
     """The cells' part of the search objective: the plain loss, or (``band`` > 0, a log-ratio)
-    the loss beyond the band plus :data:`BAND_TIE_BREAK` of the plain one. The issue's bar is a
-    band (every cell within 10 %), which a mean of squares trades away for many cells near it."""
+    the loss beyond the band plus :data:`BAND_TIE_BREAK` of the plain one."""
     if band <= 0.0:
         return cell_loss(cells)
     return cell_loss(cells, band) + BAND_TIE_BREAK * cell_loss(cells)
 
 
+#: How much costlier (log-ratio) each baseline must find the fast arc target's Case III than the
+#: slow one's: the paper's agent "allocate[s] more time for tracking Target 4 with the higher
+#: angular velocity", which needs it to be harder to track. Asked with the orderings' own room:
+#: at EA's fixed dwell the fast target costs more only through the beam loss of a lagging
+#: prediction (cos² of the azimuth error), which a 5 % bar could not meet with the Table
+#: (docs/case-calibration.md).
+ARC_COST_MARGIN = 0.0
+
+
 def order_breaks(cells: dict[tuple[str, str], float]) -> list[str]:
-    """The paper's orderings our cells break (utilities are negative: higher is better)."""
+    """The paper's orderings our cells break (utilities are negative: higher is better), and the
+    fast Case III's cost above the slow one's (:data:`ARC_COST_MARGIN`)."""
     broken = []
+    if ("case3_fast", "ea") in cells and ("case3_slow", "ea") in cells:
+        for r in RULES:
+            if math.log(cells["case3_fast", r] / cells["case3_slow", r]) <= ARC_COST_MARGIN:
+                broken.append(f"case3_fast: {r.upper()} not costlier than in case3_slow")
     for case in (c for c in FITTED if (c, "ea") in cells):
         ea, da, oa = (cells[case, r] for r in RULES)
         if not (oa > da and oa > ea):
@@ -184,13 +231,22 @@ def order_breaks(cells: dict[tuple[str, str], float]) -> list[str]:
     return broken
 
 
+#: The room (log-ratio) the search asks each ordering to hold with: a search scored on two
+#: episodes must keep them on the record's ten (the paper's closest, Case IV's DA below EA, is
+#: 0.36 %).
+ORDER_MARGIN = 0.002
+
+
 def _order_hinge(cells: dict[tuple[str, str], float]) -> float:
-    """Sum of how far (in log-ratio) each ordering is broken."""
+    """Sum of how far (in log-ratio) each ordering falls short of holding by :data:`ORDER_MARGIN`."""
     h = 0.0
+    m = ORDER_MARGIN
     for case in (c for c in FITTED if (c, "ea") in cells):
         ea, da, oa = (math.log(-cells[case, r]) for r in RULES)  # log cost: lower is better
-        h += max(0.0, oa - da) + max(0.0, oa - ea)
-        h += max(0.0, ea - da) if case == "case4" else max(0.0, da - ea)
+        h += max(0.0, oa - da + m) + max(0.0, oa - ea + m)
+        h += max(0.0, ea - da + m) if case == "case4" else max(0.0, da - ea + m)
+    if ("case3_fast", "ea") in cells and ("case3_slow", "ea") in cells:
+        h += sum(max(0.0, ARC_COST_MARGIN + m - math.log(cells["case3_fast", r] / cells["case3_slow", r])) for r in RULES)
     return h
 
 
@@ -203,117 +259,162 @@ def fast_penalty(cells: dict[tuple[str, str], float]) -> float:
     return max(0.0, math.log(ratio / 3.0))
 
 
-#: What each block of the search moves (``decode``'s coordinates) and the cases it is scored on:
-#: Case III's cells depend on SNR0 and the arc only, Cases I, II and IV's on SNR0 and the draw.
-BLOCKS = {
+#: What each block of the search moves and the cases it is scored on. Case III's cells depend
+#: on SNR0 and the arc only; Case I's and II's on SNR0 and Case I's episode; Case IV's on SNR0
+#: and its own episode where it has one (``draw`` scores it too where it shares Case I's).
+BLOCKS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "arc": (("snr0", "arc"), ("case3_slow", "case3_fast")),
     "draw": (("targets",), ("case1", "case2", "case4")),
-    "all": (("targets", "snr0", "arc"), REPORTED),
+    "draw4": (("case4",), ("case4",)),
+    "all": (("targets", "case4", "snr0", "arc"), REPORTED),
 }
 
 
+def block_cases(block: str, own4: bool) -> tuple[str, ...]:
+    cases = BLOCKS[block][1]
+    return tuple(c for c in cases if not (own4 and block == "draw" and c == "case4"))
+
+
 def loss(
-    targets: Sequence[Spawn], snr0: float, arc: Arc, episodes: int, cases: Sequence[str] = REPORTED, band: float = 0.0
+    p: Params, episodes: int, cases: Sequence[str] = REPORTED, band: float = 0.0
 ) -> tuple[float, dict[tuple[str, str], float]]:
-    """The search's objective on ``cases`` and the cells behind it (the paper's account is
-    scored only with the cases that share the draw; ``band`` as in :func:`search_loss`)."""
-    frozen = any(c in cases for c in BLOCKS["draw"][1])
-    short = narrative.shortfall([t.target() for t in ordered(targets)]) if frozen else 0.0
-    cells = utilities(targets, snr0, arc, episodes, cases)
-    value = search_loss(cells, band) + ORDER_PENALTY * _order_hinge(cells) + NARRATIVE_PENALTY * short + fast_penalty(cells)
-    return value, cells
+    """The search's objective on ``cases`` and the cells behind it. The sentences of every
+    episode these cases run on are constraints: one broken makes the candidate infeasible (no
+    simulation is run then)."""
+    touched = {"case1"} if {"case1", "case2"} & set(cases) or ("case4" in cases and p.case4 is None) else set()
+    touched |= {"case4"} if "case4" in cases and p.case4 is not None else set()
+    short = sum(p.shortfall(e, safety=0.0) for e in touched)
+    if {"case3_slow", "case3_fast"} & set(cases):
+        short += narrative.arc_shortfall(p.arc.half_span_rad, p.arc.centre_rad, safety=0.0)
+    if short > 0.0:
+        return INFEASIBLE + short, {}
+    cells = utilities(p, episodes, cases)
+    return search_loss(cells, band) + ORDER_PENALTY * _order_hinge(cells) + fast_penalty(cells), cells
 
 
-def seed_search(seeds: int) -> list[tuple[int, int]]:
-    """``(broken sentences, seed)`` of every admissible draw among ``seeds``, best first."""
+def labelled(draw: Sequence[Spawn], episode: str) -> tuple[Spawn, ...]:
+    """A five-target draw labelled by the sentences. Case I's episode: each of
+    :data:`SCHEDULES` applied to the targets in order of appearance, the one breaking fewer
+    sentences (then falling shorter) kept. Case IV's own episode: target 2 is the one longest
+    inside region 1, target 3 the one longest inside region 2 of the rest, and the others 1, 4,
+    5 in order of appearance."""
+    order = sorted(draw, key=lambda t: t.appear_slot)
+    if episode == "case1":
+        options = [tuple(make_cases.relabel(order, s)) for s in SCHEDULES]
+        sentences = narrative.sentences_for("case1")
+
+        def rank(ts: tuple[Spawn, ...]) -> tuple[int, float]:
+            targets = [t.target() for t in ts]
+            return narrative.violation(targets, sentences), narrative.shortfall(targets, sentences)
+
+        return min(options, key=rank)
+    inside = [[narrative.trajectory(t.target()).slots_in(box) for t in order] for box in (narrative.REGION_1, narrative.REGION_2)]
+    two = int(np.argmax(inside[0]))
+    three = max((k for k in range(len(order)) if k != two), key=lambda k: inside[1][k])
+    rest = iter((1, 4, 5))
+    labels = [2 if k == two else 3 if k == three else next(rest) for k in range(len(order))]
+    return tuple(make_cases.relabel(order, labels))
+
+
+def seed_search(seeds: int, episode: str, own4: bool) -> list[tuple[int, int]]:
+    """``(broken sentences, seed)`` of every five-target draw among ``seeds``, labelled by
+    :func:`labelled`, best first."""
+    sentences = narrative.sentences_for(episode) if own4 else narrative.SENTENCES
     found = []
     for seed in range(seeds):
         d = make_cases.draw(seed)
-        if 5 <= len(d) <= 6 and d[1].appear_slot <= 500:
-            found.append((narrative.violation([t.target() for t in d]), seed))
+        if len(d) == len(narrative.LABELS):
+            found.append((narrative.violation([t.target() for t in labelled(d, episode)], sentences), seed))
     return sorted(found)
 
 
-def _stds(n: int) -> np.ndarray:
-    """Per-coordinate scales of the search vector: slot grid (100 slots), km, rad, m/s, rad per
-    target; then log SNR0, km, rad."""
-    return np.array([3.0, 1.0, 0.15, 0.15, 0.15] * n + [0.15, 1.0, 0.15])
+def _stds() -> np.ndarray:
+    """Per-coordinate scales of one episode's search vector: slot grid (100 slots), km, rad,
+    m/s, rad per target."""
+    return np.array([3.0, 1.0, 0.15, 0.15, 0.15] * len(narrative.LABELS))
 
 
-def repair(start: Sequence[Spawn], evals: int, seed: int) -> tuple[list[Spawn], float]:
-    """The draw moved, as little as it takes, until the paper's account holds of it (CMA-ES on
-    the account's shortfall plus the squared scaled distance from the draw; no simulation).
-    Returns the targets and their remaining shortfall (0 when the account holds)."""
+def repair(
+    start: Sequence[Spawn], sentences: Sequence[narrative.Sentence], evals: int, seed: int
+) -> tuple[tuple[Spawn, ...], float]:
+    """The draw moved, as little as it takes, until every one of ``sentences`` holds (CMA-ES on
+    the shortfall plus the squared scaled distance from the draw; no simulation). Returns the
+    targets and their remaining shortfall (0 when the account holds)."""
     import cma
 
-    n = len(start)
-    x0 = encode(start, BEFORE_SNR0, START_ARC)[: 5 * n]
-    stds = _stds(n)[: 5 * n]
+    x0 = np.array(_encode_targets(start))
+    stds = _stds()
 
     def objective(x: np.ndarray) -> float:
-        targets, _, _ = decode([*x, 0.0, 0.0, 0.0], n)
-        return 10.0 * narrative.shortfall([t.target() for t in ordered(targets)]) + 1e-3 * float(np.sum(((x - x0) / stds) ** 2))
+        targets = [t.target() for t in _decode_targets(x)]
+        return 10.0 * narrative.shortfall(targets, sentences) + 1e-3 * float(np.sum(((x - x0) / stds) ** 2))
 
     es = cma.CMAEvolutionStrategy(x0, 1.0, {"CMA_stds": stds, "seed": seed + 1, "maxfevals": evals, "verbose": -9})
     es.optimize(objective)
-    targets, _, _ = decode([*es.result.xbest, 0.0, 0.0, 0.0], n)
-    targets = ordered(targets)
-    return targets, narrative.shortfall([t.target() for t in targets], safety=0.0)
+    targets = _decode_targets(es.result.xbest)
+    return targets, narrative.shortfall([t.target() for t in targets], sentences, safety=0.0)
 
 
-def _free(block: str, n: int, hold_snr0: bool = False) -> np.ndarray:
+def _free(block: str, own4: bool, hold_snr0: bool = False) -> np.ndarray:
     """Indices of the search vector that ``block`` moves (SNR0's only if not held)."""
     parts, _ = BLOCKS[block]
-    free = list(range(5 * n)) if "targets" in parts else []
-    free += [5 * n] if "snr0" in parts and not hold_snr0 else []
-    free += [5 * n + 1, 5 * n + 2] if "arc" in parts else []
+    n = 50 if own4 else 25
+    free = list(range(25)) if "targets" in parts else []
+    free += list(range(25, 50)) if "case4" in parts and own4 else []
+    free += [n] if "snr0" in parts and not hold_snr0 else []
+    free += [n + 1, n + 2] if "arc" in parts else []
     return np.array(free)
+
+
+def _scales(own4: bool) -> np.ndarray:
+    return np.concatenate([_stds(), _stds() if own4 else [], [0.15, 1.0, 0.15]])
 
 
 def refine(
     block: str,
-    start: Sequence[Spawn],
-    snr0: float,
-    arc: Arc,
+    start: Params,
     stage: tuple[int, float, int, int],
     seed: int,
-    log: Any,
+    log: Callable[[str], None],
     hold_snr0: bool = False,
     band: float = 0.0,
-) -> tuple[list[Spawn], float, Arc, float]:
+) -> tuple[Params, float]:
     """CMA-ES on ``block``'s coordinates from the start point, the others held; returns the
-    best targets, SNR0, arc and loss seen."""
+    best parameters and loss seen (the start competes too: a run that finds nothing better
+    keeps it)."""
     import cma
 
     episodes, sigma, evals, popsize = stage
-    n = len(start)
-    full = encode(start, snr0, arc)
-    free = _free(block, n, hold_snr0)
-    cases = BLOCKS[block][1]
+    own4 = start.case4 is not None
+    full = encode(start)
+    free = _free(block, own4, hold_snr0)
+    cases = block_cases(block, own4)
 
     def embed(z: Sequence[float]) -> np.ndarray:
         x = full.copy()
         x[free] = z
         return x
 
-    options = {"CMA_stds": _stds(n)[free], "seed": seed + 1, "maxfevals": evals, "verbose": -9, "tolfun": 1e-6}
+    options = {"CMA_stds": _scales(own4)[free], "seed": seed + 1, "maxfevals": evals, "verbose": -9, "tolfun": 1e-6}
     es = cma.CMAEvolutionStrategy(full[free], sigma, options | ({"popsize": popsize} if popsize else {}))
-    # The start point competes too: a restart that finds nothing better keeps it.
-    best = (loss(*decode(full, n), episodes, cases, band)[0], full)
+    best = (loss(decode(full, own4), episodes, cases, band)[0], full)
     t_start = time.time()
     while not es.stop():
         zs = es.ask()
         fs = []
         for z in zs:
             x = embed(z)
-            f, _ = loss(*decode(x, n), episodes, cases, band)
+            f, _ = loss(decode(x, own4), episodes, cases, band)
             fs.append(f)
             if f < best[0]:
                 best = (f, x)
         es.tell(zs, fs)
-        log(f"{block} eval {es.countevals:5d}  best {best[0]:.5f}  gen median {np.median(fs):.4f}  {time.time() - t_start:.0f} s")
-    targets, s, a = decode(best[1], n)
-    return ordered(targets), s, a, best[0]
+        feasible = sum(f < INFEASIBLE for f in fs)
+        log(
+            f"{block} eval {es.countevals:5d}  best {best[0]:.5f}  gen median {np.median(fs):.4f}  "
+            f"feasible {feasible}/{len(fs)}  {time.time() - t_start:.0f} s"
+        )
+    return decode(best[1], own4), best[0]
 
 
 def cells_of_json(cells: dict[str, dict[str, float]]) -> dict[tuple[str, str], float]:
@@ -328,12 +429,8 @@ def _cells_json(cells: dict[tuple[str, str], float]) -> dict[str, dict[str, floa
     return out
 
 
-#: The search's three stages, each EPISODES:SIGMA:EVALS of CMA-ES from the previous one's best.
-#: ``final`` searches the draw again around the joint stage's best (at the rounded SNR0) with
-#: twice CMA-ES's default population; a restart at step 1.0 found nothing better in 476
-#: evaluations.
-STAGES = {"arc": "2:1.0:300", "draw": "2:1.0:1500", "all": "4:0.3:300", "final": "2:0.3:600:28"}
-STAGE_BLOCK = {"arc": "arc", "draw": "draw", "all": "all", "final": "draw"}
+#: The search's stages, each EPISODES:SIGMA:EVALS[:POPSIZE] of CMA-ES from the previous one's best.
+STAGES = {"arc": "2:1.0:300", "draw": "2:1.0:1500", "draw4": "2:1.0:1000", "all": "2:0.3:400", "final": "2:0.3:600:28"}
 
 
 def _stage(text: str) -> tuple[int, float, int, int]:
@@ -350,136 +447,224 @@ def _stage(text: str) -> tuple[int, float, int, int]:
     return stage
 
 
+def _candidate(
+    episode: str, seeds: int, candidates: int, own4: bool, score: Callable[[tuple[Spawn, ...]], float], log: Callable[[str], None]
+) -> tuple[tuple[Spawn, ...], dict[str, Any]]:
+    """The best repaired draw for ``episode`` and what the seed search saw."""
+    sentences = narrative.sentences_for(episode) if own4 else narrative.SENTENCES
+    ranked = seed_search(seeds, episode, own4)
+    log(f"{episode}: {len(ranked)} five-target draws; least broken: {ranked[:candidates]}")
+    scored = []
+    for broken, seed in ranked[:candidates]:
+        repaired, short = repair(labelled(make_cases.draw(seed), episode), sentences, 3000, seed)
+        if short > 0:
+            log(f"  seed {seed}: {broken} broken, {short:.3f} short after repair")
+            continue
+        f = score(repaired)
+        scored.append((f, seed, broken, [asdict(t) for t in repaired]))
+        log(f"  seed {seed}: {broken} broken, repaired; loss {f:.4f}")
+    if not scored:
+        raise SystemExit(f"no candidate draw for {episode} could be repaired to hold the sentences; search more --seeds")
+    f, seed, _, start = min(scored, key=lambda c: c[0])
+    info = {
+        "seed": seed,
+        "drawn_targets": [asdict(t) for t in labelled(make_cases.draw(seed), episode)],
+        "five_target_draws": len(ranked),
+        "candidates": [c[:3] for c in scored],
+        "start": start,
+    }
+    return tuple(Spawn(**t) for t in start), info
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--seeds", type=int, default=300_000, help="spawn-model seeds to search (default 300000)")
-    p.add_argument("--candidates", type=int, default=16, help="least-broken draws evaluated (default 16)")
+    p.add_argument("--case4", choices=("shared", "own"), help="Case IV on Case I's episode, or on its own draw (to search)")
+    p.add_argument("--seeds", type=int, default=200_000, help="spawn-model seeds to search (default 200000)")
+    p.add_argument("--candidates", type=int, default=12, help="least-broken draws repaired and scored (default 12)")
     for block, default in STAGES.items():
         p.add_argument(
-            f"--{block}-stage",
-            type=_stage,
-            default=_stage(default),
-            help=f"CMA-ES on {', '.join(BLOCKS[STAGE_BLOCK[block]][0])} as EPISODES:SIGMA:EVALS[:POPSIZE] "
-            f"(default {default}; 0 evaluations skip it)",
+            f"--{block}-stage", type=_stage, default=_stage(default), help=f"EPISODES:SIGMA:EVALS[:POPSIZE] (default {default})"
         )
     p.add_argument("--cma-seed", type=int, default=0)
     p.add_argument("--snr0", type=float, default=None, help="hold SNR0 at this value (linear) instead of fitting it")
-    p.add_argument(
-        "--band",
-        type=float,
-        default=0.0,
-        help="percent: score only each cell's misfit beyond this band (the issue's bar is 10); "
-        "default 0, the mean squared log-ratio",
-    )
-    p.add_argument("--with-arc", action="store_true", help="with --from-record: refit the arc (the arc stage) before the draw")
-    p.add_argument(
-        "--from-record",
-        action="store_true",
-        help="search the draw again from the committed record (the final stage's options) and add it to the record's refinements",
-    )
+    p.add_argument("--band", type=float, default=0.0, help="percent: score only each cell's misfit beyond this band")
+    p.add_argument("--out", type=Path, default=None, help="also write the record here (a JSON file), whatever --write says")
     p.add_argument("--write", action="store_true", help="write the record, the case files and the docs page")
+    p.add_argument(
+        "--start",
+        type=Path,
+        default=None,
+        help="refine a search's record (an --out file): no arc stage and no seed search, then the all and final stages",
+    )
+    p.add_argument("--adopt", type=Path, default=None, help="no search: commit this record (an --out file) as with --write")
+    p.add_argument("--alternative", type=Path, default=None, help="with --adopt: the other --case4 search's record")
+    p.add_argument("--tried", type=Path, nargs="*", default=[], help="with --adopt: refinements (--start) tried and not adopted")
     args = p.parse_args(argv)
+    if args.adopt is not None:
+        adopt(args.adopt, args.alternative, args.tried)
+        return
+    if args.case4 is None:
+        p.error("--case4 shared or --case4 own is needed to search")
     if not 0.0 <= args.band < 100.0:
         p.error(f"--band is a percentage in [0, 100), got {args.band}")
     band = math.log1p(args.band / 100.0)
+    own4 = args.case4 == "own"
+    hold = args.snr0 is not None
 
     def log(msg: str) -> None:
         print(msg, flush=True)
 
-    def stage(name: str, targets: list[Spawn], snr0: float, arc: Arc, k: int) -> tuple[list[Spawn], float, Arc, float]:
+    def stage(name: str, block: str, params: Params, k: int) -> Params:
         spec = getattr(args, f"{name}_stage")
         if spec[2] == 0:
-            return targets, snr0, arc, math.nan
-        log(f"stage {name}: {spec[2]} evaluations of {spec[0]} episodes, step {spec[1]:g}")
-        return refine(STAGE_BLOCK[name], targets, snr0, arc, spec, args.cma_seed + k, log, args.snr0 is not None, band)
+            return params
+        log(f"stage {name} ({block}): {spec[2]} evaluations of {spec[0]} episodes, step {spec[1]:g}")
+        out, f = refine(block, params, spec, args.cma_seed + k, log, hold, band)
+        losses[f"{name} ({block})"] = f
+        return out
 
-    before = utilities(make_cases.draw(BEFORE_SEED), BEFORE_SNR0, BEFORE_ARC, 10, REPORTED)
-    log(f"before: loss {cell_loss(before):.4f}")
-    if args.from_record:
-        # A further search of the draw from the committed record, listed in its refinements.
-        targets, arc, record = make_cases.read_record()
-        done = record["search"].setdefault("refinements", [])
-        seed = args.cma_seed + 4 + 2 * len(done)
-        entry: dict[str, Any] = {"final_stage": args.final_stage, "cma_seed": seed}
-        entry |= {"band_percent": args.band} if args.band else {}
-        snr0 = record["snr0"]
-        if args.with_arc and (args.snr0 is None or args.snr0 == snr0):
-            entry |= {"arc_stage": args.arc_stage}
-            targets, snr0, arc, _ = stage("arc", targets, snr0, arc, seed + 1 - args.cma_seed)
-        elif args.snr0 is not None and args.snr0 != snr0:
-            # SNR0 held at another value: the arc first (Case III's cells move with SNR0), then the draw.
-            from_loss = cell_loss(cells_of_json(record["cells"]))
-            entry |= {"snr0": args.snr0, "from_snr0": snr0, "from_loss": from_loss, "arc_stage": args.arc_stage}
-            targets, snr0, arc, _ = stage("arc", targets, args.snr0, arc, seed + 1 - args.cma_seed)
-        targets, snr0, arc, f = stage("final", targets, snr0, arc, seed - args.cma_seed)
-        done.append(entry | {"loss": f})
-        _finish(targets, snr0, arc, record, before, args.write, log)
+    losses: dict[str, float] = {}
+    if args.start is not None:
+        started: dict[str, Any] = json.loads(args.start.read_text(encoding="utf-8"))
+        params = params_of(started)
+        if (params.case4 is not None) != own4:
+            p.error(f"{args.start} is a --case4 {started['case4_episode']} record")
+        losses = {}
+        refinements = started["search"].setdefault("refinements", [])
+        k = 6 + 3 * len(refinements)
+        params = stage("all", "all", params, k)
+        params = replace(params, snr0=float(f"{params.snr0:.4g}") if not hold else params.snr0)
+        params = stage("final", "draw", params, k + 1)
+        if own4:
+            params = stage("final", "draw4", params, k + 2)
+        stages = {name: getattr(args, f"{name}_stage") for name in ("all", "final")}
+        refinements.append(
+            {"stages": stages, "cma_seeds": [args.cma_seed + k + i for i in range(3)], "losses": losses}
+            | ({"band_percent": args.band} if args.band else {})
+        )
+        _finish(params, started, json.loads(json.dumps(started["before"])), args.write, args.out, log)
         return
-    # Case III depends on SNR0 and the arc alone, and pins SNR0 (the draw can absorb any scale).
-    start_snr0 = BEFORE_SNR0 if args.snr0 is None else args.snr0
-    _, snr0, arc, _ = stage("arc", make_cases.draw(BEFORE_SEED), start_snr0, START_ARC, 0)
-    log(f"SNR0 {snr0:.4f}, {arc}")
-    ranked = seed_search(args.seeds)
-    log(f"{len(ranked)} admissible draws; least broken: {ranked[: args.candidates]}")
-    scored = []
-    episodes, cases = args.draw_stage[0], BLOCKS["draw"][1]
-    for broken, seed in ranked[: args.candidates]:
-        repaired, short = repair(make_cases.draw(seed), 3000, args.cma_seed)
-        if short > 0:
-            log(f"seed {seed}: {broken} broken, the account still falls {short:.3f} short after repair")
-            continue
-        f = loss(repaired, snr0, arc, episodes, cases)[0]
-        scored.append((f, seed, broken, [asdict(t) for t in repaired]))
-        log(f"seed {seed}: {broken} broken, repaired; loss {f:.4f}")
-    if not scored:
-        raise SystemExit("no candidate draw could be repaired to hold the paper's account; search more --seeds")
-    f0, seed, _, start = min(scored, key=lambda c: c[0])
-    targets = [Spawn(**t) for t in start]
-    targets, snr0, arc, f = stage("draw", targets, snr0, arc, 1)
-    targets, snr0, arc, f_all = stage("all", targets, snr0, arc, 2)
-    f = f if math.isnan(f_all) else f_all
-    # Four digits: the value the code's default holds (measurement.snr0); the last stage, which
-    # moves the draw only, is searched at it.
-    unrounded, snr0 = snr0, (float(f"{snr0:.4g}") if args.snr0 is None else snr0)
-    targets, snr0, arc, f_final = stage("final", targets, snr0, arc, 3)
-    f = f if math.isnan(f_final) else f_final
-    log(f"seed {seed}: loss {f0:.4f} → {f:.4f}")
-    record = {
-        "provenance": f"spawn-model draw of numpy seed {seed}, refined by CMA-ES",
-        "seed": seed,
-        "drawn_targets": [asdict(t) for t in make_cases.draw(seed)],
-        "search": vars(args)
+    # The calibration this one replaces: the "before" of the record, and the search's start.
+    before = json.loads(make_cases.RECORD.read_text(encoding="utf-8"))
+    old_arc = Arc(**before["arc"])
+    start_snr0 = before["snr0"] if args.snr0 is None else args.snr0
+    # Case III first: it pins SNR0 (the placeholder episode is not scored in this block).
+    params = Params(_decode_targets(np.zeros(25)), start_snr0, old_arc)
+    params = stage("arc", "arc", params, 0)
+    log(f"SNR0 {params.snr0:.4f}, {params.arc}")
+    cases1 = ("case1", "case2") if own4 else ("case1", "case2", "case4")
+    targets, info1 = _candidate(
+        "case1",
+        args.seeds,
+        args.candidates,
+        own4,
+        # Where Case IV has its own episode, Case I's answers to its own sentences only (the
+        # candidate stands in for Case IV's, which these cases do not run).
+        lambda ts: loss(replace(params, targets=ts, case4=ts if own4 else None), args.draw_stage[0], cases1)[0],
+        log,
+    )
+    case4 = None
+    info4: dict[str, Any] | None = None
+    if own4:
+        case4, info4 = _candidate(
+            "case4",
+            args.seeds,
+            args.candidates,
+            own4,
+            lambda ts: loss(replace(params, targets=targets, case4=ts), args.draw4_stage[0], ("case4",))[0],
+            log,
+        )
+    params = replace(params, targets=targets, case4=case4)
+    params = stage("draw", "draw", params, 1)
+    if own4:
+        params = stage("draw4", "draw4", params, 2)
+    params = stage("all", "all", params, 3)
+    unrounded = params.snr0
+    params = replace(params, snr0=float(f"{params.snr0:.4g}") if not hold else params.snr0)
+    params = stage("final", "draw", params, 4)
+    if own4:
+        params = stage("final", "draw4", params, 5)
+    record: dict[str, Any] = {
+        "provenance": f"spawn-model draw of numpy seed {info1['seed']}, refined by CMA-ES under the paper's sentences",
+        "case4_episode": args.case4,
+        "seed": info1["seed"],
+        "drawn_targets": info1["drawn_targets"],
+        "search": {k: v for k, v in vars(args).items() if k not in ("out", "write")}
         | {
-            "admissible_draws": len(ranked),
-            "candidates": [c[:3] for c in scored],
-            "start": start,
-            "loss": f,
-            "snr0_after_all_stage": unrounded,
+            "case1": {k: v for k, v in info1.items() if k not in ("seed", "drawn_targets")},
+            "losses": losses,
+            "snr0_unrounded": unrounded,
         },
     }
-    _finish(targets, snr0, arc, record, before, args.write, log)
+    if info4 is not None:
+        record |= {"case4_seed": info4["seed"], "case4_drawn_targets": info4["drawn_targets"]}
+        record["search"]["case4"] = {k: v for k, v in info4.items() if k not in ("seed", "drawn_targets")}
+    _finish(params, record, before, args.write, args.out, log)
 
 
-def _finish(targets: list[Spawn], snr0: float, arc: Arc, record: dict[str, Any], before: dict, write: bool, log: Any) -> None:
-    """Evaluates the result on 10 episodes, completes the record and (``write``) writes it, the
-    case files and the report."""
-    after = utilities(targets, snr0, arc, 10, REPORTED)
-    log(f"10 episodes: loss {cell_loss(after):.4f}; SNR0 {snr0:.4f}; {arc}")
-    for c in narrative.checks([t.target() for t in targets]):
-        log(f"  {'ok ' if c.holds else 'NO '} {c.name}: {c.measured}")
+def params_of(record: dict[str, Any]) -> Params:
+    """The parameters a record holds."""
+    case4 = record.get("case4_targets")
+    return Params(
+        tuple(Spawn(**t) for t in record["targets"]),
+        float(record["snr0"]),
+        Arc(**record["arc"]),
+        None if case4 is None else tuple(Spawn(**t) for t in case4),
+    )
+
+
+def adopt(path: Path, alternative: Path | None = None, tried: Sequence[Path] = ()) -> None:
+    """Commits the record of a search (``--out``): the record (with the other search's cells
+    and loss as ``alternative``, and the refinements ``tried`` and not adopted), the case files
+    and the report."""
+    record = json.loads(path.read_text(encoding="utf-8"))
+    if alternative is not None:
+        other = json.loads(alternative.read_text(encoding="utf-8"))
+        record["alternative"] = {k: other[k] for k in ("case4_episode", "snr0", "arc", "cells", "search")}
+    record["tried"] = []
+    for t in tried:
+        other = json.loads(t.read_text(encoding="utf-8"))
+        record["tried"].append({"refinement": other["search"]["refinements"][-1], "snr0": other["snr0"], "cells": other["cells"]})
+    p = params_of(record)
+    for episode in p.episodes():
+        broken = [
+            c.name for c in narrative.checks([t.target() for t in p.episodes()[episode]], p.sentences(episode)) if not c.holds
+        ]
+        if broken:
+            raise SystemExit(f"{path}: {episode}'s episode breaks {', '.join(broken)}; not adopted")
+    files.write_text(make_cases.RECORD, json.dumps(record, indent=2) + "\n")
+    make_cases.write_cases(p.targets, p.arc, record["provenance"], case4_targets=p.case4)
+    from cdrl.scenarios import calibration_report
+
+    calibration_report.write(ROOT / "docs")
+
+
+def _finish(
+    p: Params, record: dict[str, Any], before: dict[str, Any], write: bool, out: Path | None, log: Callable[[str], None]
+) -> None:
+    """Evaluates the result on 10 episodes, completes the record and writes it (``write``: the
+    record, the case files and the report; ``out``: the record alone)."""
+    after = utilities(p, 10, REPORTED)
+    log(f"10 episodes: loss {cell_loss(after):.4f}; SNR0 {p.snr0:.4f}; {p.arc}")
+    for episode in p.episodes():
+        for c in narrative.checks([t.target() for t in p.episodes()[episode]], p.sentences(episode)):
+            log(f"  {episode} {'ok ' if c.holds else 'NO '} {c.name}: {c.measured}")
     record |= {
-        "snr0": snr0,
-        "arc": asdict(arc),
-        "targets": [asdict(t) for t in targets],
-        "before": {"seed": BEFORE_SEED, "snr0": BEFORE_SNR0, "arc": asdict(BEFORE_ARC), "cells": _cells_json(before)},
+        "snr0": p.snr0,
+        "arc": asdict(p.arc),
+        "targets": [asdict(t) for t in p.targets],
+        "case4_targets": None if p.case4 is None else [asdict(t) for t in p.case4],
+        "before": {k: before[k] for k in ("provenance", "snr0", "arc", "cells")} | {"targets": before["targets"]},
         "cells": _cells_json(after),
         "paper": _cells_json(PAPER),
     }
     text = json.dumps(record, indent=2)
     log(text)
+    if out is not None:
+        files.write_text(out, text + "\n")
     if write:
         files.write_text(make_cases.RECORD, text + "\n")
-        make_cases.write_cases(targets, arc, record["provenance"])
+        make_cases.write_cases(p.targets, p.arc, record["provenance"], case4_targets=p.case4)
         from cdrl.scenarios import calibration_report
 
         calibration_report.write(ROOT / "docs")

@@ -4,8 +4,9 @@ The case files are generated, never edited by hand: ``calibrate_cases.py`` choos
 test episode (a draw of the spawn model, refined inside the model's ranges) and Case III's arc,
 then calls :func:`write_cases`, which writes
 
-- ``case1.toml`` (equal weights), ``case2.toml`` (asset weights) and ``case4.toml``
-  (interference regions), which share the episode's targets;
+- ``case1.toml`` (equal weights) and ``case2.toml`` (asset weights), which share the episode's
+  targets, and ``case4.toml`` (interference regions), on the same episode or on one of its own
+  (``case4_targets`` in the record; docs/case-calibration.md says which and why);
 - ``case3_slow.toml`` and ``case3_fast.toml``, the paper's targets 3 and 5 and the arc target 4
   at the calibrated radius and span, differing only in the arc's angular rate.
 
@@ -38,9 +39,12 @@ T0_S = 2.5
 
 @dataclass(frozen=True)
 class Spawn:
-    """One target in the spawn model's own coordinates (docs/model.md §2): the slot it appears
-    (a multiple of 100), its range (m) and azimuth (rad) there, its speed (m/s) and heading (rad)."""
+    """One target in the spawn model's own coordinates (docs/model.md §2): the paper's number
+    for it (``label``, the case file's ``id``; the sentences of ``narrative`` assign it), the slot
+    it appears (a multiple of 100), its range (m) and azimuth (rad) there, its speed (m/s) and
+    heading (rad)."""
 
+    label: int
     appear_slot: int
     range_m: float
     azimuth_rad: float
@@ -48,8 +52,9 @@ class Spawn:
     heading_rad: float
 
     def target(self) -> dict[str, Any]:
-        """The ``[[targets]]`` entry: appearance slot, position (m) and velocity (m/s)."""
+        """The ``[[targets]]`` entry: the paper's number, appearance slot, position (m) and velocity (m/s)."""
         return {
+            "id": int(self.label),
             "appear_slot": int(self.appear_slot),
             "position_m": [self.range_m * math.cos(self.azimuth_rad), self.range_m * math.sin(self.azimuth_rad)],
             "velocity_mps": [self.speed_mps * math.cos(self.heading_rad), self.speed_mps * math.sin(self.heading_rad)],
@@ -76,15 +81,29 @@ class Arc:
 def draw(seed: int) -> list[Spawn]:
     """One 10 000-slot episode of the spawn model from ``numpy.random.default_rng(seed)``: a
     try every 100 slots with probability 0.03; range U[5, 15] km, azimuth U[0, 2π), speed
-    U[0.5, 2] m/s, heading U[0, 2π)."""
+    U[0.5, 2] m/s, heading U[0, 2π). Labelled 1, 2, … in order of appearance (the search
+    relabels a draw by the sentences: ``calibrate_cases.labelled``)."""
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[Spawn] = []
     for slot in range(0, SLOTS, 100):
         if rng.random() < 0.03:
             r, az = rng.uniform(5000.0, 15000.0), rng.uniform(0.0, 2 * math.pi)
             v, heading = rng.uniform(0.5, 2.0), rng.uniform(0.0, 2 * math.pi)
-            out.append(Spawn(slot, r, az, v, heading))
+            out.append(Spawn(len(out) + 1, slot, r, az, v, heading))
     return out
+
+
+def relabel(targets: Sequence[Spawn], labels: Sequence[int]) -> list[Spawn]:
+    """``targets`` with the paper's numbers ``labels`` (one per target, in order)."""
+    return [
+        Spawn(k, t.appear_slot, t.range_m, t.azimuth_rad, t.speed_mps, t.heading_rad)
+        for t, k in zip(targets, labels, strict=True)
+    ]
+
+
+def in_file_order(targets: Sequence[Spawn]) -> list[Spawn]:
+    """Targets as a case file lists them: by appearance, then by number."""
+    return sorted(targets, key=lambda t: (t.appear_slot, t.label))
 
 
 def targets_toml(targets: Sequence[Mapping[str, Any]]) -> str:
@@ -92,7 +111,7 @@ def targets_toml(targets: Sequence[Mapping[str, Any]]) -> str:
     for t in targets:
         (x, y), (vx, vy) = t["position_m"], t["velocity_mps"]
         blocks.append(
-            f"[[targets]]\nappear_slot = {int(t['appear_slot'])}\n"
+            f"[[targets]]\nid = {int(t['id'])}\nappear_slot = {int(t['appear_slot'])}\n"
             f"position_m = [{x:.3f}, {y:.3f}]\nvelocity_mps = [{vx:.6f}, {vy:.6f}]\n"
         )
     return "\n".join(blocks)
@@ -173,13 +192,18 @@ max_age_slots = 10000
 """
 
 
-def case_texts(targets: Sequence[Spawn], arc: Arc, provenance: str = "calibrated") -> dict[str, str]:
-    """The text of every case file, by scenario name."""
-    entries = [s.target() for s in targets]
-    texts = {
-        name: HEADER.format(title=title, provenance=provenance, name=name) + extra + "\n" + targets_toml(entries)
-        for name, (title, extra) in FROZEN.items()
-    }
+def case_texts(
+    targets: Sequence[Spawn], arc: Arc, provenance: str = "calibrated", case4_targets: Sequence[Spawn] | None = None
+) -> dict[str, str]:
+    """The text of every case file, by scenario name (Case IV on ``case4_targets`` when given,
+    else on Case I's episode)."""
+    episodes = {"case1": targets, "case2": targets, "case4": targets if case4_targets is None else case4_targets}
+    texts = {}
+    for name, (title, extra) in FROZEN.items():
+        if name == "case4" and case4_targets is not None:
+            title = title.replace("Case I's targets", "its own episode of the spawn model")
+        entries = [s.target() for s in in_file_order(episodes[name])]
+        texts[name] = HEADER.format(title=title, provenance=provenance, name=name) + extra + "\n" + targets_toml(entries)
     lo, hi = arc.centre_rad - arc.half_span_rad, arc.centre_rad + arc.half_span_rad
     for name, rate in ARC_RATES.items():
         texts[name] = CASE3.format(
@@ -200,16 +224,25 @@ def case_texts(targets: Sequence[Spawn], arc: Arc, provenance: str = "calibrated
 
 
 def read_record(path: Path = RECORD) -> tuple[list[Spawn], Arc, dict[str, Any]]:
-    """The committed calibration: the episode's targets, the arc and the rest of the record."""
+    """The committed calibration: the episode's targets, the arc and the rest of the record
+    (Case IV's own episode, if any, is :func:`case4_of`)."""
     record = json.loads(path.read_text(encoding="utf-8"))
     targets = [Spawn(**t) for t in record["targets"]]
     return targets, Arc(**record["arc"]), record
 
 
-def write_cases(targets: Sequence[Spawn], arc: Arc, provenance: str, out: Path = HERE) -> list[Path]:
+def case4_of(record: Mapping[str, Any]) -> list[Spawn] | None:
+    """Case IV's own episode in a record, or None where Case IV shares Case I's."""
+    own = record.get("case4_targets")
+    return None if own is None else [Spawn(**t) for t in own]
+
+
+def write_cases(
+    targets: Sequence[Spawn], arc: Arc, provenance: str, out: Path = HERE, case4_targets: Sequence[Spawn] | None = None
+) -> list[Path]:
     """Writes every case file into ``out`` (atomically, one file at a time)."""
     paths = []
-    for name, text in case_texts(targets, arc, provenance).items():
+    for name, text in case_texts(targets, arc, provenance, case4_targets).items():
         path = out / f"{name}.toml"
         files.write_text(path, text)
         paths.append(path)
@@ -218,7 +251,7 @@ def write_cases(targets: Sequence[Spawn], arc: Arc, provenance: str, out: Path =
 
 def main() -> None:
     targets, arc, record = read_record()
-    for path in write_cases(targets, arc, record["provenance"]):
+    for path in write_cases(targets, arc, record["provenance"], case4_targets=case4_of(record)):
         print(path)
 
 

@@ -138,7 +138,7 @@ impl Default for SpawnConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeasurementConfig {
-    /// Reference SNR `SNR0` (linear). Default 2.66 (4.25 dB), held by the case calibration on the
+    /// Reference SNR `SNR0` (linear). Default 2.492 (3.97 dB), fitted by the case calibration on the
     /// paper's baseline Table (`docs/case-calibration.md`); 1 (0 dB) is the uncalibrated override.
     pub snr0: f64,
     /// Reference range `r0` (m). Default 3000.
@@ -156,7 +156,7 @@ pub struct MeasurementConfig {
 impl Default for MeasurementConfig {
     fn default() -> Self {
         Self {
-            snr0: 2.66,
+            snr0: 2.492,
             reference_range_m: 3000.0,
             reference_dwell_s: 1.0,
             range_noise_var_m2: 16.0,
