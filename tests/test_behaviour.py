@@ -73,7 +73,7 @@ def runs() -> dict[tuple[str, str], cdrl.EvaluationResult]:
     return {
         (m, c): cdrl.evaluate(baseline(m), c, episodes=1, progress=False)
         for m in ("ea", "oa")
-        for c in ("case1", "case2", "case4")
+        for c in ("case1", "case2", "case4", "case4_clear")
     }
 
 
@@ -86,11 +86,11 @@ def pooled_correlation(r: cdrl.EvaluationResult) -> float:
 def test_a_feature_blind_allocation_scores_zero_and_the_optimal_one_responds(runs: dict) -> None:
     # EA ignores weights and interference: within a slot its shares are equal in both runs.
     assert behaviour.weight_response(runs[("ea", "case1")], runs[("ea", "case2")]).correlation == 0.0
-    assert behaviour.interference_response(runs[("ea", "case1")], runs[("ea", "case4")]).correlation == 0.0
+    assert behaviour.interference_response(runs[("ea", "case4_clear")], runs[("ea", "case4")]).correlation == 0.0
     # OA minimises Σ w c: a heavier or noisier target is worth more dwell.
     w, i = (
         behaviour.weight_response(runs[("oa", "case1")], runs[("oa", "case2")]),
-        behaviour.interference_response(runs[("oa", "case1")], runs[("oa", "case4")]),
+        behaviour.interference_response(runs[("oa", "case4_clear")], runs[("oa", "case4")]),
     )
     assert w.correlation > 0.5 and w.slope > 0 and w.slots > 1000
     assert i.correlation > 0.5 and i.slope > 0 and i.slots > 100

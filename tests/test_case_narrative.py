@@ -99,6 +99,8 @@ def test_the_checks_read_the_labels_not_the_order_of_appearance() -> None:
 
 def test_the_episodes_hold_the_papers_five_targets_inside_the_spawn_model() -> None:
     assert _targets("case2") == _targets("case1")
+    assert _targets("case4_clear") == _targets("case4")
+    assert "interference" not in tomllib.loads(cdrl.scenarios.path_of("case4_clear").read_text(encoding="utf-8"))
     for case in ("case1", "case4"):
         targets = _targets(case)
         assert sorted(t["id"] for t in targets) == list(narrative.LABELS)

@@ -5,6 +5,7 @@ step by step (observations, rewards, metrics, track states, truth) to 1e-9; unde
 random streams, their episode statistics must agree within confidence intervals.
 """
 
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -114,8 +115,11 @@ def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
 # exponential in the initiation buffers (30 there; 5 s a slot). dense_20 checks N > 5.
 @pytest.mark.parametrize("name", [n for n in scenarios.NAMES if n != "dense_30"])
 def test_step_by_step_on_every_case_file(name: str) -> None:
-    # The dense scenarios' 10-30 tracks make the numpy reference slow: shorter episodes.
-    slots = 400 if name in scenarios.PAPER_NAMES else 150
+    # The dense scenarios' 10-30 tracks make the numpy reference slow: shorter episodes. An
+    # episode whose first target appears late (Case IV's, at slot 3200) runs until 400 slots past it.
+    listed = tomllib.loads(scenarios.path_of(name).read_text(encoding="utf-8"))
+    first = min((int(t["appear_slot"]) for t in listed.get("targets", []) + listed.get("arc_targets", [])), default=0)
+    slots = first + 400 if name in scenarios.PAPER_NAMES else 150
     scenario = scenarios.load(name, time={"episode_slots": slots})
     seen = run_pair(scenario, slots + 100, seed=sum(map(ord, name)))  # past the end and into a second episode
     assert seen["confirmations"] >= 1 and seen["zero"] > 0 and seen["over"] > 0 and seen["resets"] == 1

@@ -2,8 +2,10 @@
 findings): the weights of Case II, the interference regions of Case IV, the fast arc target of
 Case III.
 
-Cases II and IV are Case I's targets with one thing changed, so the measure is a paired
-comparison of the same policy's recorded episodes (episode 0, the same noise stream): in every
+Case II is Case I's episode with one thing changed, and Case IV its own episode with one thing
+changed against ``case4_clear`` (the same targets without the interference regions), so the
+measure is a paired comparison of the same policy's recorded episodes (episode 0, the same noise
+stream): in every
 slot where both runs track the same set of at least two targets, each track's **change of dwell
 share** (its dwell over the slot's total, case minus Case I) against the feature, both taken
 relative to the slot's mean. The response is their pooled correlation (the *within-slot*
@@ -133,10 +135,11 @@ def inside_interference(result: EvaluationResult) -> np.ndarray:
     return inside
 
 
-def interference_response(case1: EvaluationResult, case4: EvaluationResult) -> Response:
+def interference_response(clear: EvaluationResult, case4: EvaluationResult) -> Response:
     """Case IV: the dwell share's response to a target being inside an interference region
-    (the paper: more dwell inside the regions); ``slope`` is the share gained inside."""
-    return _paired(case1, case4, inside_interference(case4))
+    (the paper: more dwell inside the regions), against the same episode without the regions
+    (``case4_clear``); ``slope`` is the share gained inside."""
+    return _paired(clear, case4, inside_interference(case4))
 
 
 def dwell_on(result: EvaluationResult, target: int) -> float:
@@ -182,7 +185,7 @@ FINDINGS = (
     Finding("case3_fast", "case3_slow", "Case III: arc target, fast − slow dwell (s)", arc_response),
     Finding(
         "case4",
-        "case1",
+        "case4_clear",
         "Case IV: interference, corr(inside, Δ share)",
         lambda ref, run: interference_response(ref, run).correlation,
     ),

@@ -90,7 +90,7 @@ def is_test_scenario(text: str) -> bool:
     results are the reported ones; an agent trained on one is tested on its training data."""
     from cdrl import reporting, scenarios
 
-    tests = (*reporting.CASES, *reporting.DENSE_CASES)
+    tests = (*reporting.CASES, *reporting.REFERENCE_CASES, *reporting.DENSE_CASES)
     if not text.endswith(".toml"):
         return text.lower() in tests
     # A path to a shipped test file is the same file under another name.

@@ -28,6 +28,7 @@ TITLES = {
     "case3_slow": "Case III (slow)",
     "case3_fast": "Case III (fast)",
     "case4": "Case IV",
+    "case4_clear": "Case IV without its regions",
     "train": "train",
     "dense_10": "dense_10 (N = 10)",
     "dense_20": "dense_20 (N = 20)",
@@ -37,6 +38,9 @@ TITLES = {
 #: The dense test cases (docs/model.md §10), where the agents that run at any number of track
 #: slots meet the baselines.
 DENSE_CASES = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
+#: Episodes that are no case of the paper but the reference a behaviour finding is paired with
+#: (``cdrl.behaviour.FINDINGS``): evaluated for it, never reported as a case.
+REFERENCE_CASES = ("case4_clear",)
 BASELINES = ("EA", "DA", "OA")
 SUMMARY_FORMAT_VERSION = 2
 # Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).

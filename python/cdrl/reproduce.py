@@ -35,6 +35,7 @@ from cdrl.policies import Policy
 from cdrl.reporting import (
     CASES,
     DENSE_CASES,
+    REFERENCE_CASES,
     TITLES,
     MethodResults,
     behaviour_tables,
@@ -166,6 +167,9 @@ def reproduce(
     methods |= {b.upper(): [(None, baseline(b))] for b in ("ea", "da", "oa")}
     workers = min(2, os.cpu_count() or 1) if workers is None else workers
     table = evaluate_methods(methods, CASES, episodes, seed, out, workers, **overrides)
+    # The behaviour findings' reference episodes: each finding reads episode 0 alone, which is the
+    # same episode however many are run.
+    references = evaluate_methods(methods, REFERENCE_CASES, 1, seed, out, workers, **overrides)
     # Beyond the paper: the agents trained for any number of track slots, and the baselines, on
     # the dense cases.
     dense_agents = [LEARNED[n] for n in learned if recipes.trains_dense(pretrained.AGENTS[n])]
@@ -182,7 +186,7 @@ def reproduce(
     sw = sweep("case1", episodes=sweep_episodes, seed=seed, **overrides)
     sw.save(out / "sweep_case1.json")
     plot_sweep(sw, figures / "case1_sweep.png", references={m: table[(m, "case1")].results[0] for m in LEARNED.values()})
-    text = report(table, episodes, seed, dense)
+    text = report(table, episodes, seed, dense, references)
     files.write_text(out / "reproduction.md", text)
     write_summary(out / "summary.json", table | dense)
     log.info("wrote %s, %s and %s", out / "reproduction.md", out / "summary.json", figures)
@@ -202,9 +206,11 @@ def report(
     episodes: int,
     seed: int,
     dense: dict[tuple[str, str], MethodResults] | None = None,
+    references: dict[tuple[str, str], MethodResults] | None = None,
 ) -> str:
     """``reproduction.md``: the paper's tables with across-seed statistics, then (``dense``)
-    the methods that act at any number of track slots on the dense cases."""
+    the methods that act at any number of track slots on the dense cases. ``references``: the
+    behaviour findings' reference episodes (:data:`cdrl.reporting.REFERENCE_CASES`)."""
     seeds_line = "; ".join(
         f"{m}: seeds {', '.join(str(s) for s in mr.seeds)}" for (m, c), mr in table.items() if c == "case1" and mr.seeds
     )
@@ -233,7 +239,7 @@ def report(
         *report_sections(table)[1:],
         "## Behaviour: how the dwell answers each case's feature\n\nFrom each seed's recorded episode 0, paired with "
         "the same policy's episode 0 of the reference case (`cdrl.behaviour`: a policy blind to the feature scores 0, "
-        "EA exactly). Positive shows the paper's behaviour.\n\n" + behaviour_tables(table),
+        "EA exactly). Positive shows the paper's behaviour.\n\n" + behaviour_tables(table | (references or {})),
         "## Case I: track initiation time T_init (s), mean [95 % interval]\n\n" + t_init,
         "## Decision latency, Case I (µs per radar per slot, batched over seeds and episodes; the paper: 1.9 ms "
         "for the learned agents, 5.4 ms for OA)\n\nThe baselines run side by side and each rule's call returns the "

@@ -23,7 +23,17 @@ __all__ = ["DENSE_NAMES", "NAMES", "PAPER_NAMES", "Scenario", "check_keywords", 
 
 _HERE = Path(__file__).parent
 #: The paper's scenarios (five track slots).
-PAPER_NAMES: tuple[str, ...] = ("train", "train_randomized", "train_long", "case1", "case2", "case3_slow", "case3_fast", "case4")
+PAPER_NAMES: tuple[str, ...] = (
+    "train",
+    "train_randomized",
+    "train_long",
+    "case1",
+    "case2",
+    "case3_slow",
+    "case3_fast",
+    "case4",
+    "case4_clear",
+)
 #: Beyond the paper: 10-30 track slots and the targets to fill them (``make_dense.py``, docs/model.md §10).
 DENSE_NAMES: tuple[str, ...] = ("train_dense", "train_mixed", "dense_10", "dense_20", "dense_20_threat", "dense_30")
 NAMES: tuple[str, ...] = PAPER_NAMES + DENSE_NAMES

@@ -6,7 +6,9 @@ then calls :func:`write_cases`, which writes
 
 - ``case1.toml`` (equal weights) and ``case2.toml`` (asset weights), which share the episode's
   targets, and ``case4.toml`` (interference regions), on the same episode or on one of its own
-  (``case4_targets`` in the record; docs/case-calibration.md says which and why);
+  (``case4_targets`` in the record; docs/case-calibration.md says which and why), with
+  ``case4_clear.toml``, Case IV's episode without its regions: the reference its behaviour
+  finding is paired with (``cdrl.behaviour``);
 - ``case3_slow.toml`` and ``case3_fast.toml``, the paper's targets 3 and 5 and the arc target 4
   at the calibrated radius and span, differing only in the arc's angular rate.
 
@@ -140,6 +142,11 @@ FROZEN = {
         "\n[[interference]]\nx_min_m = 0.0\nx_max_m = 10000.0\ny_min_m = -10000.0\ny_max_m = 0.0\nnoise_factor = 7.0\n"
         "\n[[interference]]\nx_min_m = -5000.0\nx_max_m = 0.0\ny_min_m = 0.0\ny_max_m = 10000.0\nnoise_factor = 10.0\n",
     ),
+    "case4_clear": (
+        "Case IV's episode without its interference regions: not a case of the paper, the reference of\n"
+        "# Case IV's behaviour finding (cdrl.behaviour), run on the same noise streams.",
+        "",
+    ),
 }
 
 CASE3 = """# Case III: maneuvering targets and beam misalignment (docs/model.md §7), {speed} arc target
@@ -197,10 +204,11 @@ def case_texts(
 ) -> dict[str, str]:
     """The text of every case file, by scenario name (Case IV on ``case4_targets`` when given,
     else on Case I's episode)."""
-    episodes = {"case1": targets, "case2": targets, "case4": targets if case4_targets is None else case4_targets}
+    fourth = targets if case4_targets is None else case4_targets
+    episodes = {"case1": targets, "case2": targets, "case4": fourth, "case4_clear": fourth}
     texts = {}
     for name, (title, extra) in FROZEN.items():
-        if name == "case4" and case4_targets is not None:
+        if name in ("case4", "case4_clear") and case4_targets is not None:
             title = title.replace("Case I's targets", "its own episode of the spawn model")
         entries = [s.target() for s in in_file_order(episodes[name])]
         texts[name] = HEADER.format(title=title, provenance=provenance, name=name) + extra + "\n" + targets_toml(entries)
