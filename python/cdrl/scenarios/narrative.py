@@ -209,61 +209,52 @@ def _farthest(label: int, start: int, stop: int) -> Callable[[Scene], tuple[floa
     return test
 
 
-def _needs(label: int, scene: Scene) -> Trajectory | None:
-    path = scene.paths.get(label)
-    return path if path is not None and len(path.xy) else None
+Measure = Callable[[Trajectory], tuple[float, str]]
 
 
-def _approach_radar(label: int) -> Callable[[Scene], tuple[float, str]]:
+def _of_target(label: int, measure: Measure) -> Callable[[Scene], tuple[float, str]]:
+    """A check of target ``label``'s path by ``measure`` (margin, text), failing by a wide
+    margin where the episode has no such target."""
+
     def test(scene: Scene) -> tuple[float, str]:
-        path = _needs(label, scene)
-        if path is None:
+        path = scene.paths.get(label)
+        if path is None or not len(path.xy):
             return -10.0, f"no target {label}"
-        r = path.range_m()
-        fall = float(r[0] - r.min())
-        margin = min((fall - APPROACH_M) / APPROACH_M, (ZONE_M - float(r.min())) / APPROACH_M)
-        return margin, f"target {label}: range {r[0] / 1e3:.1f} km → nearest {r.min() / 1e3:.1f} km"
+        margin, text = measure(path)
+        return margin, f"target {label}: {text}"
 
     return test
 
 
-def _steady(label: int) -> Callable[[Scene], tuple[float, str]]:
-    def test(scene: Scene) -> tuple[float, str]:
-        path = _needs(label, scene)
-        if path is None:
-            return -10.0, f"no target {label}"
-        r = path.range_m()
-        span = float(r.max() - r.min())
-        margin = min((ZONE_M - float(r.max())) / STEADY_SPAN_M, (STEADY_SPAN_M - span) / STEADY_SPAN_M)
-        return margin, f"target {label}: range {r.min() / 1e3:.1f}–{r.max() / 1e3:.1f} km"
-
-    return test
+def _approach_radar(path: Trajectory) -> tuple[float, str]:
+    r = path.range_m()
+    fall = float(r[0] - r.min())
+    margin = min((fall - APPROACH_M) / APPROACH_M, (ZONE_M - float(r.min())) / APPROACH_M)
+    return margin, f"range {r[0] / 1e3:.1f} km → nearest {r.min() / 1e3:.1f} km"
 
 
-def _asset(label: int) -> Callable[[Scene], tuple[float, str]]:
-    def test(scene: Scene) -> tuple[float, str]:
-        path = _needs(label, scene)
-        if path is None:
-            return -10.0, f"no target {label}"
-        d = path.asset_m()
-        fall = float(d[0] - d.min())
-        # "continues to approach it over time": the nearest point comes in the last third of its life.
-        late = float(np.argmin(d)) / max(1, len(d) - 1)
-        margin = min((ZONE_M - float(d[0])) / APPROACH_M, (fall - APPROACH_M) / APPROACH_M, (late - 2 / 3) * 3)
-        return margin, f"target {label}: to the asset {d[0] / 1e3:.1f} km → {d.min() / 1e3:.1f} km"
-
-    return test
+def _steady(path: Trajectory) -> tuple[float, str]:
+    r = path.range_m()
+    span = float(r.max() - r.min())
+    margin = min((ZONE_M - float(r.max())) / STEADY_SPAN_M, (STEADY_SPAN_M - span) / STEADY_SPAN_M)
+    return margin, f"range {r.min() / 1e3:.1f}–{r.max() / 1e3:.1f} km"
 
 
-def _weight_rises(label: int, start: int, stop: int, *, held: bool = False) -> Callable[[Scene], tuple[float, str]]:
+def _asset(path: Trajectory) -> tuple[float, str]:
+    d = path.asset_m()
+    fall = float(d[0] - d.min())
+    # "continues to approach it over time": the nearest point comes in the last third of its life.
+    late = float(np.argmin(d)) / max(1, len(d) - 1)
+    margin = min((ZONE_M - float(d[0])) / APPROACH_M, (fall - APPROACH_M) / APPROACH_M, (late - 2 / 3) * 3)
+    return margin, f"to the asset {d[0] / 1e3:.1f} km → {d.min() / 1e3:.1f} km"
+
+
+def _weight_rises(start: int, stop: int, *, held: bool = False) -> Measure:
     """Present on the window, inside a zone on most of it, and its weight ends the window above
     where it entered (``held``: a weight that appears with the target and stays, for target 3,
     whose weight "does not change significantly")."""
 
-    def test(scene: Scene) -> tuple[float, str]:
-        path = _needs(label, scene)
-        if path is None:
-            return -10.0, f"no target {label}"
+    def measure(path: Trajectory) -> tuple[float, str]:
         cover = float(np.mean(path.present(start, stop)))
         w = path.on(start, stop, path.weight(), 0.0)
         zone = float(np.mean(w > 1.0))
@@ -274,9 +265,22 @@ def _weight_rises(label: int, start: int, stop: int, *, held: bool = False) -> C
             margins.append((zone - WINDOW_COVER) / (1.0 - WINDOW_COVER))
         else:
             margins += [(zone - 0.5) / 0.5, rise]
-        return min(margins), f"target {label}: present {cover:.0%} of [{start}, {stop}], in a zone {zone:.0%}, weight {rise:+.2f}"
+        return min(margins), f"present {cover:.0%} of [{start}, {stop}], in a zone {zone:.0%}, weight {rise:+.2f}"
 
-    return test
+    return measure
+
+
+def _in_region(box: tuple[float, float, float, float]) -> Measure:
+    def measure(path: Trajectory) -> tuple[float, str]:
+        slots = path.slots_in(box)
+        if slots:
+            return (slots - REGION_SLOTS) / REGION_SLOTS, f"{slots} slots in the region"
+        # Outside the whole time: how far its closest approach is from the box, in km.
+        dx = np.maximum(np.maximum(box[0] - path.xy[:, 0], path.xy[:, 0] - box[1]), 0.0)
+        dy = np.maximum(np.maximum(box[2] - path.xy[:, 1], path.xy[:, 1] - box[3]), 0.0)
+        return -1.0 - float(np.hypot(dx, dy).min()) / 1e3, "never in the region"
+
+    return measure
 
 
 def _weighted_during(*windows: tuple[int, int]) -> Callable[[Scene], tuple[float, str]]:
@@ -287,22 +291,6 @@ def _weighted_during(*windows: tuple[int, int]) -> Callable[[Scene], tuple[float
             shares.append(float(np.mean(w > 1.0)))
         text = ", ".join(f"[{a}, {b}] {s:.0%}" for (a, b), s in zip(windows, shares, strict=True))
         return (min(shares) - 0.5) / 0.5, f"a target in a zone on {text}"
-
-    return test
-
-
-def _in_region(label: int, box: tuple[float, float, float, float]) -> Callable[[Scene], tuple[float, str]]:
-    def test(scene: Scene) -> tuple[float, str]:
-        path = _needs(label, scene)
-        if path is None:
-            return -10.0, f"no target {label}"
-        slots = path.slots_in(box)
-        if slots:
-            return (slots - REGION_SLOTS) / REGION_SLOTS, f"target {label}: {slots} slots in the region"
-        # Outside the whole time: how far its closest approach is from the box, in km.
-        dx = np.maximum(np.maximum(box[0] - path.xy[:, 0], path.xy[:, 0] - box[1]), 0.0)
-        dy = np.maximum(np.maximum(box[2] - path.xy[:, 1], path.xy[:, 1] - box[3]), 0.0)
-        return -1.0 - float(np.hypot(dx, dy).min()) / 1e3, f"target {label}: never in the region"
 
     return test
 
@@ -342,14 +330,14 @@ SENTENCES: tuple[Sentence, ...] = (
         "case2",
         "We observe that the weights assigned to Target 1 and Target 2 increase since they approach the radar system.",
         _APPROACH,
-        _approach_radar(1),
+        _of_target(1, _approach_radar),
     ),
     Sentence(
         "approach_2",
         "case2",
         "We observe that the weights assigned to Target 1 and Target 2 increase since they approach the radar system.",
         _APPROACH,
-        _approach_radar(2),
+        _of_target(2, _approach_radar),
     ),
     Sentence(
         "steady_3",
@@ -357,7 +345,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "The weight assigned to Target 3 does not change significantly since its distance to the radar remains "
         "relatively constant, but it still maintains a certain weight because it moves within the high-risk zone near the radar.",
         "range span at most 3 km over its life, and every slot within 10 km of the radar",
-        _steady(3),
+        _of_target(3, _steady),
     ),
     Sentence(
         "asset_5",
@@ -365,7 +353,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "The weight assigned to Target 5 increases because it spawns within the high-risk zone around the asset and "
         "continues to approach it over time.",
         "appears within 10 km of the asset, closes on it by at least 1 km, nearest in the last third of its life",
-        _asset(5),
+        _of_target(5, _asset),
     ),
     Sentence(
         "weights_2",
@@ -373,7 +361,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "The radar system allocates more time to tracking Target 2 during the interval [0, 2000], ... "
         "because the weights assigned to these targets increase during the corresponding intervals.",
         "present " + _WINDOW + ", in a zone on more than half of it, weight higher at its end than at its start",
-        _weight_rises(2, 0, 2000),
+        _of_target(2, _weight_rises(0, 2000)),
     ),
     Sentence(
         "weights_3",
@@ -381,7 +369,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "... to tracking Target 3 during the interval [2000, 4000], ... because the weights assigned to these "
         "targets increase during the corresponding intervals.",
         "present and in a zone " + _WINDOW + " (its weight appears with it and is held: 'does not change significantly')",
-        _weight_rises(3, 2000, 4000, held=True),
+        _of_target(3, _weight_rises(2000, 4000, held=True)),
     ),
     Sentence(
         "weights_5",
@@ -389,7 +377,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "... and to tracking Target 5 during the interval [6000, 9000] because the weights assigned to these targets "
         "increase during the corresponding intervals.",
         "present " + _WINDOW + ", in a zone on more than half of it, weight higher at its end than at its start",
-        _weight_rises(5, 6000, 9000),
+        _of_target(5, _weight_rises(6000, 9000)),
     ),
     Sentence(
         "weighted_scan",
@@ -405,7 +393,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "The red and yellow shaded regions highlight time periods when Target 2 and Target 3 are within "
         "high-interference regions 1 and 2, respectively.",
         "at least 200 slots inside region 1 (a band one can see on a 10 000-slot axis)",
-        _in_region(2, REGION_1),
+        _of_target(2, _in_region(REGION_1)),
     ),
     Sentence(
         "region2_3",
@@ -413,7 +401,7 @@ SENTENCES: tuple[Sentence, ...] = (
         "The red and yellow shaded regions highlight time periods when Target 2 and Target 3 are within "
         "high-interference regions 1 and 2, respectively.",
         "at least 200 slots inside region 2 (a band one can see on a 10 000-slot axis)",
-        _in_region(3, REGION_2),
+        _of_target(3, _in_region(REGION_2)),
     ),
 )
 
