@@ -129,14 +129,16 @@ def test_inspection(short_train: cdrl.Scenario) -> None:
     tracks = env.tracks()
     assert tracks["active"].shape == (2, 5) and tracks["state"].shape == (2, 5, 4)
     assert tracks["covariance"].shape == (2, 5, 4, 4)
-    assert tracks["active"][:, 0].all() and (tracks["target_id"][:, 0] == 1).all()
+    # The episode's first target, which carries the paper's number (target 2: alone first).
+    listed = tomllib.loads(cdrl.scenarios.path_of("case1").read_text())["targets"]
+    lead = min(listed, key=lambda t: t["appear_slot"])
+    assert tracks["active"][:, 0].all() and (tracks["target_id"][:, 0] == lead["id"]).all()
     assert (tracks["target_id"][~tracks["active"]] == -1).all()
     cov = tracks["covariance"][0, 0]
     np.testing.assert_array_equal(cov, cov.T)
     assert np.linalg.eigvalsh(cov).min() > 0
     truth = env.targets()[0]
-    first = min(t["appear_slot"] for t in tomllib.loads(cdrl.scenarios.path_of("case1").read_text())["targets"])
-    assert list(truth["id"]) == [1] and truth["state"].shape == (1, 4) and truth["age"][0] == 150 - first
+    assert list(truth["id"]) == [lead["id"]] and truth["state"].shape == (1, 4) and truth["age"][0] == 150 - lead["appear_slot"]
     assert np.linalg.norm(truth["state"][0, :2] - tracks["state"][0, 0, :2]) < 200.0
 
 
