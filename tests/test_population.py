@@ -217,7 +217,11 @@ def test_changing_one_members_seed_leaves_the_others_bit_identical(module, tmp_p
     ns, n2 = _networks(alone), _networks(a[2])
     for key in ns:
         torch.testing.assert_close(ns[key], n2[key], rtol=1e-4, atol=1e-5)
-    assert checkpoint.load(alone)["lagrange_multipliers"] == pytest.approx(checkpoint.load(a[2])["lagrange_multipliers"])
+    # λ moves by α (Σ τ / T0 − Θmax) a slot with α = 5000: the networks' float32 rounding of a
+    # dwell (the tolerance above) moves it by ~5000 · 2⁻²⁴ ≈ 3e-4, which shows where λ sits at 0.
+    assert checkpoint.load(alone)["lagrange_multipliers"] == pytest.approx(
+        checkpoint.load(a[2])["lagrange_multipliers"], rel=1e-6, abs=1e-3
+    )
 
 
 def test_logs_name_losses_lambda_and_budget(tmp_path: Path) -> None:
