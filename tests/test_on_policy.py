@@ -258,8 +258,10 @@ def test_ppo_with_the_bank_learns_from_the_utility_and_spends_only_what_was_save
     assert [m.name for m in members] == ["CDRL-PPO+B"] * 2
     with pytest.raises(ValueError, match="needs the env it acts in"):
         members[0].act(obs)
-    # The policy, against the bank and the features rebuilt here from what the env reports.
-    scen = scenarios.load("case1", time={"episode_slots": 400})
+    # The policy, against the bank and the features rebuilt here from what the env reports (on
+    # the training scenario, whose skies hold several tracks: the tiny actor's dwells then add up
+    # past Θmax, so the cap and the bank are both exercised).
+    scen = scenarios.load("train", time={"episode_slots": 400})
     env = cdrl.RadarVectorEnv(6, scen, seed=2, observation="centralized", action_space="seconds")
     obs, _ = env.reset(seed=2)
     state = checkpoint.load(paths[0])
