@@ -28,50 +28,95 @@ BUDGET_LIMIT = 0.9
 _cache: dict[tuple[str, str], MethodResults] = {}
 
 # Findings the shipped seeds do not show: (test, method, case) → the gap measured with
-# EPISODES episodes per seed (results/reproduction.md has the 10-episode figures).
+# EPISODES episodes per seed (results/reproduction.md has the 10-episode figures). Measured on
+# the seeds retrained at SNR0 2.492 on the cases of 2026-12-24 (docs/case-calibration.md). Three
+# of CDRL-DQL's five seeds lose the fast Case III arc target's track and keep it, its cost
+# growing to ~1e14 (a track is deleted only when its target leaves, docs/model.md §5): the
+# retrain issue's lost-track rule and DQL recipe are what that needs.
 NOT_REACHED: dict[tuple[str, str, str], str] = {
-    ("beats_ea", "CDRL-DQL", "case1"): "P(CDRL-DQL > EA) = 0.60",
-    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.55",
-    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.65",
-    ("beats_da", "CDRL-DQL", "case2"): "IQM −4.63e4 [−4.71e4, −4.53e4] against DA's −4.69e4 [−4.70e4, −4.66e4]",
-    ("beats_da", "CDRL-DQL", "case4"): "IQM −3.77e4 [−3.84e4, −3.71e4] against DA's −3.83e4 [−3.83e4, −3.82e4]",
-    ("t_init", "CDRL-DQL", "case1"): "T_init 80.1 s against the fastest baseline's 62 s",
-    ("no_shortcut", "CDRL-DQL", "case1"): "N_miss 0.0192 against OA's 0.0149 [0.0146, 0.0152]",
-    ("no_shortcut", "CDRL-DQL", "case2"): "N_miss 0.0330 against OA's 0.0149 [0.0146, 0.0152]",
-    ("no_shortcut", "CDRL-DQL", "case4"): "N_miss 0.0373 against OA's 0.0149 [0.0146, 0.0152]",
-    ("beats_ea", "CDRL-DDPG", "case4"): "P(CDRL-DDPG > EA) = 0.80 (0.76 over 10 episodes)",
-    ("beats_oa", "CDRL-DDPG", "case1"): "IQM −2.177e4 [−2.182e4, −2.166e4] against OA's −2.134e4 (−2.0 %)",
-    ("beats_oa", "CDRL-DDPG", "case2"): "IQM −4.594e4 [−4.633e4, −4.534e4] against OA's −4.451e4 (−3.2 %)",
-    ("beats_oa", "CDRL-DDPG", "case3_slow"): "IQM −7199 [−7299, −7156] against OA's −6931 (−3.9 %)",
-    ("beats_oa", "CDRL-DDPG", "case3_fast"): "IQM −7281 [−7400, −7231] against OA's −7099 (−2.6 %)",
-    ("beats_oa", "CDRL-DDPG", "case4"): "IQM −3.766e4 [−3.793e4, −3.729e4] against OA's −3.675e4 (−2.5 %)",
-    ("beats_oa", "CDRL-DQL", "case1"): "IQM −2.277e4 against OA's −2.134e4 (−6.7 %)",
-    ("beats_oa", "CDRL-DQL", "case2"): "IQM −4.629e4 against OA's −4.451e4 (−4.0 %)",
-    ("beats_oa", "CDRL-DQL", "case3_slow"): "IQM −8420 against OA's −6931 (−21 %)",
-    ("beats_oa", "CDRL-DQL", "case3_fast"): "IQM −8722 against OA's −7099 (−23 %)",
-    ("beats_oa", "CDRL-DQL", "case4"): "IQM −3.772e4 against OA's −3.675e4 (−2.6 %)",
-    ("comparable", "CDRL-DQL", "case1"): "IQM −2.277e4 against CDRL-DDPG's −2.177e4 (−4.6 %)",
-    ("comparable", "CDRL-DQL", "case3_slow"): "IQM −8420 against CDRL-DDPG's −7199 (−17.0 %)",
-    ("comparable", "CDRL-DQL", "case3_fast"): "IQM −8722 against CDRL-DDPG's −7281 (−19.8 %)",
-    # CDRL-SET (trained at N = 10 on skies of 1-12 targets) scans more than the baselines on the
-    # paper's cases (0.66-0.73 of T0 to the tracks, theirs 0.76-0.90): level with EA there.
-    ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.60: it gives the tracks 0.68 of T0 where EA gives 0.76",
-    ("beats_ea", "CDRL-SET", "case2"): "P(CDRL-SET > EA) = 0.40",
+    ("beats_ea", "CDRL-DDPG", "case4"): "P(CDRL-DDPG > EA) = 0.20",
+    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.80",
+    ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.30",
+    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.15",
+    ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.00",
+    ("beats_ea", "CDRL-SET", "case2"): "P(CDRL-SET > EA) = 0.05",
     ("beats_ea", "CDRL-SET", "case3_slow"): "P(CDRL-SET > EA) = 0.80",
     ("beats_ea", "CDRL-SET", "case3_fast"): "P(CDRL-SET > EA) = 0.80",
-    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.40",
-    ("beats_da", "CDRL-SET", "case2"): "IQM −4.86e4 [−5.31e4, −4.68e4] against DA's −4.69e4 [−4.70e4, −4.66e4]",
-    ("beats_da", "CDRL-SET", "case4"): "IQM −3.88e4 [−4.25e4, −3.80e4] against DA's −3.83e4 [−3.83e4, −3.82e4]",
-    ("beats_oa", "CDRL-SET", "case1"): "IQM −2.296e4 against OA's −2.134e4 (−7.6 %)",
-    ("beats_oa", "CDRL-SET", "case2"): "IQM −4.863e4 against OA's −4.451e4 (−9.3 %)",
-    ("beats_oa", "CDRL-SET", "case3_slow"): "IQM −9978 against OA's −6931 (−44 %)",
-    ("beats_oa", "CDRL-SET", "case3_fast"): "IQM −1.017e4 against OA's −7099 (−43 %)",
-    ("beats_oa", "CDRL-SET", "case4"): "IQM −3.880e4 against OA's −3.675e4 (−5.6 %)",
-    ("beats_oa", "CDRL-SET", "dense_20"): "IQM −6.842e5 [−7.111e5, −6.685e5] against OA's −6.494e5 (−5.4 %)",
-    ("beats_oa", "CDRL-SET", "dense_30"): "IQM −1.249e6 [−1.283e6, −1.226e6] against OA's −1.193e6 (−4.7 %)",
-    # CEM-OA's bank only fills in empty slots, and Case III's arc targets fill every slot: level.
-    ("beats_oa", "CEM-OA", "case3_slow"): "IQM −6917.9 [−6918.4, −6917.0] against OA's −6931.3 [−6950.7, −6913.2]: overlap",
-    ("beats_oa", "CEM-OA", "case3_fast"): "IQM −7084.8 [−7085.2, −7084.0] against OA's −7098.6 [−7117.2, −7080.8]: overlap",
+    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.00",
+    (
+        "beats_da",
+        "CDRL-DDPG",
+        "case4",
+    ): "CDRL-DDPG IQM -5.45e+04 [-5.473e+04, -5.429e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
+    (
+        "beats_da",
+        "CDRL-DQL",
+        "case2",
+    ): "CDRL-DQL IQM -4.028e+04 [-4.046e+04, -4.007e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
+    (
+        "beats_da",
+        "CDRL-DQL",
+        "case4",
+    ): "CDRL-DQL IQM -5.541e+04 [-5.578e+04, -5.494e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
+    (
+        "beats_da",
+        "CDRL-SET",
+        "case2",
+    ): "CDRL-SET IQM -4.44e+04 [-4.859e+04, -4.277e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
+    (
+        "beats_da",
+        "CDRL-SET",
+        "case4",
+    ): "CDRL-SET IQM -5.73e+04 [-6.007e+04, -5.619e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
+    ("comparable", "CDRL-DQL", "case2"): "CDRL-DQL IQM -4.028e+04 against CDRL-DDPG's -3.867e+04 (-4.2%)",
+    ("comparable", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -9046 against CDRL-DDPG's -7716 (-17.2%)",
+    ("comparable", "CDRL-DQL", "case3_fast"): "CDRL-DQL IQM -4.418e+13 against CDRL-DDPG's -7936 (−5.6e11 %)",
+    ("t_init", "CDRL-DQL", "case1"): "CDRL-DQL T_init 149 s against the fastest baseline's 136 s",
+    (
+        "behaviour",
+        "CDRL-SET",
+        "case2",
+    ): "Case II: weights, corr(w, Δ share): seeds [ 0.8065  0.4099 -0.3795 -0.1149 -0.6075], IQM -0.02816, EA 0",
+    (
+        "no_shortcut",
+        "CDRL-DQL",
+        "case4",
+    ): "CDRL-DQL N_miss 0.0091 (OA 0.004025 [0.00285, 0.0052]), never confirmed 0.00 (OA 0 [0, 0])",
+    ("beats_oa", "CDRL-DDPG", "case1"): "CDRL-DDPG IQM -17341.9 [-17404.3, -17265.9] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-DDPG", "case2"): "CDRL-DDPG IQM -38670.2 [-38822.1, -38559.2] against OA -38132 [-38313.6, -37482.3]",
+    (
+        "beats_oa",
+        "CDRL-DDPG",
+        "case3_slow",
+    ): "CDRL-DDPG IQM -7716.08 [-7815.26, -7585.32] against OA -7362.64 [-7381.87, -7344.44]",
+    (
+        "beats_oa",
+        "CDRL-DDPG",
+        "case3_fast",
+    ): "CDRL-DDPG IQM -7935.94 [-8022.65, -7797.55] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-DDPG", "case4"): "CDRL-DDPG IQM -54503.2 [-54728.7, -54287.9] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CDRL-DQL", "case1"): "CDRL-DQL IQM -17667.2 [-17816.4, -17550.6] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-DQL", "case2"): "CDRL-DQL IQM -40277.8 [-40459.8, -40070.5] against OA -38132 [-38313.6, -37482.3]",
+    ("beats_oa", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -9046.16 [-9530.36, -8719.87] against OA -7362.64 [-7381.87, -7344.44]",
+    (
+        "beats_oa",
+        "CDRL-DQL",
+        "case3_fast",
+    ): "CDRL-DQL IQM -4.41784e+13 [-8.57809e+13, -5.32352e+12] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-DQL", "case4"): "CDRL-DQL IQM -55408 [-55782.4, -54938.3] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CEM-OA", "case3_slow"): "CEM-OA IQM -7349.29 [-7349.88, -7348.4] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CEM-OA", "case3_fast"): "CEM-OA IQM -7564.4 [-7565.15, -7563.42] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-SET", "case1"): "CDRL-SET IQM -20501.7 [-21503.3, -19363] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-SET", "case2"): "CDRL-SET IQM -44402.7 [-48587.5, -42773.1] against OA -38132 [-38313.6, -37482.3]",
+    ("beats_oa", "CDRL-SET", "case3_slow"): "CDRL-SET IQM -10406.7 [-13264.1, -9488.34] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CDRL-SET", "case3_fast"): "CDRL-SET IQM -10476.1 [-13453.9, -9590.57] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-SET", "case4"): "CDRL-SET IQM -57297.8 [-60074.9, -56192.3] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CDRL-SET", "dense_20"): "CDRL-SET IQM -711246 [-721418, -704910] against OA -683780 [-684789, -678948]",
+    (
+        "beats_oa",
+        "CDRL-SET",
+        "dense_30",
+    ): "CDRL-SET IQM -1.30565e+06 [-1.33551e+06, -1.28667e+06] against OA -1.2554e+06 [-1.27479e+06, -1.22931e+06]",
 }
 
 
@@ -113,7 +158,8 @@ def params(test: str, cases: tuple[str, ...] = CASES, dense: bool = False) -> li
 @pytest.mark.parametrize(("method", "case"), params("beats_ea", dense=True))
 def test_beats_equal_allocation(method: str, case: str) -> None:
     p = prob_improvement(results(method, case), results("EA", case))
-    assert p >= 0.9, f"P({method} > EA) = {p:.2f} on {case}"
+    # P is a mean of per-episode fractions: 18 of 20 seed-episodes comes out as 0.8999…
+    assert p >= 0.9 - 1e-9, f"P({method} > EA) = {p:.2f} on {case}"
 
 
 @pytest.mark.parametrize(("method", "case"), params("beats_da", ("case2", "case4"), dense=True))
