@@ -1,6 +1,7 @@
 //! The step under every combination of the two bookkeeping rules (`scan.drop_tracked`,
 //! `tracker.deletion`), pinned: the Python rollout hash covers the default (truth, truth) only.
-//! The digests were taken before the rules became `bookkeeping` components and did not move.
+//! The digests were taken before the rules became `bookkeeping` components and did not move;
+//! they were re-pinned once, when the case calibration moved SNR0's default to 2.492 (2026-12-24).
 
 mod common;
 
@@ -54,8 +55,8 @@ fn every_bookkeeping_variant_steps_as_pinned() {
 }
 
 const PINNED: [u64; 4] = [
-    0xfad6_5d25_aabf_35eb,
-    0xbb20_0462_4eb8_a78a,
-    0xadfb_2a08_284f_051d,
-    0x3019_51d1_c85f_e51d,
+    0x1e06_c422_6afd_97fb,
+    0x5009_9bc7_cf93_76fa,
+    0x5b76_b977_be26_214a,
+    0xd8d5_f07e_badd_bc26,
 ];

@@ -595,13 +595,25 @@ def _zone_bound_paragraph(record: dict[str, Any], paper: dict[str, dict[str, flo
         f"{need['EA']:.2f} (EA) and {need['DA']:.2f} (DA), so on a shared episode part of Case IV's excess must",
         "come from interfered track-slots outside both zones (A4: only region 2's corner beyond 10 km",
         "of the radar near (−5, 10) km, and region 1's sliver near (10, −2) km, lie there). The paper's",
-        "sentences leave no target to put there: targets 2 and 3, the two it shows in the regions, are",
+        "sentences leave little to put there: targets 2 and 3, the two it shows in the regions, are",
         "inside the zones by its Case II sentences (target 3 within 10 km of the radar all its life,",
-        "target 2 approaching the radar), targets 1 and 5 approach the radar's and the asset's zones,",
-        "and target 4, the farthest over [7000, 9000], is alone at the end. Case IV's own episode is",
-        "bound by its own sentences only, and none of A1–A4 ties its cells to Case II's.",
+        "target 2 approaching the radar) and target 5 starts inside the asset's zone and closes on it;",
+        "only targets 1 and 4, the two farthest, can cross the regions' unweighted corners, and the",
+        f"shared search, free to use them so, {_shared_case4(record)} (the table above). Case IV's own episode is bound",
+        "by its own sentences only, and none of A1–A4 ties its cells to Case II's.",
         "",
     ]
+
+
+def _shared_case4(record: dict[str, Any]) -> str:
+    """How far Case IV's cells ended from the paper's in the shared-episode search."""
+    runs = {record["case4_episode"]: record["cells"]} | (
+        {} if "alternative" not in record else {"shared": record["alternative"]["cells"]}
+    )
+    if "shared" not in runs:
+        return "was not searched"
+    offs = [100 * (1 - runs["shared"]["case4"][r] / record["paper"]["case4"][r]) for r in RULES]
+    return f"still left Case IV's cells {min(offs):.0f}–{max(offs):.0f} % cheaper than the paper's"
 
 
 def _km(v_m: float) -> str:
