@@ -192,3 +192,19 @@ def test_names_are_read_in_any_case_with_the_closest_name_for_a_typo(tmp_path: P
     )
     main([*WRITERS["evaluate"], "--scenario", "Case1", "--out", str(tmp_path)])
     assert (tmp_path / "case1_EA" / "result.json").exists()
+
+
+def test_a_run_that_ends_before_learning_starts_says_so_and_the_option_moves_the_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = ["train", "--algo", "dqn", "--steps", "960", "--num-envs", "8", "--eval-every", "960"]
+    capsys.readouterr()
+    main([*base, "--out", str(tmp_path / "early")])
+    err = capsys.readouterr().err
+    assert "warning: --steps 960 ends at or before learning starts (--learning-starts 5000)" in err
+    main([*base, "--learning-starts", "480", "--out", str(tmp_path / "learns")])
+    assert "warning" not in capsys.readouterr().err
+    from cdrl.agents import checkpoint
+
+    state = checkpoint.load(tmp_path / "learns" / "checkpoint.pt")
+    assert state["config"]["learning_starts"] == 480 and state["updates"] > 0

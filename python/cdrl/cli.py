@@ -214,6 +214,7 @@ def cmd_train(args: argparse.Namespace) -> None:
 
         seeds = [s for s, _ in seed_folders(args.resume)] or None  # a population run resumes every seed
     config.validate()  # before --overwrite removes anything
+    warn_if_nothing_learned(config)
     _remove(previous)
     if args.ray:
         from cdrl.agents.sweeps import train_seeds_on_ray
@@ -224,6 +225,19 @@ def cmd_train(args: argparse.Namespace) -> None:
     where = out if seeds else paths[0]
     print(f"checkpoints: {', '.join(str(p) for p in paths)}")
     print(f"evaluate with `cdrl evaluate --policy {where}`; learning curves: `cdrl plot {paths[0].parent}`")
+
+
+def warn_if_nothing_learned(config: Any) -> None:
+    """One line on stderr when a run will end before its first gradient update: ``--steps`` at
+    or below ``--learning-starts`` (the off-policy trainers act at random until then), so the
+    checkpoint would be the untrained network. The run goes on: a smoke test may want exactly that."""
+    steps, starts = getattr(config, "total_steps", None), getattr(config, "learning_starts", 0)
+    if steps is not None and steps <= starts:
+        print(
+            f"cdrl train: warning: --steps {steps} ends at or before learning starts (--learning-starts {starts}): "
+            "no gradient update will run and the checkpoint is the untrained network",
+            file=sys.stderr,
+        )
 
 
 def _remove(previous: Sequence[Path]) -> None:

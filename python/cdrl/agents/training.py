@@ -64,9 +64,11 @@ class TrainConfig(RunConfig):
 
     total_steps: int = option(800_000, "env steps per seed", flag="steps")
     """Env steps (slots of one radar) to collect per member, over its envs."""
-    updates_per_step: int = 2
+    updates_per_step: int = option(2, "gradient updates per vector step (the update-to-data ratio is this / --num-envs)")
     """Gradient updates per vector step (update-to-data ratio = this / num_envs)."""
-    learning_starts: int = 5_000
+    learning_starts: int = option(
+        5_000, "env steps per seed before learning starts (the off-policy trainers act at random until then)"
+    )
     """Env steps (per member) before learning starts."""
     gamma: float = option(0.9, "discount factor of the returns the agents learn (the paper's: 0.9)")
     """Discount factor (paper: 0.9)."""
