@@ -250,11 +250,11 @@ def test_shards_never_share_streams() -> None:
 
 
 def test_the_command_line_writes_a_dataset_and_refuses_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    main(["rollouts", "--policy", "ea", "--scenario", "case1", "--num-envs", "2", "--episodes", "2", "--slots", "500",
+    main(["rollouts", "--policy", "ea", "--scenario", "case1", "--num-envs", "2", "--episodes", "2", "--chunk-slots", "500",
           "--out", str(tmp_path / "d")])  # fmt: skip
     header, cols = rollouts.read_parquet(tmp_path / "d")
     assert header["episodes"] == 2 and len(cols["env"]) == 2 * 10000
-    for bad in (["--num-envs", "0"], ["--episodes", "-1"], ["--format", "csv"]):
+    for bad in (["--num-envs", "0"], ["--episodes", "-1"], ["--format", "csv"], ["--slots", "500"]):
         with pytest.raises(SystemExit) as e:
             main(["rollouts", "--policy", "ea", "--out", str(tmp_path / "e"), *bad])
         assert e.value.code == 2

@@ -345,8 +345,8 @@ def cmd_ship(args: argparse.Namespace) -> None:
 def cmd_rollouts(args: argparse.Namespace) -> None:
     from cdrl.rollouts import write_dataset
 
-    if args.num_envs < 1 or args.slots < 1 or (args.episodes is not None and args.episodes < 1):
-        raise ValueError("--num-envs, --slots and --episodes must be positive")
+    if args.num_envs < 1 or args.chunk_slots < 1 or (args.episodes is not None and args.episodes < 1):
+        raise ValueError("--num-envs, --chunk-slots and --episodes must be positive")
     folder = write_dataset(
         args.out,
         args.policy,
@@ -358,7 +358,7 @@ def cmd_rollouts(args: argparse.Namespace) -> None:
         dataset_id=args.dataset_id,
         shards=args.shards,
         track_fraction=args.track_fraction,
-        chunk=args.slots,
+        chunk=args.chunk_slots,
         ray=args.ray,
         address=args.address,
     )
@@ -484,7 +484,8 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     )
     p.add_argument("--scenario", default="train", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
     p.add_argument("--num-envs", type=int, default=1024, help="envs stepped together (default 1024)")
-    p.add_argument("--slots", type=int, default=2000, help="slots per call into the core, the chunk size (default 2000)")
+    # Not --slots: that is an episode's length in evaluate, sweep, compare and reproduce.
+    p.add_argument("--chunk-slots", type=int, default=2000, help="slots per call into the core (memory per call; default 2000)")
     p.add_argument("--episodes", type=int, default=None, help="whole episodes stored (default: one per env)")
     p.add_argument("--track-fraction", type=float, default=0.9, help="the baselines' tracking budget δ (fraction of T0)")
     p.add_argument("--seed", type=int, default=0, help="base seed (each shard's from numpy's SeedSequence)")
