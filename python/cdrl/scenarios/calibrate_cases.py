@@ -95,6 +95,12 @@ ROOT = Path(__file__).resolve().parents[3]
 SCHEDULES = ((2, 1, 3, 5, 4), (2, 3, 1, 5, 4))
 
 
+def binding(episode: str, own4: bool) -> tuple[narrative.Sentence, ...]:
+    """The sentences that bind ``episode`` (``case1`` or ``case4``): every one where Case IV
+    shares Case I's episode, else the episode's own."""
+    return narrative.sentences_for(episode) if own4 else narrative.SENTENCES
+
+
 @dataclass(frozen=True)
 class Params:
     """What the calibration chooses: Case I's episode (``targets``, labelled), SNR0 (linear),
@@ -111,7 +117,10 @@ class Params:
 
     def sentences(self, episode: str) -> tuple[narrative.Sentence, ...]:
         """The sentences binding ``episode``: all of them where Case IV shares Case I's."""
-        return narrative.SENTENCES if self.case4 is None else narrative.sentences_for(episode)
+        return binding(episode, self.case4 is not None)
+
+    def checks(self, episode: str) -> list[narrative.Check]:
+        return narrative.checks([t.target() for t in self.episodes()[episode]], self.sentences(episode))
 
     def shortfall(self, episode: str, safety: float = 0.05) -> float:
         targets = [t.target() for t in self.episodes()[episode]]
@@ -319,7 +328,7 @@ def labelled(draw: Sequence[Spawn], episode: str) -> tuple[Spawn, ...]:
 def seed_search(seeds: int, episode: str, own4: bool) -> list[tuple[int, int]]:
     """``(broken sentences, seed)`` of every five-target draw among ``seeds``, labelled by
     :func:`labelled`, best first."""
-    sentences = narrative.sentences_for(episode) if own4 else narrative.SENTENCES
+    sentences = binding(episode, own4)
     found = []
     for seed in range(seeds):
         d = make_cases.draw(seed)
@@ -447,11 +456,17 @@ def _stage(text: str) -> tuple[int, float, int, int]:
     return stage
 
 
+def _rounded(p: Params) -> Params:
+    """``p`` with SNR0 at four digits, the precision the code's default holds (the last stage
+    searches the draws at it)."""
+    return replace(p, snr0=float(f"{p.snr0:.4g}"))
+
+
 def _candidate(
     episode: str, seeds: int, candidates: int, own4: bool, score: Callable[[tuple[Spawn, ...]], float], log: Callable[[str], None]
 ) -> tuple[tuple[Spawn, ...], dict[str, Any]]:
     """The best repaired draw for ``episode`` and what the seed search saw."""
-    sentences = narrative.sentences_for(episode) if own4 else narrative.SENTENCES
+    sentences = binding(episode, own4)
     ranked = seed_search(seeds, episode, own4)
     log(f"{episode}: {len(ranked)} five-target draws; least broken: {ranked[:candidates]}")
     scored = []
@@ -529,11 +544,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         params = params_of(started)
         if (params.case4 is not None) != own4:
             p.error(f"{args.start} is a --case4 {started['case4_episode']} record")
-        losses = {}
         refinements = started["search"].setdefault("refinements", [])
         k = 6 + 3 * len(refinements)
         params = stage("all", "all", params, k)
-        params = replace(params, snr0=float(f"{params.snr0:.4g}") if not hold else params.snr0)
+        params = params if hold else _rounded(params)
         params = stage("final", "draw", params, k + 1)
         if own4:
             params = stage("final", "draw4", params, k + 2)
@@ -580,7 +594,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         params = stage("draw4", "draw4", params, 2)
     params = stage("all", "all", params, 3)
     unrounded = params.snr0
-    params = replace(params, snr0=float(f"{params.snr0:.4g}") if not hold else params.snr0)
+    params = params if hold else _rounded(params)
     params = stage("final", "draw", params, 4)
     if own4:
         params = stage("final", "draw4", params, 5)
@@ -627,11 +641,14 @@ def adopt(path: Path, alternative: Path | None = None, tried: Sequence[Path] = (
         record["tried"].append({"refinement": other["search"]["refinements"][-1], "snr0": other["snr0"], "cells": other["cells"]})
     p = params_of(record)
     for episode in p.episodes():
-        broken = [
-            c.name for c in narrative.checks([t.target() for t in p.episodes()[episode]], p.sentences(episode)) if not c.holds
-        ]
+        broken = [c.name for c in p.checks(episode) if not c.holds]
         if broken:
             raise SystemExit(f"{path}: {episode}'s episode breaks {', '.join(broken)}; not adopted")
+    _commit(record, p)
+
+
+def _commit(record: dict[str, Any], p: Params) -> None:
+    """Writes the record, the case files from it and the report."""
     files.write_text(make_cases.RECORD, json.dumps(record, indent=2) + "\n")
     make_cases.write_cases(p.targets, p.arc, record["provenance"], case4_targets=p.case4)
     from cdrl.scenarios import calibration_report
@@ -647,7 +664,7 @@ def _finish(
     after = utilities(p, 10, REPORTED)
     log(f"10 episodes: loss {cell_loss(after):.4f}; SNR0 {p.snr0:.4f}; {p.arc}")
     for episode in p.episodes():
-        for c in narrative.checks([t.target() for t in p.episodes()[episode]], p.sentences(episode)):
+        for c in p.checks(episode):
             log(f"  {episode} {'ok ' if c.holds else 'NO '} {c.name}: {c.measured}")
     record |= {
         "snr0": p.snr0,
@@ -663,11 +680,7 @@ def _finish(
     if out is not None:
         files.write_text(out, text + "\n")
     if write:
-        files.write_text(make_cases.RECORD, text + "\n")
-        make_cases.write_cases(p.targets, p.arc, record["provenance"], case4_targets=p.case4)
-        from cdrl.scenarios import calibration_report
-
-        calibration_report.write(ROOT / "docs")
+        _commit(record, p)
 
 
 if __name__ == "__main__":

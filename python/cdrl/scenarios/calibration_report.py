@@ -221,7 +221,7 @@ def markdown(record: dict[str, Any]) -> str:
     paper, before, after = record["paper"], record["before"]["cells"], record["cells"]
     p = calibrate_cases.params_of(record)
     worst = max(abs(after[c][r] / paper[c][r] - 1) for c, _ in CASES for r in RULES)
-    within = sum(abs(after[c][r] / paper[c][r] - 1) <= 0.10 for c, _ in CASES for r in RULES)
+    within = _within(after, paper)
     own = p.case4 is not None
     search = record["search"]
     lines = [
@@ -515,7 +515,7 @@ def _case4_choice(record: dict[str, Any]) -> list[str]:
             pv = record["paper"][case][r]
             sh, ow = runs["shared"][case][r], runs["own"][case][r]
             lines.append(f"| {label} {r} | {pv:.3g} | {sh:.4g} | {_off(sh, pv)} | {ow:.4g} | {_off(ow, pv)} |")
-    counts = {k: sum(abs(v[c][r] / record["paper"][c][r] - 1) <= 0.10 for c, _ in CASES for r in RULES) for k, v in runs.items()}
+    counts = {k: _within(v, record["paper"]) for k, v in runs.items()}
     losses = {k: _loss(v) for k, v in runs.items()}
     ratio = {k: _excess_ratio(v, "EA") for k, v in runs.items()}
     lines += [
