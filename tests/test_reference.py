@@ -18,6 +18,7 @@ from cdrl.reference import ReferenceRadarEnv
 
 METRICS = ("utility", "tracking_cost", "n_miss", "budget_fraction", "requested_fraction", "lagrange_multiplier", "cost")
 METRICS += ("targets_present", "tracks", "confirmations", "confirmed_target_id", "confirmed_initiation_slots")
+METRICS += ("max_track_cost", "lost_tracks")
 
 STRESS = """
 name = "stress"
@@ -70,18 +71,23 @@ def actions(rng: np.random.Generator, n: int = 5) -> np.ndarray:
     return rng.uniform(0.0, 0.6 * 5 / n, n)
 
 
-def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
+def run_pair(scenario: cdrl.Scenario, steps: int, seed: int, starve: int = 0) -> dict[str, int]:
+    """Steps the core and the reference side by side; with ``starve`` > 0, track slot 0 gets
+    no dwell for ``starve`` slots in every ``2 * starve``, so that tracks are lost."""
     rng = np.random.default_rng(seed)
     noise = (rng.random(400_000), rng.standard_normal(400_000))
     rust, ref = cdrl.RadarEnv(scenario, noise=noise), ReferenceRadarEnv(scenario, noise=noise)
     close(rust.reset()[0], ref.reset()[0])
     n = scenario.max_tracks
-    seen = {"confirmations": 0, "zero": 0, "over": 0, "false_alarm_tracks": 0, "exits": 0, "queue_full": 0}
+    seen = {"confirmations": 0, "zero": 0, "over": 0, "false_alarm_tracks": 0, "exits": 0, "queue_full": 0, "lost": 0}
+    held: set[int] = set()
     for t in range(steps):
         if t % 25 == 0:  # the replaying binding's baseline allocation, on the state both hold
             for rule in ("ea", "da"):  # the reference has no OA
                 close(rust.baseline_action(rule, 0.8), ref.baseline_action(rule, 0.8))
         a = actions(rng, n)
+        if starve and t % (2 * starve) < starve:
+            a[0] = 0.0
         o1, r1, te1, tr1, i1 = rust.step(a)
         o2, r2, te2, tr2, i2 = ref.step(a)
         close(o1, o2)
@@ -104,8 +110,14 @@ def run_pair(scenario: cdrl.Scenario, steps: int, seed: int) -> dict[str, int]:
         seen["false_alarm_tracks"] += int((t1["active"] & (t1["target_id"] < 0)).any())
         seen["exits"] += int(i1["targets_present"] > len(g1["id"]))
         seen["queue_full"] += int(i1["tracks"] == n and i1["n_miss"] > 0)
+        # A track lost (docs/model.md §5): its target still present, its track gone.
+        now = {int(i) for i in t1["target_id"][t1["active"]] if i >= 0}
+        seen["lost"] += len((held - now) & {int(i) for i in g1["id"]})
+        assert int(i1["lost_tracks"]) >= len((held - now) & {int(i) for i in g1["id"]})
+        held = now
         if tr1:
             close(rust.reset()[0], ref.reset()[0])
+            held = set()
             seen["resets"] = seen.get("resets", 0) + 1
     assert rust._core.consumed == tuple(ref.noise.used)
     return seen
@@ -135,6 +147,17 @@ def test_step_by_step_under_stress(tmp_path: Path) -> None:
     assert seen["exits"] >= 2, seen
     assert seen["queue_full"] > 0, seen
     assert seen["zero"] > 0 and seen["over"] > 0, seen
+
+
+def test_step_by_step_when_tracks_are_lost(tmp_path: Path) -> None:
+    """Starved tracks are lost (docs/model.md §5) in the same slot in both, and their targets
+    re-enter through the scan."""
+    path = tmp_path / "stress.toml"
+    path.write_text(STRESS)
+    seen = run_pair(scenarios.load(path, tracker={"max_tracks": 3}), 300, seed=5, starve=40)
+    assert seen["lost"] >= 3, seen
+    seen = run_pair(scenarios.load("train", time={"episode_slots": 400}), 400, seed=6, starve=40)
+    assert seen["lost"] >= 3 and seen["confirmations"] >= seen["lost"], seen
 
 
 def test_per_target_observation_agrees() -> None:

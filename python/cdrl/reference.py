@@ -98,6 +98,8 @@ class _Track:
     missed: int = 0
     cost: float = 0.0
     weight: float = 1.0
+    confirmed_slot: int = -1
+    measured: bool = False
 
 
 @dataclass
@@ -304,8 +306,9 @@ class ReferenceRadarEnv:
             "targets_present": len(self.truth),
             "tracks": sum(tr is not None for tr in self.tracks_),
             "confirmations": len(out.confirmations),
+            "max_track_cost": max((tr.cost for tr in self.tracks_ if tr is not None), default=0.0),
         }
-        self._advance()
+        out.metrics["lost_tracks"] = self._advance()
         for k, tr in enumerate(self.tracks_):
             self.obs_cost[k], self.obs_dwell[k] = (tr.weight * tr.cost, dwell[k]) if tr is not None else (0.0, 0.0)
         info: dict[str, Any] = dict(out.metrics)
@@ -341,6 +344,7 @@ class ReferenceRadarEnv:
                         [r + math.sqrt(R[0, 0]) * self.noise.normal(), wrap(theta + math.sqrt(R[1, 1]) * self.noise.normal())]
                     )
                     measured = self._ekf_update(tr, z, R)
+            tr.measured = measured
             if measured:
                 tr.missed = 0
             elif dwelled or tr.target_id is None:
@@ -498,7 +502,7 @@ class ReferenceRadarEnv:
             for _ in range(b.last_slot, self.slot):
                 x, P = self.F @ x, self.F @ P @ self.F.T + self.Q
             k = self.tracks_.index(None)
-            self.tracks_[k] = _Track(x, P, b.target_id, cost=P[0, 0] + P[1, 1])
+            self.tracks_[k] = _Track(x, P, b.target_id, cost=P[0, 0] + P[1, 1], confirmed_slot=self.slot)
             target = next((t for t in self.truth if t.id == b.target_id), None)
             out.confirmations.append((k, b.target_id, None if target is None else self.slot - target.first_slot))
 
@@ -512,8 +516,9 @@ class ReferenceRadarEnv:
             self.lam = max(0.0, self.integral + d["proportional_gain"] * g + d["derivative_gain"] * rise)
         self.previous_violation = g
 
-    def _advance(self) -> None:
-        """Truth to the next slot, exits (with their tracks), deletion, appearances."""
+    def _advance(self) -> int:
+        """Truth to the next slot, exits (with their tracks), deletion, appearances; returns
+        the tracks the deletion rule ended (those that went with their target aside)."""
         sw = self.c["motion"]["truth_process_noise"]
         for t in self.truth:
             t.age += 1
@@ -527,18 +532,35 @@ class ReferenceRadarEnv:
         tr_cfg, exit_range = self.c["tracker"], self.c["spawn"]["exit_range_m"]
         exited = {t.id for t in self.truth if t.age > t.max_age or math.hypot(t.x[0], t.x[1]) > exit_range}
         self.truth = [t for t in self.truth if t.id not in exited]
+        lost = 0
         for k, tr in enumerate(self.tracks_):
             if tr is None:
                 continue
-            if tr_cfg["deletion"] == "truth":
-                gone = tr.target_id in exited or (tr.target_id is None and tr.missed >= tr_cfg["max_missed_dwells"])
+            if tr_cfg["deletion"] != "missed_dwells" and tr.target_id in exited:
+                self.tracks_[k] = None
+                continue
+            if tr_cfg["deletion"] in ("truth", "lost"):
+                gone = tr.target_id is None and tr.missed >= tr_cfg["max_missed_dwells"]
+                if tr_cfg["deletion"] == "lost":
+                    # The beam of the next dwell would point blind: the prediction's azimuth
+                    # standard deviation, F P Fᵀ + Q through the azimuth's gradient, against
+                    # lost_beamwidths beam widths; and a prediction outside the region.
+                    ahead, P_ahead = self.F @ tr.x, self.F @ tr.P @ self.F.T + self.Q
+                    r2 = ahead[0] ** 2 + ahead[1] ** 2
+                    g = np.array([-ahead[1] / r2, ahead[0] / r2])
+                    beam = math.radians(tr_cfg["lost_beamwidths"] * self.c["scan"]["beam_spacing_deg"])
+                    seen = tr.measured or tr.confirmed_slot == self.slot
+                    blind = not seen and float(g @ P_ahead[:2, :2] @ g) > beam**2
+                    gone = gone or blind or math.sqrt(r2) > tr_cfg["deletion_range_m"]
             else:
                 ahead = self.F @ tr.x
                 gone = tr.missed >= tr_cfg["max_missed_dwells"] or math.hypot(ahead[0], ahead[1]) > tr_cfg["deletion_range_m"]
             if gone:
                 self.tracks_[k] = None
+                lost += 1
         self.slot += 1
         self._appear(self.slot)
+        return lost
 
     # ----------------------------------------------------------------- views
     def _observation(self) -> np.ndarray:

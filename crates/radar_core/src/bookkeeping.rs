@@ -9,7 +9,7 @@ use crate::dynamics::Target;
 use crate::initiation::Buffer;
 use crate::scan::drop_near_tracks;
 use crate::tracker::{Track, Tracker};
-use crate::types::Detection;
+use crate::types::{Covariance, Detection};
 
 /// Which of the scan's detections belong to a target already tracked, and so start nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,6 +66,19 @@ pub enum Deleter {
         /// Slots without a measurement that end a false track.
         max_missed_dwells: u32,
     },
+    /// As [`Deleter::Truth`], and a track the radar can no longer use is lost: one neither
+    /// measured nor confirmed in the slot whose one-slot prediction has an azimuth variance
+    /// above `max_azimuth_var_rad2` (the beam would be pointed blind), and one whose
+    /// prediction lies beyond `range_m` (outside the surveillance region).
+    Lost {
+        /// Slots without a measurement that end a false track.
+        max_missed_dwells: u32,
+        /// Range (m) beyond which a predicted track is dropped.
+        range_m: f64,
+        /// Azimuth variance (rad²) of the prediction beyond which an unmeasured track is lost:
+        /// `(lost_beamwidths · beam width)²`.
+        max_azimuth_var_rad2: f64,
+    },
     /// After `max_missed_dwells` consecutive dwells without a measurement, or once the
     /// one-slot prediction lies beyond `range_m` (what a real radar can observe).
     MissedDwells {
@@ -84,6 +97,13 @@ impl Deleter {
             Deletion::Truth => Self::Truth {
                 max_missed_dwells: t.max_missed_dwells,
             },
+            Deletion::Lost => Self::Lost {
+                max_missed_dwells: t.max_missed_dwells,
+                range_m: t.deletion_range_m,
+                max_azimuth_var_rad2: (t.lost_beamwidths * scenario.scan.beam_spacing_deg)
+                    .to_radians()
+                    .powi(2),
+            },
             Deletion::MissedDwells => Self::MissedDwells {
                 max_missed_dwells: t.max_missed_dwells,
                 range_m: t.deletion_range_m,
@@ -91,25 +111,40 @@ impl Deleter {
         }
     }
 
-    /// Target `id` left the area: under truth deletion its tracks go with it.
+    /// Target `id` left the area: under truth and lost-track deletion its tracks go with it.
     #[inline]
     pub fn target_exited(&self, tracker: &mut Tracker, id: u32) {
-        if matches!(self, Self::Truth { .. }) {
+        if !matches!(self, Self::MissedDwells { .. }) {
             tracker.drop_target(id);
         }
     }
 
-    /// Deletes, at the end of a slot of `dt` seconds, the tracks the rule counts as lost.
-    pub fn delete_lost(&self, tracker: &mut Tracker, dt: f64) {
-        tracker.retain(|track| !self.is_lost(track, dt));
+    /// Deletes, at the end of slot `slot` (of `dt` seconds, filter process noise `q`), the
+    /// tracks the rule counts as lost; returns how many.
+    pub fn delete_lost(&self, tracker: &mut Tracker, dt: f64, q: &Covariance, slot: u32) -> u32 {
+        tracker.retain(|track| !self.is_lost(track, dt, q, slot))
     }
 
-    /// Whether the rule counts `track` as lost after a slot of `dt` seconds.
+    /// Whether the rule counts `track` as lost at the end of slot `slot` (of `dt` seconds,
+    /// filter process noise `q`).
     #[inline]
-    pub fn is_lost(&self, track: &Track, dt: f64) -> bool {
+    pub fn is_lost(&self, track: &Track, dt: f64, q: &Covariance, slot: u32) -> bool {
+        let false_track_ended = |max: u32| track.target_id.is_none() && track.missed >= max;
         match *self {
-            Self::Truth { max_missed_dwells } => {
-                track.target_id.is_none() && track.missed >= max_missed_dwells
+            Self::Truth { max_missed_dwells } => false_track_ended(max_missed_dwells),
+            Self::Lost {
+                max_missed_dwells,
+                range_m,
+                max_azimuth_var_rad2,
+            } => {
+                // A track measured in the slot, or confirmed from the scan's detections in it,
+                // has just been seen: it is held whatever its covariance says.
+                let seen = track.measured || track.confirmed_slot == slot;
+                let p = track.filter.predicted_position(dt);
+                false_track_ended(max_missed_dwells)
+                    || p[0].hypot(p[1]) > range_m
+                    || (!seen
+                        && track.filter.predicted_azimuth_variance(dt, q) > max_azimuth_var_rad2)
             }
             Self::MissedDwells {
                 max_missed_dwells,
@@ -130,7 +165,13 @@ mod tests {
     use crate::initiation::History;
     use crate::types::{Measurement, Position};
 
-    /// A track of target `id` (`None`: a false track) at (x, 0) m moving +2 m/s in x.
+    /// The filter's process noise for a 2.5 s slot.
+    fn q() -> Covariance {
+        process_noise(2.5, 16.0)
+    }
+
+    /// A track of target `id` (`None`: a false track) at (x, 0) m moving +2 m/s in x,
+    /// confirmed in slot 7 with `P0 = diag(1e4, 1e4, 100, 100)` predicted to it.
     fn track(id: Option<u32>, x: f64, missed: u32) -> Track {
         let buffer = Buffer {
             history: History::default(),
@@ -140,11 +181,76 @@ mod tests {
             target_id: id,
             queue_ticket: Some(0),
         };
-        let q = process_noise(2.5, 16.0);
         Track {
             missed,
-            ..Track::from_buffer(&buffer, 7, 2.5, &q, &TrackerConfig::default())
+            ..Track::from_buffer(&buffer, 7, 2.5, &q(), &TrackerConfig::default())
         }
+    }
+
+    /// The azimuth standard deviation (rad) of `track`'s one-slot prediction, by the dense
+    /// products `F P Fᵀ + Q` and `g P gᵀ` (an independent form of the filter's).
+    fn azimuth_std(track: &Track) -> f64 {
+        let f = crate::types::Covariance::new(
+            1.0, 0.0, 2.5, 0.0, 0.0, 1.0, 0.0, 2.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        );
+        let ahead = f * track.filter.x;
+        let p = f * track.filter.p * f.transpose() + q();
+        let r2 = ahead[0].powi(2) + ahead[1].powi(2);
+        let g = nalgebra::Vector4::new(-ahead[1] / r2, ahead[0] / r2, 0.0, 0.0);
+        (g.transpose() * p * g)[(0, 0)].sqrt()
+    }
+
+    #[test]
+    fn the_predicted_azimuth_variance_is_the_dense_product() {
+        let mut t = track(Some(1), 3000.0, 0);
+        t.filter.x[1] = -4000.0; // off the x axis, so that the cross term counts
+        t.filter.p[(0, 1)] = 2000.0;
+        t.filter.p[(1, 0)] = 2000.0;
+        t.filter.p[(0, 3)] = 30.0;
+        t.filter.p[(3, 0)] = 30.0;
+        let var = t.filter.predicted_azimuth_variance(2.5, &q());
+        assert!((var.sqrt() / azimuth_std(&t) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_track_is_lost_when_its_beam_would_point_blind() {
+        let beam = 2f64.to_radians();
+        let rule = Deleter::Lost {
+            max_missed_dwells: 3,
+            range_m: 21_000.0,
+            max_azimuth_var_rad2: beam * beam,
+        };
+        // P0 gives σ ≈ 103 m across the beam one slot ahead: 2° at about 2.95 km.
+        let edge = 103.5 / beam;
+        let (near, far) = (
+            track(Some(1), edge - 100.0, 0),
+            track(Some(1), edge + 100.0, 0),
+        );
+        assert!(azimuth_std(&near) > beam && azimuth_std(&far) < beam);
+        // Confirmed in this slot (7): seen by the scan, held. A slot later, unmeasured: lost
+        // near, held far.
+        assert!(!rule.is_lost(&near, 2.5, &q(), 7));
+        assert!(rule.is_lost(&near, 2.5, &q(), 8));
+        assert!(!rule.is_lost(&far, 2.5, &q(), 8));
+        // Measured in the slot: held, whatever the covariance.
+        let measured = Track {
+            measured: true,
+            ..near
+        };
+        assert!(!rule.is_lost(&measured, 2.5, &q(), 8));
+        // Beyond the surveillance region: lost even when measured.
+        let out = Track {
+            measured: true,
+            ..track(Some(1), 21_000.0, 0)
+        };
+        assert!(rule.is_lost(&out, 2.5, &q(), 8));
+        // False tracks end by missed slots as under the truth rule; true ones go with their target.
+        assert!(rule.is_lost(&track(None, 9000.0, 3), 2.5, &q(), 8));
+        let mut tracker = Tracker::new(2);
+        tracker.insert(0, track(Some(1), 9000.0, 0));
+        tracker.insert(1, track(Some(2), 9000.0, 0));
+        rule.target_exited(&mut tracker, 1);
+        assert!(!tracker.tracks_target(1) && tracker.tracks_target(2));
     }
 
     #[test]
@@ -152,15 +258,15 @@ mod tests {
         let rule = Deleter::Truth {
             max_missed_dwells: 3,
         };
-        assert!(!rule.is_lost(&track(Some(1), 5000.0, 99), 2.5)); // a true track never by misses
-        assert!(!rule.is_lost(&track(None, 5000.0, 2), 2.5));
-        assert!(rule.is_lost(&track(None, 5000.0, 3), 2.5));
+        assert!(!rule.is_lost(&track(Some(1), 5000.0, 99), 2.5, &q(), 9)); // a true track never by misses
+        assert!(!rule.is_lost(&track(None, 5000.0, 2), 2.5, &q(), 9));
+        assert!(rule.is_lost(&track(None, 5000.0, 3), 2.5, &q(), 9));
         let mut tracker = Tracker::new(3);
         tracker.insert(0, track(Some(1), 5000.0, 0));
         tracker.insert(1, track(Some(2), 6000.0, 0));
         tracker.insert(2, track(None, 7000.0, 3));
         rule.target_exited(&mut tracker, 1);
-        rule.delete_lost(&mut tracker, 2.5);
+        rule.delete_lost(&mut tracker, 2.5, &q(), 9);
         assert_eq!(tracker.len(), 1);
         assert!(tracker.tracks_target(2));
     }
@@ -171,12 +277,12 @@ mod tests {
             max_missed_dwells: 3,
             range_m: 10_000.0,
         };
-        assert!(!rule.is_lost(&track(Some(1), 5000.0, 2), 2.5));
-        assert!(rule.is_lost(&track(Some(1), 5000.0, 3), 2.5));
+        assert!(!rule.is_lost(&track(Some(1), 5000.0, 2), 2.5, &q(), 9));
+        assert!(rule.is_lost(&track(Some(1), 5000.0, 3), 2.5, &q(), 9));
         // The one-slot prediction of a track at 9 995 m moving out at 2 m/s is 10 000 m: kept;
         // at 9 996 m it is beyond the range.
-        assert!(!rule.is_lost(&track(None, 9995.0, 0), 2.5));
-        assert!(rule.is_lost(&track(None, 9996.0, 0), 2.5));
+        assert!(!rule.is_lost(&track(None, 9995.0, 0), 2.5, &q(), 9));
+        assert!(rule.is_lost(&track(None, 9996.0, 0), 2.5, &q(), 9));
         let mut tracker = Tracker::new(1);
         tracker.insert(0, track(Some(1), 5000.0, 0));
         rule.target_exited(&mut tracker, 1); // the truth's exit is not the radar's to see

@@ -34,6 +34,31 @@ impl Ekf {
         Position::new(self.x[0] + dt * self.x[2], self.x[1] + dt * self.x[3])
     }
 
+    /// The variance (rad²) of the azimuth the estimate predicts `dt` seconds ahead, with
+    /// process noise `q`: `g P' gᵀ`, where `P'` is the position block of `F P Fᵀ + Q` and
+    /// `g = (−y, x) / r²` the azimuth's gradient at the predicted position (first order, as
+    /// the filter's own `H`). Infinite at the origin, where the azimuth is undefined.
+    ///
+    /// This is the pointing uncertainty of the next dwell's beam (docs/model.md §5).
+    #[inline]
+    pub fn predicted_azimuth_variance(&self, dt: f64, q: &Covariance) -> f64 {
+        let p = &self.p;
+        // Position block of F P Fᵀ + Q for F = [[I, dt·I], [0, I]].
+        let block = |i: usize, j: usize| {
+            p[(i, j)]
+                + dt * (p[(i, j + 2)] + p[(i + 2, j)])
+                + dt * dt * p[(i + 2, j + 2)]
+                + q[(i, j)]
+        };
+        let ahead = self.predicted_position(dt);
+        let r2 = ahead.x * ahead.x + ahead.y * ahead.y;
+        if r2 == 0.0 {
+            return f64::INFINITY;
+        }
+        let (gx, gy) = (-ahead.y / r2, ahead.x / r2);
+        gx * gx * block(0, 0) + 2.0 * gx * gy * block(0, 1) + gy * gy * block(1, 1)
+    }
+
     /// Two-point initialisation: position from the last detection, velocity from the last
     /// two detections `gap_s` seconds apart, `P0 = diag(pos_var, pos_var, vel_var, vel_var)`.
     pub fn two_point(

@@ -166,6 +166,11 @@ pub struct StepMetrics {
     pub scan_time_s: f64,
     /// Measurements the filter rejected as numerically unusable (normally 0).
     pub rejected_measurements: u32,
+    /// The largest cost `c_n` (unweighted, m²) among the slot's tracks; 0 with none.
+    pub max_track_cost: f64,
+    /// Tracks the deletion rule ended at the end of slot `t` (docs/model.md §5), those that
+    /// went with their target's exit aside.
+    pub lost_tracks: u32,
 }
 
 /// A track confirmed in the last step.
@@ -608,10 +613,12 @@ impl<R: RandomSource> Sim<R> {
             confirmations: self.confirmations.len() as u32,
             scan_time_s: scan_time,
             rejected_measurements: rejected,
+            max_track_cost: self.tracker.max_cost(),
+            lost_tracks: 0,
         };
 
         // 5. The truth moves to slot t + 1, exits, deletions and new targets.
-        self.advance(model);
+        self.metrics.lost_tracks = self.advance(model);
         self.record_observation();
         StepResult {
             reward,
@@ -706,8 +713,8 @@ impl<R: RandomSource> Sim<R> {
     }
 
     /// Moves the truth to the next slot, removes exited targets and their tracks, applies
-    /// the deletion rule, and lets new targets appear.
-    fn advance(&mut self, model: &Model) {
+    /// the deletion rule, and lets new targets appear; returns the tracks the rule deleted.
+    fn advance(&mut self, model: &Model) -> u32 {
         let s = &model.scenario;
         let dt = s.time.revisit_interval_s;
         for target in &mut self.targets {
@@ -722,9 +729,12 @@ impl<R: RandomSource> Sim<R> {
             }
             !exited
         });
-        model.deleter.delete_lost(&mut self.tracker, dt);
+        let lost = model
+            .deleter
+            .delete_lost(&mut self.tracker, dt, &model.q, self.slot);
         self.slot += 1;
         self.appear(model, self.slot);
+        lost
     }
 
     /// A slot that was empty when the action was taken (a track confirmed this step) has a

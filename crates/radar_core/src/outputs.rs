@@ -202,6 +202,11 @@ step_outputs! {
     /// `M` counts of measurements the filter rejected as numerically unusable this step
     /// (normally 0: docs/model-decisions.md, "Tracks").
     rejected_measurements: u32 [Env],
+    /// `M` largest unweighted track costs `max c_n` of this step (m²; 0 with no track).
+    max_track_cost: f64 [Env],
+    /// `M` counts of tracks the deletion rule ended this step (docs/model.md §5; exits of
+    /// their targets aside).
+    lost_tracks: u32 [Env],
     /// `M × N`: target of each confirmation this step, in order (−1: false track or none).
     confirmed_target_id: i64 [TrackSlot],
     /// `M × N`: `T_init` (slots) of each confirmation this step (−1: unknown or none).
@@ -272,6 +277,8 @@ impl StepBuffers<'_> {
         put(self.tracks, i, m.tracks);
         put(self.confirmations, i, m.confirmations);
         put(self.rejected_measurements, i, m.rejected_measurements);
+        put(self.max_track_cost, i, m.max_track_cost);
+        put(self.lost_tracks, i, m.lost_tracks);
         put(self.scan_time_s, i, m.scan_time_s);
         let rows = i * n..(i + 1) * n;
         if let Some(ids) = self.confirmed_target_id.get_mut(rows.clone()) {

@@ -196,13 +196,25 @@ impl Tracker {
     }
 
     /// Empties every slot whose track `keep` refuses (the deletion rule is
-    /// [`crate::bookkeeping::Deleter`]'s).
-    pub fn retain(&mut self, mut keep: impl FnMut(&Track) -> bool) {
+    /// [`crate::bookkeeping::Deleter`]'s); returns how many it emptied.
+    pub fn retain(&mut self, mut keep: impl FnMut(&Track) -> bool) -> u32 {
+        let mut removed = 0;
         for slot in &mut self.slots {
             if slot.as_ref().is_some_and(|t| !keep(t)) {
                 *slot = None;
+                removed += 1;
             }
         }
+        removed
+    }
+
+    /// The largest cost among the tracks (m²); 0 with none.
+    pub fn max_cost(&self) -> f64 {
+        self.slots
+            .iter()
+            .flatten()
+            .map(|t| t.cost)
+            .fold(0.0, f64::max)
     }
 
     /// Puts `track` into track slot `track_slot`.

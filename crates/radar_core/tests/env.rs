@@ -222,8 +222,9 @@ fn fcfs_queue_waits_for_a_free_slot() {
     let mut s = common::scripted(4);
     s.tracker.max_tracks = 2;
     let mut env = RadarEnv::new(common::model(s), 7, 0);
+    // Dwells on both slots, so that the tracks are held (an unmeasured track is lost).
     for _ in 0..30 {
-        let r = env.step(&[0.0, 0.0]).unwrap();
+        let r = env.step(&[0.5, 0.5]).unwrap();
         assert!(r.metrics.tracks <= 2);
     }
     assert_eq!(env.tracks().iter().flatten().count(), 2);

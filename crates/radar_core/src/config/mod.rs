@@ -263,9 +263,14 @@ impl Default for InitiationConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Deletion {
-    /// In the slot its target is removed; a false track after `max_missed_dwells` slots
-    /// without a measurement.
+    /// The paper's rule: in the slot its target is removed; a false track after
+    /// `max_missed_dwells` slots without a measurement.
     Truth,
+    /// `truth`, and a track the radar can no longer use is lost (docs/model.md §5): one not
+    /// measured in the slot (nor confirmed in it) whose one-slot prediction has an azimuth
+    /// standard deviation above `lost_beamwidths` beam widths (`scan.beam_spacing_deg`), and
+    /// one predicted beyond `deletion_range_m`.
+    Lost,
     /// After `max_missed_dwells` consecutive dwells without a measurement, or when the
     /// predicted range exceeds `deletion_range_m` (what a real radar can observe).
     MissedDwells,
@@ -281,13 +286,17 @@ pub struct TrackerConfig {
     pub initial_position_var_m2: f64,
     /// Initial velocity variance of a new track (m²/s²). Default 100.
     pub initial_velocity_var_m2ps2: f64,
-    /// Deletion rule. Default `truth`.
+    /// Deletion rule. Default `lost`.
     pub deletion: Deletion,
     /// Consecutive dwells (or slots, for a false track) without a measurement before
     /// deletion. Default 3.
     pub max_missed_dwells: u32,
-    /// Predicted range beyond which `missed_dwells` deletion drops a track (m). Default 21000.
+    /// Predicted range beyond which `lost` and `missed_dwells` deletion drop a track (m).
+    /// Default 21000.
     pub deletion_range_m: f64,
+    /// Under `lost` deletion, the azimuth standard deviation of a track's prediction, in beam
+    /// widths, beyond which an unmeasured track is lost. Default 1.
+    pub lost_beamwidths: f64,
 }
 
 impl Default for TrackerConfig {
@@ -296,9 +305,10 @@ impl Default for TrackerConfig {
             max_tracks: 5,
             initial_position_var_m2: 1e4,
             initial_velocity_var_m2ps2: 100.0,
-            deletion: Deletion::Truth,
+            deletion: Deletion::Lost,
             max_missed_dwells: 3,
             deletion_range_m: 21_000.0,
+            lost_beamwidths: 1.0,
         }
     }
 }

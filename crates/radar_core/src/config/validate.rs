@@ -55,6 +55,7 @@ impl Scenario {
         )?;
         at_least("tracker.max_missed_dwells", tr.max_missed_dwells, 1)?;
         positive("tracker.deletion_range_m", tr.deletion_range_m)?;
+        positive("tracker.lost_beamwidths", tr.lost_beamwidths)?;
 
         let w = &self.weights;
         finite("weights.asset_position_m[0]", w.asset_position_m[0])?;
