@@ -301,3 +301,14 @@ def test_inside_the_weighted_zones_case_iv_adds_less_than_the_paper_needs_and_a_
             costs.append(total)
         one, two, four = costs
         assert (four - one) / (two - one) == pytest.approx(ratio, rel=0.02)
+
+
+def test_the_lost_track_rule_leaves_every_baseline_cell_as_it_was() -> None:
+    """EA, DA and OA dwell on every track in every slot, so the default lost-track rule
+    (docs/model.md §5) never fires for them: each cell is the paper's rule's to the last digit
+    (docs/case-calibration.md, "The lost-track rule")."""
+    from cdrl.scenarios import calibration_report
+
+    cells = calibration_report.deletion_rule_cells(make_cases.read_record()[2], episodes=2)
+    assert len(cells) == 15
+    assert all(truth == lost for truth, lost in cells.values()), cells

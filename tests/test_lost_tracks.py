@@ -90,13 +90,13 @@ def test_a_starved_track_is_lost_when_its_beam_would_point_blind_and_not_before(
     # The target is now missed, and the scan (which looks for untracked targets) re-confirms it.
     *_, info = env.step(np.zeros(5))
     assert int(info["n_miss"]) == 1 and int(info["targets_present"]) == 1
-    for slot in range(40):
+    waited = 0
+    while not env.tracks()["active"].any():
         *_, info = env.step(np.array([1.0, 0, 0, 0, 0]))
-        if env.tracks()["active"].any():
-            break
-    else:
-        raise AssertionError("the lost target was never re-confirmed")
-    assert slot >= 1 and int(info["n_miss"]) == 0
+        waited += 1
+        assert waited < 40, "the lost target was never re-confirmed"
+    # M-of-N: at least two more scans before the third detection confirms it.
+    assert waited >= 2 and int(info["n_miss"]) == 0
 
 
 def _after_update(env: cdrl.RadarEnv, before: dict[str, np.ndarray], _std: float) -> tuple[np.ndarray, np.ndarray]:

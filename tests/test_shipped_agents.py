@@ -17,7 +17,7 @@ from cdrl import agents, behaviour, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import action_space_of
-from cdrl.reporting import CASES, MethodResults, prob_improvement
+from cdrl.reporting import CASES, MethodResults, beats_da, beats_ea, prob_improvement
 
 EPISODES = 4
 SHIPPED = {recipe.title: name for name, recipe in pretrained.AGENTS.items()}
@@ -158,14 +158,13 @@ def params(test: str, cases: tuple[str, ...] = CASES, dense: bool = False) -> li
 @pytest.mark.parametrize(("method", "case"), params("beats_ea", dense=True))
 def test_beats_equal_allocation(method: str, case: str) -> None:
     p = prob_improvement(results(method, case), results("EA", case))
-    # P is a mean of per-episode fractions: 18 of 20 seed-episodes comes out as 0.8999…
-    assert p >= 0.9 - 1e-9, f"P({method} > EA) = {p:.2f} on {case}"
+    assert beats_ea(results(method, case), results("EA", case)), f"P({method} > EA) = {p:.2f} on {case}"
 
 
 @pytest.mark.parametrize(("method", "case"), params("beats_da", ("case2", "case4"), dense=True))
 def test_beats_distance_allocation_intervals_apart(method: str, case: str) -> None:
     ours, da = results(method, case).utility_iqm(), results("DA", case).utility_iqm()
-    assert ours.low > da.high, f"{method} IQM {ours} against DA {da} on {case}"
+    assert beats_da(results(method, case), results("DA", case)), f"{method} IQM {ours} against DA {da} on {case}"
 
 
 # Finding 1b: the paper's two agents "comparable in all test cases": CDRL-DQL's utility IQM

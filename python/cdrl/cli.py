@@ -1,13 +1,16 @@
 """The ``cdrl`` command line: train, evaluate, reproduce, sweep, compare, plot.
 
-cdrl reproduce [--seeds K] [--train]            the paper's comparison, across seeds (results/)
-cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; any cdrl trainer)
-cdrl tune --algo ddpg --space S.toml --out DIR  hyperparameter search on Ray Tune
-cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), saved and summarised
-cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
-cdrl sweep --scenario case1                     EA, DA, OA for δ = 0.1 … 0.9
-cdrl plot RESULT_DIR                            figures of saved results or training runs
-cdrl rollouts --policy oa --episodes N --out D  a rollout dataset (Parquet or Minari)
+Commands:
+
+    cdrl reproduce [--seeds K] [--train]            the paper's comparison, across seeds (results/)
+    cdrl train --algo ddpg --seeds 0-4 --out DIR    K seeds as one population (--ray: Ray Tune trials; any cdrl trainer)
+    cdrl tune --algo ddpg --space S.toml --out DIR  hyperparameter search on Ray Tune
+    cdrl check-recipe dqn --seeds 5-9 --out DIR     fresh seeds of a shipped recipe against the shipped ones
+    cdrl evaluate --policy ddpg --scenario case1    a policy (every seed of it), saved and summarised
+    cdrl compare [--episodes 10 --out results]      EA, DA, OA on every scenario file: table + figures
+    cdrl sweep --scenario case1                     EA, DA, OA for δ = 0.1 … 0.9
+    cdrl plot RESULT_DIR                            figures of saved results or training runs
+    cdrl rollouts --policy oa --episodes N --out D  a rollout dataset (Parquet or Minari)
 """
 
 from __future__ import annotations
@@ -322,6 +325,33 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     print(f"written to {path}, {args.out}/summary.json and {args.out}/figures/")
 
 
+def pretrained_names() -> list[str]:
+    from cdrl import pretrained
+
+    return list(pretrained.AGENTS)
+
+
+def cmd_check_recipe(args: argparse.Namespace) -> None:
+    """Trains (unless ``--trained``) and checks fresh seeds of a shipped recipe
+    (:mod:`cdrl.reproducibility`); exit status 1 when a case breaks the standard."""
+    from cdrl import reproducibility
+    from cdrl.agents.population import parse_seeds
+
+    agent = names.choose("agent", args.agent, pretrained_names())
+    if args.episodes < 1:
+        raise ValueError(f"--episodes {args.episodes}: must be at least 1")
+    seeds = parse_seeds(args.seeds)
+    fresh = args.trained
+    if fresh is None:
+        fresh = reproducibility.train_fresh(agent, seeds, args.out / "train")
+    checks = reproducibility.check(agent, fresh, episodes=args.episodes, out=args.out, against=args.against)
+    command = f"cdrl check-recipe {agent} --seeds {args.seeds} --episodes {args.episodes}"
+    md, _ = reproducibility.write(args.out, agent, checks, command)
+    print(md.read_text())
+    if any(c.failures() for c in checks):
+        raise SystemExit(1)
+
+
 def cmd_tune(args: argparse.Namespace) -> None:
     from cdrl.agents import options, train_options, trainers
     from cdrl.agents.sweeps import tune_hyperparameters
@@ -459,6 +489,30 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     )
     common(p, 10)
     p.set_defaults(func=cmd_reproduce, outputs=("out",))
+
+    p = sub.add_parser(
+        "check-recipe",
+        help="train fresh seeds of a shipped agent's recipe and check them against the shipped seeds on every case",
+    )
+    p.add_argument("agent", help=f"a shipped agent: {', '.join(pretrained_names())}")
+    p.add_argument("--seeds", default="5-9", help="the fresh seeds, e.g. 5-9 (none of them shipped; default 5-9)")
+    p.add_argument(
+        "--trained",
+        type=Path,
+        default=None,
+        help="a population folder of the fresh seeds already trained with the recipe (skips the training)",
+    )
+    p.add_argument(
+        "--against",
+        type=Path,
+        default=None,
+        help="a population folder to check against instead of the shipped seeds (seeds about to be shipped)",
+    )
+    p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per seed and case (default 10)")
+    p.add_argument(
+        "--out", type=Path, required=True, help="folder for check.md, check.json, the runs and (unless --trained) the training"
+    )
+    p.set_defaults(func=cmd_check_recipe, outputs=("out",))
 
     p = sub.add_parser("tune", help="hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)")
     p.add_argument("--algo", required=True, help="a cdrl trainer (as `cdrl train --algo`)")

@@ -42,9 +42,17 @@ DENSE_CASES = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
 #: (``cdrl.behaviour.FINDINGS``): evaluated for it, never reported as a case.
 REFERENCE_CASES = ("case4_clear",)
 BASELINES = ("EA", "DA", "OA")
-SUMMARY_FORMAT_VERSION = 2
+SUMMARY_FORMAT_VERSION = 3
 # Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).
-SIDE_METRICS = ("tracking_cost", "n_miss", "t_init_s", "never_confirmed", "budget_fraction", "over_budget_rate")
+SIDE_METRICS = (
+    "tracking_cost",
+    "n_miss",
+    "t_init_s",
+    "never_confirmed",
+    "budget_fraction",
+    "over_budget_rate",
+    "lost_tracks",
+)
 
 
 @dataclass
@@ -76,6 +84,14 @@ class MethodResults:
     def side(self, key: str) -> statistics.Estimate:
         return self._estimate("mean", key)
 
+    def worst_episode_utility(self) -> float:
+        """The lowest utility per slot of any seed's episode: a divergence a mean would hide."""
+        return float(np.nanmin(self.scores("utility")))
+
+    def max_track_cost(self) -> float:
+        """The largest single track's cost (m², unweighted) in any slot of any seed's episode."""
+        return float(np.nanmax(self.scores("max_track_cost")))
+
     def _estimate(self, statistic: str, key: str) -> statistics.Estimate:
         at = (statistic, key, tuple(id(r) for r in self.results))
         if at not in self._estimates:
@@ -86,6 +102,28 @@ class MethodResults:
 
 def prob_improvement(x: MethodResults, y: MethodResults) -> float:
     return statistics.probability_of_improvement(x.scores(), y.scores())
+
+
+#: The paper's finding 1 against EA: the method scores above EA in at least this fraction of
+#: seed-episode pairs (P(X > EA), :func:`prob_improvement`).
+BEATS_EA_PROBABILITY = 0.9
+
+
+def beats_ea(x: MethodResults, ea: MethodResults) -> bool:
+    """Finding 1 against EA: P(x > EA) ≥ :data:`BEATS_EA_PROBABILITY` (P is a mean of
+    per-episode fractions: 18 of 20 seed-episodes comes out as 0.8999…, hence the 1e-9)."""
+    return prob_improvement(x, ea) >= BEATS_EA_PROBABILITY - 1e-9
+
+
+def beats_da(x: MethodResults, da: MethodResults) -> bool:
+    """Finding 1 against DA: x's utility IQM interval lies wholly above DA's."""
+    return x.utility_iqm().low > da.utility_iqm().high
+
+
+def verdicts(x: MethodResults, ea: MethodResults, da: MethodResults) -> dict[str, bool]:
+    """Whether ``x`` beats EA and DA by finding 1's tests (the paper claims DA only in Cases
+    II and IV; the verdict is reported in every case)."""
+    return {"EA": beats_ea(x, ea), "DA": beats_da(x, da)}
 
 
 def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[str, Any]]:
@@ -102,6 +140,8 @@ def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[st
             "prob_improvement": {b: round(prob_improvement(mr, table[(b, case)]), 4) for b in BASELINES if (b, case) in table},
         }
         rec |= {key: mr.side(key).as_dict() for key in SIDE_METRICS}
+        rec["worst_episode_utility"] = mr.worst_episode_utility()
+        rec["max_track_cost"] = mr.max_track_cost()
         rec["decision_latency_us"] = float(np.mean([r.decision_latency_us for r in mr.results]))
         records.append(rec)
     return records
@@ -199,6 +239,7 @@ def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence
         "t_init_s": ("Track initiation time T_init (s), mean", ".3g"),
         "budget_fraction": ("Executed budget fraction Σ τ / T0 (Θmax = 0.9), mean", ".4f"),
         "over_budget_rate": ("Fraction of slots over Θmax, mean", ".3f"),
+        "lost_tracks": ("Tracks lost per episode (docs/model.md §5), mean", ".3g"),
     }
     for key, (label, fmt) in labels.items():
 
@@ -206,6 +247,11 @@ def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence
             return format(r.side(key), fmt)
 
         sections.append(f"## {label}\n\n" + grid(table, cell, cases))
+    sections.append(
+        "## The worst episode: its utility per slot, and the largest track cost (m²) in any slot\n\n"
+        "Over every seed and episode: a track left to diverge shows here before it moves a mean.\n\n"
+        + grid(table, lambda r: f"{r.worst_episode_utility():.4g} / {r.max_track_cost():.3g}", cases)
+    )
     spread = seed_spread_table(table, cases)
     if spread.count("\n") > 1:
         sections.append("## Every seed's mean utility per slot\n\n" + spread)

@@ -110,7 +110,9 @@ class RadarVectorEnv(VectorEnv):
     ``budget_fraction`` (executed Σ τ/T0), ``requested_fraction``, ``lagrange_multiplier``
     (λ_t that priced the reward), ``cost`` (budget_fraction − Θmax, for constrained-RL
     libraries), ``targets_present``, ``tracks``, ``confirmations``, ``rejected_measurements``
-    (measurements the filter found numerically unusable, normally 0), ``scan_time_s`` (τ_s, s)
+    (measurements the filter found numerically unusable, normally 0), ``max_track_cost`` (the
+    largest unweighted c_n, m²), ``lost_tracks`` (tracks the deletion rule ended, docs/model.md
+    §5), ``scan_time_s`` (τ_s, s)
     and, per track slot (shape ``(num_envs, N)``), ``confirmed_target_id`` and
     ``confirmed_initiation_slots`` (T_init, −1 for none), ``executed_dwells`` (s, after masking
     and scaling) and ``active`` (the slot holds a track for the next action). ``infos=`` names

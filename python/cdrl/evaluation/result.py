@@ -31,6 +31,8 @@ PER_EPISODE_KEYS = (
     "t_init_s",
     "confirmed_targets",
     "never_confirmed",
+    "max_track_cost",
+    "lost_tracks",
 )
 
 

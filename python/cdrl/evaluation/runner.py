@@ -23,7 +23,14 @@ from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, Step, reported, run
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
 #: The step infos an evaluation reads (the metric sums, T_init, the recorded series); the core
 #: fills no other output.
-EVALUATION_INFOS = (*SLOT_METRICS, "confirmations", "confirmed_target_id", "confirmed_initiation_slots")
+EVALUATION_INFOS = (
+    *SLOT_METRICS,
+    "confirmations",
+    "confirmed_target_id",
+    "confirmed_initiation_slots",
+    "max_track_cost",
+    "lost_tracks",
+)
 
 
 def _centralized_part(obs: np.ndarray) -> np.ndarray:
@@ -223,11 +230,14 @@ def _evaluate_group(
 
 class _EpisodeStats:
     """What an evaluation keeps from every slot beyond the metric sums: slots over the budget,
-    the multiplier's range, each target's initiation time at its first confirmation."""
+    the multiplier's range, the largest track cost, the tracks lost, each target's initiation
+    time at its first confirmation."""
 
     def __init__(self, envs: int, budget_limit: float) -> None:
         self.budget_limit = budget_limit
         self.over_budget = np.zeros(envs)
+        self.max_track_cost = np.zeros(envs)
+        self.lost_tracks = np.zeros(envs)
         self.lam_min, self.lam_max = np.full(envs, np.inf), np.full(envs, -np.inf)
         self.init_slots: list[list[int]] = [[] for _ in range(envs)]
         self.confirmed: list[set[int]] = [set() for _ in range(envs)]
@@ -237,6 +247,8 @@ class _EpisodeStats:
         self.over_budget += info["budget_fraction"] > self.budget_limit + 1e-9
         self.lam_min = np.minimum(self.lam_min, info["lagrange_multiplier"])
         self.lam_max = np.maximum(self.lam_max, info["lagrange_multiplier"])
+        self.max_track_cost = np.maximum(self.max_track_cost, info["max_track_cost"])
+        self.lost_tracks += info["lost_tracks"]
         if info["confirmations"].any():
             for e in np.flatnonzero(info["confirmations"]).tolist():
                 for target, init in zip(info["confirmed_target_id"][e], info["confirmed_initiation_slots"][e], strict=True):
@@ -307,6 +319,8 @@ def _run_batch(
         "over_budget_rate": list(stats.over_budget / slots),
         "lambda_min": list(stats.lam_min),
         "lambda_max": list(stats.lam_max),
+        "max_track_cost": list(stats.max_track_cost),
+        "lost_tracks": list(stats.lost_tracks),
         "t_init_slots": list(t_init),
         "t_init_s": list(t_init * t0),
         "confirmed_targets": [float(len(c)) for c in stats.confirmed],

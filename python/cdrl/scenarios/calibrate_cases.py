@@ -179,13 +179,17 @@ def encode(p: Params) -> np.ndarray:
     return np.array([*x, math.log(p.snr0), p.arc.radius_m / 1e3, p.arc.half_span_rad])
 
 
-def utilities(p: Params, episodes: int, cases: Sequence[str] = FITTED) -> dict[tuple[str, str], float]:
+def utilities(
+    p: Params, episodes: int, cases: Sequence[str] = FITTED, deletion: str | None = None
+) -> dict[tuple[str, str], float]:
     """Mean utility per slot of EA, DA and OA (δ = 0.9) over ``episodes`` episodes (seed 0, as
-    ``cdrl reproduce`` runs them) on each case."""
+    ``cdrl reproduce`` runs them) on each case; ``deletion`` overrides the track deletion rule
+    (default: the scenario's, docs/model.md §5)."""
     texts = make_cases.case_texts(p.targets, p.arc, case4_targets=p.case4)
     out = {}
+    rule_override = [] if deletion is None else [("tracker.deletion", repr(deletion))]
     for case in cases:
-        scen = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(p.snr0)))])
+        scen = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(p.snr0))), *rule_override])
         for rule in RULES:
             batch = collect(rule, scen, num_envs=episodes, slots=scen.episode_slots, seed=0, record=())
             out[case, rule] = float(np.mean(batch.episodes["utility"]))

@@ -274,6 +274,7 @@ def markdown(record: dict[str, Any]) -> str:
         ),
         "",
         *_case4_choice(record),
+        *_deletion_rule_section(record),
         "## What the fixed parameters allow",
         "",
         "EA and DA allocate by track count and estimated range alone, so on one episode they execute",
@@ -412,6 +413,36 @@ def markdown(record: dict[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def deletion_rule_cells(record: dict[str, Any], episodes: int = 10) -> dict[tuple[str, str], tuple[float, float]]:
+    """Each cell (the Table's cases and the fast Case III, EA, DA, OA) under the paper's deletion
+    rule (``truth``) and the default lost-track rule (``lost``, docs/model.md §5)."""
+    p = calibrate_cases.params_of(record)
+    truth = calibrate_cases.utilities(p, episodes, calibrate_cases.REPORTED, deletion="truth")
+    lost = calibrate_cases.utilities(p, episodes, calibrate_cases.REPORTED, deletion="lost")
+    return {cell: (truth[cell], lost[cell]) for cell in truth}
+
+
+def _deletion_rule_section(record: dict[str, Any]) -> list[str]:
+    cells = deletion_rule_cells(record)
+    rows = [
+        f"| {case} | {rule} | {t:.6g} | {lost:.6g} | {(lost / t - 1) * 100:+.4f} % |" for (case, rule), (t, lost) in cells.items()
+    ]
+    unchanged = sum(t == lost for t, lost in cells.values())
+    return [
+        "## The lost-track rule",
+        "",
+        "Since 2026-12-24 a track the radar can no longer point its beam at is lost (docs/model.md §5;",
+        "the paper deletes a track only when its target leaves). The baselines dwell on every track in",
+        "every slot, so the rule never fires for them: each cell under the paper's rule (`truth`) and",
+        f"under the default (`lost`), 10 episodes of seed 0 — {unchanged} of {len(cells)} identical to the last digit:",
+        "",
+        "| case | rule | `truth` | `lost` | change |",
+        "|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
 
 
 def _within(cells: dict[str, dict[str, float]], paper: dict[str, dict[str, float]]) -> int:

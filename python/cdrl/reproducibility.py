@@ -1,0 +1,186 @@
+"""Whether a shipped recipe reproduces: fresh seeds of it, trained as any user would (``cdrl
+train`` with the recipe's options), against the shipped seeds on every case they are tested on.
+
+The standard (docs/training.md, "Reproducing a recipe"): a recipe is one anyone can retrain when
+fresh seeds ``K … K+4``, evaluated on the same episodes as the shipped seeds ``0 … 4``,
+
+* have a utility IQM within :data:`IQM_TOLERANCE` (relative) of the shipped seeds' in every case,
+* reach the same verdicts against EA and DA (:func:`cdrl.reporting.verdicts`: the paper's
+  finding 1, P(X > EA) ≥ 0.9 and intervals apart from DA), and
+* never hold a track costlier than :data:`TRACK_COST_BOUND_M2` in any slot of any episode.
+
+``cdrl check-recipe AGENT --seeds 5-9`` trains the fresh seeds (or reads a population folder
+already trained, ``--trained``), runs the check and writes ``check.md`` and ``check.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cdrl import agents, files, pretrained
+from cdrl.agents import recipes
+from cdrl.baselines import baseline
+from cdrl.reporting import CASES, TITLES, MethodResults, verdicts
+
+#: The relative gap allowed between the fresh and the shipped seeds' utility IQM in a case.
+IQM_TOLERANCE = 0.03
+#: The largest single track cost (m², unweighted) a reproducible recipe may hold in any slot.
+#: EA, DA and OA never exceed 1.1e5 m² on the paper's cases and 4.9e5 m² on dense_20 (10
+#: episodes each); under the lost-track rule (docs/model.md §5) an unmeasured track is deleted
+#: before its cost reaches about 4e5 m² at 19 km. 1e6 m² (σ ≈ 700 m per axis) is beyond any of
+#: these: a track that costly is one a policy kept without looking at it usefully.
+TRACK_COST_BOUND_M2 = 1e6
+#: The dense cases an any-N recipe is also checked on (those ``tests/test_shipped_agents.py``
+#: checks its findings on).
+DENSE_CHECKED = ("dense_20", "dense_30")
+
+
+@dataclass
+class CaseCheck:
+    """One case of a recipe's check: the shipped and the fresh seeds beside EA and DA."""
+
+    case: str
+    shipped: MethodResults
+    fresh: MethodResults
+    ea: MethodResults
+    da: MethodResults
+
+    @property
+    def iqm_gap(self) -> float:
+        """(fresh − shipped) / |shipped| of the utility IQM (0 when both are 0: an episode
+        too short to hold a target)."""
+        shipped, fresh = self.shipped.utility_iqm().mean, self.fresh.utility_iqm().mean
+        if shipped == 0.0:
+            return 0.0 if fresh == 0.0 else math.copysign(math.inf, fresh)
+        return (fresh - shipped) / abs(shipped)
+
+    def verdicts(self, which: MethodResults) -> dict[str, bool]:
+        return verdicts(which, self.ea, self.da)
+
+    def failures(self) -> list[str]:
+        """What this case breaks of the standard (empty: it holds)."""
+        out = []
+        if abs(self.iqm_gap) > IQM_TOLERANCE:
+            out.append(f"IQM {self.iqm_gap:+.1%} from the shipped seeds' (tolerance ±{IQM_TOLERANCE:.0%})")
+        shipped, fresh = self.verdicts(self.shipped), self.verdicts(self.fresh)
+        for rule in shipped:
+            if shipped[rule] != fresh[rule]:
+                out.append(f"beats {rule}: shipped {shipped[rule]}, fresh {fresh[rule]}")
+        if (cost := self.fresh.max_track_cost()) > TRACK_COST_BOUND_M2:
+            out.append(f"a track cost {cost:.3g} m² (bound {TRACK_COST_BOUND_M2:.0e})")
+        return out
+
+    def record(self) -> dict[str, Any]:
+        return {
+            "case": self.case,
+            "iqm_shipped": self.shipped.utility_iqm().as_dict(),
+            "iqm_fresh": self.fresh.utility_iqm().as_dict(),
+            "iqm_gap": self.iqm_gap,
+            "verdicts_shipped": self.verdicts(self.shipped),
+            "verdicts_fresh": self.verdicts(self.fresh),
+            "worst_episode_utility": {
+                "shipped": self.shipped.worst_episode_utility(),
+                "fresh": self.fresh.worst_episode_utility(),
+            },
+            "max_track_cost": {"shipped": self.shipped.max_track_cost(), "fresh": self.fresh.max_track_cost()},
+            "failures": self.failures(),
+        }
+
+
+def cases_of(agent: str) -> tuple[str, ...]:
+    """The cases a shipped agent is checked on: the paper's, and two dense ones for an any-N recipe."""
+    return CASES + (DENSE_CHECKED if recipes.trains_dense(pretrained.AGENTS[agent]) else ())
+
+
+def train_fresh(agent: str, seeds: Sequence[int], out: Path) -> Path:
+    """Trains ``seeds`` of ``agent``'s shipped recipe as one population into ``out``."""
+    recipes.train(pretrained.AGENTS[agent], out, list(seeds))
+    return out
+
+
+def check(
+    agent: str,
+    fresh: Path,
+    episodes: int = 10,
+    seed: int = 0,
+    out: Path | None = None,
+    against: Path | None = None,
+    **overrides: Any,
+) -> list[CaseCheck]:
+    """The check of ``agent``'s recipe: its shipped seeds (or the population folder
+    ``against``, seeds about to be shipped) against the population folder ``fresh`` (every
+    ``seed_*/`` in it) on every case of :func:`cases_of`, ``episodes`` episodes each
+    (evaluation seed ``seed``: the same episodes for every method). Saves the runs under
+    ``out/runs`` when given. ``overrides`` change every case's scenario (e.g. shorter
+    episodes, ``time={"episode_slots": 300}``, for a smoke run)."""
+    from cdrl.reproduce import evaluate_methods
+
+    if agent not in pretrained.AGENTS:
+        raise ValueError(f"unknown shipped agent {agent!r}; shipped: {', '.join(pretrained.AGENTS)}")
+    shipped = list(agents.load_seeds(agent if against is None else Path(against)))
+    trained = list(agents.load_seeds(Path(fresh)))
+    if not trained:
+        raise ValueError(f"{fresh}: no trained seed (seed_*/) in it")
+    if overlap := sorted({s for s, _ in shipped} & {s for s, _ in trained}):
+        raise ValueError(f"{fresh}: seeds {overlap} are shipped seeds; fresh seeds must be new ones")
+    methods: dict[str, list[tuple[int | None, Any]]] = {
+        "shipped": shipped,
+        "fresh": trained,
+        "EA": [(None, baseline("ea"))],
+        "DA": [(None, baseline("da"))],
+    }
+    if out is None:
+        with tempfile.TemporaryDirectory() as scratch:
+            table = evaluate_methods(methods, cases_of(agent), episodes, seed, Path(scratch), **overrides)
+    else:
+        table = evaluate_methods(methods, cases_of(agent), episodes, seed, out, **overrides)
+    return [CaseCheck(c, table["shipped", c], table["fresh", c], table["EA", c], table["DA", c]) for c in cases_of(agent)]
+
+
+def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
+    """The check as markdown: one row per case."""
+    recipe = pretrained.AGENTS[agent]
+    first = checks[0]
+    lines = [
+        f"# Reproducing {recipe.title}: fresh seeds {first.fresh.seeds} against the shipped {first.shipped.seeds}",
+        "",
+        f"`{command}`; {first.fresh.episodes} episodes per seed and case, the same episodes for every method.",
+        f"Standard: utility IQM within ±{IQM_TOLERANCE:.0%}, the same verdicts against EA and DA, "
+        f"no track cost above {TRACK_COST_BOUND_M2:.0e} m².",
+        "",
+        "| case | IQM shipped | IQM fresh | gap | beats EA (shipped / fresh) | beats DA (shipped / fresh) "
+        "| worst episode (fresh) | max track cost (fresh, m²) | holds |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in checks:
+        s, f = c.verdicts(c.shipped), c.verdicts(c.fresh)
+        fails = c.failures()
+        lines.append(
+            f"| {TITLES.get(c.case, c.case)} | {c.shipped.utility_iqm():.4g} | {c.fresh.utility_iqm():.4g} | {c.iqm_gap:+.1%} "
+            f"| {_yes(s['EA'])} / {_yes(f['EA'])} | {_yes(s['DA'])} / {_yes(f['DA'])} | {c.fresh.worst_episode_utility():.4g} "
+            f"| {c.fresh.max_track_cost():.3g} | {'yes' if not fails else 'no: ' + '; '.join(fails)} |"
+        )
+    held = sum(not c.failures() for c in checks)
+    lines += ["", f"**{held} of {len(checks)} cases hold.**", ""]
+    return "\n".join(lines)
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "no"
+
+
+def write(out: Path, agent: str, checks: Sequence[CaseCheck], command: str) -> tuple[Path, Path]:
+    """Writes ``out/check.md`` and ``out/check.json`` (atomically)."""
+    out.mkdir(parents=True, exist_ok=True)
+    md, js = out / "check.md", out / "check.json"
+    files.write_text(md, report(agent, checks, command))
+    record = {"agent": agent, "command": command, "iqm_tolerance": IQM_TOLERANCE, "track_cost_bound_m2": TRACK_COST_BOUND_M2}
+    record["cases"] = [c.record() for c in checks]
+    files.write_text(js, json.dumps(record, indent=1))
+    return md, js

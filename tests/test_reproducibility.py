@@ -1,0 +1,91 @@
+"""The recipe check (``cdrl.reproducibility``, ``cdrl check-recipe``): its verdicts from
+hand-made results whose statistics are known, and a smoke run at tiny size end to end (the real
+check trains five seeds per recipe and is recorded in docs/training.md)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdrl import reproducibility
+from cdrl.agents import dqn
+from cdrl.cli import main
+from cdrl.evaluation import EvaluationResult
+from cdrl.reporting import CASES, MethodResults
+
+TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
+
+
+def method(name: str, utility: np.ndarray, max_cost: float = 1e4, seeds: list[int] | None = None) -> MethodResults:
+    """A method on Case II whose seeds score ``utility`` ``(seeds, episodes)``."""
+    utility = np.atleast_2d(utility)
+    runs = [
+        EvaluationResult(
+            policy=name,
+            scenario="case2",
+            seed=0,
+            slots=10,
+            revisit_interval_s=2.5,
+            budget_limit=0.9,
+            track_fraction=None,
+            decision_latency_us=1.0,
+            per_episode={"utility": row, "max_track_cost": np.full(row.shape, max_cost)},
+        )
+        for row in utility
+    ]
+    return MethodResults(name, "case2", runs, seeds if seeds is not None else (list(range(len(runs))) if len(runs) > 1 else None))
+
+
+def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cost_bound() -> None:
+    rng = np.random.default_rng(0)
+    episodes = 10
+    ea, da = method("EA", np.full(episodes, -120.0)), method("DA", np.full(episodes, -110.0))
+    shipped = method("shipped", -100.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[0, 1, 2, 3, 4])
+    close = method("fresh", -102.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
+    check = reproducibility.CaseCheck("case2", shipped, close, ea, da)
+    assert check.iqm_gap == pytest.approx(-0.02, abs=1e-3)
+    assert check.verdicts(shipped) == {"EA": True, "DA": True} and check.failures() == []
+    # 5 % off: outside the ±3 %; and below DA, so the DA verdict differs too.
+    far = method("fresh", -105.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
+    fails = reproducibility.CaseCheck("case2", shipped, far, ea, da).failures()
+    assert any("IQM -5.0%" in f for f in fails), fails
+    worse = method("fresh", -112.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
+    fails = reproducibility.CaseCheck("case2", shipped, worse, ea, da).failures()
+    assert any(f.startswith("beats DA: shipped True, fresh False") for f in fails), fails
+    costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
+    fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures()
+    assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]
+
+
+def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:
+    dqn.train(dqn.DQNConfig(**TINY), tmp_path / "zero", seeds=[0, 1], progress=False)
+    dqn.train(dqn.DQNConfig(**TINY), tmp_path / "five", seeds=[5, 6], progress=False)
+    checks = reproducibility.check(
+        "dqn", tmp_path / "five", episodes=1, out=tmp_path / "check", against=tmp_path / "zero", time={"episode_slots": 200}
+    )
+    assert [c.case for c in checks] == list(CASES)
+    assert all(c.fresh.seeds == [5, 6] and c.shipped.seeds == [0, 1] for c in checks)
+    md, js = reproducibility.write(tmp_path / "check", "dqn", checks, "cdrl check-recipe dqn --seeds 5-6")
+    record = json.loads(js.read_text())
+    assert [c["case"] for c in record["cases"]] == list(CASES)
+    assert all(isinstance(c["failures"], list) and set(c["verdicts_fresh"]) == {"EA", "DA"} for c in record["cases"])
+    assert md.read_text().count("\n| Case") == len(CASES)
+    # The same seeds on both sides are refused: fresh seeds must be new ones.
+    with pytest.raises(ValueError, match="shipped seeds"):
+        reproducibility.check("dqn", tmp_path / "zero", episodes=1, against=tmp_path / "zero")
+
+
+def test_the_command_line_refuses_bad_input_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for argv, message in [
+        (["check-recipe", "dqm", "--out", str(tmp_path / "o")], "did you mean 'dqn'"),
+        (["check-recipe", "dqn", "--episodes", "0", "--out", str(tmp_path / "o")], "--episodes 0"),
+        (["check-recipe", "dqn", "--trained", str(tmp_path / "none"), "--out", str(tmp_path / "o")], "none"),
+    ]:
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1, err
