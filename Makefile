@@ -53,10 +53,13 @@ lint: build
 	$(PY) -m mypy.stubtest cdrl._core
 	$(MAKE) docs
 
-# The API references, warnings as errors: the Python one from the docstrings into site/
-# (mkdocs.yml), the Rust crates' into target/doc/.
+# The docs, warnings as errors: the site (mkdocs.yml: the prose pages, the tutorials and the
+# API reference from the docstrings) into site/, the Rust crates' reference into target/doc/.
+# tests/test_docs_site.py builds the site again and reads its HTML; tests/test_tutorials.py runs
+# the tutorials' code. NO_MKDOCS_2_WARNING: Material's notice of its end of life (May 2027;
+# Zensical, its successor, reads the same mkdocs.yml) would otherwise open every build's output.
 docs: $(DEPS)
-	$(VENV)/bin/mkdocs build --strict -q
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -q
 	+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace -q
 
 # The Python suite on the lowest versions of the main dependencies that pyproject.toml declares

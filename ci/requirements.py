@@ -9,6 +9,7 @@ develop`` to rebuild it.
 
 from __future__ import annotations
 
+import re
 import sys
 import tomllib
 from pathlib import Path
@@ -21,7 +22,22 @@ def requirements(extras: list[str]) -> list[str]:
     if unknown:
         known = ", ".join(sorted(optional))
         raise SystemExit(f"ci/requirements.py: no extra {', '.join(unknown)} in pyproject.toml; it has {known}")
-    return [*project["dependencies"], *(r for extra in extras for r in optional[extra])]
+    return [*project["dependencies"], *dict.fromkeys(r for extra in extras for r in extra_requirements(project, extra))]
+
+
+def extra_requirements(project: dict, extra: str) -> list[str]:
+    """An extra's requirements, with its references to the project's own extras (``cdrl[docs]``
+    in ``dev``, as pip reads them) replaced by theirs: an installer given the list would look
+    for cdrl itself on the package index."""
+    own = re.compile(rf"{re.escape(project['name'])}\[(?P<extras>[^\]]+)\]$")
+    out = []
+    for requirement in project["optional-dependencies"][extra]:
+        match = own.match(requirement.replace(" ", ""))
+        if match:
+            out += [r for name in match["extras"].split(",") for r in extra_requirements(project, name)]
+        else:
+            out.append(requirement)
+    return out
 
 
 if __name__ == "__main__":

@@ -99,10 +99,12 @@ class Rollout:
     def __init__(self, members: int, steps: int, fields: dict[str, tuple[tuple[int, ...], torch.dtype]]) -> None:
         self.steps = int(steps)
         self.data = {name: torch.zeros((members, steps, *shape), dtype=dtype) for name, (shape, dtype) in fields.items()}
+        """Every field's ``(K, steps, ...)`` tensor, by name; steps past ``filled`` are stale."""
         self.filled = 0
 
     @property
     def full(self) -> bool:
+        """Whether all ``steps`` steps are written."""
         return self.filled == self.steps
 
     def add(self, **values: torch.Tensor) -> None:
@@ -114,6 +116,7 @@ class Rollout:
         self.filled += 1
 
     def clear(self) -> None:
+        """Starts the next rollout (the tensors are kept and overwritten)."""
         self.filled = 0
 
 

@@ -89,6 +89,8 @@ class PQNConfig(OnPolicyConfig):
     """The agents' cap on Σ τ / T0 per slot (CDRL-DQL's)."""
 
     def validate(self) -> None:
+        """:meth:`OnPolicyConfig.validate`'s checks, and ``td_lambda``, ``epsilon`` and
+        ``epsilon_start`` in [0, 1] (``ValueError`` naming the field otherwise)."""
         super().validate()
         if not 0.0 <= self.td_lambda <= 1.0:
             raise ValueError(f"td_lambda must lie in [0, 1], got {self.td_lambda}")

@@ -23,6 +23,6 @@ def permute_slot_blocks(x: torch.Tensor, perm: torch.Tensor, starts: tuple[int, 
 
 def relabel_slots(perm: torch.Tensor, *blocks: tuple[torch.Tensor, tuple[int, ...]]) -> tuple[torch.Tensor, ...]:
     """One relabelling per transition (``perm``: ``(..., n)``, e.g. from
-    :meth:`MemberGenerators.permutations`), applied alike to every ``(tensor, starts)`` given
+    :meth:`~cdrl.agents.population.MemberGenerators.permutations`), applied alike to every ``(tensor, starts)`` given
     (a transition's observation, action and next observation must move together)."""
     return tuple(permute_slot_blocks(x, perm, starts) for x, starts in blocks)
