@@ -1,6 +1,7 @@
 """The lost-track rule (docs/model.md §5), checked from outside the core: a starved track is
-deleted in the first slot its prediction's azimuth σ exceeds one beam width (computed here
-from the track's state and covariance with numpy), not before; its target then counts in
+deleted in the first slot it has gone three slots unmeasured with its prediction's azimuth σ
+above one beam width (computed here from the track's state and covariance with numpy), not
+before; its target then counts in
 N_miss until the scan re-detects and re-confirms it; and under the paper's ``truth`` rule the
 same starved track is kept, its cost growing without bound."""
 
@@ -29,6 +30,7 @@ position_m = [{x}, 0.0]
 velocity_mps = [0.0, 1.0]
 """
 BEAM_RAD = math.radians(2.0)  # scan.beam_spacing_deg, tracker.lost_beamwidths = 1
+LOST_UNMEASURED_SLOTS = 3  # tracker.lost_unmeasured_slots
 T0 = 2.5
 SIGMA_W2 = 16.0
 
@@ -63,29 +65,28 @@ def track_it(env: cdrl.RadarEnv, slots: int = 20) -> None:
     raise AssertionError("the target was never tracked")
 
 
-@pytest.mark.parametrize("x", [5_000.0, 14_000.0])
+@pytest.mark.parametrize("x", [1_000.0, 5_000.0, 14_000.0])
 def test_a_starved_track_is_lost_when_its_beam_would_point_blind_and_not_before(tmp_path: Path, x: float) -> None:
     env = env_at(tmp_path, x)
     track_it(env)
     starved = 0
     while True:
         t = env.tracks()
-        assert t["active"][0], "the track went before its azimuth σ exceeded the beam"
-        std = predicted_azimuth_std(t["state"][0], t["covariance"][0])
+        assert t["active"][0]
         *_, info = env.step(np.zeros(5))
         starved += 1
-        t_after = env.tracks()
-        # The track after this unmeasured slot: lost if and only if its own prediction says so.
-        if t_after["active"][0]:
-            assert predicted_azimuth_std(t_after["state"][0], t_after["covariance"][0]) <= BEAM_RAD
-            assert int(info["n_miss"]) == 0
-        else:
-            assert predicted_azimuth_std(*_after_update(env, t, std)) > BEAM_RAD
+        # Blind: the prediction from the end of this unmeasured slot (the prior of the state
+        # held before it), against one beam width.
+        blind = predicted_azimuth_std(*_prior(t)) > BEAM_RAD
+        # Lost if and only if unmeasured for three slots in a row and blind.
+        assert env.tracks()["active"][0] == (starved < LOST_UNMEASURED_SLOTS or not blind), (starved, blind)
+        if not env.tracks()["active"][0]:
             break
+        assert int(info["n_miss"]) == 0
         assert starved < 100
-    # 4 slots at 5 km, 6 at 14 km (docs/model.md §5, the filter's σ²_w = 16 m²/s⁴): the cost
-    # never ran away.
-    assert starved == {5_000.0: 4, 14_000.0: 6}[x], starved
+    # 3 slots at 1 km (the three misses in a row bind), 4 at 5 km, 6 at
+    # 14 km (docs/model.md §5, the filter's σ²_w = 16 m²/s⁴): the cost never ran away.
+    assert starved == {1_000.0: 3, 5_000.0: 4, 14_000.0: 6}[x], starved
     assert env.tracks()["cost"].max() == 0.0
     # The target is now missed, and the scan (which looks for untracked targets) re-confirms it.
     *_, info = env.step(np.zeros(5))
@@ -99,9 +100,9 @@ def test_a_starved_track_is_lost_when_its_beam_would_point_blind_and_not_before(
     assert waited >= 2 and int(info["n_miss"]) == 0
 
 
-def _after_update(env: cdrl.RadarEnv, before: dict[str, np.ndarray], _std: float) -> tuple[np.ndarray, np.ndarray]:
-    """The deleted track's state and covariance at the end of its last slot: the prior of the
-    state held before the slot (no measurement, a pure prediction)."""
+def _prior(before: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Track slot 0's state and covariance at the end of an unmeasured slot: the prediction of
+    those held before it."""
     f = np.eye(4)
     f[0, 2] = f[1, 3] = T0
     g = np.array([[T0**2 / 2, 0], [0, T0**2 / 2], [T0, 0], [0, T0]])
@@ -134,5 +135,7 @@ def test_the_rule_and_its_threshold_are_configurable_and_checked(tmp_path: Path)
     assert 2.0 <= (lasted[0] + 1) / (lasted[1] + 1) <= 3.0, lasted
     with pytest.raises(ValueError, match="lost_beamwidths"):
         scenarios.load("train", tracker={"lost_beamwidths": 0.0})
+    with pytest.raises(ValueError, match="lost_unmeasured_slots"):
+        scenarios.load("train", tracker={"lost_unmeasured_slots": 0})
     with pytest.raises(ValueError, match="deletion"):
         scenarios.load("train", tracker={"deletion": "sometimes"})

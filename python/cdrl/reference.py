@@ -98,8 +98,7 @@ class _Track:
     missed: int = 0
     cost: float = 0.0
     weight: float = 1.0
-    confirmed_slot: int = -1
-    measured: bool = False
+    unmeasured: int = 0  # consecutive slots without a measurement
 
 
 @dataclass
@@ -344,7 +343,7 @@ class ReferenceRadarEnv:
                         [r + math.sqrt(R[0, 0]) * self.noise.normal(), wrap(theta + math.sqrt(R[1, 1]) * self.noise.normal())]
                     )
                     measured = self._ekf_update(tr, z, R)
-            tr.measured = measured
+            tr.unmeasured = 0 if measured else tr.unmeasured + 1
             if measured:
                 tr.missed = 0
             elif dwelled or tr.target_id is None:
@@ -502,7 +501,7 @@ class ReferenceRadarEnv:
             for _ in range(b.last_slot, self.slot):
                 x, P = self.F @ x, self.F @ P @ self.F.T + self.Q
             k = self.tracks_.index(None)
-            self.tracks_[k] = _Track(x, P, b.target_id, cost=P[0, 0] + P[1, 1], confirmed_slot=self.slot)
+            self.tracks_[k] = _Track(x, P, b.target_id, cost=P[0, 0] + P[1, 1])
             target = next((t for t in self.truth if t.id == b.target_id), None)
             out.confirmations.append((k, b.target_id, None if target is None else self.slot - target.first_slot))
 
@@ -542,15 +541,16 @@ class ReferenceRadarEnv:
             if tr_cfg["deletion"] in ("truth", "lost"):
                 gone = tr.target_id is None and tr.missed >= tr_cfg["max_missed_dwells"]
                 if tr_cfg["deletion"] == "lost":
-                    # The beam of the next dwell would point blind: the prediction's azimuth
-                    # standard deviation, F P Fᵀ + Q through the azimuth's gradient, against
-                    # lost_beamwidths beam widths; and a prediction outside the region.
+                    # Unmeasured for lost_unmeasured_slots slots and the beam of the next dwell
+                    # would point blind: the prediction's azimuth standard deviation, F P Fᵀ + Q
+                    # through the azimuth's gradient, against lost_beamwidths beam widths; and
+                    # a prediction outside the region.
                     ahead, P_ahead = self.F @ tr.x, self.F @ tr.P @ self.F.T + self.Q
                     r2 = ahead[0] ** 2 + ahead[1] ** 2
                     g = np.array([-ahead[1] / r2, ahead[0] / r2])
                     beam = math.radians(tr_cfg["lost_beamwidths"] * self.c["scan"]["beam_spacing_deg"])
-                    seen = tr.measured or tr.confirmed_slot == self.slot
-                    blind = not seen and float(g @ P_ahead[:2, :2] @ g) > beam**2
+                    long_unseen = tr.unmeasured >= tr_cfg["lost_unmeasured_slots"]
+                    blind = long_unseen and float(g @ P_ahead[:2, :2] @ g) > beam**2
                     gone = gone or blind or math.sqrt(r2) > tr_cfg["deletion_range_m"]
             else:
                 ahead = self.F @ tr.x

@@ -66,13 +66,16 @@ pub enum Deleter {
         /// Slots without a measurement that end a false track.
         max_missed_dwells: u32,
     },
-    /// As [`Deleter::Truth`], and a track the radar can no longer use is lost: one neither
-    /// measured nor confirmed in the slot whose one-slot prediction has an azimuth variance
-    /// above `max_azimuth_var_rad2` (the beam would be pointed blind), and one whose
-    /// prediction lies beyond `range_m` (outside the surveillance region).
+    /// As [`Deleter::Truth`], and a track the radar can no longer use is lost: one that has
+    /// gone `unmeasured_slots` slots in a row without a measurement and whose one-slot
+    /// prediction has an azimuth variance above `max_azimuth_var_rad2` (the beam would be
+    /// pointed blind), and one whose prediction lies beyond `range_m` (outside the
+    /// surveillance region).
     Lost {
         /// Slots without a measurement that end a false track.
         max_missed_dwells: u32,
+        /// Consecutive slots without a measurement before a track can be lost.
+        unmeasured_slots: u32,
         /// Range (m) beyond which a predicted track is dropped.
         range_m: f64,
         /// Azimuth variance (rad²) of the prediction beyond which an unmeasured track is lost:
@@ -99,6 +102,7 @@ impl Deleter {
             },
             Deletion::Lost => Self::Lost {
                 max_missed_dwells: t.max_missed_dwells,
+                unmeasured_slots: t.lost_unmeasured_slots,
                 range_m: t.deletion_range_m,
                 max_azimuth_var_rad2: (t.lost_beamwidths * scenario.scan.beam_spacing_deg)
                     .to_radians()
@@ -119,31 +123,32 @@ impl Deleter {
         }
     }
 
-    /// Deletes, at the end of slot `slot` (of `dt` seconds, filter process noise `q`), the
-    /// tracks the rule counts as lost; returns how many.
-    pub fn delete_lost(&self, tracker: &mut Tracker, dt: f64, q: &Covariance, slot: u32) -> u32 {
-        tracker.retain(|track| !self.is_lost(track, dt, q, slot))
+    /// Deletes, at the end of a slot of `dt` seconds (filter process noise `q`), the tracks
+    /// the rule counts as lost; returns how many.
+    pub fn delete_lost(&self, tracker: &mut Tracker, dt: f64, q: &Covariance) -> u32 {
+        tracker.retain(|track| !self.is_lost(track, dt, q))
     }
 
-    /// Whether the rule counts `track` as lost at the end of slot `slot` (of `dt` seconds,
-    /// filter process noise `q`).
+    /// Whether the rule counts `track` as lost at the end of a slot of `dt` seconds (filter
+    /// process noise `q`).
     #[inline]
-    pub fn is_lost(&self, track: &Track, dt: f64, q: &Covariance, slot: u32) -> bool {
+    pub fn is_lost(&self, track: &Track, dt: f64, q: &Covariance) -> bool {
         let false_track_ended = |max: u32| track.target_id.is_none() && track.missed >= max;
         match *self {
             Self::Truth { max_missed_dwells } => false_track_ended(max_missed_dwells),
             Self::Lost {
                 max_missed_dwells,
+                unmeasured_slots,
                 range_m,
                 max_azimuth_var_rad2,
             } => {
-                // A track measured in the slot, or confirmed from the scan's detections in it,
-                // has just been seen: it is held whatever its covariance says.
-                let seen = track.measured || track.confirmed_slot == slot;
+                // A track seen in the last few slots (measured, or confirmed from the scan's
+                // detections) is held whatever its covariance says: the filter's σ²_w is
+                // conservative, and a radar deletes a track on misses in a row, not on one.
                 let p = track.filter.predicted_position(dt);
                 false_track_ended(max_missed_dwells)
                     || p[0].hypot(p[1]) > range_m
-                    || (!seen
+                    || (track.unmeasured >= unmeasured_slots
                         && track.filter.predicted_azimuth_variance(dt, q) > max_azimuth_var_rad2)
             }
             Self::MissedDwells {
@@ -217,35 +222,27 @@ mod tests {
         let beam = 2f64.to_radians();
         let rule = Deleter::Lost {
             max_missed_dwells: 3,
+            unmeasured_slots: 3,
             range_m: 21_000.0,
             max_azimuth_var_rad2: beam * beam,
         };
         // P0 gives σ ≈ 103 m across the beam one slot ahead: 2° at about 2.95 km.
         let edge = 103.5 / beam;
-        let (near, far) = (
-            track(Some(1), edge - 100.0, 0),
-            track(Some(1), edge + 100.0, 0),
-        );
-        assert!(azimuth_std(&near) > beam && azimuth_std(&far) < beam);
-        // Confirmed in this slot (7): seen by the scan, held. A slot later, unmeasured: lost
-        // near, held far.
-        assert!(!rule.is_lost(&near, 2.5, &q(), 7));
-        assert!(rule.is_lost(&near, 2.5, &q(), 8));
-        assert!(!rule.is_lost(&far, 2.5, &q(), 8));
-        // Measured in the slot: held, whatever the covariance.
-        let measured = Track {
-            measured: true,
-            ..near
+        let unmeasured = |x: f64, slots: u32| Track {
+            unmeasured: slots,
+            ..track(Some(1), x, 0)
         };
-        assert!(!rule.is_lost(&measured, 2.5, &q(), 8));
-        // Beyond the surveillance region: lost even when measured.
-        let out = Track {
-            measured: true,
-            ..track(Some(1), 21_000.0, 0)
-        };
-        assert!(rule.is_lost(&out, 2.5, &q(), 8));
+        assert!(azimuth_std(&unmeasured(edge - 100.0, 0)) > beam);
+        assert!(azimuth_std(&unmeasured(edge + 100.0, 0)) < beam);
+        // Blind near the radar, but lost only after three slots in a row without a measurement.
+        assert!(!rule.is_lost(&unmeasured(edge - 100.0, 2), 2.5, &q()));
+        assert!(rule.is_lost(&unmeasured(edge - 100.0, 3), 2.5, &q()));
+        // Farther out the beam still covers it: held however long.
+        assert!(!rule.is_lost(&unmeasured(edge + 100.0, 30), 2.5, &q()));
+        // Beyond the surveillance region: lost even when just measured.
+        assert!(rule.is_lost(&unmeasured(21_000.0, 0), 2.5, &q()));
         // False tracks end by missed slots as under the truth rule; true ones go with their target.
-        assert!(rule.is_lost(&track(None, 9000.0, 3), 2.5, &q(), 8));
+        assert!(rule.is_lost(&track(None, 9000.0, 3), 2.5, &q()));
         let mut tracker = Tracker::new(2);
         tracker.insert(0, track(Some(1), 9000.0, 0));
         tracker.insert(1, track(Some(2), 9000.0, 0));
@@ -258,15 +255,15 @@ mod tests {
         let rule = Deleter::Truth {
             max_missed_dwells: 3,
         };
-        assert!(!rule.is_lost(&track(Some(1), 5000.0, 99), 2.5, &q(), 9)); // a true track never by misses
-        assert!(!rule.is_lost(&track(None, 5000.0, 2), 2.5, &q(), 9));
-        assert!(rule.is_lost(&track(None, 5000.0, 3), 2.5, &q(), 9));
+        assert!(!rule.is_lost(&track(Some(1), 5000.0, 99), 2.5, &q())); // a true track never by misses
+        assert!(!rule.is_lost(&track(None, 5000.0, 2), 2.5, &q()));
+        assert!(rule.is_lost(&track(None, 5000.0, 3), 2.5, &q()));
         let mut tracker = Tracker::new(3);
         tracker.insert(0, track(Some(1), 5000.0, 0));
         tracker.insert(1, track(Some(2), 6000.0, 0));
         tracker.insert(2, track(None, 7000.0, 3));
         rule.target_exited(&mut tracker, 1);
-        rule.delete_lost(&mut tracker, 2.5, &q(), 9);
+        rule.delete_lost(&mut tracker, 2.5, &q());
         assert_eq!(tracker.len(), 1);
         assert!(tracker.tracks_target(2));
     }
@@ -277,12 +274,12 @@ mod tests {
             max_missed_dwells: 3,
             range_m: 10_000.0,
         };
-        assert!(!rule.is_lost(&track(Some(1), 5000.0, 2), 2.5, &q(), 9));
-        assert!(rule.is_lost(&track(Some(1), 5000.0, 3), 2.5, &q(), 9));
+        assert!(!rule.is_lost(&track(Some(1), 5000.0, 2), 2.5, &q()));
+        assert!(rule.is_lost(&track(Some(1), 5000.0, 3), 2.5, &q()));
         // The one-slot prediction of a track at 9 995 m moving out at 2 m/s is 10 000 m: kept;
         // at 9 996 m it is beyond the range.
-        assert!(!rule.is_lost(&track(None, 9995.0, 0), 2.5, &q(), 9));
-        assert!(rule.is_lost(&track(None, 9996.0, 0), 2.5, &q(), 9));
+        assert!(!rule.is_lost(&track(None, 9995.0, 0), 2.5, &q()));
+        assert!(rule.is_lost(&track(None, 9996.0, 0), 2.5, &q()));
         let mut tracker = Tracker::new(1);
         tracker.insert(0, track(Some(1), 5000.0, 0));
         rule.target_exited(&mut tracker, 1); // the truth's exit is not the radar's to see

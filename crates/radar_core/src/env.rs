@@ -729,9 +729,7 @@ impl<R: RandomSource> Sim<R> {
             }
             !exited
         });
-        let lost = model
-            .deleter
-            .delete_lost(&mut self.tracker, dt, &model.q, self.slot);
+        let lost = model.deleter.delete_lost(&mut self.tracker, dt, &model.q);
         self.slot += 1;
         self.appear(model, self.slot);
         lost

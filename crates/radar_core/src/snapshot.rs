@@ -24,7 +24,7 @@ use crate::rng::RandomSource;
 /// Marks a cdrl snapshot.
 const MAGIC: &str = "cdrl env state";
 /// The layout version; a change to any serialised state type bumps it.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Serialize)]
 struct Out<'a, R> {

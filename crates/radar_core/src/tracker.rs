@@ -28,6 +28,8 @@ pub struct Track {
     pub missed: u32,
     /// Whether the last slot's dwell gave a measurement.
     pub measured: bool,
+    /// Consecutive slots without a measurement (0 at confirmation and after a measurement).
+    pub unmeasured: u32,
     /// Its cost `trace(E P Eᵀ)` after the last slot (m²).
     pub cost: f64,
     /// Its weight `w_n` after the last slot.
@@ -63,6 +65,7 @@ impl Track {
             confirmed_slot: slot,
             missed: 0,
             measured: false,
+            unmeasured: 0,
             cost: filter.position_cost(),
             weight: 1.0,
         }
@@ -117,6 +120,11 @@ pub fn execute_dwell<R: RandomSource>(
         None => DwellOutcome::Coasted,
     };
     track.measured = outcome == DwellOutcome::Measured;
+    track.unmeasured = if track.measured {
+        0
+    } else {
+        track.unmeasured + 1
+    };
     if track.measured {
         track.missed = 0;
     } else if ctx.sensor.dwells(dwell_s) || track.target_id.is_none() {

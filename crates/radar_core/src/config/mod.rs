@@ -266,10 +266,10 @@ pub enum Deletion {
     /// The paper's rule: in the slot its target is removed; a false track after
     /// `max_missed_dwells` slots without a measurement.
     Truth,
-    /// `truth`, and a track the radar can no longer use is lost (docs/model.md §5): one not
-    /// measured in the slot (nor confirmed in it) whose one-slot prediction has an azimuth
-    /// standard deviation above `lost_beamwidths` beam widths (`scan.beam_spacing_deg`), and
-    /// one predicted beyond `deletion_range_m`.
+    /// `truth`, and a track the radar can no longer use is lost (docs/model.md §5): one that
+    /// has gone `lost_unmeasured_slots` slots in a row without a measurement and whose
+    /// one-slot prediction has an azimuth standard deviation above `lost_beamwidths` beam
+    /// widths (`scan.beam_spacing_deg`), and one predicted beyond `deletion_range_m`.
     Lost,
     /// After `max_missed_dwells` consecutive dwells without a measurement, or when the
     /// predicted range exceeds `deletion_range_m` (what a real radar can observe).
@@ -297,6 +297,9 @@ pub struct TrackerConfig {
     /// Under `lost` deletion, the azimuth standard deviation of a track's prediction, in beam
     /// widths, beyond which an unmeasured track is lost. Default 1.
     pub lost_beamwidths: f64,
+    /// Under `lost` deletion, the consecutive slots without a measurement before a track can
+    /// be lost. Default 3.
+    pub lost_unmeasured_slots: u32,
 }
 
 impl Default for TrackerConfig {
@@ -309,6 +312,7 @@ impl Default for TrackerConfig {
             max_missed_dwells: 3,
             deletion_range_m: 21_000.0,
             lost_beamwidths: 1.0,
+            lost_unmeasured_slots: 3,
         }
     }
 }

@@ -56,6 +56,7 @@ impl Scenario {
         at_least("tracker.max_missed_dwells", tr.max_missed_dwells, 1)?;
         positive("tracker.deletion_range_m", tr.deletion_range_m)?;
         positive("tracker.lost_beamwidths", tr.lost_beamwidths)?;
+        at_least("tracker.lost_unmeasured_slots", tr.lost_unmeasured_slots, 1)?;
 
         let w = &self.weights;
         finite("weights.asset_position_m[0]", w.asset_position_m[0])?;
