@@ -26,6 +26,7 @@ from typing import Any
 from cdrl import agents, files, pretrained
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
+from cdrl.policies import Policy
 from cdrl.reporting import CASES, TITLES, MethodResults, verdicts
 
 #: The relative gap allowed between the fresh and the shipped seeds' utility IQM in a case.
@@ -123,13 +124,13 @@ def check(
 
     if agent not in pretrained.AGENTS:
         raise ValueError(f"unknown shipped agent {agent!r}; shipped: {', '.join(pretrained.AGENTS)}")
-    shipped = list(agents.load_seeds(agent if against is None else Path(against)))
-    trained = list(agents.load_seeds(Path(fresh)))
+    shipped: list[tuple[int | None, Policy]] = list(agents.load_seeds(agent if against is None else Path(against)))
+    trained: list[tuple[int | None, Policy]] = list(agents.load_seeds(Path(fresh)))
     if not trained:
         raise ValueError(f"{fresh}: no trained seed (seed_*/) in it")
-    if overlap := sorted({s for s, _ in shipped} & {s for s, _ in trained}):
+    if overlap := sorted({s for s, _ in shipped if s is not None} & {s for s, _ in trained if s is not None}):
         raise ValueError(f"{fresh}: seeds {overlap} are shipped seeds; fresh seeds must be new ones")
-    methods: dict[str, list[tuple[int | None, Any]]] = {
+    methods: dict[str, list[tuple[int | None, Policy]]] = {
         "shipped": shipped,
         "fresh": trained,
         "EA": [(None, baseline("ea"))],
