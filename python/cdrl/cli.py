@@ -268,6 +268,17 @@ def cmd_plot(args: argparse.Namespace) -> None:
     print("\n".join(str(p) for p in written))
 
 
+def run_config(folder: Path) -> dict[str, Any] | None:
+    """The config of the training run whose checkpoint is in ``folder`` (which scenario it
+    trained and was evaluated on, for its learning curves' title); ``None`` without one."""
+    from cdrl.agents import checkpoint
+
+    try:
+        return dict(checkpoint.load(folder / "checkpoint.pt")["config"])
+    except (FileNotFoundError, checkpoint.CheckpointError, KeyError, TypeError):
+        return None
+
+
 def plot_folder(root: Path) -> list[Path]:
     """Draws everything cdrl wrote under ``root``, whichever command wrote it, and returns the
     figures: each training run's learning curves (a population's seeds in one figure, in the
@@ -285,11 +296,13 @@ def plot_folder(root: Path) -> list[Path]:
             populations.setdefault(log.parent.parent, []).append(log)
     for run, members in populations.items():
         title = f"{run.name}: learning curves of {len(members)} seeds"
-        written.append(plot_learning_curves([read_log(p) for p in members], run / "learning_curves.png", title))
+        config = run_config(members[0].parent)
+        written.append(plot_learning_curves([read_log(p) for p in members], run / "learning_curves.png", title, config=config))
     for log in logs:
         if not re.fullmatch(r"seed_\d+", log.parent.name):
             run = log.parent
-            written.append(plot_learning_curves(read_log(log), run / "learning_curves.png", f"{run.name}: learning curves"))
+            title = f"{run.name}: learning curves"
+            written.append(plot_learning_curves(read_log(log), run / "learning_curves.png", title, config=run_config(run)))
     if (root / "result.json").exists():
         written += plot_result(EvaluationResult.load(root), root)
     else:

@@ -6,8 +6,10 @@ trailing moving average whose window the axis label states, as in the paper's fi
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import textwrap
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -15,8 +17,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import EngFormatter, MaxNLocator, SymmetricalLogLocator
 
-from cdrl import files
+from cdrl import files, statistics
 from cdrl.evaluation import EvaluationResult, SweepResult
 
 WINDOW = 100
@@ -120,18 +123,104 @@ def plot_dwell(result: EvaluationResult, path: str | Path, window: int = WINDOW)
     return _save(fig, path)
 
 
-def plot_comparison(results: Sequence[EvaluationResult], path: str | Path, window: int = WINDOW) -> Path:
-    """Utility and weighted tracking cost over time for several methods on one scenario."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+#: The method the comparison figure measures the others against, episode by episode.
+REFERENCE_METHOD = "OA"
+
+
+def _method_scores(results: Sequence[EvaluationResult], key: str) -> dict[str, np.ndarray]:
+    """Each method's ``(runs, episodes)`` per-episode ``key``: the results of one policy name are
+    its seeds' runs (in the order first met); every row is cut to the episodes all results hold."""
+    episodes = min(r.episodes for r in results)
+    rows: dict[str, list[np.ndarray]] = {}
     for r in results:
-        top.plot(moving_average(r.series["utility"], window), label=r.policy)
-        bottom.plot(moving_average(r.series["tracking_cost"], window), label=r.policy)
-    top.set_ylabel(f"utility U_t, {window}-slot average")
-    bottom.set_ylabel(f"Σ w·c (m²), {window}-slot average")
-    _slot_xlabel(bottom, results[0].revisit_interval_s)
-    top.set_title(f"{results[0].scenario}: utility and tracking cost by method")
-    _legend(top, fontsize=8)
-    _legend(bottom, fontsize=8)
+        rows.setdefault(r.policy, []).append(np.asarray(r.per_episode[key][:episodes], dtype=np.float64))
+    return {method: np.stack(runs) for method, runs in rows.items()}
+
+
+def _short(value: float) -> str:
+    """A point's label: whole numbers from 100 on (utilities of 1e4 m²), three digits beyond."""
+    text = f"{value:.0f}" if 100 <= abs(value) < 1e7 else f"{value:.3g}"
+    return text.replace("e+", "e").replace("-", "\N{MINUS SIGN}")
+
+
+def _off_scale(points: dict[str, float]) -> set[str]:
+    """The methods whose point lies so far from the others' (a diverged seed's utility of −1e13
+    beside −1e4) that drawing it would flatten every other row: outside the points' quartiles
+    widened by five interquartile spans."""
+    values = np.array([v for v in points.values() if np.isfinite(v)])
+    if len(values) < 4:
+        return set()
+    q1, q3 = np.percentile(values, [25, 75])
+    span = max(q3 - q1, 1e-6 * float(np.abs(values).max()))
+    return {m for m, v in points.items() if np.isfinite(v) and not q1 - 5 * span <= v <= q3 + 5 * span}
+
+
+def _interval_panel(ax: plt.Axes, estimates: dict[str, statistics.Estimate], rows: list[str], xlabel: str) -> None:
+    """One point with its 95 % interval per method, at its row of ``rows`` (colour ``C<row>``),
+    each point's value printed above it; a point far off the others' scale (:func:`_off_scale`)
+    is an arrowhead at the axis' edge with its value."""
+    far = _off_scale({m: e.mean for m, e in estimates.items()})
+    for name, e in estimates.items():
+        if name in far:
+            continue
+        k = rows.index(name)
+        xerr = np.nan_to_num([[e.mean - e.low], [e.high - e.mean]])  # a single value: no bar
+        ax.errorbar(e.mean, k, xerr=xerr, fmt="o", color=f"C{k}", capsize=4, markersize=6, label=name)
+        ax.annotate(_short(e.mean), (e.mean, k), xytext=(0, 7), textcoords="offset points", ha="center", fontsize=8)
+    ax.margins(x=0.12, y=0.12)
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    low, high = ax.get_xlim()
+    for name in far:
+        k, value = rows.index(name), estimates[name].mean
+        edge, marker, align = (low, "<", "left") if value < low else (high, ">", "right")
+        ax.errorbar(edge, k, fmt=marker, color=f"C{k}", markersize=9, label=name, clip_on=False)
+        text = f"{_short(value)}: off the scale"
+        ax.annotate(text, (edge, k), xytext=(0, 8), textcoords="offset points", ha=align, fontsize=8, color=f"C{k}")
+    ax.set_xlim(low, high)
+    ax.set_xlabel(xlabel)
+    ax.grid(axis="x", alpha=0.3)
+
+
+def _comparison_panels(results: Sequence[EvaluationResult]) -> list[tuple[dict[str, statistics.Estimate], str]]:
+    """The comparison's panels, each the methods' estimates and the x-axis label: the utility's
+    IQM; the IQM of its difference to OA's on the same episode (when OA and another method are
+    among ``results`` and every result ran the same evaluation seed, so that episode k is the
+    same episode for all); the missed targets' mean."""
+    utility, n_miss = _method_scores(results, "utility"), _method_scores(results, "n_miss")
+    ref = REFERENCE_METHOD
+    panels = [({m: statistics.iqm(s) for m, s in utility.items()}, "utility per slot U (m²)\nIQM; higher is better")]
+    if ref in utility and len(utility) > 1 and len({r.seed for r in results}) == 1:
+        paired = utility[ref].mean(axis=0)
+        differences = {m: statistics.iqm(s - paired) for m, s in utility.items() if m != ref}
+        panels.append((differences, f"U − {ref}'s U on the same episode (m²)\nIQM; right of the dashed line beats {ref}"))
+    panels.append(({m: statistics.mean(s) for m, s in n_miss.items()}, "missed targets N_miss per slot\nmean; lower is better"))
+    return panels
+
+
+def plot_comparison(results: Sequence[EvaluationResult], path: str | Path) -> Path:
+    """The methods on one scenario side by side, one row per method (the results of one policy
+    name are its seeds, pooled): the utility per slot's IQM, its difference to OA's on the same
+    episode and the missed targets' mean (:func:`_comparison_panels`), each with its 95 %
+    stratified-bootstrap interval (:mod:`cdrl.statistics`: seeds resampled within episodes; a
+    single run's episodes resampled)."""
+    runs = {m: len(s) for m, s in _method_scores(results, "utility").items()}
+    rows = list(runs)
+    panels = _comparison_panels(results)
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 1.5 + 0.5 * len(rows)), sharey=True)
+    for ax, (estimates, label) in zip(axes, panels, strict=True):
+        _interval_panel(ax, estimates, rows, label)
+        if REFERENCE_METHOD in rows and REFERENCE_METHOD not in estimates:  # the difference panel
+            k = rows.index(REFERENCE_METHOD)
+            ax.axvline(0.0, color=f"C{k}", linestyle="--", linewidth=1)
+            ax.annotate(f"{REFERENCE_METHOD} (0)", (0.0, k), xytext=(4, 0), textcoords="offset points", va="center", fontsize=8)
+    axes[0].set_yticks(range(len(rows)), [m if runs[m] == 1 else f"{m} ({runs[m]} seeds)" for m in rows])
+    axes[0].invert_yaxis()
+    episodes = min(r.episodes for r in results)
+    fig.suptitle(
+        f"{results[0].scenario}: the methods over {episodes} episodes\n"
+        "points: IQM or mean; bars: 95 % bootstrap intervals (seeds resampled within episodes; a single run's episodes)",
+        fontsize=10,
+    )
     return _save(fig, path)
 
 
@@ -187,49 +276,96 @@ def plot_result(result: EvaluationResult, directory: str | Path) -> list[Path]:
 
 
 _CURVES = (
-    ("utility", "utility per slot"),
-    ("tracking_cost", "Σ w·c per slot (m²)"),
-    ("n_miss", "N_miss per slot"),
-    ("budget_fraction", "budget fraction Σ τ/T0"),
-    ("lagrange_multiplier", "λ"),
+    ("utility", "utility per slot U (m²)"),
+    ("tracking_cost", "weighted tracking cost Σ w·c per slot (m²)"),
+    ("n_miss", "missed targets N_miss per slot"),
+    ("budget_fraction", "budget used Σ τ / T0 (fraction of T0)"),
+    ("lagrange_multiplier", "λ, the budget's dual variable\n(mean over slots, log scale)"),
+)
+_CURVE_NOTE = (
+    "Training: means over the slots since the previous log row, on the exploring training envs. "
+    "Held-out evaluation: the greedy policy on episodes training never sees (the same ones at every row).",
+    "λ prices the budget in the reward, r = U − λ (Σ τ / T0 − Θmax). It restarts at λ0 every episode and "
+    "falls towards 0 while the policy spends under Θmax: a flat, small held-out λ means the policy keeps "
+    "under budget from an episode's first slots.",
 )
 
 
+def _run_scenarios(config: Mapping[str, Any] | None) -> str:
+    """What a run trained and was evaluated on, from its config (a checkpoint's, as a dict)."""
+    if not config or "scenario" not in config:
+        return "training scenario not recorded"
+    held_out = config.get("eval_scenario") or config["scenario"]
+    size = [f"{config['eval_episodes']} episodes"] if "eval_episodes" in config else []
+    size += [f"{config['eval_slots']} slots each"] if "eval_slots" in config else []
+    return f"trained on {config['scenario']}; held-out evaluation on {held_out}" + (f" ({', '.join(size)})" if size else "")
+
+
+def _curves(ax: plt.Axes, runs: Sequence[Mapping[str, list[float]]], column: str, style: str, color: str, name: str) -> None:
+    """``column`` of every run against its env steps: one line for one run; for several, a thin
+    line per seed and their median bold."""
+    curves = [(np.asarray(r["env_steps"]), np.asarray(r[column])) for r in runs if column in r]
+    if len(curves) == 1:
+        ax.plot(*curves[0], style, color=color, marker="o" if style == "--" else None, markersize=3, label=name)
+    elif curves:
+        length = min(len(c[1]) for c in curves)
+        for steps, values in curves:
+            ax.plot(steps[:length], values[:length], style, linewidth=0.6, alpha=0.4, color=color)
+        median = np.median(np.stack([v[:length] for _, v in curves]), axis=0)
+        label = f"{name}: median of {len(curves)} seeds (thin: each seed)"
+        ax.plot(curves[0][0][:length], median, style, linewidth=2, color=color, label=label)
+
+
+def _log_axis(ax: plt.Axes) -> None:
+    """λ's axis: symlog (λ's means span 0 to 1e5 across runs, and a λ of 0 stays drawn), ticks at
+    1, 2 and 5 per decade, at every digit where the data span less than a decade and a half."""
+    ax.set_yscale("symlog", linthresh=1.0)
+    low, high = ax.get_ylim()
+    narrow = high <= 1.0 or high / max(low, 1.0) < 30.0
+    subs = tuple(float(d) for d in range(1, 10)) if narrow else (1.0, 2.0, 5.0)
+    ax.yaxis.set_major_locator(SymmetricalLogLocator(base=10, linthresh=1.0, subs=subs))
+    ax.yaxis.set_major_formatter(EngFormatter(sep=""))
+
+
 def plot_learning_curves(
-    logs: dict[str, list[float]] | Sequence[dict[str, list[float]]], path: str | Path, title: str, budget_limit: float = 0.9
+    logs: Mapping[str, list[float]] | Sequence[Mapping[str, list[float]]],
+    path: str | Path,
+    title: str,
+    budget_limit: float = 0.9,
+    config: Mapping[str, Any] | None = None,
 ) -> Path:
     """Training (mean since the previous log row) and held-out evaluation metrics against env
     steps, from one run's ``log.csv`` or several seeds' (one thin line per seed, the median
-    across seeds bold)."""
-    runs = [logs] if isinstance(logs, dict) else list(logs)
-    fig, axes = plt.subplots(1, 5, figsize=(20, 3.8))
+    across seeds bold), in a 2 × 3 grid whose last cell holds the legend and what the curves
+    are. ``config`` (the run's, as a dict: a checkpoint's ``"config"``) names the training and
+    held-out scenarios under ``title``."""
+    runs = [logs] if isinstance(logs, Mapping) else list(logs)
+    fig, grid = plt.subplots(2, 3, figsize=(12.5, 7.4))
+    axes, note = grid.ravel()[:5], grid.ravel()[5]
     for ax, (key, label) in zip(axes, _CURVES, strict=True):
         eval_key = "eval_lambda_mean" if key == "lagrange_multiplier" else f"eval_{key}"
-        for column, style, name in ((f"train_{key}", "-", "training"), (eval_key, "--", "held-out evaluation")):
-            curves = [(np.asarray(r["env_steps"]), np.asarray(r[column])) for r in runs if column in r]
-            if not curves:
-                continue
-            if len(curves) == 1:
-                ax.plot(*curves[0], style, marker="o" if style == "--" else None, label=name)
-                continue
-            length = min(len(c[1]) for c in curves)
-            for steps, values in curves:
-                ax.plot(steps[:length], values[:length], style, linewidth=0.6, alpha=0.4, color="C0" if style == "-" else "C1")
-            median = np.median(np.stack([v[:length] for _, v in curves]), axis=0)
-            ax.plot(
-                curves[0][0][:length],
-                median,
-                style,
-                linewidth=2,
-                color="C0" if style == "-" else "C1",
-                label=f"{name} (median of {len(curves)} seeds)",
-            )
+        _curves(ax, runs, f"train_{key}", "-", "C0", "training")
+        _curves(ax, runs, eval_key, "--", "C1", "held-out evaluation")
         if key == "budget_fraction":
-            ax.axhline(budget_limit, color="gray", linestyle=":", label="Θmax")
-        ax.set_xlabel("env steps (per seed)")
+            ax.axhline(budget_limit, color="gray", linestyle=":", label=f"Θmax = {budget_limit:g}")
+        if key == "lagrange_multiplier":
+            _log_axis(ax)
+        elif key in ("utility", "tracking_cost"):
+            ax.yaxis.set_major_formatter(EngFormatter(sep=""))  # m² to 1e6: 200k, not an offset
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))
+        ax.set_xlabel("env steps per seed")
         ax.set_ylabel(label)
-        _legend(ax, fontsize=8)
-    fig.suptitle(title)
+        ax.grid(alpha=0.3)
+    handles: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    note.axis("off")
+    if handles:
+        note.legend(list(handles.values()), list(handles), loc="upper left", fontsize=8, frameon=False)
+    text = "\n\n".join(textwrap.fill(paragraph, 62) for paragraph in _CURVE_NOTE)
+    note.text(0.0, 0.0, text, transform=note.transAxes, fontsize=8, va="bottom")
+    fig.suptitle(f"{title}\n{_run_scenarios(config)}")
     return _save(fig, path)
 
 
@@ -243,8 +379,8 @@ def plot_performance_profiles(
     for k, (name, (points, band)) in enumerate(profiles.items()):
         ax.plot(thresholds, points, color=f"C{k}", label=name)
         ax.fill_between(thresholds, band[0], band[1], color=f"C{k}", alpha=0.2)
-    ax.set_xlabel("utility per slot τ")
-    ax.set_ylabel("fraction of runs with utility > τ")
+    ax.set_xlabel("utility threshold u (utility per slot, m²)")
+    ax.set_ylabel("fraction of runs (seed × episode) with utility > u")
     ax.set_title(title)
     _legend(ax, fontsize=8)
     return _save(fig, path)

@@ -8,12 +8,14 @@ episode; episode k is the same episode for every method and seed). ``results/`` 
 values, probabilities of improvement over EA, DA and OA, T_init, N_miss, tracking cost, budget
 and every seed's utility), ``summary.json`` (one record per method and case,
 ``docs/results-format.md``), the figures (performance profiles per case, learning curves of all
-seeds, the dwell allocation of the first seed and of every baseline, utility over time,
+seeds, the dwell allocation of the first seed and of every baseline, each case's comparison of
+the methods' utility IQMs, their differences to OA and their N_miss with 95 % intervals,
 trajectories, Case II weights, the δ sweep) and the saved runs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import multiprocessing
 import os
@@ -160,7 +162,8 @@ def reproduce(
         logs = [read_log(lg) for _, _, lg in members if lg.exists()]
         if logs:
             title = f"{LEARNED[name]}: learning curves, seeds {', '.join(str(s) for s, _, _ in members)}"
-            plot_learning_curves(logs, figures / f"learning_curves_{name}.png", title)
+            config = dataclasses.asdict(recipes.config(pretrained.AGENTS[name]))
+            plot_learning_curves(logs, figures / f"learning_curves_{name}.png", title, config=config)
     methods: dict[str, list[tuple[int | None, Policy]]] = {
         LEARNED[name]: [(s, p) for s, p, _ in members] for name, members in learned.items()
     }
@@ -181,7 +184,7 @@ def reproduce(
         firsts = [table[(m, case)].results[0] for m in methods]
         for r in firsts:
             plot_result(r, figures)
-        plot_comparison(firsts, figures / f"{case}_comparison.png")
+        plot_comparison([r for m in methods for r in table[(m, case)].results], figures / f"{case}_comparison.png")
         plot_profiles(table, case, figures / f"{case}_profiles.png")
     sw = sweep("case1", episodes=sweep_episodes, seed=seed, **overrides)
     sw.save(out / "sweep_case1.json")
