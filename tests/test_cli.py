@@ -26,6 +26,28 @@ def test_help(capsys: pytest.CaptureFixture[str]) -> None:
         assert command in out
 
 
+def test_every_option_of_every_command_has_help() -> None:
+    # cdrl train's trainer options included: they are generated from the configs' fields
+    # (cdrl.agents.options), so a field declared without a help line shows here too.
+    import argparse
+
+    from cdrl.cli import build_parser
+
+    parser = build_parser(train_options=True)
+    (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert {c.dest for c in commands._choices_actions if not (c.help or "").strip()} == set()
+    missing = [
+        f"{name} {'/'.join(action.option_strings) or action.dest}"
+        for name, sub in commands.choices.items()
+        for action in sub._actions
+        if not isinstance(action, argparse._HelpAction) and not (action.help or "").strip()
+    ]
+    assert missing == []
+    assert {"evaluate", "sweep", "compare", "train", "plot", "rollouts", "check-recipe"} <= set(commands.choices)
+    train = commands.choices["train"]
+    assert len(train._actions) > 20  # the generated options are there to be checked
+
+
 def test_evaluate_then_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     main(["evaluate", "--policy", "da", "--scenario", "case1", "--episodes", "2", "--slots", "120", "--out", str(tmp_path)])
     out = capsys.readouterr().out

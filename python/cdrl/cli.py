@@ -557,7 +557,13 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--track-fraction", type=float, default=0.9, help="the baselines' tracking budget δ (fraction of T0)")
     p.add_argument("--seed", type=int, default=0, help="base seed (each shard's from numpy's SeedSequence)")
     p.add_argument("--out", type=Path, required=True, help="Parquet folder, or Minari's datasets root")
-    p.add_argument("--format", choices=["parquet", "minari"], default="parquet")
+    p.add_argument(
+        "--format",
+        choices=["parquet", "minari"],
+        default="parquet",
+        help="parquet: Parquet files, one row per transition, in --out; minari: a Minari dataset with --out its datasets root "
+        "(default parquet)",
+    )
     p.add_argument("--dataset-id", default=None, help="Minari id (default cdrl/<scenario>/<policy>-v0)")
     p.add_argument("--shards", type=int, default=1, help="independently seeded parts (one Ray task each with --ray)")
     p.add_argument("--ray", action="store_true", help="run the shards as Ray tasks (pip install 'cdrl[ray]')")

@@ -43,7 +43,10 @@ class OptionSpec:
 
 
 def option(default: Any, help: str, flag: str | None = None, metavar: str | None = None, choices: Any = None) -> Any:
-    """A dataclass field with ``default`` that is also a ``cdrl train`` option (see the module docs)."""
+    """A dataclass field with ``default`` that is also a ``cdrl train`` option (see the module
+    docs); ``help`` is its line in ``cdrl train --help``, never empty."""
+    if not help.strip():
+        raise TypeError("a cdrl train option needs a help line")
     spec = OptionSpec(help, flag, metavar, None if choices is None else tuple(choices))
     return dataclasses.field(default=default, metadata={_KEY: spec})
 
