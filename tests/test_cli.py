@@ -64,7 +64,7 @@ def test_compare_writes_tables_and_figures(tmp_path: Path, capsys: pytest.Captur
     table = (tmp_path / "comparison.md").read_text()
     assert "| EA |" in table and "Case III (fast)" in table
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["format_version"] == 2  # the reproduction's format
+    assert summary["format_version"] == 3  # the reproduction's format
     records = summary["records"]
     assert {(r["method"], r["case"]) for r in records} == {(m, c) for m in ("EA", "DA", "OA") for c in ("case1", "case3_fast")}
     assert (tmp_path / "figures" / "case1_comparison.png").exists()
