@@ -29,94 +29,114 @@ _cache: dict[tuple[str, str], MethodResults] = {}
 
 # Findings the shipped seeds do not show: (test, method, case) → the gap measured with
 # EPISODES episodes per seed (results/reproduction.md has the 10-episode figures). Measured on
-# the seeds retrained at SNR0 2.492 on the cases of 2026-12-24 (docs/case-calibration.md). Three
-# of CDRL-DQL's five seeds lose the fast Case III arc target's track and keep it, its cost
-# growing to ~1e14 (a track is deleted only when its target leaves, docs/model.md §5): the
-# retrain issue's lost-track rule and DQL recipe are what that needs.
+# the seeds retrained on 2026-12-24 with the lost-track rule (docs/model.md §5: a track left
+# unmeasured for 3 slots whose beam would point blind is lost, its target missed until the scan
+# re-confirms it), under which no seed's track cost runs away (the largest is 7.6e5 m²). CDRL-DQL
+# misses more targets than OA in four cases: its seeds still leave tracks unmeasured, now
+# losing them instead of keeping them at any cost.
 NOT_REACHED: dict[tuple[str, str, str], str] = {
-    ("beats_ea", "CDRL-DDPG", "case4"): "P(CDRL-DDPG > EA) = 0.20",
-    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.80",
-    ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.30",
-    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.15",
-    ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.00",
-    ("beats_ea", "CDRL-SET", "case2"): "P(CDRL-SET > EA) = 0.05",
-    ("beats_ea", "CDRL-SET", "case3_slow"): "P(CDRL-SET > EA) = 0.80",
-    ("beats_ea", "CDRL-SET", "case3_fast"): "P(CDRL-SET > EA) = 0.80",
-    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.00",
+    ("beats_ea", "CDRL-DDPG", "case4"): "P(CDRL-DDPG > EA) = 0.40",
+    ("beats_ea", "CDRL-DQL", "case1"): "P(CDRL-DQL > EA) = 0.80",
+    ("beats_ea", "CDRL-DQL", "case2"): "P(CDRL-DQL > EA) = 0.75",
+    ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.80",
+    ("beats_ea", "CDRL-DQL", "case3_slow"): "P(CDRL-DQL > EA) = 0.80",
+    ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.35",
+    ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.20",
+    ("beats_ea", "CDRL-SET", "case2"): "P(CDRL-SET > EA) = 0.45",
+    ("beats_ea", "CDRL-SET", "case3_fast"): "P(CDRL-SET > EA) = 0.60",
+    ("beats_ea", "CDRL-SET", "case3_slow"): "P(CDRL-SET > EA) = 0.60",
+    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.40",
     (
         "beats_da",
         "CDRL-DDPG",
         "case4",
-    ): "CDRL-DDPG IQM -5.45e+04 [-5.473e+04, -5.429e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
+    ): "CDRL-DDPG IQM -5.416e+04 [-5.442e+04, -5.391e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
     (
         "beats_da",
         "CDRL-DQL",
         "case2",
-    ): "CDRL-DQL IQM -4.028e+04 [-4.046e+04, -4.007e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
+    ): "CDRL-DQL IQM -4.017e+04 [-4.053e+04, -3.946e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
     (
         "beats_da",
         "CDRL-DQL",
         "case4",
-    ): "CDRL-DQL IQM -5.541e+04 [-5.578e+04, -5.494e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
+    ): "CDRL-DQL IQM -5.536e+04 [-5.653e+04, -5.432e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
     (
         "beats_da",
         "CDRL-SET",
         "case2",
-    ): "CDRL-SET IQM -4.44e+04 [-4.859e+04, -4.277e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
+    ): "CDRL-SET IQM -4.165e+04 [-4.268e+04, -4.1e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
     (
         "beats_da",
         "CDRL-SET",
         "case4",
-    ): "CDRL-SET IQM -5.73e+04 [-6.007e+04, -5.619e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
-    ("comparable", "CDRL-DQL", "case2"): "CDRL-DQL IQM -4.028e+04 against CDRL-DDPG's -3.867e+04 (-4.2%)",
-    ("comparable", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -9046 against CDRL-DDPG's -7716 (-17.2%)",
-    ("comparable", "CDRL-DQL", "case3_fast"): "CDRL-DQL IQM -4.418e+13 against CDRL-DDPG's -7936 (−5.6e11 %)",
-    ("t_init", "CDRL-DQL", "case1"): "CDRL-DQL T_init 149 s against the fastest baseline's 136 s",
+    ): "CDRL-SET IQM -5.482e+04 [-5.625e+04, -5.393e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
     (
-        "behaviour",
+        "beats_da",
         "CDRL-SET",
+        "dense_20",
+    ): "CDRL-SET IQM -7.623e+05 [-8.038e+05, -7.272e+05] against DA -7.693e+05 [-7.704e+05, -7.639e+05]",
+    (
+        "beats_da",
+        "CDRL-SET",
+        "dense_30",
+    ): "CDRL-SET IQM -1.402e+06 [-1.488e+06, -1.33e+06] against DA -1.413e+06 [-1.435e+06, -1.384e+06]",
+    ("comparable", "CDRL-DQL", "case1"): "CDRL-DQL IQM -1.785e+04 against CDRL-DDPG's -1.732e+04 (-3.0%)",
+    ("comparable", "CDRL-DQL", "case2"): "CDRL-DQL IQM -4.017e+04 against CDRL-DDPG's -3.847e+04 (-4.4%)",
+    ("comparable", "CDRL-DQL", "case3_fast"): "CDRL-DQL IQM -9492 against CDRL-DDPG's -7839 (-21.1%)",
+    ("comparable", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -8876 against CDRL-DDPG's -7633 (-16.3%)",
+    ("t_init", "CDRL-DQL", "case1"): "CDRL-DQL T_init 268 s against the fastest baseline's 136 s",
+    (
+        "no_shortcut",
+        "CDRL-DQL",
+        "case1",
+    ): "CDRL-DQL N_miss 0.0536 (OA 0.0271 [0.0093, 0.04793]), never confirmed 0.00 (OA 0 [0, 0])",
+    (
+        "no_shortcut",
+        "CDRL-DQL",
         "case2",
-    ): "Case II: weights, corr(w, Δ share): seeds [ 0.8065  0.4099 -0.3795 -0.1149 -0.6075], IQM -0.02816, EA 0",
+    ): "CDRL-DQL N_miss 0.0578 (OA 0.0271 [0.0093, 0.04793]), never confirmed 0.00 (OA 0 [0, 0])",
+    (
+        "no_shortcut",
+        "CDRL-DQL",
+        "case3_fast",
+    ): "CDRL-DQL N_miss 0.0031 (OA 0.001225 [0.00065, 0.0018]), never confirmed 0.00 (OA 0 [0, 0])",
     (
         "no_shortcut",
         "CDRL-DQL",
         "case4",
-    ): "CDRL-DQL N_miss 0.0091 (OA 0.004025 [0.00285, 0.0052]), never confirmed 0.00 (OA 0 [0, 0])",
-    ("beats_oa", "CDRL-DDPG", "case1"): "CDRL-DDPG IQM -17341.9 [-17404.3, -17265.9] against OA -17107.2 [-17178.3, -17033.5]",
-    ("beats_oa", "CDRL-DDPG", "case2"): "CDRL-DDPG IQM -38670.2 [-38822.1, -38559.2] against OA -38132 [-38313.6, -37482.3]",
+    ): "CDRL-DQL N_miss 0.0144 (OA 0.004025 [0.00285, 0.0052]), never confirmed 0.00 (OA 0 [0, 0])",
+    ("beats_oa", "CDRL-DDPG", "case1"): "CDRL-DDPG IQM -17322.8 [-17392.9, -17264] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-DDPG", "case2"): "CDRL-DDPG IQM -38473 [-38563, -38392.8] against OA -38132 [-38313.6, -37482.3]",
+    (
+        "beats_oa",
+        "CDRL-DDPG",
+        "case3_fast",
+    ): "CDRL-DDPG IQM -7839.33 [-8001.87, -7703.39] against OA -7577.92 [-7596.77, -7559.6]",
     (
         "beats_oa",
         "CDRL-DDPG",
         "case3_slow",
-    ): "CDRL-DDPG IQM -7716.08 [-7815.26, -7585.32] against OA -7362.64 [-7381.87, -7344.44]",
-    (
-        "beats_oa",
-        "CDRL-DDPG",
-        "case3_fast",
-    ): "CDRL-DDPG IQM -7935.94 [-8022.65, -7797.55] against OA -7577.92 [-7596.77, -7559.6]",
-    ("beats_oa", "CDRL-DDPG", "case4"): "CDRL-DDPG IQM -54503.2 [-54728.7, -54287.9] against OA -53525 [-53538.5, -53517.7]",
-    ("beats_oa", "CDRL-DQL", "case1"): "CDRL-DQL IQM -17667.2 [-17816.4, -17550.6] against OA -17107.2 [-17178.3, -17033.5]",
-    ("beats_oa", "CDRL-DQL", "case2"): "CDRL-DQL IQM -40277.8 [-40459.8, -40070.5] against OA -38132 [-38313.6, -37482.3]",
-    ("beats_oa", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -9046.16 [-9530.36, -8719.87] against OA -7362.64 [-7381.87, -7344.44]",
-    (
-        "beats_oa",
-        "CDRL-DQL",
-        "case3_fast",
-    ): "CDRL-DQL IQM -4.41784e+13 [-8.57809e+13, -5.32352e+12] against OA -7577.92 [-7596.77, -7559.6]",
-    ("beats_oa", "CDRL-DQL", "case4"): "CDRL-DQL IQM -55408 [-55782.4, -54938.3] against OA -53525 [-53538.5, -53517.7]",
-    ("beats_oa", "CEM-OA", "case3_slow"): "CEM-OA IQM -7349.29 [-7349.88, -7348.4] against OA -7362.64 [-7381.87, -7344.44]",
-    ("beats_oa", "CEM-OA", "case3_fast"): "CEM-OA IQM -7564.4 [-7565.15, -7563.42] against OA -7577.92 [-7596.77, -7559.6]",
-    ("beats_oa", "CDRL-SET", "case1"): "CDRL-SET IQM -20501.7 [-21503.3, -19363] against OA -17107.2 [-17178.3, -17033.5]",
-    ("beats_oa", "CDRL-SET", "case2"): "CDRL-SET IQM -44402.7 [-48587.5, -42773.1] against OA -38132 [-38313.6, -37482.3]",
-    ("beats_oa", "CDRL-SET", "case3_slow"): "CDRL-SET IQM -10406.7 [-13264.1, -9488.34] against OA -7362.64 [-7381.87, -7344.44]",
-    ("beats_oa", "CDRL-SET", "case3_fast"): "CDRL-SET IQM -10476.1 [-13453.9, -9590.57] against OA -7577.92 [-7596.77, -7559.6]",
-    ("beats_oa", "CDRL-SET", "case4"): "CDRL-SET IQM -57297.8 [-60074.9, -56192.3] against OA -53525 [-53538.5, -53517.7]",
-    ("beats_oa", "CDRL-SET", "dense_20"): "CDRL-SET IQM -711246 [-721418, -704910] against OA -683780 [-684789, -678948]",
+    ): "CDRL-DDPG IQM -7633.31 [-7786.31, -7493.95] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CDRL-DDPG", "case4"): "CDRL-DDPG IQM -54163.1 [-54422.8, -53907.1] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CDRL-DQL", "case1"): "CDRL-DQL IQM -17847.7 [-17977.8, -17385.6] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-DQL", "case2"): "CDRL-DQL IQM -40165.5 [-40525.3, -39458] against OA -38132 [-38313.6, -37482.3]",
+    ("beats_oa", "CDRL-DQL", "case3_fast"): "CDRL-DQL IQM -9492.23 [-11158.1, -8770.64] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -8876.38 [-10451, -8359.19] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CDRL-DQL", "case4"): "CDRL-DQL IQM -55355.6 [-56529.5, -54317.3] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CDRL-SET", "case1"): "CDRL-SET IQM -18745.3 [-19292.7, -18379.9] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-SET", "case2"): "CDRL-SET IQM -41652 [-42684.1, -41000.3] against OA -38132 [-38313.6, -37482.3]",
+    ("beats_oa", "CDRL-SET", "case3_fast"): "CDRL-SET IQM -10982.9 [-12687.6, -9863.83] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-SET", "case3_slow"): "CDRL-SET IQM -10828.3 [-12853, -9717.23] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CDRL-SET", "case4"): "CDRL-SET IQM -54818 [-56251, -53928.3] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CDRL-SET", "dense_20"): "CDRL-SET IQM -762339 [-803804, -727246] against OA -683780 [-684789, -678948]",
     (
         "beats_oa",
         "CDRL-SET",
         "dense_30",
-    ): "CDRL-SET IQM -1.30565e+06 [-1.33551e+06, -1.28667e+06] against OA -1.2554e+06 [-1.27479e+06, -1.22931e+06]",
+    ): "CDRL-SET IQM -1.40181e+06 [-1.48808e+06, -1.3303e+06] against OA -1.2554e+06 [-1.27479e+06, -1.22931e+06]",
+    ("beats_oa", "CEM-OA", "case3_fast"): "CEM-OA IQM -7564.4 [-7565.15, -7563.42] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CEM-OA", "case3_slow"): "CEM-OA IQM -7349.29 [-7349.88, -7348.4] against OA -7362.64 [-7381.87, -7344.44]",
 }
 
 
