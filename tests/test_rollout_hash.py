@@ -3,7 +3,9 @@ must leave every bit of it unchanged. The pinned digest was computed before the 
 rework (step-output table, roles moved out of the slot, generic batch) and after it, with the
 same result; it was re-pinned twice since, each time the case calibration rewrote the case files
 (docs/case-calibration.md), the second time (2026-12-24) with SNR0's default moved from 2.66 to
-2.492, which changes every scenario's rollout. It depends on the platform's libm (transcendental functions): this
+2.492, which changes every scenario's rollout. The lost-track rule (docs/model.md §5, the default
+since 2026-12-24) left it as it was: the baselines never leave a track unmeasured, and the
+rollout hashes none of the two step outputs that came with it. It depends on the platform's libm (transcendental functions): this
 is the digest of x86-64 Linux with glibc, the machines the project's CI runs on; elsewhere the
 test is skipped rather than failed."""
 
