@@ -185,3 +185,19 @@ def test_the_reproduction_gives_the_same_numbers_in_worker_processes(tmp_path: P
     assert saved == sorted(p.name for p in (tmp_path / "one" / "runs").iterdir()) and "case4_CEM-OA_seed1" in saved
     with pytest.raises(ValueError, match="workers must be a positive integer"):
         evaluate_methods(methods, ("case1",), 1, 0, tmp_path, 0)
+
+
+def test_a_result_saved_before_the_track_cost_metrics_loads_with_them_unmeasured(tmp_path: Path) -> None:
+    import json
+
+    from cdrl.reporting import MethodResults
+
+    result = cdrl.evaluate(baseline("ea"), "train", episodes=2, progress=False, record_series=False, time={"episode_slots": 50})
+    result.save(tmp_path / "r")
+    meta = json.loads((tmp_path / "r" / "result.json").read_text())
+    for key in ("max_track_cost", "lost_tracks"):
+        del meta["per_episode"][key]
+    (tmp_path / "r" / "result.json").write_text(json.dumps(meta))
+    old = EvaluationResult.load(tmp_path / "r")
+    assert np.isnan(old.per_episode["max_track_cost"]).all() and old.per_episode["utility"].shape == (2,)
+    assert np.isnan(MethodResults("EA", "train", [old]).max_track_cost())

@@ -90,7 +90,8 @@ def test_a_single_run_bootstraps_over_its_episodes() -> None:
 
 
 def _result(policy: str, utilities: list[float]) -> EvaluationResult:
-    per_episode = {k: np.zeros(len(utilities)) for k in ("tracking_cost", "n_miss", "t_init_s", "never_confirmed")}
+    keys = ("tracking_cost", "n_miss", "t_init_s", "never_confirmed", "lost_tracks", "max_track_cost")
+    per_episode = {k: np.zeros(len(utilities)) for k in keys}
     per_episode |= {"utility": np.array(utilities), "budget_fraction": np.full(len(utilities), 0.9)}
     per_episode["over_budget_rate"] = np.zeros(len(utilities))
     return EvaluationResult(policy, "case1", 0, 10, 2.5, 0.9, None, 1.0, per_episode)

@@ -11,6 +11,7 @@ the means of tracking cost, N_miss, T_init, never-confirmed targets and the budg
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,7 +91,8 @@ class MethodResults:
 
     def max_track_cost(self) -> float:
         """The largest single track's cost (m², unweighted) in any slot of any seed's episode."""
-        return float(np.nanmax(self.scores("max_track_cost")))
+        costs = self.scores("max_track_cost")
+        return float(np.nanmax(costs)) if np.isfinite(costs).any() else math.nan
 
     def _estimate(self, statistic: str, key: str) -> statistics.Estimate:
         at = (statistic, key, tuple(id(r) for r in self.results))

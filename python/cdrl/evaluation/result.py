@@ -36,6 +36,15 @@ PER_EPISODE_KEYS = (
 )
 
 
+def _per_episode(saved: dict[str, list[float | None]]) -> dict[str, np.ndarray]:
+    """A saved result's per-episode metrics (``null`` → NaN); a metric a result of an earlier
+    cdrl did not keep (``max_track_cost`` and ``lost_tracks`` came on 2026-12-24) is NaN in
+    every episode, so reports show it as not measured instead of failing."""
+    out = {k: np.array([math.nan if x is None else x for x in v], dtype=np.float64) for k, v in saved.items()}
+    episodes = len(out["utility"])
+    return out | {k: np.full(episodes, math.nan) for k in PER_EPISODE_KEYS if k not in out}
+
+
 @dataclass
 class EvaluationResult:
     """Per-episode metrics, their aggregates, and the recorded episode's time series."""
@@ -121,9 +130,7 @@ class EvaluationResult:
             budget_limit=meta["budget_limit"],
             track_fraction=meta["track_fraction"],
             decision_latency_us=meta["decision_latency_us"],
-            per_episode={
-                k: np.array([math.nan if x is None else x for x in v], dtype=np.float64) for k, v in meta["per_episode"].items()
-            },
+            per_episode=_per_episode(meta["per_episode"]),
             series=series,
             scenario_toml=meta.get("scenario_toml", ""),
             episode_features=meta.get("episode_features", {}),
