@@ -47,16 +47,16 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     close = method("fresh", -102.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
     check = reproducibility.CaseCheck("case2", shipped, close, ea, da)
     assert check.iqm_gap == pytest.approx(-0.02, abs=1e-3)
-    assert check.verdicts(shipped) == {"EA": True, "DA": True} and check.failures() == []
+    assert check.verdicts(shipped) == {"EA": True, "DA": True} and check.failures == []
     # 5 % off: outside the ±3 %; and below DA, so the DA verdict differs too.
     far = method("fresh", -105.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
-    fails = reproducibility.CaseCheck("case2", shipped, far, ea, da).failures()
+    fails = reproducibility.CaseCheck("case2", shipped, far, ea, da).failures
     assert any("IQM -5.0%" in f for f in fails), fails
     worse = method("fresh", -112.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
-    fails = reproducibility.CaseCheck("case2", shipped, worse, ea, da).failures()
+    fails = reproducibility.CaseCheck("case2", shipped, worse, ea, da).failures
     assert any(f.startswith("beats DA: shipped True, fresh False") for f in fails), fails
     costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
-    fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures()
+    fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures
     assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]
 
 

@@ -177,14 +177,14 @@ def params(test: str, cases: tuple[str, ...] = CASES, dense: bool = False) -> li
 # Finding 1: every agent beats EA in every case (P(improvement) ≥ 0.9), and DA in Cases II and IV.
 @pytest.mark.parametrize(("method", "case"), params("beats_ea", dense=True))
 def test_beats_equal_allocation(method: str, case: str) -> None:
-    p = prob_improvement(results(method, case), results("EA", case))
-    assert beats_ea(results(method, case), results("EA", case)), f"P({method} > EA) = {p:.2f} on {case}"
+    ours, ea = results(method, case), results("EA", case)
+    assert beats_ea(ours, ea), f"P({method} > EA) = {prob_improvement(ours, ea):.2f} on {case}"
 
 
 @pytest.mark.parametrize(("method", "case"), params("beats_da", ("case2", "case4"), dense=True))
 def test_beats_distance_allocation_intervals_apart(method: str, case: str) -> None:
-    ours, da = results(method, case).utility_iqm(), results("DA", case).utility_iqm()
-    assert beats_da(results(method, case), results("DA", case)), f"{method} IQM {ours} against DA {da} on {case}"
+    ours, da = results(method, case), results("DA", case)
+    assert beats_da(ours, da), f"{method} IQM {ours.utility_iqm()} against DA {da.utility_iqm()} on {case}"
 
 
 # Finding 1b: the paper's two agents "comparable in all test cases": CDRL-DQL's utility IQM

@@ -338,19 +338,13 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     print(f"written to {path}, {args.out}/summary.json and {args.out}/figures/")
 
 
-def pretrained_names() -> list[str]:
-    from cdrl import pretrained
-
-    return list(pretrained.AGENTS)
-
-
 def cmd_check_recipe(args: argparse.Namespace) -> None:
     """Trains (unless ``--trained``) and checks fresh seeds of a shipped recipe
     (:mod:`cdrl.reproducibility`); exit status 1 when a case breaks the standard."""
-    from cdrl import reproducibility
+    from cdrl import pretrained, reproducibility
     from cdrl.agents.population import parse_seeds
 
-    agent = names.choose("agent", args.agent, pretrained_names())
+    agent = names.choose("agent", args.agent, list(pretrained.AGENTS))
     if args.episodes < 1:
         raise ValueError(f"--episodes {args.episodes}: must be at least 1")
     seeds = parse_seeds(args.seeds)
@@ -361,7 +355,7 @@ def cmd_check_recipe(args: argparse.Namespace) -> None:
     command = f"cdrl check-recipe {agent} --seeds {args.seeds} --episodes {args.episodes}"
     md, _ = reproducibility.write(args.out, agent, checks, command)
     print(md.read_text())
-    if any(c.failures() for c in checks):
+    if any(c.failures for c in checks):
         raise SystemExit(1)
 
 
@@ -507,7 +501,7 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
         "check-recipe",
         help="train fresh seeds of a shipped agent's recipe and check them against the shipped seeds on every case",
     )
-    p.add_argument("agent", help=f"a shipped agent: {', '.join(pretrained_names())}")
+    p.add_argument("agent", help=f"a shipped agent: {', '.join(pretrained.AGENTS)}")
     p.add_argument("--seeds", default="5-9", help="the fresh seeds, e.g. 5-9 (none of them shipped; default 5-9)")
     p.add_argument(
         "--trained",

@@ -20,6 +20,7 @@ import math
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -64,8 +65,10 @@ class CaseCheck:
     def verdicts(self, which: MethodResults) -> dict[str, bool]:
         return verdicts(which, self.ea, self.da)
 
+    @cached_property
     def failures(self) -> list[str]:
-        """What this case breaks of the standard (empty: it holds)."""
+        """What this case breaks of the standard (empty: it holds); computed once (a report,
+        its record and the command's exit status all read it)."""
         out = []
         if abs(self.iqm_gap) > IQM_TOLERANCE:
             out.append(f"IQM {self.iqm_gap:+.1%} from the shipped seeds' (tolerance ±{IQM_TOLERANCE:.0%})")
@@ -90,7 +93,7 @@ class CaseCheck:
                 "fresh": self.fresh.worst_episode_utility(),
             },
             "max_track_cost": {"shipped": self.shipped.max_track_cost(), "fresh": self.fresh.max_track_cost()},
-            "failures": self.failures(),
+            "failures": self.failures,
         }
 
 
@@ -161,13 +164,13 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
     ]
     for c in checks:
         s, f = c.verdicts(c.shipped), c.verdicts(c.fresh)
-        fails = c.failures()
+        fails = c.failures
         lines.append(
             f"| {TITLES.get(c.case, c.case)} | {c.shipped.utility_iqm():.4g} | {c.fresh.utility_iqm():.4g} | {c.iqm_gap:+.1%} "
             f"| {_yes(s['EA'])} / {_yes(f['EA'])} | {_yes(s['DA'])} / {_yes(f['DA'])} | {c.fresh.worst_episode_utility():.4g} "
             f"| {c.fresh.max_track_cost():.3g} | {'yes' if not fails else 'no: ' + '; '.join(fails)} |"
         )
-    held = sum(not c.failures() for c in checks)
+    held = sum(not c.failures for c in checks)
     lines += ["", f"**{held} of {len(checks)} cases hold.**", ""]
     return "\n".join(lines)
 

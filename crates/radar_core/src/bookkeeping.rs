@@ -195,7 +195,7 @@ mod tests {
     /// The azimuth standard deviation (rad) of `track`'s one-slot prediction, by the dense
     /// products `F P Fᵀ + Q` and `g P gᵀ` (an independent form of the filter's).
     fn azimuth_std(track: &Track) -> f64 {
-        let f = crate::types::Covariance::new(
+        let f = Covariance::new(
             1.0, 0.0, 2.5, 0.0, 0.0, 1.0, 0.0, 2.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
         );
         let ahead = f * track.filter.x;

@@ -26,8 +26,6 @@ pub struct Track {
     pub confirmed_slot: u32,
     /// Consecutive dwells (for a false track: slots) without a measurement.
     pub missed: u32,
-    /// Whether the last slot's dwell gave a measurement.
-    pub measured: bool,
     /// Consecutive slots without a measurement (0 at confirmation and after a measurement).
     pub unmeasured: u32,
     /// Its cost `trace(E P Eᵀ)` after the last slot (m²).
@@ -64,7 +62,6 @@ impl Track {
             target_id: buffer.target_id,
             confirmed_slot: slot,
             missed: 0,
-            measured: false,
             unmeasured: 0,
             cost: filter.position_cost(),
             weight: 1.0,
@@ -119,16 +116,14 @@ pub fn execute_dwell<R: RandomSource>(
         Some(_) => DwellOutcome::Rejected,
         None => DwellOutcome::Coasted,
     };
-    track.measured = outcome == DwellOutcome::Measured;
-    track.unmeasured = if track.measured {
-        0
-    } else {
-        track.unmeasured + 1
-    };
-    if track.measured {
+    if outcome == DwellOutcome::Measured {
         track.missed = 0;
-    } else if ctx.sensor.dwells(dwell_s) || track.target_id.is_none() {
-        track.missed += 1;
+        track.unmeasured = 0;
+    } else {
+        track.unmeasured += 1;
+        if ctx.sensor.dwells(dwell_s) || track.target_id.is_none() {
+            track.missed += 1;
+        }
     }
     track.cost = track.filter.position_cost();
     outcome
