@@ -60,6 +60,12 @@ class DQNConfig(TrainConfig, NStepOption):
     """Minibatch size per member (paper: 32)."""
     lr: float = 1e-4
     """Learning rate, Adam (paper: 0.0001)."""
+    final_lr: float | None = option(
+        None, "decay Adam's learning rate linearly from the recipe's to this over training (none: constant)", metavar="LR|none"
+    )
+    """The learning rate at the end of training: Adam's rate falls linearly from ``lr`` to this
+    over the run's env steps (docs/training.md, "A decaying learning rate"). ``None``: the
+    paper's constant rate."""
     epsilon: float = 0.1
     """Final exploration rate (paper: 0.1)."""
     epsilon_start: float = 1.0
@@ -104,6 +110,8 @@ class DQNConfig(TrainConfig, NStepOption):
         super().validate()
         check_track_fraction(self.max_track_fraction, self.fill_track_fraction)
         check_horizon(self.n_step)
+        if self.final_lr is not None and not 0.0 <= self.final_lr <= self.lr:
+            raise ValueError(f"final_lr must lie in [0, lr = {self.lr}], got {self.final_lr}")
 
 
 def track_ranges(env: RadarVectorEnv) -> np.ndarray:
@@ -296,6 +304,10 @@ class DQN:
         with torch.no_grad():
             values = self._values(self.q(s))
         level = epsilon_greedy(values, active, self.generators, self.epsilon(env_steps))
+        if self.config.final_lr is not None:
+            # The updates after this step run at the rate of the training's progress so far.
+            cfg = self.config
+            self.optimizer.lr = linear_schedule(cfg.lr, cfg.final_lr, 1.0, env_steps / cfg.total_steps)
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())
 
