@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import cdrl
-from cdrl import rollouts
+from cdrl import datasets, rollouts
 
 CRITERION = Path(__file__).resolve().parents[1] / "target" / "criterion" / "vec_env_baseline_step_train"
 M = 1024
@@ -99,7 +99,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
             warnings.simplefilter("ignore")
             start = time.perf_counter()
-            rollouts.write_dataset(Path(tmp) / "d", "oa", "train", episodes, episodes, seed=0, format=fmt, progress=False)
+            datasets.write_dataset(Path(tmp) / "d", "oa", "train", episodes, episodes, seed=0, format=fmt, progress=False)
             rate = steps / (time.perf_counter() - start)
         print(f"  collection + {fmt:<8} {rate / 1e3:>6.0f} k env-steps/s ({rate / collect_rate:.0%} of collection)")
 

@@ -8,9 +8,8 @@ from typing import Any
 
 import pytest
 
-from cdrl import pretrained, rollouts, scenarios
+from cdrl import datasets, pretrained, scenarios
 from cdrl.cli import main
-from cdrl.rollouts import datasets
 
 
 def _tree(root: Path) -> list[Path]:
@@ -107,13 +106,13 @@ def test_a_dataset_that_fails_midway_leaves_nothing(tmp_path: Path, monkeypatch:
     monkeypatch.setattr(datasets, name, then_fail)
     kwargs: dict[str, Any] = {"num_envs": 2, "format": format, "progress": False, "time": {"episode_slots": 30}}
     with pytest.raises(OSError, match="No space left"):
-        rollouts.write_dataset(tmp_path / "new" / "ds", "ea", "case1", **kwargs)
+        datasets.write_dataset(tmp_path / "new" / "ds", "ea", "case1", **kwargs)
     assert list(tmp_path.iterdir()) == []  # the folders made for it went too
     root = tmp_path / "kept"
     (root / "notes.txt").parent.mkdir()
     (root / "notes.txt").write_text("mine")
     with pytest.raises(OSError, match="No space left"):
-        rollouts.write_dataset(root, "ea", "case1", **kwargs)
+        datasets.write_dataset(root, "ea", "case1", **kwargs)
     assert _tree(root) == [root / "notes.txt"]
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import cdrl
-from cdrl import rollouts
+from cdrl import datasets, rollouts
 from cdrl.baselines import baseline
 from cdrl.cli import main
 
@@ -146,8 +146,8 @@ def _digest(*arrays: np.ndarray) -> str:
 
 
 def test_a_parquet_dataset_round_trips_and_regenerates_from_its_header(tmp_path: Path) -> None:
-    folder = rollouts.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
-    header, cols = rollouts.read_parquet(folder)
+    folder = datasets.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
+    header, cols = datasets.read_parquet(folder)
     assert len(cols["env"]) == 6 * 60 and cols["observation"].shape == (360, 11) and cols["action"].shape == (360, 5)
     # Round by round, env by env: envs 0 and 1 give two episodes, envs 2 and 3 one.
     assert [int((cols["env"] == m).sum()) for m in range(4)] == [120, 120, 60, 60]
@@ -155,8 +155,8 @@ def test_a_parquet_dataset_round_trips_and_regenerates_from_its_header(tmp_path:
     # A transition's next observation is the following transition's observation.
     env0 = cols["env"] == 0
     np.testing.assert_array_equal(cols["next_observation"][env0][:59], cols["observation"][env0][1:60])
-    spec = rollouts.DatasetSpec.from_header(header)
-    again = rollouts.write_dataset(
+    spec = datasets.DatasetSpec.from_header(header)
+    again = datasets.write_dataset(
         tmp_path / "b",
         spec.policy,
         spec.scenario(),
@@ -167,7 +167,7 @@ def test_a_parquet_dataset_round_trips_and_regenerates_from_its_header(tmp_path:
         track_fraction=spec.track_fraction,
         progress=False,
     )
-    _, cols2 = rollouts.read_parquet(again)
+    _, cols2 = datasets.read_parquet(again)
     assert _digest(*cols.values()) == _digest(*cols2.values())
     # Arrow's own readers open the folder without cdrl: the header's name starts with "_".
     import pyarrow.parquet as pq
@@ -180,18 +180,18 @@ def test_a_parquet_dataset_round_trips_and_regenerates_from_its_header(tmp_path:
     frame = pd.read_parquet(folder)
     assert len(frame) == 360 and (frame["env"].to_numpy() == cols["env"]).all()
     # A dataset written before the rename (header "dataset.json") still reads.
-    (folder / rollouts.datasets.HEADER_FILE).rename(folder / "dataset.json")
-    assert rollouts.read_parquet(folder)[0] == header
+    (folder / datasets.HEADER_FILE).rename(folder / "dataset.json")
+    assert datasets.read_parquet(folder)[0] == header
     with pytest.raises(ValueError, match="already holds"):
-        rollouts.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
+        datasets.write_dataset(tmp_path / "a", "da", "train", num_envs=4, episodes=6, seed=9, progress=False, **SHORT)
 
 
 def test_a_minari_dataset_loads_with_its_spaces_and_the_parquet_arrays(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     minari = pytest.importorskip("minari")
     kwargs = {"num_envs": 3, "episodes": 5, "seed": 1, "shards": 2, "progress": False, **SHORT}
-    rollouts.write_dataset(tmp_path / "minari", "oa", "case2", format="minari", **kwargs)
-    pq = rollouts.write_dataset(tmp_path / "pq", "oa", "case2", **kwargs)
-    _, cols = rollouts.read_parquet(pq)
+    datasets.write_dataset(tmp_path / "minari", "oa", "case2", format="minari", **kwargs)
+    pq = datasets.write_dataset(tmp_path / "pq", "oa", "case2", **kwargs)
+    _, cols = datasets.read_parquet(pq)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
@@ -236,23 +236,23 @@ def test_a_minari_dataset_loads_with_its_spaces_and_the_parquet_arrays(tmp_path:
 def test_ray_shards_give_the_single_process_dataset(tmp_path: Path) -> None:
     pytest.importorskip("ray")
     kwargs = {"num_envs": 2, "episodes": 4, "seed": 3, "shards": 2, "progress": False, **SHORT}
-    local = rollouts.write_dataset(tmp_path / "local", "ea", "case1", **kwargs)
-    remote = rollouts.write_dataset(tmp_path / "ray", "ea", "case1", ray=True, **kwargs)
-    _, a = rollouts.read_parquet(local)
-    _, b = rollouts.read_parquet(remote)
+    local = datasets.write_dataset(tmp_path / "local", "ea", "case1", **kwargs)
+    remote = datasets.write_dataset(tmp_path / "ray", "ea", "case1", ray=True, **kwargs)
+    _, a = datasets.read_parquet(local)
+    _, b = datasets.read_parquet(remote)
     assert _digest(*a.values()) == _digest(*b.values())
     assert sorted(p.name for p in Path(local).glob("*.parquet")) == sorted(p.name for p in Path(remote).glob("*.parquet"))
 
 
 def test_shards_never_share_streams() -> None:
-    seeds = rollouts.shard_seeds(0, 8)
-    assert len(set(seeds)) == 8 and seeds == rollouts.shard_seeds(0, 8) and seeds[:4] != rollouts.shard_seeds(1, 4)
+    seeds = datasets.shard_seeds(0, 8)
+    assert len(set(seeds)) == 8 and seeds == datasets.shard_seeds(0, 8) and seeds[:4] != datasets.shard_seeds(1, 4)
 
 
 def test_the_command_line_writes_a_dataset_and_refuses_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     main(["rollouts", "--policy", "ea", "--scenario", "case1", "--num-envs", "2", "--episodes", "2", "--chunk-slots", "500",
           "--out", str(tmp_path / "d")])  # fmt: skip
-    header, cols = rollouts.read_parquet(tmp_path / "d")
+    header, cols = datasets.read_parquet(tmp_path / "d")
     assert header["episodes"] == 2 and len(cols["env"]) == 2 * 10000
     for bad in (["--num-envs", "0"], ["--episodes", "-1"], ["--format", "csv"], ["--slots", "500"]):
         with pytest.raises(SystemExit) as e:
@@ -283,19 +283,19 @@ def test_a_trained_agent_runs_through_the_vector_loop(algo: str) -> None:
 def test_dataset_arguments_are_checked_before_anything_runs(tmp_path: Path) -> None:
     base = {"num_envs": 2, "progress": False, **SHORT}
     with pytest.raises(ValueError, match="unknown format"):
-        rollouts.write_dataset(tmp_path / "a", "oa", "case1", format="csv", **base)
+        datasets.write_dataset(tmp_path / "a", "oa", "case1", format="csv", **base)
     with pytest.raises(ValueError, match="policies a header can name"):
-        rollouts.write_dataset(tmp_path / "a", baseline("oa"), "case1", **base)  # type: ignore[arg-type]
+        datasets.write_dataset(tmp_path / "a", baseline("oa"), "case1", **base)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="at least shards"):
-        rollouts.write_dataset(tmp_path / "a", "oa", "case1", episodes=1, shards=2, **base)
+        datasets.write_dataset(tmp_path / "a", "oa", "case1", episodes=1, shards=2, **base)
     with pytest.raises(ValueError, match="shards"):
-        rollouts.write_dataset(tmp_path / "a", "oa", "case1", shards=0, **base)
+        datasets.write_dataset(tmp_path / "a", "oa", "case1", shards=0, **base)
     assert not (tmp_path / "a").exists()
-    rollouts.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
+    datasets.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
     with pytest.raises(ValueError, match="already exists"):
-        rollouts.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
+        datasets.write_dataset(tmp_path / "m", "ea", "case1", episodes=1, format="minari", **base)
     with pytest.raises(FileNotFoundError, match=r"dataset\.json"):
-        rollouts.read_parquet(tmp_path)
+        datasets.read_parquet(tmp_path)
 
 
 def _through_minari(
@@ -304,7 +304,7 @@ def _through_minari(
     """``policy``'s case1 dataset written as Minari's, loaded back by its default id, and the
     env Minari recovers from it (skipped without minari)."""
     minari = pytest.importorskip("minari")
-    rollouts.write_dataset(tmp_path / "minari", policy, "case1", format="minari", **kwargs)
+    datasets.write_dataset(tmp_path / "minari", policy, "case1", format="minari", **kwargs)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
@@ -319,8 +319,8 @@ def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypat
     from cdrl import agents, pretrained
 
     kwargs = {"num_envs": 2, "episodes": 2, "seed": 1, "progress": False, **SHORT}
-    pq = rollouts.write_dataset(tmp_path / "pq", "dqn:0", "case1", **kwargs)
-    header, cols = rollouts.read_parquet(pq)
+    pq = datasets.write_dataset(tmp_path / "pq", "dqn:0", "case1", **kwargs)
+    header, cols = datasets.read_parquet(pq)
     assert header["policy"] == "dqn:0" and header["observation"] == "per_target"
     obs = np.asarray(cols["observation"])
     assert obs.shape == (2 * 60, 5, 12)
@@ -328,7 +328,7 @@ def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypat
     np.testing.assert_array_equal(obs[:, :, 1:], np.broadcast_to(obs[:, :1, 1:], obs[:, :, 1:].shape))
     # The same arrays as collecting with the agent directly (the header regenerates the data).
     policy = agents.load(pretrained.path_of("dqn", 0))
-    direct = rollouts.collect(policy, "case1", num_envs=2, slots=60, seed=rollouts.shard_seeds(1, 1)[0], **SHORT)
+    direct = rollouts.collect(policy, "case1", num_envs=2, slots=60, seed=datasets.shard_seeds(1, 1)[0], **SHORT)
     assert direct.actions is not None and np.abs(direct.actions).sum() > 0
     np.testing.assert_array_equal(np.asarray(cols["action"]), direct.actions.reshape(-1, 5))
     ds, recovered = _through_minari(tmp_path, monkeypatch, "dqn:0", kwargs, "cdrl/case1/dqn-seed0-v0")
@@ -336,7 +336,7 @@ def test_a_shipped_dqn_seed_gives_a_per_target_dataset(tmp_path: Path, monkeypat
     assert recovered.unwrapped.observation == "per_target"
     for bad in ("dqn:99", "ppo:0", "dqn:x", "dqn:0:seconds", "ddpg:0:levels"):
         with pytest.raises(ValueError, match=r"unknown policy|shipped seeds|acts in dwell levels"):
-            rollouts.write_dataset(tmp_path / bad.replace(":", "_"), bad, "case1", **kwargs)
+            datasets.write_dataset(tmp_path / bad.replace(":", "_"), bad, "case1", **kwargs)
 
 
 def test_a_dqn_seeds_levels_give_a_multidiscrete_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -349,8 +349,8 @@ def test_a_dqn_seeds_levels_give_a_multidiscrete_dataset(tmp_path: Path, monkeyp
     from cdrl.agents.occupancy import LevelActions
 
     kwargs = {"num_envs": 2, "episodes": 2, "seed": 1, "progress": False, **SHORT}
-    pq = rollouts.write_dataset(tmp_path / "pq", "dqn:0:levels", "case1", **kwargs)
-    header, cols = rollouts.read_parquet(pq)
+    pq = datasets.write_dataset(tmp_path / "pq", "dqn:0:levels", "case1", **kwargs)
+    header, cols = datasets.read_parquet(pq)
     assert header["policy"] == "dqn:0:levels" and header["action_space"] == "levels"
     actions = np.asarray(cols["action"])
     assert actions.shape == (2 * 60, 5) and actions.dtype.kind == "i"
@@ -358,7 +358,7 @@ def test_a_dqn_seeds_levels_give_a_multidiscrete_dataset(tmp_path: Path, monkeyp
     shipped = agents.load(pretrained.path_of("dqn", 0))
     assert isinstance(shipped, DQNPolicy)
     uncapped = DQNPolicy(shipped.q, shipped.scaling, LevelActions(2.5, 11, None))
-    direct = rollouts.collect(uncapped, "case1", num_envs=2, slots=60, seed=rollouts.shard_seeds(1, 1)[0], **SHORT)
+    direct = rollouts.collect(uncapped, "case1", num_envs=2, slots=60, seed=datasets.shard_seeds(1, 1)[0], **SHORT)
     assert direct.actions is not None
     np.testing.assert_array_equal(actions, direct.actions.reshape(-1, 5))
     ds, recovered = _through_minari(tmp_path, monkeypatch, "dqn:0:levels", kwargs, "cdrl/case1/dqn-seed0-levels-v0")

@@ -2,7 +2,7 @@
 
 The simulated radar is the Rust core ``cdrl._core``; this package adds the gymnasium envs
 (:mod:`cdrl.envs`), scenario files (:mod:`cdrl.scenarios`), the baselines, rollouts and
-datasets (:mod:`cdrl.rollouts`), evaluation with across-seed statistics, the CDRL-DDPG and
+datasets (:mod:`cdrl.rollouts`, :mod:`cdrl.datasets`), evaluation with across-seed statistics, the CDRL-DDPG and
 CDRL-DQL trainers (:mod:`cdrl.agents`), plots and the ``cdrl`` command line. The module map
 is ``docs/architecture.md``.
 """

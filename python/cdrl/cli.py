@@ -26,9 +26,9 @@ from typing import Any
 
 from cdrl import files, names, reporting, scenarios
 from cdrl.baselines import BASELINES, baseline
+from cdrl.datasets import FORMATS, write_dataset
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
-from cdrl.policies import Policy
 
 CASES = (*reporting.CASES, "train")
 SUMMARY_ROWS = (
@@ -39,14 +39,6 @@ SUMMARY_ROWS = (
     ("t_init_s", "T_init (s)", ".3g"),
     ("never_confirmed", "never confirmed", ".2g"),
 )
-
-
-def load_policies(spec: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
-    """The policies a command-line name stands for, with their training seeds: a baseline
-    (``ea``, ``da``, ``oa``; no seed), a shipped agent (a key of ``pretrained.AGENTS``: every shipped seed;
-    ``ddpg:3``: one), a population run folder (every ``seed_*/``) or a checkpoint path. Read by
-    :func:`cdrl.names.load_members`, the resolver ``cdrl rollouts`` reads its specs with too."""
-    return names.load_members(spec, track_fraction)
 
 
 def writable_folder(path: Path, option: str) -> Path:
@@ -83,7 +75,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_evaluate(args: argparse.Namespace) -> None:
     from cdrl.reporting import MethodResults, report_sections
 
-    members = load_policies(args.policy, args.track_fraction)
+    members = names.load_members(args.policy, args.track_fraction)
     # Every seed on the same episodes, side by side in one env.
     policies = [policy for _, policy in members]
     results = evaluate_members(
@@ -380,8 +372,6 @@ def cmd_ship(args: argparse.Namespace) -> None:
 
 
 def cmd_rollouts(args: argparse.Namespace) -> None:
-    from cdrl.rollouts import write_dataset
-
     if args.num_envs < 1 or args.chunk_slots < 1 or (args.episodes is not None and args.episodes < 1):
         raise ValueError("--num-envs, --chunk-slots and --episodes must be positive")
     folder = write_dataset(
@@ -553,8 +543,8 @@ def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="Parquet folder, or Minari's datasets root")
     p.add_argument(
         "--format",
-        choices=["parquet", "minari"],
-        default="parquet",
+        choices=FORMATS,
+        default=FORMATS[0],
         help="parquet: Parquet files, one row per transition, in --out; minari: a Minari dataset with --out its datasets root "
         "(default parquet)",
     )

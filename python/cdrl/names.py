@@ -23,10 +23,11 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
-if TYPE_CHECKING:
-    from cdrl.policies import Policy
+from cdrl import agents, pretrained, reporting, scenarios
+from cdrl.baselines import BASELINES, baseline
+from cdrl.policies import Policy
 
 __all__ = [
     "PolicyName",
@@ -35,6 +36,7 @@ __all__ = [
     "did_you_mean",
     "is_test_scenario",
     "load_members",
+    "load_policy",
     "load_shipped_seed",
     "parse_policy",
     "scenario_name",
@@ -71,8 +73,6 @@ def scenario_name(text: str) -> str:
     """A scenario as the loader wants it: a shipped scenario's name in any case (``Case1`` →
     ``case1``) or a ``.toml`` path, unchanged. A :class:`ValueError` (``unknown scenario ...``,
     with the closest name) for anything else."""
-    from cdrl import scenarios
-
     if text.endswith(".toml"):
         return text
     for name in scenarios.NAMES:
@@ -88,8 +88,6 @@ def is_test_scenario(text: str) -> bool:
     """Whether ``text`` (a name or a ``.toml`` path) is one of the frozen test episodes: the case
     files (``case1`` … ``case4``) and the dense cases (``dense_10`` … ``dense_30``), whose
     results are the reported ones; an agent trained on one is tested on its training data."""
-    from cdrl import reporting, scenarios
-
     tests = (*reporting.CASES, *reporting.REFERENCE_CASES, *reporting.DENSE_CASES)
     if not text.endswith(".toml"):
         return text.lower() in tests
@@ -115,8 +113,6 @@ class PolicyName:
 
 
 def _unknown(text: str, built_in: Sequence[str], paths: bool) -> ValueError:
-    from cdrl import pretrained
-
     agent, sep, rest = text.partition(":")
     if sep:
         # "dpg:0": the agent part mistyped; suggest the whole spec with the right agent.
@@ -138,8 +134,6 @@ def parse_policy(text: str, built_in: Sequence[str], paths: bool = True) -> Poli
     """Reads policy spec ``text`` (the module's forms); ``built_in`` lists the rules the command
     runs by name, ``paths`` whether it takes a file or folder. Shipped seeds are checked here
     (``ddpg:9``: ``shipped seeds of ddpg are [0, 1, 2, 3, 4]``), nothing is loaded."""
-    from cdrl import pretrained
-
     lowered = text.lower()
     if lowered in built_in:
         return PolicyName(text, "built-in", lowered)
@@ -172,7 +166,8 @@ def load_shipped_seed(agent: str, seed: int, levels: bool = False) -> Policy:
     """Shipped seed ``seed`` of ``agent`` as a policy, acting as it was shipped or, with
     ``levels``, a DQN seed sending its greedy levels themselves (the paper's action space,
     ``MultiDiscrete``; the env applies its own rule to a sum above T0)."""
-    from cdrl import agents, pretrained
+    # The DQN module (and torch with it) loads only when a DQN seed's levels are asked for, so
+    # that reading a spec stays light for the command line.
     from cdrl.agents.dqn import DQNPolicy
 
     policy = agents.load(pretrained.path_of(agent, seed))
@@ -185,13 +180,30 @@ def load_shipped_seed(agent: str, seed: int, levels: bool = False) -> Policy:
     return DQNPolicy(policy.q, policy.scaling, dataclasses.replace(policy.to_actions, max_track_fraction=None))
 
 
+def load_policy(text: str, built_in: Sequence[str]) -> str | Policy:
+    """The one policy ``text`` names where a name must regenerate it (a dataset's header): a
+    rule of ``built_in`` as its name (``ea``, ``da``, ``oa``, ``random``: the core runs it), or
+    one shipped seed, ``<agent>:<seed>``, loaded from the package and acting as it was shipped
+    (``dqn:0``: CDRL-DQL's seed 0, its greedy levels sent as dwell times under its scan-floor
+    cap), or ``<agent>:<seed>:levels``, a DQN seed sending its greedy levels themselves (the
+    paper's action space; the env applies its own rule to a sum above T0, so the rollout is not
+    the capped agent's). No path: a file is no name a header can regenerate from."""
+    spec = parse_policy(text, built_in, paths=False)
+    if spec.kind == "built-in":
+        return spec.name
+    if spec.seed is None:
+        # A dataset is one policy's; every shipped seed would be several.
+        raise ValueError(
+            f"policy {text!r}: a dataset holds one seed of an agent, {spec.name}:<seed>; "
+            f"shipped seeds of {spec.name} are {pretrained.seeds_of(spec.name)}"
+        )
+    return load_shipped_seed(spec.name, spec.seed, spec.levels)
+
+
 def load_members(text: str, track_fraction: float) -> list[tuple[int | None, Policy]]:
     """The policies spec ``text`` stands for, with their training seeds (``None`` for a baseline
     or an SB3 checkpoint): a baseline at ``track_fraction`` δ (a fraction of T0), every shipped
     seed of an agent or one of them, every seed of a population run folder, or one checkpoint."""
-    from cdrl import agents
-    from cdrl.baselines import BASELINES, baseline
-
     spec = parse_policy(text, tuple(BASELINES), paths=True)
     if spec.kind == "built-in":
         return [(None, baseline(spec.name, track_fraction))]

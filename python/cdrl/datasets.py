@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cdrl import files, scenarios
+from cdrl import files, names, scenarios
 from cdrl._core import Scenario
 from cdrl._core import __version__ as core_version
 from cdrl.envs.single import env_spec
@@ -39,30 +39,6 @@ HEADER_FILE = "_dataset.json"
 #: The header's name in datasets written before it had the underscore (still read).
 LEGACY_HEADER_FILE = "dataset.json"
 FORMAT_NAME = "cdrl rollouts 1"
-
-
-def resolve_policy(name: str) -> PolicySpec:
-    """The policy a dataset header names: a built-in (``ea``, ``da``, ``oa``, ``random``) as
-    itself, or ``<agent>:<seed>``, a shipped agent's seed loaded from the package, acting as it
-    was shipped (``dqn:0``: CDRL-DQL's seed 0, per-target observations, its greedy levels sent as
-    dwell times under its scan-floor cap), or ``<agent>:<seed>:levels`` for a DQN agent's seed
-    sending its greedy levels themselves (the paper's action space, ``MultiDiscrete``; the env
-    applies its own rule to a sum above T0, so the rollout is not the capped agent's). Only
-    names a header can regenerate from are datasets' policies: any other ``Policy`` goes to
-    :func:`cdrl.rollouts.collect`. The spec is read by :func:`cdrl.names.parse_policy`, as every
-    command reads one, so a bad one is refused in the same words everywhere."""
-    from cdrl import names, pretrained
-
-    spec = names.parse_policy(name, BUILT_IN, paths=False)
-    if spec.kind == "built-in":
-        return spec.name
-    if spec.seed is None:
-        # A dataset is one policy's; every shipped seed would be several.
-        raise ValueError(
-            f"policy {name!r}: a dataset holds one seed of an agent, {spec.name}:<seed>; "
-            f"shipped seeds of {spec.name} are {pretrained.seeds_of(spec.name)}"
-        )
-    return names.load_shipped_seed(spec.name, spec.seed, spec.levels)
 
 
 def _id_stem(policy: str) -> str:
@@ -126,7 +102,7 @@ def _shard_batches(spec: DatasetSpec, shard: int, progress: Callable[[int], None
     slots = slots_for(count, spec.num_envs, scenario.episode_slots)
     # Env m runs stream (seed, m) whatever the batch size, so envs that would contribute no
     # episode are left out without changing the others.
-    policy = resolve_policy(spec.policy)
+    policy = names.load_policy(spec.policy, BUILT_IN)
     for batch in iter_collect(
         policy, scenario, _active_envs(spec, count), slots, seed, track_fraction=spec.track_fraction, chunk=spec.chunk
     ):
@@ -278,7 +254,7 @@ def write_dataset(
 ) -> Path:
     """Collects ``episodes`` whole episodes (default ``num_envs``) of ``policy`` (a built-in
     name: ``ea``, ``da``, ``oa``, ``random``, or a shipped agent's seed such as ``dqn:0``,
-    :func:`resolve_policy`) and writes them to ``out``, in the observation and action space the
+    :func:`cdrl.names.load_policy`) and writes them to ``out``, in the observation and action space the
     policy acts in (the DQN agents': per-target rows; dwell levels for ``dqn:<seed>:levels``).
 
     ``format="parquet"``: ``out/_dataset.json`` (the header, a name Arrow's readers skip) and ``out/part-SSS-PPPPP.parquet``,
@@ -295,7 +271,7 @@ def write_dataset(
             "datasets are written for policies a header can name (ea, da, oa, random, a shipped agent's seed "
             "such as dqn:0, or dqn:0:levels); collect() takes any policy"
         )
-    resolved = resolve_policy(policy)
+    resolved = names.load_policy(policy, BUILT_IN)
     if not isinstance(shards, int) or shards < 1:
         raise ValueError(f"shards must be a positive integer, got {shards!r}")
     s = scenarios.load(scenario, **overrides)
