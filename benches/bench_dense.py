@@ -30,7 +30,7 @@ import torch
 import cdrl
 from cdrl import agents, pretrained, rollouts, scenarios
 from cdrl.agents import set_ddpg
-from cdrl.baselines import baseline
+from cdrl.baselines import all_baselines
 
 CASES = ("case1", "dense_10", "dense_20", "dense_20_threat", "dense_30")
 KEYS = (
@@ -48,7 +48,7 @@ def baselines_table(episodes: int) -> None:
     print("|---" * (len(KEYS) + 2) + "|")
     for case in CASES:
         n = scenarios.load(case).max_tracks
-        rules = [baseline(b) for b in ("ea", "da", "oa")]
+        rules = all_baselines()
         for r in cdrl.evaluate_members(rules, case, episodes=episodes, seed=0, record_series=False, progress=False):
             cells = " | ".join(format(r.aggregate[k], fmt) for k, fmt in KEYS)
             print(f"| {case} ({n}) | {r.policy} | {cells} |", flush=True)

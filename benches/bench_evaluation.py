@@ -24,7 +24,7 @@ import time
 
 import cdrl
 from cdrl import agents, pretrained, scenarios
-from cdrl.baselines import baseline
+from cdrl.baselines import all_baselines
 
 
 def main() -> None:
@@ -42,7 +42,7 @@ def main() -> None:
         compare_infos(args)
         return
     methods = [[agents.load(pretrained.path_of(name, s)) for s in pretrained.seeds_of(name)] for name in pretrained.AGENTS]
-    methods.append([baseline(b) for b in ("ea", "da", "oa")])
+    methods.append(all_baselines())
     kw = {"episodes": args.episodes, "seed": 0, "progress": False}
     print(f"{args.episodes} episodes of {args.slots} slots per member; seconds per case")
     print("| case | one run per member | side by side | ratio |")
@@ -68,7 +68,7 @@ def compare_infos(args: argparse.Namespace) -> None:
 
     selected = runner.EVALUATION_INFOS
     methods = [[agents.load(pretrained.path_of(name, s)) for s in pretrained.seeds_of(name)] for name in pretrained.AGENTS]
-    methods.append([baseline(b) for b in ("ea", "da", "oa")])
+    methods.append(all_baselines())
     print("| case | every output (s) | the evaluation's infos (s) |")
     print("|---|---|---|")
     for case in args.cases.split(","):

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 import cdrl
-from cdrl.baselines import baseline
+from cdrl.baselines import BASELINES, baseline
 
 
 def per_decision_us(num_envs: int, rule: str, repeats: int = 5) -> float:
@@ -36,7 +36,7 @@ def per_decision_us(num_envs: int, rule: str, repeats: int = 5) -> float:
 def main() -> None:
     print("| policy | one radar (µs/decision) | 1024 radars batched (µs/decision per radar) |")
     print("|---|---|---|")
-    for rule in ("ea", "da", "oa"):
+    for rule in BASELINES:
         print(f"| {rule.upper()} | {per_decision_us(1, rule):.2f} | {per_decision_us(1024, rule):.3f} |")
 
 

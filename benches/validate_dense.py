@@ -19,7 +19,7 @@ import argparse
 import numpy as np
 
 from cdrl import agents, scenarios
-from cdrl.baselines import baseline
+from cdrl.baselines import BASELINE_NAMES, all_baselines
 from cdrl.evaluation import evaluate_members
 from cdrl.reporting import MethodResults, prob_improvement
 
@@ -37,10 +37,8 @@ def main() -> None:
     for on in args.on:
         scen = scenarios.dense_training(int(on)) if on.isdigit() else scenarios.load(on)
         n = f"{scen.max_tracks} ({on})"
-        names = ("EA", "DA", "OA")
-        rules = evaluate_members(
-            [baseline(b) for b in names], scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False
-        )
+        names = BASELINE_NAMES
+        rules = evaluate_members(all_baselines(), scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False)
         base = {name: MethodResults(name, f"N={n}", [r], None) for name, r in zip(names, rules, strict=True)}
         print(f"N = {n}: " + ", ".join(f"{k} {m.utility_iqm().mean:.4g}" for k, m in base.items()))
         for run in args.runs:

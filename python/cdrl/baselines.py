@@ -25,7 +25,16 @@ from cdrl._core import oa_dwell_times as _oa_dwell_times
 if TYPE_CHECKING:
     from cdrl.envs.vector import RadarVectorEnv
 
-__all__ = ["BASELINES", "DistanceAllocation", "EqualAllocation", "OptimizationAllocation", "baseline", "oa_dwell_times"]
+__all__ = [
+    "BASELINES",
+    "BASELINE_NAMES",
+    "DistanceAllocation",
+    "EqualAllocation",
+    "OptimizationAllocation",
+    "all_baselines",
+    "baseline",
+    "oa_dwell_times",
+]
 
 
 @dataclass(frozen=True)
@@ -111,7 +120,10 @@ class OptimizationAllocation(_Baseline):
     rule: ClassVar[str] = "oa"
 
 
-BASELINES: dict[str, type[_Baseline]] = {"ea": EqualAllocation, "da": DistanceAllocation, "oa": OptimizationAllocation}
+#: The paper's baselines by rule name, in the order every table lists them: the one list of them.
+BASELINES: dict[str, type[_Baseline]] = {cls.rule: cls for cls in (EqualAllocation, DistanceAllocation, OptimizationAllocation)}
+#: Their names in tables and results (``EA``, ``DA``, ``OA``), in the same order.
+BASELINE_NAMES: tuple[str, ...] = tuple(cls.name for cls in BASELINES.values())
 
 
 def baseline(rule: str, track_fraction: float = 0.9) -> _Baseline:
@@ -119,6 +131,12 @@ def baseline(rule: str, track_fraction: float = 0.9) -> _Baseline:
     if rule.lower() not in BASELINES:
         raise ValueError(f"unknown baseline {rule!r}; expected one of {', '.join(BASELINES)}")
     return BASELINES[rule.lower()](track_fraction)
+
+
+def all_baselines(track_fraction: float = 0.9) -> list[_Baseline]:
+    """Every baseline at tracking budget ``track_fraction`` δ (a fraction of T0), in
+    :data:`BASELINES`' order."""
+    return [cls(track_fraction) for cls in BASELINES.values()]
 
 
 def oa_dwell_times(

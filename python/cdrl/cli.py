@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from cdrl import files, names, reporting, scenarios
-from cdrl.baselines import BASELINES, baseline
+from cdrl.baselines import BASELINE_NAMES, BASELINES, all_baselines
 from cdrl.datasets import FORMATS, write_dataset
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
@@ -111,11 +111,11 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
     table: dict[tuple[str, str], MethodResults] = {}
     for case in args.cases:
-        rules = [baseline(rule, args.track_fraction) for rule in ("ea", "da", "oa")]
+        rules = all_baselines(args.track_fraction)
         for r in evaluate_members(rules, case, episodes=args.episodes, seed=args.seed, **_overrides(args)):
             r.save(args.out / "runs" / f"{case}_{r.policy}")
             table[(r.policy, case)] = MethodResults(r.policy, case, [r])
-        per_case = [table[(p, case)].results[0] for p in ("EA", "DA", "OA")]
+        per_case = [table[(p, case)].results[0] for p in BASELINE_NAMES]
         for r in per_case:
             plot_result(r, args.out / "figures")
         plot_comparison(per_case, args.out / "figures" / f"{case}_comparison.png")

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from cdrl import behaviour, files, statistics
+from cdrl.baselines import BASELINE_NAMES
 from cdrl.evaluation import EvaluationResult
 
 CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4")
@@ -42,7 +43,7 @@ DENSE_CASES = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
 #: Episodes that are no case of the paper but the reference a behaviour finding is paired with
 #: (``cdrl.behaviour.FINDINGS``): evaluated for it, never reported as a case.
 REFERENCE_CASES = ("case4_clear",)
-BASELINES = ("EA", "DA", "OA")
+BASELINES = BASELINE_NAMES
 SUMMARY_FORMAT_VERSION = 3
 # Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).
 SIDE_METRICS = (

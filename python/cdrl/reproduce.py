@@ -30,7 +30,7 @@ from tqdm import tqdm
 from cdrl import agents, files, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.agents.logging import read_log
-from cdrl.baselines import baseline
+from cdrl.baselines import all_baselines
 from cdrl.evaluation import EvaluationResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
@@ -167,7 +167,7 @@ def reproduce(
     methods: dict[str, list[tuple[int | None, Policy]]] = {
         LEARNED[name]: [(s, p) for s, p, _ in members] for name, members in learned.items()
     }
-    methods |= {b.upper(): [(None, baseline(b))] for b in ("ea", "da", "oa")}
+    methods |= {b.name: [(None, b)] for b in all_baselines()}
     workers = min(2, os.cpu_count() or 1) if workers is None else workers
     table = evaluate_methods(methods, CASES, episodes, seed, out, workers, **overrides)
     # The behaviour findings' reference episodes: each finding reads episode 0 alone, which is the

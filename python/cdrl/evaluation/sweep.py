@@ -12,6 +12,7 @@ import numpy as np
 
 from cdrl import files, scenarios
 from cdrl._core import Scenario
+from cdrl.baselines import BASELINES, baseline
 from cdrl.evaluation.result import FORMAT_VERSION
 from cdrl.evaluation.runner import evaluate_members
 
@@ -60,15 +61,13 @@ SWEEP_METRICS = ("utility", "tracking_cost", "t_init_s")
 def sweep(
     scenario: str | Scenario = "case1",
     fractions: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9),
-    rules: tuple[str, ...] = ("ea", "da", "oa"),
+    rules: tuple[str, ...] = tuple(BASELINES),
     episodes: int = 5,
     seed: int = 0,
     progress: bool = True,
     **overrides: Any,
 ) -> SweepResult:
     """EA, DA and OA (``rules``) for every track fraction in ``fractions``."""
-    from cdrl.baselines import baseline
-
     scen = scenarios.load(scenario, **overrides)
     metrics: dict[str, dict[str, list[list[float]]]] = {}
     jobs = [(rule, f) for rule in rules for f in fractions]
