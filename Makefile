@@ -47,8 +47,8 @@ build: $(DEPS)
 lint: build
 	cargo fmt --all -- --check
 	+cargo clippy --workspace --all-targets -- -D warnings
-	$(VENV)/bin/ruff check python tests benches ci
-	$(VENV)/bin/ruff format --check python tests benches ci
+	$(VENV)/bin/ruff check python tests benches ci tools experiments
+	$(VENV)/bin/ruff format --check python tests benches ci tools experiments
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest cdrl._core
 	$(MAKE) docs

@@ -102,7 +102,7 @@ def test_the_pooled_correlation_ranks_equal_allocation_above_the_optimum() -> No
     the episode that made the case (numpy seed 600's draw, the Case II of docs/findings.md's
     table, before the case calibration), whose lone early target carries a high weight."""
     from cdrl._core import Scenario
-    from cdrl.scenarios import make_cases
+    from tools.cases import make_cases
 
     text = make_cases.case_texts(make_cases.draw(600), make_cases.Arc(10_000.0, math.pi / 4))["case2"]
     scen = Scenario.from_toml(text, [])

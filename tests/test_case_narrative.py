@@ -1,8 +1,8 @@
 """The case files against the paper's sentences about its test episodes and against their record.
 
 Cases I and II share one frozen episode, and Case IV shares it or has its own
-(``calibrate_cases.py --case4``); the paper describes its episodes in words
-(``cdrl.scenarios.narrative.SENTENCES``), and every sentence must hold of ours, with the
+(``tools.cases.calibrate_cases --case4``); the paper describes its episodes in words
+(``tools.cases.narrative.SENTENCES``), and every sentence must hold of ours, with the
 targets numbered as the sentences number them (each entry's ``id``). The files are generated
 from ``case_calibration.json``, SNR0's default is the record's, and the checks' trajectory model
 is the simulator's truth.
@@ -21,7 +21,7 @@ import pytest
 import cdrl
 from cdrl._core import Scenario
 from cdrl.rollouts import collect
-from cdrl.scenarios import calibrate_cases, make_cases, narrative
+from tools.cases import calibrate_cases, calibration_report, make_cases, narrative, paper_cells
 
 FROZEN = ("case1", "case2", "case4")
 
@@ -174,11 +174,11 @@ def test_the_arc_azimuths_are_the_simulators_truth(case: str) -> None:
 
 
 def _record_cells() -> dict[tuple[str, str], float]:
-    return calibrate_cases.cells_of_json(make_cases.read_record()[2]["cells"])
+    return paper_cells.cells_of_json(make_cases.read_record()[2]["cells"])
 
 
 def test_the_records_cells_keep_the_papers_orderings() -> None:
-    assert calibrate_cases.order_breaks(_record_cells()) == []
+    assert paper_cells.order_breaks(_record_cells()) == []
 
 
 # Cells the calibration does not bring within 10 % of the paper's Table: (case, rule) → the
@@ -197,20 +197,20 @@ NOT_WITHIN_TEN_PERCENT = {
         pytest.param(k, id=f"{k[0]}-{k[1]}", marks=[pytest.mark.xfail(strict=True, reason=NOT_WITHIN_TEN_PERCENT[k])])
         if k in NOT_WITHIN_TEN_PERCENT
         else pytest.param(k, id=f"{k[0]}-{k[1]}")
-        for k in calibrate_cases.PAPER
+        for k in paper_cells.PAPER
     ],
 )
 def test_a_baseline_cell_is_within_ten_percent_of_the_papers(cell: tuple[str, str]) -> None:
-    ours, paper = _record_cells()[cell], calibrate_cases.PAPER[cell]
+    ours, paper = _record_cells()[cell], paper_cells.PAPER[cell]
     assert abs(ours / paper - 1) <= 0.10, f"{cell}: {ours:.4g} against {paper:.4g}"
 
 
 def test_the_record_reproduces() -> None:
     """The record's cells are what the case files give now (two of its ten episodes)."""
     record = make_cases.read_record()[2]
-    params = calibrate_cases.params_of(record)
-    got = calibrate_cases.utilities(params, 2, ("case1", "case4"))
-    ten = calibrate_cases.utilities(params, 10, ("case1",))
+    params = paper_cells.params_of(record)
+    got = paper_cells.utilities(params, 2, ("case1", "case4"))
+    ten = paper_cells.utilities(params, 10, ("case1",))
     for (case, rule), v in ten.items():
         assert v == pytest.approx(record["cells"][case][rule.upper()], rel=1e-9)
     for (case, rule), v in got.items():
@@ -218,12 +218,12 @@ def test_the_record_reproduces() -> None:
 
 
 def test_a_candidate_breaking_a_sentence_is_worse_than_any_that_keeps_them() -> None:
-    params = calibrate_cases.params_of(make_cases.read_record()[2])
+    params = paper_cells.params_of(make_cases.read_record()[2])
     feasible, _ = calibrate_cases.loss(params, 1, ("case1",))
-    assert feasible < calibrate_cases.INFEASIBLE
+    assert feasible < paper_cells.INFEASIBLE
     moved = [t if t.label != 4 else dataclasses.replace(t, appear_slot=1000) for t in params.targets]
     broken, cells = calibrate_cases.loss(dataclasses.replace(params, targets=tuple(moved)), 1, ("case1",))
-    assert broken > calibrate_cases.INFEASIBLE and cells == {}
+    assert broken > paper_cells.INFEASIBLE and cells == {}
 
 
 def test_the_excess_by_target_adds_up_to_each_cases_tracking_cost() -> None:
@@ -231,8 +231,6 @@ def test_the_excess_by_target_adds_up_to_each_cases_tracking_cost() -> None:
     episodes the core's own rollout runs: it sums to the mean weighted tracking cost that rollout
     reports for each case. And a target whose true path keeps at least 1 km from both zones and
     both regions adds nothing to Cases II and IV: EA's dwells follow the track count alone."""
-    from cdrl.scenarios import calibration_report
-
     record = make_cases.read_record()[2]
     by_case = calibration_report.excess_by_target(record, "ea", episodes=2)
     texts = calibration_report._scenario_texts(record)
@@ -247,7 +245,7 @@ def test_the_excess_by_target_adds_up_to_each_cases_tracking_cost() -> None:
         assert zero == pytest.approx(totals[base], rel=1e-9)
         assert zero + extra == pytest.approx(totals[case], rel=1e-9)
         assert set(by_case[case]) <= {0, *narrative.LABELS}
-    params = calibrate_cases.params_of(record)
+    params = paper_cells.params_of(record)
     clear = []
     for case, episode in (("case2", params.targets), ("case4", params.episodes().get("case4", params.targets))):
         for t in episode:
@@ -267,7 +265,7 @@ def test_the_excess_by_target_adds_up_to_each_cases_tracking_cost() -> None:
 
 
 def _paper_excess_ratio(rule: str) -> float:
-    i, ii, iv = (calibrate_cases.PAPER[(case, rule)] for case in FROZEN)
+    i, ii, iv = (paper_cells.PAPER[(case, rule)] for case in FROZEN)
     return (iv - i) / (ii - i)
 
 
@@ -275,8 +273,6 @@ def test_inside_the_weighted_zones_case_iv_adds_less_than_the_paper_needs_and_a_
     # docs/case-calibration.md's bound: a fixed-dwell track inside Case II's zones adds to Case IV
     # at most R times what it adds to Case II, R below the paper's (IV − I) / (II − I) for EA
     # and DA, so the rest of the paper's Case IV excess must come from the unweighted corners.
-    from cdrl.scenarios import calibration_report
-
     bound = calibration_report.zone_excess_bound(make_cases.read_record()[2]["snr0"])
     need = min(_paper_excess_ratio("ea"), _paper_excess_ratio("da"))
     assert need > 1.8
@@ -307,8 +303,6 @@ def test_the_lost_track_rule_leaves_every_baseline_cell_as_it_was() -> None:
     """EA, DA and OA dwell on every track in every slot, so the default lost-track rule
     (docs/model.md §5) never fires for them: each cell is the paper's rule's to the last digit
     (docs/case-calibration.md, "The lost-track rule")."""
-    from cdrl.scenarios import calibration_report
-
     cells = calibration_report.deletion_rule_cells(make_cases.read_record()[2], episodes=2)
     assert len(cells) == 15
     assert all(truth == lost for truth, lost in cells.values()), cells

@@ -70,11 +70,9 @@ def test_roles_render_as_links(site: Path) -> None:
     assert 'href="#cdrl.agents.training.Algorithm"' in agents
 
 
-# The maintainers' offline tools (they write the case files and the calibration record) and the
-# entry point: the API reference is for what cdrl ships to its users.
-UNDOCUMENTED = {"cdrl.__main__"} | {
-    f"cdrl.scenarios.{tool}" for tool in ("calibrate_cases", "calibration_report", "make_cases", "make_dense", "narrative")
-}
+# The entry point: the API reference is for what cdrl ships to its users (the maintainers' offline
+# tools live outside the package, in tools/).
+UNDOCUMENTED = {"cdrl.__main__"}
 
 
 def test_every_module_is_in_the_api_reference() -> None:

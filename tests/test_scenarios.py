@@ -20,7 +20,7 @@ def test_every_case_file_loads(name: str) -> None:
 
 
 def test_the_dense_files_are_their_generators_and_hold_their_occupancy(tmp_path: Path) -> None:
-    from cdrl.scenarios import make_dense
+    from tools.cases import make_dense
 
     for path in make_dense.write(tmp_path):
         assert path.read_text() == scenarios.path_of(path.stem).read_text(), f"{path.stem} was edited by hand"

@@ -34,7 +34,7 @@ PAPER_NAMES: tuple[str, ...] = (
     "case4",
     "case4_clear",
 )
-#: Beyond the paper: 10-30 track slots and the targets to fill them (``make_dense.py``, docs/model.md §10).
+#: Beyond the paper: 10-30 track slots and the targets to fill them (``tools/cases/make_dense.py``, docs/model.md §10).
 DENSE_NAMES: tuple[str, ...] = ("train_dense", "train_mixed", "dense_10", "dense_20", "dense_20_threat", "dense_30")
 NAMES: tuple[str, ...] = PAPER_NAMES + DENSE_NAMES
 

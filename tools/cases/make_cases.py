@@ -13,9 +13,10 @@ then calls :func:`write_cases`, which writes
   at the calibrated radius and span, differing only in the arc's angular rate.
 
 Run from the repository root to rewrite the files from the committed calibration record
-(``case_calibration.json`` beside this file), without searching again::
+(``case_calibration.json`` beside the case files, in ``python/cdrl/scenarios``), without
+searching again::
 
-    python python/cdrl/scenarios/make_cases.py
+    python -m tools.cases.make_cases
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ from typing import Any
 import numpy as np
 
 from cdrl import files
+from tools.cases import SCENARIOS
 
-HERE = Path(__file__).parent
-RECORD = HERE / "case_calibration.json"
+RECORD = SCENARIOS / "case_calibration.json"
 SLOTS = 10_000
 #: The paper's arc rates (rad/s), slow and fast.
 ARC_RATES = {"case3_slow": 0.005, "case3_fast": 0.5}
@@ -246,7 +247,7 @@ def case4_of(record: Mapping[str, Any]) -> list[Spawn] | None:
 
 
 def write_cases(
-    targets: Sequence[Spawn], arc: Arc, provenance: str, out: Path = HERE, case4_targets: Sequence[Spawn] | None = None
+    targets: Sequence[Spawn], arc: Arc, provenance: str, out: Path = SCENARIOS, case4_targets: Sequence[Spawn] | None = None
 ) -> list[Path]:
     """Writes every case file into ``out`` (atomically, one file at a time)."""
     paths = []

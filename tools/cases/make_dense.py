@@ -29,9 +29,10 @@ denser sky needs, as a radar engineer would size it:
   episode 2000). ``train_dense`` rarely holds fewer than four targets; the paper's cases hold
   one to three.
 
-Run from the repository root to rewrite the files (they are generated, never edited)::
+Run from the repository root to rewrite the files in ``python/cdrl/scenarios`` (they are
+generated, never edited)::
 
-    python python/cdrl/scenarios/make_dense.py
+    python -m tools.cases.make_dense
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from cdrl import files
+from tools.cases import SCENARIOS
 
-HERE = Path(__file__).parent
 SLOTS = 10_000
 T0_S = 2.5
 INTERVAL_SLOTS = 10
@@ -192,7 +193,7 @@ def texts() -> dict[str, str]:
     return out
 
 
-def write(folder: Path = HERE) -> list[Path]:
+def write(folder: Path = SCENARIOS) -> list[Path]:
     """Writes every dense scenario file into ``folder``; returns the paths."""
     return [files.write_text(folder / f"{name}.toml", text) for name, text in texts().items()]
 

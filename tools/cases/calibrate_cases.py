@@ -2,8 +2,8 @@
 
 Run from the repository root (``pip install cma`` first; it is in the ``dev`` extra)::
 
-    python python/cdrl/scenarios/calibrate_cases.py --case4 shared
-    python python/cdrl/scenarios/calibrate_cases.py --case4 own --write
+    python -m tools.cases.calibrate_cases --case4 shared
+    python -m tools.cases.calibrate_cases --case4 own --write
 
 The paper fixes the spawn model, the asset, the weights, the interference regions, Case III's
 targets 3 and 5 and its arc rates, and every Table 2 parameter; it does not give the draw of
@@ -53,78 +53,37 @@ import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cdrl import files
-from cdrl._core import Scenario
-from cdrl.rollouts import collect
-from cdrl.scenarios import make_cases, narrative
-from cdrl.scenarios.make_cases import Arc, Spawn
+from tools.cases import DOCS, calibration_report, make_cases, narrative
+from tools.cases.make_cases import Arc, Spawn
+from tools.cases.paper_cells import (
+    ARC_COST_MARGIN,
+    FITTED,
+    HALF_SPAN_RAD,
+    INFEASIBLE,
+    PAPER,
+    RADIUS_M,
+    REPORTED,
+    RULES,
+    Params,
+    binding,
+    cell_loss,
+    json_of_cells,
+    params_of,
+    utilities,
+)
 
-RULES = ("ea", "da", "oa")
-#: The paper's Table "Comparison of Achieved Utility Function Values" (utility per slot).
-PAPER: dict[tuple[str, str], float] = {
-    ("case1", "ea"): -2.42e4,
-    ("case1", "da"): -1.94e4,
-    ("case1", "oa"): -1.82e4,
-    ("case2", "ea"): -4.10e4,
-    ("case2", "da"): -3.90e4,
-    ("case2", "oa"): -3.59e4,
-    ("case3_slow", "ea"): -1.37e4,
-    ("case3_slow", "da"): -7.96e3,
-    ("case3_slow", "oa"): -6.72e3,
-    ("case4", "ea"): -5.57e4,
-    ("case4", "da"): -5.59e4,
-    ("case4", "oa"): -5.05e4,
-}
-FITTED = ("case1", "case2", "case3_slow", "case4")
-REPORTED = (*FITTED, "case3_fast")
-#: A candidate breaking a sentence scores this plus its shortfall: above any feasible loss.
-INFEASIBLE = 100.0
 ORDER_PENALTY = 10.0
-RADIUS_M = (2_000.0, 15_000.0)
-HALF_SPAN_RAD = (math.radians(5.0), math.radians(85.0))
-ROOT = Path(__file__).resolve().parents[3]
 #: The order of appearance the sentences imply, as the paper's numbers of a five-target draw's
 #: targets sorted by appearance: target 2 alone first, targets 1 and 3 from about slot 2000
 #: (either first), target 5 from about 6000, target 4 last (alone at the end).
 SCHEDULES = ((2, 1, 3, 5, 4), (2, 3, 1, 5, 4))
-
-
-def binding(episode: str, own4: bool) -> tuple[narrative.Sentence, ...]:
-    """The sentences that bind ``episode`` (``case1`` or ``case4``): every one where Case IV
-    shares Case I's episode, else the episode's own."""
-    return narrative.sentences_for(episode) if own4 else narrative.SENTENCES
-
-
-@dataclass(frozen=True)
-class Params:
-    """What the calibration chooses: Case I's episode (``targets``, labelled), SNR0 (linear),
-    Case III's arc, and Case IV's own episode (None: Case IV shares Case I's)."""
-
-    targets: tuple[Spawn, ...]
-    snr0: float
-    arc: Arc
-    case4: tuple[Spawn, ...] | None = None
-
-    def episodes(self) -> dict[str, tuple[Spawn, ...]]:
-        """Each frozen episode and the sentences' episode name it answers to."""
-        return {"case1": self.targets} | ({} if self.case4 is None else {"case4": self.case4})
-
-    def sentences(self, episode: str) -> tuple[narrative.Sentence, ...]:
-        """The sentences binding ``episode``: all of them where Case IV shares Case I's."""
-        return binding(episode, self.case4 is not None)
-
-    def checks(self, episode: str) -> list[narrative.Check]:
-        return narrative.checks([t.target() for t in self.episodes()[episode]], self.sentences(episode))
-
-    def shortfall(self, episode: str, safety: float = 0.05) -> float:
-        targets = [t.target() for t in self.episodes()[episode]]
-        return narrative.shortfall(targets, self.sentences(episode), safety)
 
 
 def _reflect(x: float, lo: float, hi: float) -> float:
@@ -179,30 +138,6 @@ def encode(p: Params) -> np.ndarray:
     return np.array([*x, math.log(p.snr0), p.arc.radius_m / 1e3, p.arc.half_span_rad])
 
 
-def utilities(
-    p: Params, episodes: int, cases: Sequence[str] = FITTED, deletion: str | None = None
-) -> dict[tuple[str, str], float]:
-    """Mean utility per slot of EA, DA and OA (δ = 0.9) over ``episodes`` episodes (seed 0, as
-    ``cdrl reproduce`` runs them) on each case; ``deletion`` overrides the track deletion rule
-    (default: the scenario's, docs/model.md §5)."""
-    texts = make_cases.case_texts(p.targets, p.arc, case4_targets=p.case4)
-    out = {}
-    rule_override = [] if deletion is None else [("tracker.deletion", repr(deletion))]
-    for case in cases:
-        scen = Scenario.from_toml(texts[case], [("measurement.snr0", repr(float(p.snr0))), *rule_override])
-        for rule in RULES:
-            batch = collect(rule, scen, num_envs=episodes, slots=scen.episode_slots, seed=0, record=())
-            out[case, rule] = float(np.mean(batch.episodes["utility"]))
-    return out
-
-
-def cell_loss(cells: dict[tuple[str, str], float], band: float = 0.0) -> float:
-    """Mean squared log-ratio of ours to the paper's over the fitted cells present in ``cells``;
-    with ``band`` > 0 only the part of each |log-ratio| beyond ``band`` counts (a cell inside
-    the band costs nothing)."""
-    return float(np.mean([max(0.0, abs(math.log(cells[k] / PAPER[k])) - band) ** 2 for k in PAPER if k in cells]))
-
-
 #: With a band, the plain loss's share of the search objective: it only breaks ties between
 #: fits with the same cells outside the band, towards the paper's values.
 BAND_TIE_BREAK = 0.1
@@ -214,34 +149,6 @@ def search_loss(cells: dict[tuple[str, str], float], band: float) -> float:
     if band <= 0.0:
         return cell_loss(cells)
     return cell_loss(cells, band) + BAND_TIE_BREAK * cell_loss(cells)
-
-
-#: How much costlier (log-ratio) each baseline must find the fast arc target's Case III than the
-#: slow one's: the paper's agent "allocate[s] more time for tracking Target 4 with the higher
-#: angular velocity", which needs it to be harder to track. Asked with the orderings' own room:
-#: at EA's fixed dwell the fast target costs more only through the beam loss of a lagging
-#: prediction (cos² of the azimuth error), which a 5 % bar could not meet with the Table
-#: (docs/case-calibration.md).
-ARC_COST_MARGIN = 0.0
-
-
-def order_breaks(cells: dict[tuple[str, str], float]) -> list[str]:
-    """The paper's orderings our cells break (utilities are negative: higher is better), and the
-    fast Case III's cost above the slow one's (:data:`ARC_COST_MARGIN`)."""
-    broken = []
-    if ("case3_fast", "ea") in cells and ("case3_slow", "ea") in cells:
-        for r in RULES:
-            if math.log(cells["case3_fast", r] / cells["case3_slow", r]) <= ARC_COST_MARGIN:
-                broken.append(f"case3_fast: {r.upper()} not costlier than in case3_slow")
-    for case in (c for c in FITTED if (c, "ea") in cells):
-        ea, da, oa = (cells[case, r] for r in RULES)
-        if not (oa > da and oa > ea):
-            broken.append(f"{case}: OA not best")
-        if case == "case4" and not da < ea:
-            broken.append(f"{case}: DA not below EA")
-        if case != "case4" and not da > ea:
-            broken.append(f"{case}: DA not above EA")
-    return broken
 
 
 #: The room (log-ratio) the search asks each ordering to hold with: a search scored on two
@@ -430,18 +337,6 @@ def refine(
     return decode(best[1], own4), best[0]
 
 
-def cells_of_json(cells: dict[str, dict[str, float]]) -> dict[tuple[str, str], float]:
-    """A record's ``{case: {RULE: utility}}`` cells keyed ``(case, rule)``, as the search keys them."""
-    return {(c, r.lower()): v for c, row in cells.items() for r, v in row.items()}
-
-
-def _cells_json(cells: dict[tuple[str, str], float]) -> dict[str, dict[str, float]]:
-    out: dict[str, dict[str, float]] = {}
-    for (case, rule), v in cells.items():
-        out.setdefault(case, {})[rule.upper()] = v
-    return out
-
-
 #: The search's stages, each EPISODES:SIGMA:EVALS[:POPSIZE] of CMA-ES from the previous one's best.
 STAGES = {"arc": "2:1.0:300", "draw": "2:1.0:1500", "draw4": "2:1.0:1000", "all": "2:0.3:400", "final": "2:0.3:600:28"}
 
@@ -620,17 +515,6 @@ def main(argv: Sequence[str] | None = None) -> None:
     _finish(params, record, before, args.write, args.out, log)
 
 
-def params_of(record: dict[str, Any]) -> Params:
-    """The parameters a record holds."""
-    case4 = record.get("case4_targets")
-    return Params(
-        tuple(Spawn(**t) for t in record["targets"]),
-        float(record["snr0"]),
-        Arc(**record["arc"]),
-        None if case4 is None else tuple(Spawn(**t) for t in case4),
-    )
-
-
 def adopt(path: Path, alternative: Path | None = None, tried: Sequence[Path] = ()) -> None:
     """Commits the record of a search (``--out``): the record (with the other search's cells
     and loss as ``alternative``, and the refinements ``tried`` and not adopted), the case files
@@ -655,9 +539,7 @@ def _commit(record: dict[str, Any], p: Params) -> None:
     """Writes the record, the case files from it and the report."""
     files.write_text(make_cases.RECORD, json.dumps(record, indent=2) + "\n")
     make_cases.write_cases(p.targets, p.arc, record["provenance"], case4_targets=p.case4)
-    from cdrl.scenarios import calibration_report
-
-    calibration_report.write(ROOT / "docs")
+    calibration_report.write(DOCS)
 
 
 def _finish(
@@ -676,8 +558,8 @@ def _finish(
         "targets": [asdict(t) for t in p.targets],
         "case4_targets": None if p.case4 is None else [asdict(t) for t in p.case4],
         "before": {k: before[k] for k in ("provenance", "snr0", "arc", "cells")} | {"targets": before["targets"]},
-        "cells": _cells_json(after),
-        "paper": _cells_json(PAPER),
+        "cells": json_of_cells(after),
+        "paper": json_of_cells(PAPER),
     }
     text = json.dumps(record, indent=2)
     log(text)

@@ -1,12 +1,14 @@
 """``docs/case-calibration.md`` and its figure, from the committed calibration record.
 
-``calibrate_cases.py --write`` calls :func:`write`; so can anyone, without searching again::
+``calibrate_cases --write`` calls :func:`write`; so can anyone, without searching again, from the
+repository root::
 
-    python -c "from pathlib import Path; from cdrl.scenarios import calibration_report; calibration_report.write(Path('docs'))"
+    python -m tools.cases.calibration_report
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 from collections.abc import Sequence
@@ -18,7 +20,7 @@ import numpy as np
 from cdrl import files
 from cdrl._core import Scenario
 from cdrl.rollouts import collect
-from cdrl.scenarios import calibrate_cases, make_cases, narrative
+from tools.cases import DOCS, make_cases, narrative, paper_cells
 
 CASES = (("case1", "Case I"), ("case2", "Case II"), ("case3_slow", "Case III (slow)"), ("case4", "Case IV"))
 RULES = ("EA", "DA", "OA")
@@ -77,7 +79,7 @@ def zone_excess_bound(snr0: float, grid: int = 61) -> dict[str, tuple[float, flo
 def _scenario_texts(record: dict[str, Any]) -> dict[str, str]:
     """The case files' texts from a record, plus ``case4_plain``: Case IV's episode without its
     interference regions (Case I's file on Case IV's targets), the baseline its excess is over."""
-    p = calibrate_cases.params_of(record)
+    p = paper_cells.params_of(record)
     texts = make_cases.case_texts(p.targets, p.arc, case4_targets=p.case4)
     texts["case4_plain"] = make_cases.case_texts(p.targets if p.case4 is None else p.case4, p.arc)["case1"]
     return texts
@@ -182,7 +184,7 @@ def _figure(record: dict[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    p = calibrate_cases.params_of(record)
+    p = paper_cells.params_of(record)
     panels = 2 if p.case4 is None else 3
     fig, axes = plt.subplots(1, panels, figsize=(5.6 * panels, 5.4))
     shared = "Cases I, II and IV" if p.case4 is None else "Cases I and II"
@@ -219,7 +221,7 @@ CASE_NAMES = dict(CASES) | {"case3_fast": "Case III (fast)"}
 def markdown(record: dict[str, Any]) -> str:
     """The page's text."""
     paper, before, after = record["paper"], record["before"]["cells"], record["cells"]
-    p = calibrate_cases.params_of(record)
+    p = paper_cells.params_of(record)
     worst = max(abs(after[c][r] / paper[c][r] - 1) for c, _ in CASES for r in RULES)
     within = _within(after, paper)
     own = p.case4 is not None
@@ -227,8 +229,8 @@ def markdown(record: dict[str, Any]) -> str:
     lines = [
         "# Case calibration: the frozen episodes, SNR0 and Case III's arc",
         "",
-        "Written by `python python/cdrl/scenarios/calibrate_cases.py --adopt RECORD` from a search's record",
-        "(`--out`), now `python/cdrl/scenarios/case_calibration.json`; `python python/cdrl/scenarios/make_cases.py`",
+        "Written by `python -m tools.cases.calibrate_cases --adopt RECORD` from a search's record",
+        "(`--out`), now `python/cdrl/scenarios/case_calibration.json`; `python -m tools.cases.make_cases`",
         "rewrites the case files from that record without searching again.",
         "",
         "The paper fixes the spawn model, the asset and its weights, the interference regions, Case III's",
@@ -325,11 +327,7 @@ def markdown(record: dict[str, Any]) -> str:
         f"{math.degrees(p.arc.centre_rad - p.arc.half_span_rad):.2f}°–"
         f"{math.degrees(p.arc.centre_rad + p.arc.half_span_rad):.2f}° "
         f"(centred on 135°, starting there), initiation gate {p.arc.gate_m():.0f} m in both files"
-        + (
-            " (the radius sits at the search's lower bound, 2 km)."
-            if p.arc.radius_m < calibrate_cases.RADIUS_M[0] * 1.01
-            else "."
-        ),
+        + (" (the radius sits at the search's lower bound, 2 km)." if p.arc.radius_m < paper_cells.RADIUS_M[0] * 1.01 else "."),
         *_episode_rows(
             "Cases I and II's episode" if own else "The frozen episode (Cases I, II and IV)",
             record["seed"],
@@ -343,7 +341,7 @@ def markdown(record: dict[str, Any]) -> str:
     lines += [
         "## The paper's sentences, checked",
         "",
-        "`cdrl.scenarios.narrative.SENTENCES` lists every sentence the paper writes about its test",
+        "`tools.cases.narrative.SENTENCES` lists every sentence the paper writes about its test",
         "episodes, quoted, with the tolerance chosen for it (the module's docstring says why);",
         "`tests/test_case_narrative.py` holds the case files to every one, and checks that each fails",
         "when the episode is changed to break it. Targets carry the paper's numbers (`id` in the case",
@@ -407,7 +405,7 @@ def markdown(record: dict[str, Any]) -> str:
         *_tried(record),
         "The loss is the mean over the cells of log(ours / paper)², plus a hinge on each broken ordering",
         "and a penalty when the fast Case III diverges; a candidate breaking a sentence scores",
-        f"{calibrate_cases.INFEASIBLE:g} plus its shortfall, worse than any that keeps them all. Stage losses: "
+        f"{paper_cells.INFEASIBLE:g} plus its shortfall, worse than any that keeps them all. Stage losses: "
         + ", ".join(f"{k} {v:.5f}" for k, v in search["losses"].items())
         + f". CMA seeds {search['cma_seed']}–{search['cma_seed'] + 5}.",
         "",
@@ -418,9 +416,9 @@ def markdown(record: dict[str, Any]) -> str:
 def deletion_rule_cells(record: dict[str, Any], episodes: int = 10) -> dict[tuple[str, str], tuple[float, float]]:
     """Each cell (the Table's cases and the fast Case III, EA, DA, OA) under the paper's deletion
     rule (``truth``) and the default lost-track rule (``lost``, docs/model.md §5)."""
-    p = calibrate_cases.params_of(record)
-    truth = calibrate_cases.utilities(p, episodes, calibrate_cases.REPORTED, deletion="truth")
-    lost = calibrate_cases.utilities(p, episodes, calibrate_cases.REPORTED, deletion="lost")
+    p = paper_cells.params_of(record)
+    truth = paper_cells.utilities(p, episodes, paper_cells.REPORTED, deletion="truth")
+    lost = paper_cells.utilities(p, episodes, paper_cells.REPORTED, deletion="lost")
     return {cell: (truth[cell], lost[cell]) for cell in truth}
 
 
@@ -582,7 +580,7 @@ EXCESS_EPISODES = 4
 
 
 def _excess_table(record: dict[str, Any]) -> list[str]:
-    p = calibrate_cases.params_of(record)
+    p = paper_cells.params_of(record)
     excess = excess_by_target(record, "ea", EXCESS_EPISODES)
     rows = []
     for case, episode, label in (
@@ -679,11 +677,11 @@ def _spawn(t: make_cases.Spawn) -> str:
 
 
 def _loss(cells: dict[str, dict[str, float]]) -> float:
-    return calibrate_cases.cell_loss(calibrate_cases.cells_of_json(cells))
+    return paper_cells.cell_loss(paper_cells.cells_of_json(cells))
 
 
 def _breaks(cells: dict[str, dict[str, float]]) -> list[str]:
-    return calibrate_cases.order_breaks(calibrate_cases.cells_of_json(cells))
+    return paper_cells.order_breaks(paper_cells.cells_of_json(cells))
 
 
 def write(docs: Path) -> Path:
@@ -693,3 +691,13 @@ def write(docs: Path) -> Path:
     path = docs / "case-calibration.md"
     files.write_text(path, markdown(record))
     return path
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--docs", type=Path, default=DOCS, help="the docs folder to write into (default: the repository's docs/)")
+    print(write(p.parse_args(argv).docs))
+
+
+if __name__ == "__main__":
+    main()
