@@ -3,7 +3,17 @@
 import pytest
 
 import cdrl
+import cdrl.agents
 from cdrl import scenarios
+
+
+@pytest.fixture(autouse=True)
+def package_trainers_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The package's tests see the package's trainers only: collecting experiments/tests imports
+    ``experiments``, which registers its trainers (``cdrl.agents.register``) and so would add
+    them to the ``--algo`` lists and option defaults these tests read. A trainer a test
+    registers is gone after it."""
+    monkeypatch.setattr(cdrl.agents, "_REGISTERED", {})
 
 
 @pytest.fixture

@@ -280,3 +280,27 @@ def test_a_policy_for_another_number_of_track_slots_is_refused() -> None:
         cdrl.evaluate(policy, "case1", episodes=1, progress=False)
     with pytest.raises(ValueError, match="num_envs must be at least 1"):
         cdrl.evaluate(ddpg.DDPGPolicy(Actor(11, 5), Scaling(5, 2.5)), "case1", episodes=1, num_envs=-2, progress=False)
+
+
+def test_a_registered_trainer_loads_and_takes_its_options_and_a_taken_name_is_refused(tmp_path: Path) -> None:
+    from cdrl import pretrained
+    from cdrl.cli import build_parser
+
+    shipped = checkpoint.load(pretrained.path_of("dqn", 0))
+    checkpoint.save(tmp_path / "mine.pt", shipped | {"algo": "mine"})
+    # Unknown until registered: a clear error that says how to register it.
+    with pytest.raises(checkpoint.CheckpointError, match=r"mine\.pt: unknown algorithm 'mine' .*cdrl\.agents\.register"):
+        agents.load(tmp_path / "mine.pt")
+    dql = agents.trainers()["dqn"]
+    agents.register("mine", dql)
+    assert list(agents.trainers()) == ["ddpg", "dqn", "cem-oa", "set-ddpg", "mine"]
+    assert agents.train_options()["max_track_fraction"].defaults["mine"] == dqn.DQNConfig().max_track_fraction
+    # The parser is made when it is built, so it has the registered trainer's options.
+    args = build_parser().parse_args(["train", "--algo", "mine", "--max-track-fraction", "0.8"])
+    assert args.algo == "mine" and args.max_track_fraction == 0.8
+    assert isinstance(agents.load(tmp_path / "mine.pt"), dqn.DQNPolicy)
+    for taken in ("mine", "ddpg", "sb3-td3"):
+        with pytest.raises(ValueError, match=f"algorithm '{taken}' is already a trainer's name"):
+            agents.register(taken, dql)
+    with pytest.raises(TypeError, match=r"takes a cdrl\.agents\.Trainer"):
+        agents.register("other", dql.config)

@@ -176,7 +176,7 @@ def test_cli_trains_cem_oa_and_refuses_options_it_does_not_take(tmp_path: Path, 
         main(["train", "--algo", "cem-oa", "--steps", "100", "--out", str(tmp_path / "x")])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert "--steps is an option of --algo ddpg, dqn, pqn, ppo, sac, res-ddpg" in err
+    assert "--steps is an option of --algo ddpg, dqn, set-ddpg" in err
     assert "not of cem-oa" in err and err.count("\n") == 1
     short = tmp_path / "short.toml"
     short.write_text(scenarios.load("train", time={"episode_slots": 100}).to_toml())

@@ -86,7 +86,7 @@ def test_bad_policy_and_scenario(tmp_path: Path, capsys: pytest.CaptureFixture[s
         (["train", "--algo", "dqn", "--warm-start", "oa", "--out", str(tmp_path)], "--warm-start is an option of --algo ddpg"),
         (
             ["train", "--algo", "cem-oa", "--max-track-fraction", "0.9", "--out", str(tmp_path)],
-            "of --algo ddpg, dqn, pqn, ppo and sac",
+            "of --algo ddpg and dqn",
         ),
         (["train", "--algo", "ddpg", "--max-track-fraction", "0", "--out", str(tmp_path)], "max_track_fraction"),
         (["train", "--algo", "dqn", "--max-track-fraction", "1.5", "--out", str(tmp_path)], "max_track_fraction"),

@@ -11,7 +11,6 @@ from cdrl import agents
 from cdrl.agents import options, recipes
 from cdrl.agents.dqn import DQNConfig
 from cdrl.agents.options import option, train_options
-from cdrl.agents.residual import ResidualConfig
 from cdrl.cli import _DEFAULT, build_parser
 from cdrl.pretrained import Recipe
 
@@ -21,14 +20,14 @@ def test_every_option_is_a_field_of_each_trainer_that_takes_it_with_its_default(
     made = agents.train_options()
     named = {"scenario", "total_steps", "num_envs", "seed", "gamma", "warm_start", "max_track_fraction", "generations"}
     assert named <= set(made)
-    assert set(made["max_track_fraction"].defaults) == {"ddpg", "dqn", "sac", "pqn", "ppo"}
+    assert set(made["max_track_fraction"].defaults) == {"ddpg", "dqn"}
     for name, opt in made.items():
         for algo, default in opt.defaults.items():
             assert getattr(configs[algo](), name) == default
         not_taking = set(configs) - set(opt.defaults)
         assert all(name not in {f.name for f in dataclasses.fields(configs[a])} or name == "seed" for a in not_taking), name
     # A subclass that only changes a default keeps its base's option.
-    assert made["scenario"].defaults["res-ddpg"] == ResidualConfig().scenario == "train_long"
+    assert made["scenario"].defaults["dqn"] == DQNConfig().scenario == "train_long"
 
 
 def test_a_written_command_line_parses_back_to_its_config() -> None:

@@ -61,6 +61,7 @@ def test_the_wheel_installs_and_runs_without_rust(tmp_path: Path) -> None:
     assert any(n.startswith("cdrl/_core") for n in names)
     assert any(n.startswith("cdrl/pretrained/ddpg/seed_0.pt") for n in names)
     assert any(n.startswith("cdrl/scenarios/case1.toml") for n in names)
+    assert not any(n.startswith("experiments/") for n in names)  # beside the library, not in it
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)

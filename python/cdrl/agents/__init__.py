@@ -1,8 +1,11 @@
 """The constrained deep-RL agents: CDRL-DQL (shared per-target DQN) and CDRL-DDPG (one
 centralized agent), trained one seed at a time or as a population of seeds in one process
 (``agents.training``), their shared pieces (batched networks, replay, seeds, checkpoints,
-logs), stable-baselines3 training on the same env, and CEM-OA (``agents.cem_oa``: OA with a
-learned per-slot tracking fraction, our row beyond the paper).
+logs), stable-baselines3 training on the same env, CEM-OA (``agents.cem_oa``: OA with a
+learned per-slot tracking fraction, our row beyond the paper) and CDRL-SET (``agents.set_ddpg``).
+These are the trainers of the shipped agents; a trainer outside the package (the repository's
+``experiments/``: levers tried and not adopted) joins ``cdrl train`` and :func:`load` through
+:func:`register`.
 
 ``cdrl.agents.load(path)`` turns any checkpoint into a policy for :func:`cdrl.evaluate`;
 ``cdrl.agents.load_seeds(path)`` loads every seed of a population run (``path/seed_*/``) or of a
@@ -46,25 +49,18 @@ class Trainer:
     units (so that resuming it would train nothing)."""
 
 
-def trainers() -> dict[str, Trainer]:
-    """Every cdrl trainer by its checkpoints' ``algo`` name: the one place they are listed."""
-    from cdrl.agents import cem_oa, ddpg, dqn, on_policy, ppo, pqn, residual, sac, set_ddpg, training
+#: Trainers added by :func:`register`, by ``algo`` name, in the order registered.
+_REGISTERED: dict[str, Trainer] = {}
+
+
+def _package_trainers() -> dict[str, Trainer]:
+    """The trainers of the package's agents (the shipped agents' rows), by ``algo`` name."""
+    from cdrl.agents import cem_oa, ddpg, dqn, set_ddpg, training
 
     return {
         "ddpg": Trainer(ddpg.DDPGConfig, ddpg.train, ddpg.policy_from_checkpoint, ("actor",), training.effort, training.finished),
         "dqn": Trainer(dqn.DQNConfig, dqn.train, dqn.policy_from_checkpoint, ("q",), training.effort, training.finished),
-        pqn.ALGO: Trainer(pqn.PQNConfig, pqn.train, pqn.policy_from_checkpoint, ("q",), on_policy.effort, training.finished),
-        ppo.ALGO: Trainer(ppo.PPOConfig, ppo.train, ppo.policy_from_checkpoint, ("actor",), on_policy.effort, training.finished),
         cem_oa.ALGO: Trainer(cem_oa.CemOaConfig, cem_oa.train, cem_oa.policy_from_checkpoint, (), cem_oa.effort, cem_oa.finished),
-        sac.ALGO: Trainer(sac.SACConfig, sac.train, sac.policy_from_checkpoint, ("actor",), training.effort, training.finished),
-        residual.ALGO: Trainer(
-            residual.ResidualConfig,
-            residual.train,
-            residual.policy_from_checkpoint,
-            ("actor",),
-            training.effort,
-            training.finished,
-        ),
         set_ddpg.ALGO: Trainer(
             set_ddpg.SetDDPGConfig,
             set_ddpg.train,
@@ -74,6 +70,28 @@ def trainers() -> dict[str, Trainer]:
             training.finished,
         ),
     }
+
+
+def trainers() -> dict[str, Trainer]:
+    """Every cdrl trainer by its checkpoints' ``algo`` name: the package's, then those added by
+    :func:`register` in this process. ``cdrl train``'s parser, :func:`load` and the sweeps read it
+    when they run, not at import, so a trainer registered before them is one of theirs."""
+    return _package_trainers() | _REGISTERED
+
+
+def register(algo: str, trainer: Trainer) -> None:
+    """Adds ``trainer`` under ``algo`` (the name its checkpoints store): from then on it is a
+    ``cdrl train --algo`` value, its config's option fields are ``cdrl train`` options, and
+    :func:`load` reads its checkpoints. A trainer outside the package (the repository's
+    ``experiments/`` registers its trainers this way) needs no change to cdrl.
+    ``ValueError`` if ``algo`` is taken (a cdrl trainer, an SB3 algorithm or one registered before)."""
+    from cdrl.agents import sb3
+
+    if not isinstance(trainer, Trainer):
+        raise TypeError(f"register({algo!r}, ...) takes a cdrl.agents.Trainer, not {type(trainer).__name__}")
+    if algo in trainers() or algo in sb3.ALGOS:
+        raise ValueError(f"algorithm {algo!r} is already a trainer's name")
+    _REGISTERED[algo] = trainer
 
 
 def train_configs() -> dict[str, type]:
@@ -112,7 +130,12 @@ def trainer_of(state: dict[str, Any], path: str | Path) -> Trainer:
 
     known = trainers()
     if state["algo"] not in known:
-        raise checkpoint.CheckpointError(f"{path}: unknown algorithm {state['algo']!r}")
+        # A trainer outside the package writes checkpoints this version reads once it is registered.
+        raise checkpoint.CheckpointError(
+            f"{path}: unknown algorithm {state['algo']!r} (known: {', '.join(known)}; a trainer outside cdrl "
+            "is known once registered with cdrl.agents.register, as `python -m experiments` does for the "
+            "repository's experiments)"
+        )
     return known[state["algo"]]
 
 

@@ -10,8 +10,8 @@ and never borrowed from, and never above Θmax while the radar confirms a detect
 user asks for that). With ``bank ≥ 0`` throughout, the episode's mean budget is
 ``Θmax − bank_T / T ≤ Θmax``: the constraint holds by construction, in any scenario.
 
-CEM-OA (:mod:`cdrl.agents.cem_oa`) and CDRL-PPO+B (:mod:`cdrl.agents.ppo`) keep one bank per
-env of the vector env they act in.
+CEM-OA (:mod:`cdrl.agents.cem_oa`) keeps one bank per env of the vector env it acts in (as does
+CDRL-PPO+B, an experiment outside the package: ``experiments/agents/ppo.py``).
 """
 
 from __future__ import annotations

@@ -12,7 +12,9 @@
 
 Ray starts a local instance by default (nothing to set up); ``address`` joins an existing
 cluster. Every trial runs in a Ray worker process, so the trainers must be importable there
-(``pip install cdrl`` on every node).
+(``pip install cdrl`` on every node). A trainer registered with ``cdrl.agents.register`` travels
+in the trial's closure, so its module must be importable there too (the repository's
+``experiments``: Ray puts the driver's working directory, the repository's root, on its workers' path).
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ def _seed_trial(algo: str, config: Any, out: str, resume: bool) -> Any:
     """The function trainable of one seed (a closure Tune ships to its workers); with
     ``resume``, a seed continues from its checkpoint if it has one (and is done if that is
     complete), as the in-process population resumes."""
+    trainer = _trainer(algo)  # here: a worker knows a registered trainer only from the closure
 
     def trainable(params: dict[str, Any]) -> None:
         from ray import tune
@@ -72,8 +75,8 @@ def _seed_trial(algo: str, config: Any, out: str, resume: bool) -> Any:
         seed = int(params["seed"])
         path = Path(out) / f"seed_{seed}" / "checkpoint.pt"
         resuming = resume and path.exists()
-        if not (resuming and _trainer(algo).finished(checkpoint.load(path), config)):
-            [path] = _trainer(algo).train(_one_thread(config), out, seeds=[seed], resume=resuming, progress=False)
+        if not (resuming and trainer.finished(checkpoint.load(path), config)):
+            [path] = trainer.train(_one_thread(config), out, seeds=[seed], resume=resuming, progress=False)
         tune.report({"seed": seed, "checkpoint": str(path)})
 
     return trainable
@@ -155,6 +158,7 @@ def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: st
 
     root = Path(out).resolve()
     episodes = int(search["episodes"])
+    trainer = _trainer(algo)  # here: a worker knows a registered trainer only from the closure
 
     def trainable(params: dict[str, Any]) -> None:
         from cdrl import agents, statistics
@@ -162,7 +166,7 @@ def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: st
 
         cfg = _one_thread(config, **params)
         trial_dir = Path(tune.get_context().get_trial_dir())
-        paths = _trainer(algo).train(cfg, trial_dir, seeds=seeds, progress=False)
+        paths = trainer.train(cfg, trial_dir, seeds=seeds, progress=False)
         policies = [agents.load(p) for p in paths]
         runs = evaluate_members(
             policies, cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False

@@ -53,7 +53,15 @@ from cdrl.agents.bank import BudgetBank
 from cdrl.agents.batched import BatchedMLP, load_optimizer_member_state, optimizer_member_state
 from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t, features
 from cdrl.agents.networks import Actor, layer_sizes, mlp
-from cdrl.agents.on_policy import (
+from cdrl.agents.options import option
+from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
+from cdrl.agents.scaling import Scaling
+from cdrl.agents.training import run_members
+from cdrl.baselines import baseline
+from cdrl.envs.spaces import observation_layout
+from cdrl.envs.vector import RadarVectorEnv
+from cdrl.rollouts.loop import MetricSums, run
+from experiments.agents.on_policy import (
     OnPolicyConfig,
     Rollout,
     clipped_step,
@@ -63,14 +71,6 @@ from cdrl.agents.on_policy import (
     set_step_size,
     step_size,
 )
-from cdrl.agents.options import option
-from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
-from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import run_members
-from cdrl.baselines import baseline
-from cdrl.envs.spaces import observation_layout
-from cdrl.envs.vector import RadarVectorEnv
-from cdrl.rollouts.loop import MetricSums, run
 
 if TYPE_CHECKING:
     from cdrl._core import Scenario

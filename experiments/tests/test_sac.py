@@ -11,10 +11,11 @@ from torch.distributions.transforms import SigmoidTransform
 
 import cdrl
 from cdrl import agents
-from cdrl.agents import checkpoint, sac
+from cdrl.agents import checkpoint
 from cdrl.agents.networks import Actor
 from cdrl.agents.population import member_seeds
 from cdrl.agents.scaling import Scaling
+from experiments.agents import sac
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
 

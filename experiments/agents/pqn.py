@@ -40,7 +40,11 @@ from cdrl.agents.batched import BatchedLayerNormMLP, load_optimizer_member_state
 from cdrl.agents.dqn import DQNPolicy, active_rows, agent_transitions, epsilon_greedy, features, row_length
 from cdrl.agents.networks import QNetwork, layer_sizes
 from cdrl.agents.occupancy import LevelActions
-from cdrl.agents.on_policy import (
+from cdrl.agents.options import option
+from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
+from cdrl.agents.scaling import Scaling
+from cdrl.agents.training import linear_schedule, run_members
+from experiments.agents.on_policy import (
     OnPolicyConfig,
     Rollout,
     clipped_step,
@@ -50,10 +54,6 @@ from cdrl.agents.on_policy import (
     set_step_size,
     step_size,
 )
-from cdrl.agents.options import option
-from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
-from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import linear_schedule, run_members
 
 if TYPE_CHECKING:
     from cdrl.envs.vector import RadarVectorEnv

@@ -1,4 +1,4 @@
-"""RES-DDPG (``cdrl.agents.residual``): the zero correction is CEM-OA exactly, the correction's
+"""RES-DDPG (``experiments.agents.residual``): the zero correction is CEM-OA exactly, the correction's
 bounds and the budget by construction hold for the most extreme actor, a checkpoint acts as the
 trainer's greedy policy, and bad input is a clear error."""
 
@@ -12,13 +12,13 @@ import torch
 
 import cdrl
 from cdrl import agents, policies, scenarios
-from cdrl.agents import residual
 from cdrl.agents.batched import BatchedMLP
 from cdrl.agents.cem_oa import BankRule, CemOaPolicy
 from cdrl.agents.population import member_seeds
-from cdrl.agents.residual import ACTOR_HIDDEN, Bounds, ResidualConfig, ResidualPolicy, feature_size
 from cdrl.agents.scaling import Scaling
 from cdrl.cli import main
+from experiments.agents import residual
+from experiments.agents.residual import ACTOR_HIDDEN, Bounds, ResidualConfig, ResidualPolicy, feature_size
 
 N, T0, LIMIT = 5, 2.5, 0.9
 RULES = [BankRule(0.4, 0.97, 20.0), BankRule(0.6, 0.96, 300.0)]
