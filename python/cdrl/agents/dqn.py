@@ -304,9 +304,9 @@ class DQN:
         with torch.no_grad():
             values = self._values(self.q(s))
         level = epsilon_greedy(values, active, self.generators, self.epsilon(env_steps))
-        if self.config.final_lr is not None:
+        cfg = self.config
+        if cfg.final_lr is not None:
             # The updates after this step run at the rate of the training's progress so far.
-            cfg = self.config
             self.optimizer.lr = linear_schedule(cfg.lr, cfg.final_lr, 1.0, env_steps / cfg.total_steps)
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())

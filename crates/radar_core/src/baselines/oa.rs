@@ -16,7 +16,8 @@
 //! finally scaled to meet the budget exactly. OA knows the weights and the interference
 //! factors, not the beam misalignment.
 
-use crate::config::Scenario;
+use crate::config::{MeasurementConfig, Scenario};
+use crate::measurement::tracking_snr;
 
 /// Kalata's steady-state posterior position variance of a CV filter with position-noise
 /// variance `rho` (m²), process noise `σ_w` (m/s², the standard deviation) and period `t0`.
@@ -49,16 +50,9 @@ pub struct OaModel {
     pub t0: f64,
     /// `σ_w` (m/s²).
     pub sigma_w: f64,
-    /// `SNR0`.
-    pub snr0: f64,
-    /// `r0` (m).
-    pub reference_range_m: f64,
-    /// `τ0` (s).
-    pub reference_dwell_s: f64,
-    /// `σ²_r0` (m²).
-    pub range_var: f64,
-    /// `σ²_θ0` (rad²).
-    pub azimuth_var: f64,
+    /// The measurement model: `SNR0`, `r0`, `τ0`, `σ²_r0`, `σ²_θ0`, the same the sensor
+    /// measures with, so that OA's SNR is [`tracking_snr`]'s.
+    pub measurement: MeasurementConfig,
 }
 
 /// How the multiplier was found.
@@ -86,11 +80,7 @@ impl OaModel {
         Self {
             t0: s.time.revisit_interval_s,
             sigma_w: s.motion.filter_process_noise.sqrt(),
-            snr0: s.measurement.snr0,
-            reference_range_m: s.measurement.reference_range_m,
-            reference_dwell_s: s.measurement.reference_dwell_s,
-            range_var: s.measurement.range_noise_var_m2,
-            azimuth_var: s.measurement.azimuth_noise_var_rad2,
+            measurement: s.measurement,
         }
     }
 
@@ -100,12 +90,13 @@ impl OaModel {
         if tau <= 0.0 {
             return f64::INFINITY;
         }
-        let rr = self.reference_range_m / track.range_m;
-        let snr = self.snr0 * tau / self.reference_dwell_s * (rr * rr) * (rr * rr);
+        // OA steers the beam onto the track: no misalignment loss in its cost model.
+        let snr = tracking_snr(&self.measurement, tau, track.range_m, 1.0);
         let scale = track.noise_factor / snr;
-        steady_state_variance(self.range_var * scale, self.sigma_w, self.t0)
+        let m = &self.measurement;
+        steady_state_variance(m.range_noise_var_m2 * scale, self.sigma_w, self.t0)
             + steady_state_variance(
-                track.range_m * track.range_m * self.azimuth_var * scale,
+                track.range_m * track.range_m * m.azimuth_noise_var_rad2 * scale,
                 self.sigma_w,
                 self.t0,
             )

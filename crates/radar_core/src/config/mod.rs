@@ -135,7 +135,7 @@ impl Default for SpawnConfig {
 }
 
 /// The tracking-dwell measurement model (paper, "Measurement Model").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeasurementConfig {
     /// Reference SNR `SNR0` (linear). Default 2.492 (3.97 dB), fitted by the case calibration on the
