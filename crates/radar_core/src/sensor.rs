@@ -24,7 +24,7 @@ impl TrackingSensor {
     /// The sensor of a scenario's measurement and beam settings.
     pub fn new(measurement: &MeasurementConfig, beam: &BeamMisalignmentConfig) -> Self {
         Self {
-            measurement: measurement.clone(),
+            measurement: *measurement,
             beam: beam.clone(),
         }
     }
