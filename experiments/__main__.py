@@ -5,4 +5,4 @@ import experiments.agents  # noqa: F401  (registers the trainers)
 from cdrl.cli import main
 
 if __name__ == "__main__":
-    main()
+    main(prog="python -m experiments")

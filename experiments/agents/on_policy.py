@@ -77,9 +77,10 @@ class OnPolicyConfig(TrainConfig):
             value = getattr(self, name)
             if value % rollout:
                 lower, upper = value // rollout * rollout, (value // rollout + 1) * rollout
+                nearest = f"{lower} or {upper}" if lower else f"{upper}"
                 raise ValueError(
                     f"{name} must be a whole number of rollouts of num_envs × rollout_steps = {rollout} env steps, "
-                    f"so that every checkpoint falls between rollouts; got {value} (try {lower or upper} or {upper})"
+                    f"so that every checkpoint falls between rollouts; got {value} (try {nearest})"
                 )
 
 

@@ -219,7 +219,7 @@ def cmd_train(args: argparse.Namespace) -> None:
         paths = trainers()[args.algo].train(config, out, seeds=seeds, resume=bool(args.resume))
     where = out if seeds else paths[0]
     print(f"checkpoints: {', '.join(str(p) for p in paths)}")
-    print(f"evaluate with `cdrl evaluate --policy {where}`; learning curves: `cdrl plot {paths[0].parent}`")
+    print(f"evaluate with `{args.prog} evaluate --policy {where}`; learning curves: `{args.prog} plot {paths[0].parent}`")
 
 
 def warn_if_nothing_learned(config: Any) -> None:
@@ -392,10 +392,12 @@ def cmd_rollouts(args: argparse.Namespace) -> None:
     print(f"dataset written to {folder}")
 
 
-def build_parser(train_options: bool = True) -> argparse.ArgumentParser:
+def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.ArgumentParser:
     """The ``cdrl`` parser; without ``train_options``, ``cdrl train`` has none of its trainer
-    options (``main`` builds them only for that command)."""
-    parser = argparse.ArgumentParser(prog="cdrl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    options (``main`` builds them only for that command). ``prog`` is the command's name in its
+    messages (``python -m experiments`` runs this parser with the experiments registered)."""
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.set_defaults(prog=prog)
     from cdrl import __version__, pretrained
 
     parser.add_argument("--version", action="version", version=f"cdrl {__version__}")
@@ -577,13 +579,14 @@ def preflight(args: argparse.Namespace) -> None:
             writable_folder(getattr(args, dest), "--" + dest.replace("_", "-"))
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """Runs the command line; a user error is one line on stderr and exit status 2."""
+def main(argv: Sequence[str] | None = None, prog: str = "cdrl") -> None:
+    """Runs the command line (named ``prog`` in its messages); a user error is one line on
+    stderr and exit status 2."""
     from cdrl.agents.training import TrainingInterrupted
 
     words = sys.argv[1:] if argv is None else list(argv)
     command = next((w for w in words if not w.startswith("-")), None)
-    args = build_parser(train_options=command == "train").parse_args(words)
+    args = build_parser(train_options=command == "train", prog=prog).parse_args(words)
     # The path errors besides FileNotFoundError are caught too: preflight refuses the output
     # paths it can foresee, and a folder that turns read-only or a file in the way of a result's
     # subfolder mid-run is still the user's to fix, not a traceback.
@@ -592,10 +595,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         args.func(args)
     except (ValueError, FileNotFoundError, NotADirectoryError, PermissionError, FileExistsError, TrainingInterrupted) as e:
         message = " ".join(str(e).split())  # one line, whatever the message's own line breaks
-        print(f"cdrl {args.command}: error: {message}", file=sys.stderr)
+        print(f"{prog} {args.command}: error: {message}", file=sys.stderr)
         raise SystemExit(2) from None
     except KeyboardInterrupt:
-        print(f"cdrl {args.command}: interrupted", file=sys.stderr)
+        print(f"{prog} {args.command}: interrupted", file=sys.stderr)
         raise SystemExit(2) from None
 
 
