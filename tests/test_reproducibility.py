@@ -14,7 +14,8 @@ from cdrl import reproducibility
 from cdrl.agents import dqn
 from cdrl.cli import main
 from cdrl.evaluation import EvaluationResult
-from cdrl.reporting import CASES, MethodResults
+from cdrl.reporting import MethodResults
+from cdrl.scenarios import CASES
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
 

@@ -17,7 +17,8 @@ from cdrl import agents, behaviour, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import action_space_of
-from cdrl.reporting import CASES, MethodResults, beats_da, beats_ea, prob_improvement
+from cdrl.reporting import MethodResults, beats_da, beats_ea, prob_improvement
+from cdrl.scenarios import CASES
 
 EPISODES = 4
 SHIPPED = {recipe.title: name for name, recipe in pretrained.AGENTS.items()}

@@ -24,13 +24,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cdrl import files, names, reporting, scenarios
+from cdrl import files, names, scenarios
 from cdrl.baselines import BASELINE_NAMES, BASELINES, all_baselines
 from cdrl.datasets import FORMATS, write_dataset
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
 
-CASES = (*reporting.CASES, "train")
+CASES = (*scenarios.CASES, "train")
 SUMMARY_ROWS = (
     ("utility", "utility per slot", ".4g"),
     ("tracking_cost", "Σ w·c per slot (m²)", ".4g"),

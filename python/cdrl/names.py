@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from cdrl import agents, pretrained, reporting, scenarios
+from cdrl import agents, pretrained, scenarios
 from cdrl.baselines import BASELINES, baseline
 from cdrl.policies import Policy
 
@@ -88,7 +88,7 @@ def is_test_scenario(text: str) -> bool:
     """Whether ``text`` (a name or a ``.toml`` path) is one of the frozen test episodes: the case
     files (``case1`` … ``case4``) and the dense cases (``dense_10`` … ``dense_30``), whose
     results are the reported ones; an agent trained on one is tested on its training data."""
-    tests = (*reporting.CASES, *reporting.REFERENCE_CASES, *reporting.DENSE_CASES)
+    tests = scenarios.TEST_SCENARIOS
     if not text.endswith(".toml"):
         return text.lower() in tests
     # A path to a shipped test file is the same file under another name.

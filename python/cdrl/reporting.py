@@ -22,8 +22,8 @@ import numpy as np
 from cdrl import behaviour, files, statistics
 from cdrl.baselines import BASELINE_NAMES
 from cdrl.evaluation import EvaluationResult
+from cdrl.scenarios import CASES
 
-CASES = ("case1", "case2", "case3_slow", "case3_fast", "case4")
 TITLES = {
     "case1": "Case I",
     "case2": "Case II",
@@ -37,12 +37,6 @@ TITLES = {
     "dense_20_threat": "dense_20_threat",
     "dense_30": "dense_30 (N = 30)",
 }
-#: The dense test cases (docs/model.md §10), where the agents that run at any number of track
-#: slots meet the baselines.
-DENSE_CASES = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
-#: Episodes that are no case of the paper but the reference a behaviour finding is paired with
-#: (``cdrl.behaviour.FINDINGS``): evaluated for it, never reported as a case.
-REFERENCE_CASES = ("case4_clear",)
 BASELINES = BASELINE_NAMES
 SUMMARY_FORMAT_VERSION = 3
 # Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).

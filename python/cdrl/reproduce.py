@@ -35,9 +35,6 @@ from cdrl.evaluation import EvaluationResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
 from cdrl.policies import Policy
 from cdrl.reporting import (
-    CASES,
-    DENSE_CASES,
-    REFERENCE_CASES,
     TITLES,
     MethodResults,
     behaviour_tables,
@@ -45,6 +42,7 @@ from cdrl.reporting import (
     report_sections,
     write_summary,
 )
+from cdrl.scenarios import CASES, DENSE_CASES, REFERENCE_CASES
 
 log = logging.getLogger(__name__)
 
@@ -213,7 +211,7 @@ def report(
 ) -> str:
     """``reproduction.md``: the paper's tables with across-seed statistics, then (``dense``)
     the methods that act at any number of track slots on the dense cases. ``references``: the
-    behaviour findings' reference episodes (:data:`cdrl.reporting.REFERENCE_CASES`)."""
+    behaviour findings' reference episodes (:data:`cdrl.scenarios.REFERENCE_CASES`)."""
     seeds_line = "; ".join(
         f"{m}: seeds {', '.join(str(s) for s in mr.seeds)}" for (m, c), mr in table.items() if c == "case1" and mr.seeds
     )

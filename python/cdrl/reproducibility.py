@@ -28,7 +28,8 @@ from cdrl import agents, files, pretrained
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import Policy
-from cdrl.reporting import CASES, TITLES, MethodResults, verdicts
+from cdrl.reporting import TITLES, MethodResults, verdicts
+from cdrl.scenarios import CASES
 
 #: The relative gap allowed between the fresh and the shipped seeds' utility IQM in a case.
 IQM_TOLERANCE = 0.03

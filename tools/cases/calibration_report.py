@@ -19,11 +19,12 @@ import numpy as np
 
 from cdrl import files
 from cdrl._core import Scenario
+from cdrl.baselines import BASELINE_NAMES
 from cdrl.rollouts import collect
 from tools.cases import DOCS, make_cases, narrative, paper_cells
 
 CASES = (("case1", "Case I"), ("case2", "Case II"), ("case3_slow", "Case III (slow)"), ("case4", "Case IV"))
-RULES = ("EA", "DA", "OA")
+RULES = BASELINE_NAMES
 FIGURE = "figures/case-calibration-trajectories.png"
 
 

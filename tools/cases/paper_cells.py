@@ -18,11 +18,12 @@ from typing import Any
 import numpy as np
 
 from cdrl._core import Scenario
+from cdrl.baselines import BASELINES
 from cdrl.rollouts import collect
 from tools.cases import make_cases, narrative
 from tools.cases.make_cases import Arc, Spawn
 
-RULES = ("ea", "da", "oa")
+RULES = tuple(BASELINES)
 #: The paper's Table "Comparison of Achieved Utility Function Values" (utility per slot).
 PAPER: dict[tuple[str, str], float] = {
     ("case1", "ea"): -2.42e4,

@@ -19,24 +19,44 @@ from typing import Any
 
 from cdrl._core import ConfigError, Scenario
 
-__all__ = ["DENSE_NAMES", "NAMES", "PAPER_NAMES", "Scenario", "check_keywords", "dense_training", "load", "path_of", "sections"]
+__all__ = [
+    "CASES",
+    "DENSE_CASES",
+    "DENSE_NAMES",
+    "NAMES",
+    "PAPER_NAMES",
+    "REFERENCE_CASES",
+    "TEST_SCENARIOS",
+    "TRAINING",
+    "Scenario",
+    "check_keywords",
+    "dense_training",
+    "load",
+    "path_of",
+    "sections",
+]
 
 _HERE = Path(__file__).parent
-#: The paper's scenarios (five track slots).
-PAPER_NAMES: tuple[str, ...] = (
-    "train",
-    "train_randomized",
-    "train_long",
-    "case1",
-    "case2",
-    "case3_slow",
-    "case3_fast",
-    "case4",
-    "case4_clear",
-)
-#: Beyond the paper: 10-30 track slots and the targets to fill them (``tools/cases/make_dense.py``, docs/model.md §10).
-DENSE_NAMES: tuple[str, ...] = ("train_dense", "train_mixed", "dense_10", "dense_20", "dense_20_threat", "dense_30")
+# Every shipped scenario, by what it is for: the one list of each.
+#: The paper's training scenarios (five track slots), the only ones an agent may learn on.
+TRAINING: tuple[str, ...] = ("train", "train_randomized", "train_long")
+#: The paper's four cases (Case III twice: slow and fast arc), the frozen test episodes whose
+#: results the comparison reports, in the tables' order.
+CASES: tuple[str, ...] = ("case1", "case2", "case3_slow", "case3_fast", "case4")
+#: Episodes that are no case of the paper but the reference a behaviour finding is paired with
+#: (``cdrl.behaviour.FINDINGS``): evaluated for it, never reported as a case.
+REFERENCE_CASES: tuple[str, ...] = ("case4_clear",)
+#: The paper's scenarios.
+PAPER_NAMES: tuple[str, ...] = TRAINING + CASES + REFERENCE_CASES
+#: Beyond the paper, 10-30 track slots (``tools/cases/make_dense.py``, docs/model.md §10): the
+#: training scenarios, then the dense test cases, where the agents that run at any number of
+#: track slots meet the baselines.
+DENSE_TRAINING: tuple[str, ...] = ("train_dense", "train_mixed")
+DENSE_CASES: tuple[str, ...] = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
+DENSE_NAMES: tuple[str, ...] = DENSE_TRAINING + DENSE_CASES
 NAMES: tuple[str, ...] = PAPER_NAMES + DENSE_NAMES
+#: The frozen test episodes: results on them are the reported ones, so no training may use one.
+TEST_SCENARIOS: tuple[str, ...] = CASES + REFERENCE_CASES + DENSE_CASES
 
 
 def path_of(name: str) -> Path:
