@@ -73,3 +73,33 @@ def test_two_configs_declaring_one_field_as_different_options_are_an_error() -> 
         train_options({"a": A, "b": B})
     with pytest.raises(TypeError, match="int, float, str or bool"):
         train_options({"c": C})
+
+
+def test_a_field_declared_without_option_is_an_option_helped_by_its_docstring() -> None:
+    @dataclasses.dataclass
+    class Base:
+        size: int = 3
+        """Items per batch, e.g. three (the paper's). Longer words follow here."""
+
+    @dataclasses.dataclass
+    class Derived(Base):
+        rate: float | None = None
+        """The rate :math:`r` of :class:`~cdrl.agents.dqn.DQN`, in ``1/s``."""
+        kept: bool = option(False, "a recipe option")
+
+    assert options.field_docs(Derived) == {
+        "size": "Items per batch, e.g. three (the paper's). Longer words follow here.",
+        "rate": "The rate :math:`r` of :class:`~cdrl.agents.dqn.DQN`, in ``1/s``.",
+    }
+    made = train_options({"d": Derived})
+    assert made["size"].spec.help == "Items per batch, e.g. three (the paper's)"
+    assert made["rate"].spec.help == "The rate r of cdrl.agents.dqn.DQN, in 1/s"
+    assert not made["size"].spec.declared and made["kept"].spec.declared
+    assert made["rate"].optional and made["rate"].parse("none") is None and made["rate"].parse("0.5") == 0.5
+
+
+def test_every_field_of_a_trainer_is_reachable_from_the_command_line() -> None:
+    args = build_parser().parse_args(shlex.split("train --algo dqn --batch-size 64 --target-update-every 1000 --out r"))
+    assert (args.batch_size, args.target_update_every) == (64, 1000)
+    args = build_parser().parse_args(shlex.split("train --algo ddpg --actor-lr 1e-4 --tau 0.005 --out r"))
+    assert (args.actor_lr, args.tau) == (1e-4, 0.005)

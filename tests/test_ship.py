@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from cdrl import agents, pretrained
@@ -11,7 +13,13 @@ from cdrl.reproduce import ship
 SHORT = {"total_steps": 1280, "num_envs": 8, "eval_every": 640}  # options `cdrl train` sets
 
 
-def test_ship_exports_a_run_and_keeps_the_agents_without_one(tmp_path) -> None:
+@pytest.fixture
+def short_dqn_recipe(monkeypatch: pytest.MonkeyPatch) -> None:
+    """CDRL-DQL's recipe at test size, so that a short run is the recipe's."""
+    monkeypatch.setitem(pretrained.AGENTS, "dqn", pretrained.Recipe("CDRL-DQL", "dqn", dict(SHORT)))
+
+
+def test_ship_exports_a_run_and_keeps_the_agents_without_one(tmp_path, short_dqn_recipe) -> None:
     target = tmp_path / "pretrained"
     target.mkdir()
     page = (
@@ -30,14 +38,21 @@ def test_ship_exports_a_run_and_keeps_the_agents_without_one(tmp_path) -> None:
     assert agents.load(target / "dqn" / "seed_1.pt").name == "CDRL-DQL"
 
 
-def test_ship_refuses_a_run_its_command_would_not_reproduce(tmp_path) -> None:
+def test_ship_refuses_a_run_that_is_not_its_recipes(tmp_path, short_dqn_recipe) -> None:
     runs, target = tmp_path / "runs", tmp_path / "pretrained"
     target.mkdir()
     (target / "TRAINING.md").write_text("# The shipped agents\n\n## CDRL-DDPG (`ddpg/seed_<s>.pt`)\n\n- command: earlier\n")
     dqn.train(dqn.DQNConfig(**SHORT, lr=3e-4), runs / "dqn", seeds=[0], progress=False)
-    with pytest.raises(ValueError, match="lr"):
+    with pytest.raises(ValueError, match="not trained with its recipe: lr differ"):
         ship(runs, target)
     assert not (target / "dqn").exists()  # nothing replaced
+
+
+def test_every_config_field_is_a_train_option() -> None:
+    # So that a run's command line always reproduces it (cdrl ship writes it).
+    for algo, trainer in agents.trainers().items():
+        fields = {f.name for f in dataclasses.fields(trainer.config) if f.init} - set(recipes.UNRECORDED)
+        assert fields <= recipes.flags().keys(), algo
 
 
 def test_every_recipe_names_its_options_as_train_flags() -> None:

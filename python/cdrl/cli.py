@@ -447,8 +447,13 @@ def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.Arg
         # Checked in cmd_train (names.choose) rather than by argparse's choices: a one-line
         # error with the closest name, in any case.
         p.add_argument("--algo", required=True, metavar="ALGO", help=f"the trainer: {', '.join(algos)}")
-        for opt in made().values():
-            opt.add_to(p, _DEFAULT, algos)
+        options = made()
+        recipe = p.add_argument_group("the recipes' options")
+        other = p.add_argument_group(
+            "every other config field", "the trainers' remaining hyperparameters (docs: each trainer's config class)"
+        )
+        for opt in options.values():
+            opt.add_to(recipe if opt.spec.declared else other, _DEFAULT, algos)
     p.add_argument(
         "--seeds",
         default=None,

@@ -298,6 +298,13 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
             plan[name] = None
             continue
         state = checkpoint.load(folders[0][1] / "checkpoint.pt")
+        # A shipped agent is its recipe's: anyone who trains the next seeds of the recipe gets
+        # comparable ones (a change of recipe is made in pretrained.AGENTS first).
+        if off := recipes.departures(recipe, state["config"]):
+            raise ValueError(
+                f"{name}'s run was not trained with its recipe: {', '.join(off)} differ from it "
+                f"({recipes.command(recipe, name, '0-4', recipes.config(recipe).to_dict())})"
+            )
         seeds = [s for s, _ in folders]
         listed = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
         plan[name] = (folders, seeds, state, recipes.command(recipe, name, listed, state["config"]))

@@ -1,12 +1,14 @@
 """The ``cdrl train`` options, made from the trainers' config fields.
 
-A config field becomes an option by being declared with :func:`option` (in the config class or
-any class it derives from: a subclass that only changes the default keeps the option). Each
-option is listed once, in :func:`train_options`, with the trainers whose configs hold it and
-their defaults; ``cdrl train`` adds one argument per option, refuses an option the chosen
-trainer lacks, and sets the fields given; ``cdrl ship`` writes a checkpoint's config back as the
-same options (``pretrained.Recipe.command``). A new config field is a new option by declaring it
-so — nothing else is kept in step by hand.
+Every config field is an option. A field declared with :func:`option` (in the config class or
+any class it derives from: a subclass that only changes the default keeps the option) is one of
+the recipe's options, listed first in ``--help`` with its own help line, flag and metavar; any
+other field is an option too, under "every other config field", its help the first sentence of
+the field's docstring. Each option is listed once, in :func:`train_options`, with the trainers
+whose configs hold it and their defaults; ``cdrl train`` adds one argument per option, refuses
+an option the chosen trainer lacks, and sets the fields given; ``cdrl ship`` writes a
+checkpoint's config back as the same options (``pretrained.Recipe.command``). A new config field
+is a new option — nothing else is kept in step by hand.
 
 Why not a library such as ``tyro``: the options of several trainers share one ``cdrl train``
 namespace (``--algo`` picks the trainer, one ``--steps`` means every trainer's ``total_steps``),
@@ -17,7 +19,12 @@ lines below over :func:`dataclasses.fields`.
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
+import inspect
+import itertools
+import re
+import textwrap
 import types
 import typing
 from collections.abc import Callable
@@ -40,6 +47,9 @@ class OptionSpec:
     """The value's placeholder in ``--help``."""
     choices: tuple[str, ...] | None = None
     """The values allowed (checked by the parser)."""
+    declared: bool = True
+    """Declared with :func:`option` (a recipe option); ``False``: any other config field, made
+    an option from its docstring."""
 
 
 def option(default: Any, help: str, flag: str | None = None, metavar: str | None = None, choices: Any = None) -> Any:
@@ -73,6 +83,41 @@ def declared_options(config_class: type) -> dict[str, OptionSpec]:
                 specs[f.name] = f.metadata[_KEY]
     present = {f.name for f in dataclasses.fields(config_class)}
     return {name: spec for name, spec in specs.items() if name in present}
+
+
+def field_docs(config_class: type) -> dict[str, str]:
+    """Each field's docstring (the string literal right after its declaration), by field name,
+    over ``config_class`` and the classes it derives from (a redeclaration's own docstring wins).
+    Read from the classes' source with :mod:`ast`, never run; a class whose source is not
+    available gives none."""
+    docs: dict[str, str] = {}
+    for cls in reversed(config_class.__mro__):
+        if not dataclasses.is_dataclass(cls):
+            continue
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+        except (OSError, TypeError, SyntaxError):
+            continue
+        body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+        for node, after in itertools.pairwise(body):
+            if (
+                isinstance(node, ast.AnnAssign)
+                and isinstance(node.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
+                docs[node.target.id] = after.value.value
+    return docs
+
+
+def first_sentence(doc: str) -> str:
+    """A docstring's first sentence on one line, without its reST markup (the help line of a
+    field that declares none)."""
+    text = " ".join(doc.split())
+    text = re.sub(r":\w+:`~?([^`]+)`", r"\1", text).replace("``", "")
+    end = re.search(r"(?<!e\.g)(?<!i\.e)\.(\s|$)", text)
+    return (text[: end.start()] if end else text).strip() or "a config field"
 
 
 def _yes_no(text: str) -> bool:
@@ -166,7 +211,7 @@ class TrainOption:
                 others.setdefault(v, []).append(a)
         return "; ".join([f"default {common}", *(f"{', '.join(a)}: {v}" for v, a in others.items())])
 
-    def add_to(self, parser: argparse.ArgumentParser, default: Any, every: tuple[str, ...]) -> None:
+    def add_to(self, parser: argparse._ActionsContainer, default: Any, every: tuple[str, ...]) -> None:
         """Adds the option to ``parser`` with ``default`` as the not-given marker; ``every``
         names all the trainers (an option of fewer says which take it)."""
         algos = list(self.defaults)
@@ -187,10 +232,23 @@ def train_options(configs: dict[str, type]) -> dict[str, TrainOption]:
     """Every option of the trainers' ``configs`` (config class by ``--algo`` name), by field name.
     ``TypeError`` if two configs declare one field as different options."""
     found: dict[str, TrainOption] = {}
+    # A field some config declares reads as declared in every config that holds it.
+    declared: dict[str, OptionSpec] = {}
+    for cls in configs.values():
+        for name, spec in declared_options(cls).items():
+            if name in declared and (declared[name].flag, declared[name].choices) != (spec.flag, spec.choices):
+                raise TypeError(f"{cls.__name__}.{name} is declared as another option than in an earlier config")
+            declared.setdefault(name, spec)
     for algo, cls in configs.items():
         hints = typing.get_type_hints(cls)
         defaults = {f.name: f.default for f in dataclasses.fields(cls)}
-        for name, spec in declared_options(cls).items():
+        docs = field_docs(cls)
+        specs = {
+            f.name: declared.get(f.name) or OptionSpec(first_sentence(docs.get(f.name, "")), declared=False)
+            for f in dataclasses.fields(cls)
+            if f.init
+        }
+        for name, spec in specs.items():
             parse, optional = _parser(hints[name], spec.choices, f"{cls.__name__}.{name}")
             made = TrainOption(
                 name, spec.flag or name.replace("_", "-"), spec, parse, hints[name] is bool, optional, {algo: defaults[name]}

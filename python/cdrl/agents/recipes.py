@@ -36,6 +36,14 @@ def flags() -> dict[str, str]:
     return {name: opt.flag for name, opt in train_options().items() if name not in UNRECORDED}
 
 
+def departures(recipe: Recipe, trained: dict[str, Any]) -> list[str]:
+    """The config fields in which ``trained`` (a checkpoint's config, as a dict) departs from
+    the recipe (the trainer's defaults with the recipe's options), those that change nothing
+    learned left out: a run with none is the recipe's."""
+    wanted = config(recipe).to_dict()
+    return sorted(k for k, v in wanted.items() if k not in UNRECORDED and trained.get(k) != v)
+
+
 def command(recipe: Recipe, name: str, seeds: str, trained: dict[str, Any]) -> str:
     """The ``cdrl train`` command line that trained config ``trained`` (a checkpoint's, as a
     dict) into ``runs/<name>``: every option whose field differs from the trainer's default (the
