@@ -241,9 +241,21 @@ fn put<T>(buffer: &mut [T], i: usize, value: T) {
     }
 }
 
+/// The shape of one env's rows in the step buffers: which observation it writes, its length,
+/// and the number of track slots (the length of every per-slot output's row).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RowLayout {
+    /// The observation written (centralized or per-target).
+    pub kind: Observation,
+    /// Entries of one env's observation.
+    pub obs_len: usize,
+    /// Track slots `N`.
+    pub n: usize,
+}
+
 impl StepBuffers<'_> {
     /// Writes env `i`'s step (or reset, when `result` is `None`) into row `i` of every recorded
-    /// output; `obs_len` and `n` are the observation length and the number of track slots.
+    /// output, rows shaped by `layout`.
     ///
     /// # Panics
     /// If a recorded buffer is shorter than row `i` needs.
@@ -252,10 +264,9 @@ impl StepBuffers<'_> {
         i: usize,
         env: &RadarEnv<R>,
         result: Option<&StepResult>,
-        kind: Observation,
-        obs_len: usize,
-        n: usize,
+        layout: RowLayout,
     ) {
+        let RowLayout { kind, obs_len, n } = layout;
         if !self.observations.is_empty() {
             env.write_observation_unchecked(
                 kind,

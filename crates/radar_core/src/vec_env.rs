@@ -22,7 +22,7 @@ use crate::error::{ActionError, BufferError, Error, Result};
 use crate::rng::{RandomSource, StreamRng};
 use crate::snapshot;
 
-pub use crate::outputs::{OwnedBuffers, StepBuffers};
+pub use crate::outputs::{OwnedBuffers, RowLayout, StepBuffers};
 
 /// `M` radars of one scenario, each drawing from its own random source: seeded streams
 /// (`StreamRng`, the default) or replayed noise sequences (`ReplaySource`, for cross-checks).
@@ -427,11 +427,11 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
     }
 
     fn step_validated(&mut self, actions: &[f64], out: StepBuffers<'_>) {
-        let ctx = SerialStep {
+        let ctx = SerialStep(RowLayout {
             kind: self.kind,
             obs_len: self.observation_len(),
             n: self.max_tracks(),
-        };
+        });
         match &self.pool {
             Some(pool) if self.envs.len() > self.chunk_len() => {
                 let chunk = self.chunk_len();
@@ -445,11 +445,7 @@ impl<R: RandomSource + Send + Sync> VecEnv<R> {
 
 /// One step of a run of envs on the calling thread (what each parallel task does), with the
 /// layout it writes.
-struct SerialStep {
-    kind: Observation,
-    obs_len: usize,
-    n: usize,
-}
+struct SerialStep(RowLayout);
 
 impl SerialStep {
     fn run<R: RandomSource>(
@@ -463,11 +459,12 @@ impl SerialStep {
             if *pending {
                 env.restart();
                 *pending = false;
-                out.write(i, env, None, self.kind, self.obs_len, self.n);
+                out.write(i, env, None, self.0);
             } else {
-                let result = env.step_unchecked(&actions[i * self.n..(i + 1) * self.n]);
+                let n = self.0.n;
+                let result = env.step_unchecked(&actions[i * n..(i + 1) * n]);
                 *pending = result.terminated || result.truncated;
-                out.write(i, env, Some(&result), self.kind, self.obs_len, self.n);
+                out.write(i, env, Some(&result), self.0);
             }
         }
     }
@@ -490,8 +487,8 @@ fn split_run<R: RandomSource + Send>(
     let mid = envs.len() / 2;
     let (ea, eb) = envs.split_at_mut(mid);
     let (ra, rb) = needs_reset.split_at_mut(mid);
-    let (aa, ab) = actions.split_at(mid * ctx.n);
-    let (oa, ob) = out.split_at(mid, ctx.obs_len, ctx.n);
+    let (aa, ab) = actions.split_at(mid * ctx.0.n);
+    let (oa, ob) = out.split_at(mid, ctx.0.obs_len, ctx.0.n);
     rayon::join(
         || split_run(ea, ra, aa, oa, ctx, chunk),
         || split_run(eb, rb, ab, ob, ctx, chunk),

@@ -113,9 +113,11 @@ class RadarVectorEnv(VectorEnv):
     (measurements the filter found numerically unusable, normally 0), ``max_track_cost`` (the
     largest unweighted c_n, m²), ``lost_tracks`` (tracks the deletion rule ended, docs/model.md
     §5), ``scan_time_s`` (τ_s, s)
-    and, per track slot (shape ``(num_envs, N)``), ``confirmed_target_id`` and
-    ``confirmed_initiation_slots`` (T_init, −1 for none), ``executed_dwells`` (s, after masking
-    and scaling) and ``active`` (the slot holds a track for the next action). ``infos=`` names
+    and, shaped ``(num_envs, N)``: ``confirmed_target_id`` and ``confirmed_initiation_slots``
+    (T_init), one entry per track confirmed this step **in the order of confirmation, not by
+    track slot** (−1 past the step's confirmations, and for a false track's target or an
+    unknown T_init), then per track slot ``executed_dwells`` (s, after masking and scaling) and
+    ``active`` (the slot holds a track for the next action). ``infos=`` names
     the keys a step returns (default: all); the core neither allocates nor fills the others, so
     a caller that needs three pays for three.
 
