@@ -22,124 +22,7 @@ use crate::scan::{Detection, ScanContext, scan};
 use crate::tracker::{DwellContext, DwellOutcome, Track, Tracker, execute_dwell};
 
 pub use crate::model::Model;
-
-/// Which observation an env writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Observation {
-    /// The centralized `2N + 1` vector (one agent deciding every dwell; the paper's DDPG).
-    Centralized,
-    /// One `2N + 2` row per track slot, `N` rows.
-    PerTarget,
-}
-
-impl std::str::FromStr for Observation {
-    type Err = crate::Error;
-
-    /// `"centralized"` (or its earlier name `"ddpg"`) or `"per_target"`.
-    fn from_str(name: &str) -> Result<Self, Self::Err> {
-        match name {
-            "centralized" | "ddpg" => Ok(Self::Centralized),
-            "per_target" => Ok(Self::PerTarget),
-            other => Err(crate::Error::UnknownName {
-                kind: "observation",
-                name: other.to_owned(),
-                expected: "\"centralized\" or \"per_target\"",
-            }),
-        }
-    }
-}
-
-/// One named part of an observation row: entries `start..start + len`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Segment {
-    /// What the entries hold (`weighted_cost`, `dwell_s`, `multiplier`, `own_weighted_cost`).
-    pub name: &'static str,
-    /// The first entry.
-    pub start: usize,
-    /// How many entries.
-    pub len: usize,
-}
-
-impl Segment {
-    /// The entries `start..start + len`.
-    pub const fn range(self) -> std::ops::Range<usize> {
-        self.start..self.start + self.len
-    }
-}
-
-impl Observation {
-    /// The named segments of one observation row for `n` track slots, in order, with no gaps:
-    /// the centralized vector is `weighted_cost` (`w_n c_n`, m², one per track slot), `dwell_s`
-    /// (the executed `τ_n`, s) and `multiplier` (`λ_{t+1}`); a per-target row is its track
-    /// slot's `own_weighted_cost` followed by the centralized vector. The one declaration of
-    /// the layout: [`Self::shape`], the writer and the Python side's slices follow from it.
-    pub fn segments(self, n: usize) -> Vec<Segment> {
-        let central = Self::centralized_at(n, self.centralized_start());
-        match self {
-            Self::Centralized => central.to_vec(),
-            Self::PerTarget => [&[Self::OWN_WEIGHTED_COST][..], &central].concat(),
-        }
-    }
-
-    /// A per-target row's first segment: its own track slot's `w_n c_n`.
-    const OWN_WEIGHTED_COST: Segment = Segment {
-        name: "own_weighted_cost",
-        start: 0,
-        len: 1,
-    };
-
-    /// Where the centralized vector starts in a row.
-    const fn centralized_start(self) -> usize {
-        match self {
-            Self::Centralized => 0,
-            Self::PerTarget => Self::OWN_WEIGHTED_COST.len,
-        }
-    }
-
-    /// The centralized vector's three segments for `n` track slots, from entry `at` on (no
-    /// allocation: the writer calls this for every env and step).
-    const fn centralized_at(n: usize, at: usize) -> [Segment; 3] {
-        [
-            Segment {
-                name: "weighted_cost",
-                start: at,
-                len: n,
-            },
-            Segment {
-                name: "dwell_s",
-                start: at + n,
-                len: n,
-            },
-            Segment {
-                name: "multiplier",
-                start: at + 2 * n,
-                len: 1,
-            },
-        ]
-    }
-
-    /// Entries in one row: where its last segment ends (the centralized vector's multiplier;
-    /// no allocation, the writer asks for every env and step).
-    pub const fn row_len(self, n: usize) -> usize {
-        let [_, _, multiplier] = Self::centralized_at(n, self.centralized_start());
-        multiplier.start + multiplier.len
-    }
-
-    /// The shape of one env's observation for `n` track slots: `(2N + 1,)` for the
-    /// centralized vector; `(N, 2N + 2)` per target, one row per track slot
-    /// ([`Self::segments`] gives each row's layout).
-    pub fn shape(self, n: usize) -> Vec<usize> {
-        match self {
-            Self::Centralized => vec![self.row_len(n)],
-            Self::PerTarget => vec![n, self.row_len(n)],
-        }
-    }
-
-    /// Entries written per env.
-    pub fn len(self, scenario: &Scenario) -> usize {
-        self.shape(scenario.max_tracks()).iter().product()
-    }
-}
+pub use crate::observation::{Observation, Segment};
 
 /// Per-step metrics of one radar.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -346,26 +229,12 @@ impl<R: RandomSource> RadarEnv<R> {
 
     /// [`Self::write_observation`] into a buffer of the right length.
     pub(crate) fn write_observation_unchecked(&self, kind: Observation, out: &mut [f64]) {
-        let n = self.sim.obs_cost.len();
-        match kind {
-            Observation::Centralized => self.write_centralized(out),
-            Observation::PerTarget => {
-                // The row's own cost, then the centralized vector (Observation::segments).
-                let row = Observation::PerTarget.row_len(n);
-                for (k, chunk) in out.chunks_exact_mut(row).enumerate().take(n) {
-                    chunk[0] = self.sim.obs_cost[k];
-                    self.write_centralized(&mut chunk[1..]);
-                }
-            }
-        }
-    }
-
-    /// The centralized vector, segment by segment (`Observation::segments`).
-    fn write_centralized(&self, out: &mut [f64]) {
-        let [cost, dwell, multiplier] = Observation::centralized_at(self.sim.obs_cost.len(), 0);
-        out[cost.range()].copy_from_slice(&self.sim.obs_cost);
-        out[dwell.range()].copy_from_slice(&self.sim.obs_dwell);
-        out[multiplier.start] = self.sim.dual.value();
+        kind.write(
+            &self.sim.obs_cost,
+            &self.sim.obs_dwell,
+            self.sim.dual.value(),
+            out,
+        );
     }
 
     /// The model this env runs.

@@ -50,6 +50,7 @@ pub mod error;
 pub mod initiation;
 pub mod measurement;
 pub mod model;
+pub mod observation;
 pub mod outputs;
 pub mod randomize;
 pub mod rng;
