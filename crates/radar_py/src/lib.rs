@@ -6,6 +6,7 @@
 
 mod arrays;
 mod baselines;
+mod batch;
 mod detection;
 mod errors;
 mod kinds;

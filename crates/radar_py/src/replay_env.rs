@@ -3,18 +3,18 @@
 //! `VecEnv` whose random source is the replayed sequence, so stepping, autoreset, levels and
 //! baselines are the batch's own code.
 
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use radar_core::baselines::allocate_batch_priced;
 use radar_core::env::{Model, Observation, RadarEnv};
 use radar_core::rng::ReplaySource;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
-use crate::arrays::{Entries, floats, row_major, vector};
-use crate::errors::{self, to_py};
-use crate::kinds::{baseline_kind, observation_kind};
+use crate::arrays::{Entries, floats};
+use crate::batch;
+use crate::errors::to_py;
+use crate::kinds::observation_kind;
 use crate::outputs::{self, array};
 use crate::scenario::PyScenario;
 
@@ -27,11 +27,12 @@ pub struct PyReplayEnv {
     /// Whether the episode the constructor started has been stepped (a first `reset` then
     /// returns that episode instead of starting another).
     stepped: bool,
+    scratch: Vec<f64>,
 }
 
 impl PyReplayEnv {
     fn obs_shape(&self) -> Vec<usize> {
-        outputs::obs_shape(self.inner.observation_kind(), 1, self.inner.max_tracks())
+        batch::obs_shape(&self.inner)
     }
 
     fn check_source(&self) -> PyResult<()> {
@@ -45,27 +46,10 @@ impl PyReplayEnv {
         Ok(())
     }
 
-    fn check_shape(&self, shape: &[usize]) -> PyResult<()> {
-        let n = self.inner.max_tracks();
-        if shape == [1, n] {
-            Ok(())
-        } else {
-            Err(errors::ActionError::new_err(format!(
-                "actions must have shape (1, {n}), got {shape:?}"
-            )))
-        }
-    }
-
     fn outputs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.stepped = true;
         self.check_source()?;
-        outputs::step_dict(
-            py,
-            self.bufs.clone(),
-            &self.obs_shape(),
-            1,
-            self.inner.max_tracks(),
-        )
+        batch::step_dict(py, &self.inner, &self.bufs)
     }
 }
 
@@ -93,6 +77,7 @@ impl PyReplayEnv {
             inner,
             bufs,
             stepped: false,
+            scratch: Vec::new(),
         };
         this.check_source()?;
         Ok(this)
@@ -144,9 +129,7 @@ impl PyReplayEnv {
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.check_shape(actions.shape())?;
-        let a = row_major(&actions);
-        self.inner.step(&a, self.bufs.view()).map_err(to_py)?;
+        batch::step(py, &mut self.inner, &mut self.bufs, &actions)?;
         self.outputs(py)
     }
 
@@ -156,33 +139,31 @@ impl PyReplayEnv {
         py: Python<'py>,
         levels: PyReadonlyArray2<'py, i64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.check_shape(levels.shape())?;
-        let l = row_major(&levels);
-        self.inner
-            .step_levels(&l, self.bufs.view())
-            .map_err(to_py)?;
+        batch::step_levels(py, &mut self.inner, &mut self.bufs, &levels)?;
         self.outputs(py)
     }
 
     /// The dwell times a baseline (`"ea"`, `"da"`, `"oa"`) picks for the next slot, `(1, N)`,
     /// at the track fractions and prices given (one value each: the same signature as `VecEnv`'s).
     fn baseline_actions<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         baseline: &str,
         track_fractions: PyReadonlyArray1<'py, f64>,
         prices: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let kind = baseline_kind(baseline)?;
-        let (fractions, prices) = (vector(&track_fractions), vector(&prices));
-        let n = self.inner.max_tracks();
-        let mut out = vec![0.0; n];
-        allocate_batch_priced(&self.inner, kind, &fractions, &prices, &mut out).map_err(to_py)?;
-        array(py, &out, &[1, n])
+        batch::baseline_actions(
+            py,
+            &self.inner,
+            &mut self.scratch,
+            baseline,
+            &track_fractions,
+            &prices,
+        )
     }
 
     fn lagrange_multipliers<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, vec![self.inner.envs()[0].lagrange_multiplier()])
+        batch::lagrange_multipliers(py, &self.inner)
     }
 
     fn tracks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -194,6 +175,6 @@ impl PyReplayEnv {
     }
 
     fn slots<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(py, vec![i64::from(self.inner.envs()[0].slot())])
+        batch::slots(py, &self.inner)
     }
 }

@@ -8,14 +8,14 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods}
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
-use radar_core::baselines::allocate_batch_priced;
 use radar_core::env::{Model, RadarEnv};
 use radar_core::rollout::collect;
 use radar_core::vec_env::{OwnedBuffers, VecEnv};
 
 use crate::arrays::{row_major, vector};
-use crate::errors::{self, to_py};
-use crate::kinds::{baseline_kind, observation_kind};
+use crate::batch;
+use crate::errors::to_py;
+use crate::kinds::observation_kind;
 use crate::outputs::{self, array};
 use crate::rollout::PyRolloutPolicy;
 use crate::scenario::PyScenario;
@@ -44,32 +44,7 @@ fn output_names(outputs: Option<&[String]>) -> Vec<&str> {
 
 impl PyVecEnv {
     fn obs_shape(&self) -> Vec<usize> {
-        outputs::obs_shape(
-            self.inner.observation_kind(),
-            self.inner.num_envs(),
-            self.inner.max_tracks(),
-        )
-    }
-
-    fn check_shape(&self, shape: &[usize], what: &str) -> PyResult<()> {
-        let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
-        if shape == [m, n] {
-            Ok(())
-        } else {
-            Err(errors::ActionError::new_err(format!(
-                "{what} must have shape ({m}, {n}) (num_envs, max_tracks), got {shape:?}"
-            )))
-        }
-    }
-
-    fn outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        outputs::step_dict(
-            py,
-            self.bufs.clone(),
-            &self.obs_shape(),
-            1,
-            self.inner.max_tracks(),
-        )
+        batch::obs_shape(&self.inner)
     }
 }
 
@@ -171,17 +146,13 @@ impl PyVecEnv {
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.check_shape(actions.shape(), "actions")?;
-        let owned = row_major(&actions);
-        let (inner, bufs) = (&mut self.inner, &mut self.bufs);
-        py.detach(|| inner.step(&owned, bufs.view()))
-            .map_err(to_py)?;
-        self.outputs(py)
+        batch::step(py, &mut self.inner, &mut self.bufs, &actions)?;
+        batch::step_dict(py, &self.inner, &self.bufs)
     }
 
     /// Raises the error `step` would raise for `actions`, without stepping.
     fn check_actions(&self, actions: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        self.check_shape(actions.shape(), "actions")?;
+        batch::check_shape(&self.inner, actions.shape(), "actions")?;
         self.inner
             .check_actions(&row_major(&actions))
             .map_err(to_py)
@@ -189,7 +160,7 @@ impl PyVecEnv {
 
     /// Raises the error `step_levels` would raise for `levels`, without stepping.
     fn check_levels(&self, levels: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
-        self.check_shape(levels.shape(), "actions")?;
+        batch::check_shape(&self.inner, levels.shape(), "actions")?;
         self.inner
             .level_dwells(&row_major(&levels))
             .map(drop)
@@ -202,12 +173,8 @@ impl PyVecEnv {
         py: Python<'py>,
         levels: PyReadonlyArray2<'py, i64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.check_shape(levels.shape(), "actions")?;
-        let owned = row_major(&levels);
-        let (inner, bufs) = (&mut self.inner, &mut self.bufs);
-        py.detach(|| inner.step_levels(&owned, bufs.view()))
-            .map_err(to_py)?;
-        self.outputs(py)
+        batch::step_levels(py, &mut self.inner, &mut self.bufs, &levels)?;
+        batch::step_dict(py, &self.inner, &self.bufs)
     }
 
     /// The dwell times a baseline (`"ea"`, `"da"` or `"oa"`) picks for every env's next slot,
@@ -219,26 +186,19 @@ impl PyVecEnv {
         track_fractions: PyReadonlyArray1<'py, f64>,
         prices: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let kind = baseline_kind(baseline)?;
-        // Copied so that no numpy borrow is held while the GIL is released.
-        let (fractions, prices) = (vector(&track_fractions), vector(&prices));
-        let (m, n) = (self.inner.num_envs(), self.inner.max_tracks());
-        self.scratch.resize(m * n, 0.0);
-        let (inner, out) = (&self.inner, &mut self.scratch);
-        py.detach(|| allocate_batch_priced(inner, kind, &fractions, &prices, out))
-            .map_err(to_py)?;
-        array(py, &self.scratch, &[m, n])
+        batch::baseline_actions(
+            py,
+            &self.inner,
+            &mut self.scratch,
+            baseline,
+            &track_fractions,
+            &prices,
+        )
     }
 
     /// The current λ of every env (the multiplier that prices the next action).
     fn lagrange_multipliers<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let values: Vec<f64> = self
-            .inner
-            .envs()
-            .iter()
-            .map(radar_core::RadarEnv::lagrange_multiplier)
-            .collect();
-        PyArray1::from_vec(py, values)
+        batch::lagrange_multipliers(py, &self.inner)
     }
 
     /// Sets every env's λ (one finite, non-negative value per env), e.g. to resume training.
@@ -285,14 +245,7 @@ impl PyVecEnv {
 
     /// The slot index of every env (the next step simulates this slot).
     fn slots<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(
-            py,
-            self.inner
-                .envs()
-                .iter()
-                .map(|e| i64::from(e.slot()))
-                .collect(),
-        )
+        batch::slots(py, &self.inner)
     }
 
     /// Steps every env `slots` slots under `policy` without returning to Python between slots
