@@ -38,6 +38,7 @@ nav:
       - Seeds and searches on Ray: tutorials/ray.md
   - The model:
       - The radar model: model.md
+      - Scenario reference: scenario-reference.md
       - Decisions the paper leaves open: model-decisions.md
       - Case calibration: case-calibration.md
   - Results:

@@ -8,6 +8,7 @@ import pytest
 
 import cdrl
 from cdrl import scenarios
+from cdrl._core import Scenario
 
 
 @pytest.mark.parametrize("name", scenarios.NAMES)
@@ -141,3 +142,24 @@ def test_dense_training_at_n_is_train_dense_scaled() -> None:
     assert 1.8 < ratio < 2.2, ratio
     with pytest.raises(ValueError, match="positive integer"):
         sc.dense_training(0)
+
+
+def test_the_scenario_reference_page_is_the_fields_declaration() -> None:
+    # docs/scenario-reference.md is written from the one declaration (python -m tools.scenario_reference).
+    page = Path(__file__).resolve().parents[1] / "docs" / "scenario-reference.md"
+    assert page.read_text(encoding="utf-8") == scenarios.field_reference()
+
+
+def test_every_section_field_is_declared_once_with_its_default() -> None:
+    fields = Scenario.fields()
+    keys = [k for k, _, _ in fields]
+    assert len(keys) == len(set(keys))
+    # Every key of the default scenario's sections is a declared field, and its default is the
+    # one a scenario file without it reads.
+    default = tomllib.loads(Scenario.from_toml("").to_toml())
+    declared = {k: v for k, v, _ in fields}
+    for section, table in default.items():
+        if isinstance(table, dict):
+            for name, value in table.items():
+                assert tomllib.loads(f"v = {declared[f'{section}.{name}']}")["v"] == value, (section, name)
+    assert all(doc.strip() for _, _, doc in fields)

@@ -120,6 +120,10 @@ class Scenario:
         """Parses and validates TOML ``text``; ``overrides`` are ``(dotted key, TOML literal)``
         pairs applied first, e.g. ``("measurement.snr0", "1.0")``. Raises :class:`ConfigError`
         naming the offending field and value."""
+    @staticmethod
+    def fields() -> list[tuple[str, str, str]]:
+        """Every field of the scenario's sections, in order: ``(dotted key, default as a TOML
+        literal, doc)``, from their one declaration in the core (``config_section!``)."""
     def to_toml(self) -> str:
         """Every field as TOML, defaults included: ``from_toml`` of it is an equal scenario."""
     def __reduce__(self) -> tuple[Any, tuple[str, list[tuple[str, str]]]]: ...

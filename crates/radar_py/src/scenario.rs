@@ -26,6 +26,14 @@ impl PyScenario {
             .map_err(to_py)
     }
 
+    /// Every field of the scenario's sections: `(dotted key, default as a TOML literal, doc)`,
+    /// in order (the one declaration in `radar_core::config`, which the reference page of
+    /// the scenario fields is written from).
+    #[staticmethod]
+    fn fields() -> Vec<(&'static str, String, &'static str)> {
+        Scenario::field_docs()
+    }
+
     /// Every field as TOML, defaults included.
     fn to_toml(&self) -> String {
         self.inner.to_toml_string()

@@ -31,6 +31,7 @@ __all__ = [
     "Scenario",
     "check_keywords",
     "dense_training",
+    "field_reference",
     "load",
     "path_of",
     "sections",
@@ -150,3 +151,29 @@ def dense_training(tracks: int) -> Scenario:
             "initial_targets_max": round(spawn["initial_targets_max"] * scale),
         },
     )
+
+
+def field_reference() -> str:
+    """The scenario reference (``docs/scenario-reference.md``): every field of every section,
+    its default and its doc, as markdown, from the fields' one declaration in the core
+    (:meth:`Scenario.fields`)."""
+    lines = [
+        "# Scenario reference",
+        "",
+        "Every field of a scenario file, its default and what it means, section by section. Written",
+        "from the fields' one declaration in the core (`config_section!` in",
+        "`crates/radar_core/src/config/mod.rs`) by `python -m tools.scenario_reference`; a test",
+        "keeps this page equal to it. A file sets any of them (`[time]`, `episode_slots = 500`);",
+        "the lists `interference`, `targets` and `arc_targets` and their fields are in",
+        "[the model](model.md). The model's choices behind each default are in",
+        "[model-decisions.md](model-decisions.md).",
+    ]
+    section = None
+    for key, default, doc in Scenario.fields():
+        head, _, field = key.partition(".")
+        if head != section:
+            section = head
+            lines += ["", f"## `[{head}]`", "", "| field | default | meaning |", "|---|---|---|"]
+        meaning = " ".join(doc.split()).replace("|", "\\|")
+        lines.append(f"| `{field}` | `{default}` | {meaning} |")
+    return "\n".join(lines) + "\n"

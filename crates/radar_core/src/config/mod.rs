@@ -50,119 +50,127 @@ pub struct Scenario {
     pub randomize: RandomizeConfig,
 }
 
-/// Slot length and episode length.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TimeConfig {
-    /// Revisit interval `T0` (s): the physical length of one slot. Default 2.5.
-    pub revisit_interval_s: f64,
-    /// Slots per episode; the episode is truncated after this many steps. Default 2000.
-    pub episode_slots: u32,
+/// One field of a scenario section, as the docs list it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldDoc {
+    /// Its dotted TOML key (`time.revisit_interval_s`).
+    pub key: &'static str,
+    /// Its doc comment (the default follows from [`Scenario::default`]).
+    pub doc: &'static str,
 }
 
-impl Default for TimeConfig {
-    fn default() -> Self {
-        Self {
-            revisit_interval_s: 2.5,
-            episode_slots: 2000,
+/// Declares a scenario section once: each field's doc, type, default and (optionally) the
+/// check of its own domain, from which the struct, its `Default`, its [`FieldDoc`]s and its
+/// `check_fields` follow; the field's dotted key, which every error names, is made from the
+/// section's name and the field's. Checks across fields stay in `validate.rs`.
+macro_rules! config_section {
+    (
+        $(#[$attr:meta])*
+        pub struct $name:ident ($section:literal) {
+            $(
+                $(#[doc = $doc:literal])+
+                $field:ident: $ty:ty = $default:expr $(=> $check:ident $(($($arg:expr),*))?)?,
+            )*
         }
+    ) => {
+        $(#[$attr])*
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct $name {
+            $(
+                $(#[doc = $doc])+
+                #[doc = concat!("\n\nDefault `", stringify!($default), "`.")]
+                pub $field: $ty,
+            )*
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self { $($field: $default),* }
+            }
+        }
+
+        impl $name {
+            /// The section's fields, in order.
+            pub const FIELDS: &'static [FieldDoc] = &[
+                $(FieldDoc { key: concat!($section, ".", stringify!($field)), doc: concat!($($doc, "\n"),+) }),*
+            ];
+
+            /// Checks each field's own domain; the error names the first one out of it.
+            pub(crate) fn check_fields(&self) -> Result<(), ConfigError> {
+                $($(validate::$check(concat!($section, ".", stringify!($field)), self.$field $($(, $arg)*)?)?;)?)*
+                Ok(())
+            }
+        }
+    };
+}
+
+config_section! {
+    /// Slot length and episode length.
+    pub struct TimeConfig ("time") {
+        /// Revisit interval `T0` (s): the physical length of one slot (at most 3600 s).
+        revisit_interval_s: f64 = 2.5 => positive,
+        /// Slots per episode; the episode is truncated after this many steps.
+        episode_slots: u32 = 2000 => at_least(1),
     }
 }
 
-/// Process noise of the truth and of the filter.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MotionConfig {
-    /// `σ²_w` of the filter's white-acceleration model (m²/s⁴). Default 16.
-    pub filter_process_noise: f64,
-    /// `σ²_w` of the truth (m²/s⁴); 0 gives deterministic constant velocity. Default 0.
-    pub truth_process_noise: f64,
-}
-
-impl Default for MotionConfig {
-    fn default() -> Self {
-        Self {
-            filter_process_noise: 16.0,
-            truth_process_noise: 0.0,
-        }
+config_section! {
+    /// Process noise of the truth and of the filter.
+    pub struct MotionConfig ("motion") {
+        /// `σ²_w` of the filter's white-acceleration model (m²/s⁴).
+        filter_process_noise: f64 = 16.0 => non_negative,
+        /// `σ²_w` of the truth (m²/s⁴); 0 gives deterministic constant velocity.
+        truth_process_noise: f64 = 0.0 => non_negative,
     }
 }
 
-/// The random spawn model (paper, "Target Spawning Model").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SpawnConfig {
-    /// Whether random targets spawn at all. Default true.
-    pub enabled: bool,
-    /// A spawn is tried at every slot `t` with `t mod interval_slots = 0`. Default 100.
-    pub interval_slots: u32,
-    /// Probability that a try spawns a target. Default 0.03.
-    pub probability: f64,
-    /// Lower bound of the initial range (m). Default 5000.
-    pub range_min_m: f64,
-    /// Upper bound of the initial range (m). Default 15000.
-    pub range_max_m: f64,
-    /// Lower bound of the speed (m/s). Default 0.5.
-    pub speed_min_mps: f64,
-    /// Upper bound of the speed (m/s). Default 2.
-    pub speed_max_mps: f64,
-    /// Fewest targets present at reset (drawn uniformly between min and max). Default 0.
-    pub initial_targets_min: u32,
-    /// Most targets present at reset. Default 0.
-    pub initial_targets_max: u32,
-    /// A target is removed once its age (slots since it appeared) exceeds this. Default 3000.
-    pub max_age_slots: u32,
-    /// A target is removed once its range exceeds this (m). Default 20000.
-    pub exit_range_m: f64,
-}
-
-impl Default for SpawnConfig {
-    fn default() -> Self {
-        Self {
-            enabled: true,
-            interval_slots: 100,
-            probability: 0.03,
-            range_min_m: 5000.0,
-            range_max_m: 15000.0,
-            speed_min_mps: 0.5,
-            speed_max_mps: 2.0,
-            initial_targets_min: 0,
-            initial_targets_max: 0,
-            max_age_slots: 3000,
-            exit_range_m: 20_000.0,
-        }
+config_section! {
+    /// The random spawn model (paper, "Target Spawning Model").
+    pub struct SpawnConfig ("spawn") {
+        /// Whether random targets spawn at all.
+        enabled: bool = true,
+        /// A spawn is tried at every slot `t` with `t mod interval_slots = 0`.
+        interval_slots: u32 = 100 => at_least(1),
+        /// Probability that a try spawns a target.
+        probability: f64 = 0.03 => probability,
+        /// Lower bound of the initial range (m).
+        range_min_m: f64 = 5000.0 => non_negative,
+        /// Upper bound of the initial range (m), below `exit_range_m`.
+        range_max_m: f64 = 15000.0 => positive,
+        /// Lower bound of the speed (m/s).
+        speed_min_mps: f64 = 0.5 => non_negative,
+        /// Upper bound of the speed (m/s).
+        speed_max_mps: f64 = 2.0 => non_negative,
+        /// Fewest targets present at reset (drawn uniformly between min and max).
+        initial_targets_min: u32 = 0,
+        /// Most targets present at reset.
+        initial_targets_max: u32 = 0 => within(0, MAX_INITIAL_TARGETS),
+        /// A target is removed once its age (slots since it appeared) exceeds this.
+        max_age_slots: u32 = 3000 => at_least(1),
+        /// A target is removed once its range exceeds this (m).
+        exit_range_m: f64 = 20_000.0 => positive,
     }
 }
 
-/// The tracking-dwell measurement model (paper, "Measurement Model").
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MeasurementConfig {
-    /// Reference SNR `SNR0` (linear). Default 2.492 (3.97 dB), fitted by the case calibration on the
-    /// paper's baseline Table (`docs/case-calibration.md`); 1 (0 dB) is the uncalibrated override.
-    pub snr0: f64,
-    /// Reference range `r0` (m). Default 3000.
-    pub reference_range_m: f64,
-    /// Reference dwell `τ0` (s). Default 1.
-    pub reference_dwell_s: f64,
-    /// Reference range variance `σ²_r0` (m²). Default 16.
-    pub range_noise_var_m2: f64,
-    /// Reference azimuth variance `σ²_θ0` (rad²). Default 1e-6.
-    pub azimuth_noise_var_rad2: f64,
-    /// Dwells shorter than this (s) count as no dwell. Default 1e-6.
-    pub min_dwell_s: f64,
-}
-
-impl Default for MeasurementConfig {
-    fn default() -> Self {
-        Self {
-            snr0: 2.492,
-            reference_range_m: 3000.0,
-            reference_dwell_s: 1.0,
-            range_noise_var_m2: 16.0,
-            azimuth_noise_var_rad2: 1e-6,
-            min_dwell_s: 1e-6,
-        }
+config_section! {
+    /// The tracking-dwell measurement model (paper, "Measurement Model").
+    #[derive(Copy)]
+    pub struct MeasurementConfig ("measurement") {
+        /// Reference SNR `SNR0` (linear): 3.97 dB, fitted by the case calibration on the
+        /// paper's baseline Table (`docs/case-calibration.md`); 1 (0 dB) is the uncalibrated
+        /// override.
+        snr0: f64 = 2.492 => positive,
+        /// Reference range `r0` (m).
+        reference_range_m: f64 = 3000.0 => positive,
+        /// Reference dwell `τ0` (s).
+        reference_dwell_s: f64 = 1.0 => positive,
+        /// Reference range variance `σ²_r0` (m²).
+        range_noise_var_m2: f64 = 16.0 => positive,
+        /// Reference azimuth variance `σ²_θ0` (rad²).
+        azimuth_noise_var_rad2: f64 = 1e-6 => positive,
+        /// Dwells shorter than this (s) count as no dwell.
+        min_dwell_s: f64 = 1e-6 => non_negative,
     }
 }
 
@@ -176,86 +184,53 @@ pub enum DropTracked {
     Gate,
 }
 
-/// The surveillance scan (paper, "Radar Scanning Model").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ScanConfig {
-    /// Transmit power `Pt` (W). Default 10.
-    pub transmit_power_w: f64,
-    /// Transmit gain `Gt` (dB). Default 30.
-    pub transmit_gain_db: f64,
-    /// Receive gain `Gr` (dB). Default 30.
-    pub receive_gain_db: f64,
-    /// Wavelength `λ` (m). Default 0.03.
-    pub wavelength_m: f64,
-    /// Radar cross section `σ` (m²). Default 1.
-    pub rcs_m2: f64,
-    /// System loss `L` (dB). Default 10.
-    pub system_loss_db: f64,
-    /// System temperature `Ts` (K). Default 500.
-    pub system_temperature_k: f64,
-    /// Angle between adjacent scan beams `φ` (degrees); 360/φ beams. Default 2.
-    pub beam_spacing_deg: f64,
-    /// Per-cell false-alarm probability used to build the Pd table. Default 1e-3.
-    pub pfa: f64,
-    /// Pulses integrated per beam in Shnidman's equation. Default 1.
-    pub n_pulses: u32,
-    /// Swerling case 0–4 (0 = non-fluctuating). Default 1.
-    pub swerling: u8,
-    /// Probability `P_f` of one false detection per scan, uniform over the disc. Default 1e-3.
-    pub false_alarm_probability: f64,
-    /// Radius of the surveilled disc for false alarms (m). Default 20000.
-    pub surveillance_radius_m: f64,
-    /// How detections of tracked targets are dropped. Default `truth`.
-    pub drop_tracked: DropTracked,
-    /// Gate radius (m) of `drop_tracked = "gate"`. Default 100.
-    pub drop_gate_m: f64,
-}
-
-impl Default for ScanConfig {
-    fn default() -> Self {
-        Self {
-            transmit_power_w: 10.0,
-            transmit_gain_db: 30.0,
-            receive_gain_db: 30.0,
-            wavelength_m: 0.03,
-            rcs_m2: 1.0,
-            system_loss_db: 10.0,
-            system_temperature_k: 500.0,
-            beam_spacing_deg: 2.0,
-            pfa: 1e-3,
-            n_pulses: 1,
-            swerling: 1,
-            false_alarm_probability: 1e-3,
-            surveillance_radius_m: 20_000.0,
-            drop_tracked: DropTracked::Truth,
-            drop_gate_m: 100.0,
-        }
+config_section! {
+    /// The surveillance scan (paper, "Radar Scanning Model").
+    pub struct ScanConfig ("scan") {
+        /// Transmit power `Pt` (W).
+        transmit_power_w: f64 = 10.0 => positive,
+        /// Transmit gain `Gt` (dB).
+        transmit_gain_db: f64 = 30.0 => finite,
+        /// Receive gain `Gr` (dB).
+        receive_gain_db: f64 = 30.0 => finite,
+        /// Wavelength `λ` (m).
+        wavelength_m: f64 = 0.03 => positive,
+        /// Radar cross section `σ` (m²).
+        rcs_m2: f64 = 1.0 => positive,
+        /// System loss `L` (dB).
+        system_loss_db: f64 = 10.0 => finite,
+        /// System temperature `Ts` (K).
+        system_temperature_k: f64 = 500.0 => positive,
+        /// Angle between adjacent scan beams `φ` (degrees, at most 360); 360/φ beams.
+        beam_spacing_deg: f64 = 2.0 => positive,
+        /// Per-cell false-alarm probability used to build the Pd table, in (0, 0.5).
+        pfa: f64 = 1e-3 => finite,
+        /// Pulses integrated per beam in Shnidman's equation.
+        n_pulses: u32 = 1 => within(1, MAX_PULSES),
+        /// Swerling case 0–4 (0 = non-fluctuating).
+        swerling: u8 = 1,
+        /// Probability `P_f` of one false detection per scan, uniform over the disc.
+        false_alarm_probability: f64 = 1e-3 => probability,
+        /// Radius of the surveilled disc for false alarms (m).
+        surveillance_radius_m: f64 = 20_000.0 => positive,
+        /// How detections of tracked targets are dropped.
+        drop_tracked: DropTracked = DropTracked::Truth,
+        /// Gate radius (m) of `drop_tracked = "gate"`.
+        drop_gate_m: f64 = 100.0 => positive,
     }
 }
 
-/// M-of-N track initiation (paper, "M-of-N Track Initiation Model").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct InitiationConfig {
-    /// Detections `M` needed in the window. Default 3.
-    pub m: u32,
-    /// Window length `N` in scans. Default 4.
-    pub n: u32,
-    /// Association gate `T_d` (m). Default 100.
-    pub gate_m: f64,
-    /// Most tentative buffers at once `K`. Default 10.
-    pub max_buffers: u32,
-}
-
-impl Default for InitiationConfig {
-    fn default() -> Self {
-        Self {
-            m: 3,
-            n: 4,
-            gate_m: 100.0,
-            max_buffers: 10,
-        }
+config_section! {
+    /// M-of-N track initiation (paper, "M-of-N Track Initiation Model").
+    pub struct InitiationConfig ("initiation") {
+        /// Detections `M` needed in the window.
+        m: u32 = 3 => at_least(1),
+        /// Window length `N` in scans, from `M` to 32.
+        n: u32 = 4,
+        /// Association gate `T_d` (m).
+        gate_m: f64 = 100.0 => positive,
+        /// Most tentative buffers at once `K`.
+        max_buffers: u32 = 10 => within(1, MAX_BUFFERS),
     }
 }
 
@@ -276,44 +251,28 @@ pub enum Deletion {
     MissedDwells,
 }
 
-/// Confirmed tracks.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TrackerConfig {
-    /// Most confirmed tracks `N`: the length of the action vector. Default 5.
-    pub max_tracks: u32,
-    /// Initial position variance of a new track (m²). Default 1e4.
-    pub initial_position_var_m2: f64,
-    /// Initial velocity variance of a new track (m²/s²). Default 100.
-    pub initial_velocity_var_m2ps2: f64,
-    /// Deletion rule. Default `lost`.
-    pub deletion: Deletion,
-    /// Consecutive dwells (or slots, for a false track) without a measurement before
-    /// deletion. Default 3.
-    pub max_missed_dwells: u32,
-    /// Predicted range beyond which `lost` and `missed_dwells` deletion drop a track (m).
-    /// Default 21000.
-    pub deletion_range_m: f64,
-    /// Under `lost` deletion, the azimuth standard deviation of a track's prediction, in beam
-    /// widths, beyond which an unmeasured track is lost. Default 1.
-    pub lost_beamwidths: f64,
-    /// Under `lost` deletion, the consecutive slots without a measurement before a track can
-    /// be lost. Default 3.
-    pub lost_unmeasured_slots: u32,
-}
-
-impl Default for TrackerConfig {
-    fn default() -> Self {
-        Self {
-            max_tracks: 5,
-            initial_position_var_m2: 1e4,
-            initial_velocity_var_m2ps2: 100.0,
-            deletion: Deletion::Lost,
-            max_missed_dwells: 3,
-            deletion_range_m: 21_000.0,
-            lost_beamwidths: 1.0,
-            lost_unmeasured_slots: 3,
-        }
+config_section! {
+    /// Confirmed tracks.
+    pub struct TrackerConfig ("tracker") {
+        /// Most confirmed tracks `N`: the length of the action vector.
+        max_tracks: u32 = 5 => within(1, MAX_TRACKS_LIMIT),
+        /// Initial position variance of a new track (m²).
+        initial_position_var_m2: f64 = 1e4 => positive,
+        /// Initial velocity variance of a new track (m²/s²).
+        initial_velocity_var_m2ps2: f64 = 100.0 => positive,
+        /// Deletion rule.
+        deletion: Deletion = Deletion::Lost,
+        /// Consecutive dwells (or slots, for a false track) without a measurement before
+        /// deletion.
+        max_missed_dwells: u32 = 3 => at_least(1),
+        /// Predicted range beyond which `lost` and `missed_dwells` deletion drop a track (m).
+        deletion_range_m: f64 = 21_000.0 => positive,
+        /// Under `lost` deletion, the azimuth standard deviation of a track's prediction, in
+        /// beam widths, beyond which an unmeasured track is lost.
+        lost_beamwidths: f64 = 1.0 => positive,
+        /// Under `lost` deletion, the consecutive slots without a measurement before a track
+        /// can be lost.
+        lost_unmeasured_slots: u32 = 3 => at_least(1),
     }
 }
 
@@ -327,60 +286,37 @@ pub enum WeightKind {
     Asset,
 }
 
-/// Tracking priorities (paper, Case II, eq. `case2:weights`).
-///
-/// With `d` the smaller of the estimated distances to the radar and to the asset:
-/// `w = min(max_weight, base_weight + distance_scale_m / d)` if `d ≤ near_radius_m`, else
-/// `far_weight`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct WeightsConfig {
-    /// The rule. Default `equal`.
-    pub kind: WeightKind,
-    /// Asset position (m). Default (2500, −10000).
-    pub asset_position_m: [f64; 2],
-    /// Radius of the high-priority zones (m). Default 10000.
-    pub near_radius_m: f64,
-    /// Cap of the weight. Default 10.
-    pub max_weight: f64,
-    /// Weight offset inside the zone. Default 4.
-    pub base_weight: f64,
-    /// Distance scale of the inverse-distance term (m). Default 10000.
-    pub distance_scale_m: f64,
-    /// Weight outside the zones. Default 1.
-    pub far_weight: f64,
-}
-
-impl Default for WeightsConfig {
-    fn default() -> Self {
-        Self {
-            kind: WeightKind::Equal,
-            asset_position_m: [2500.0, -10_000.0],
-            near_radius_m: 10_000.0,
-            max_weight: 10.0,
-            base_weight: 4.0,
-            distance_scale_m: 10_000.0,
-            far_weight: 1.0,
-        }
+config_section! {
+    /// Tracking priorities (paper, Case II, eq. `case2:weights`).
+    ///
+    /// With `d` the smaller of the estimated distances to the radar and to the asset:
+    /// `w = min(max_weight, base_weight + distance_scale_m / d)` if `d ≤ near_radius_m`, else
+    /// `far_weight`.
+    pub struct WeightsConfig ("weights") {
+        /// The rule.
+        kind: WeightKind = WeightKind::Equal,
+        /// Asset position (m).
+        asset_position_m: [f64; 2] = [2500.0, -10_000.0],
+        /// Radius of the high-priority zones (m).
+        near_radius_m: f64 = 10_000.0 => positive,
+        /// Cap of the weight.
+        max_weight: f64 = 10.0 => positive,
+        /// Weight offset inside the zone.
+        base_weight: f64 = 4.0 => non_negative,
+        /// Distance scale of the inverse-distance term (m).
+        distance_scale_m: f64 = 10_000.0 => non_negative,
+        /// Weight outside the zones.
+        far_weight: f64 = 1.0 => positive,
     }
 }
 
-/// Beam misalignment loss `L_bm = cos^i(|Θ − Θ̂|)`, 0 beyond π/2 (paper, Case III).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct BeamMisalignmentConfig {
-    /// Whether the loss applies. Default false.
-    pub enabled: bool,
-    /// Beam-pattern exponent `i`. Default 2.
-    pub exponent: f64,
-}
-
-impl Default for BeamMisalignmentConfig {
-    fn default() -> Self {
-        Self {
-            enabled: false,
-            exponent: 2.0,
-        }
+config_section! {
+    /// Beam misalignment loss `L_bm = cos^i(|Θ − Θ̂|)`, 0 beyond π/2 (paper, Case III).
+    pub struct BeamMisalignmentConfig ("beam_misalignment") {
+        /// Whether the loss applies.
+        enabled: bool = false,
+        /// Beam-pattern exponent `i`.
+        exponent: f64 = 2.0 => non_negative,
     }
 }
 
@@ -401,30 +337,30 @@ pub struct InterferenceRegion {
     pub noise_factor: f64,
 }
 
-/// Per-episode randomisation of the features Cases II and IV add to the spawn model: a
-/// training distribution that shows weights above 1 and interference (docs/model.md §9). Each
-/// reset draws the episode's weights rule and regions; everything else stays the scenario's.
-/// With both probabilities 0 (the default) nothing is drawn and episodes are the scenario's.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RandomizeConfig {
-    /// Probability that an episode's weights follow the asset rule (`weights.kind = "asset"`
-    /// with the scenario's other weight settings) around an asset at a random position, range
-    /// uniform on the spawn annulus and azimuth uniform. Default 0.
-    pub asset_weights_probability: f64,
-    /// Probability that an episode has interference regions (replacing the scenario's).
-    /// Default 0.
-    pub interference_probability: f64,
-    /// Most regions in such an episode: 1 to this many, uniformly. Default 2.
-    pub interference_regions_max: u32,
-    /// Shortest side of a region (m); each side is uniform between the bounds. Default 5000.
-    pub interference_side_min_m: f64,
-    /// Longest side of a region (m). Default 10000.
-    pub interference_side_max_m: f64,
-    /// Smallest noise factor of a region (uniform between the bounds). Default 2.
-    pub noise_factor_min: f64,
-    /// Largest noise factor of a region. Default 10.
-    pub noise_factor_max: f64,
+config_section! {
+    /// Per-episode randomisation of the features Cases II and IV add to the spawn model: a
+    /// training distribution that shows weights above 1 and interference (docs/model.md §9).
+    /// Each reset draws the episode's weights rule and regions; everything else stays the
+    /// scenario's. With both probabilities 0 (the default) nothing is drawn and episodes are
+    /// the scenario's.
+    pub struct RandomizeConfig ("randomize") {
+        /// Probability that an episode's weights follow the asset rule (`weights.kind =
+        /// "asset"` with the scenario's other weight settings) around an asset at a random
+        /// position, range uniform on the spawn annulus and azimuth uniform.
+        asset_weights_probability: f64 = 0.0 => probability,
+        /// Probability that an episode has interference regions (replacing the scenario's).
+        interference_probability: f64 = 0.0 => probability,
+        /// Most regions in such an episode: 1 to this many, uniformly.
+        interference_regions_max: u32 = 2 => within(1, MAX_RANDOM_REGIONS),
+        /// Shortest side of a region (m); each side is uniform between the bounds.
+        interference_side_min_m: f64 = 5000.0 => positive,
+        /// Longest side of a region (m).
+        interference_side_max_m: f64 = 10_000.0 => positive,
+        /// Smallest noise factor of a region (uniform between the bounds).
+        noise_factor_min: f64 = 2.0 => positive,
+        /// Largest noise factor of a region.
+        noise_factor_max: f64 = 10.0 => positive,
+    }
 }
 
 impl RandomizeConfig {
@@ -435,36 +371,13 @@ impl RandomizeConfig {
     }
 }
 
-impl Default for RandomizeConfig {
-    fn default() -> Self {
-        Self {
-            asset_weights_probability: 0.0,
-            interference_probability: 0.0,
-            interference_regions_max: 2,
-            interference_side_min_m: 5000.0,
-            interference_side_max_m: 10_000.0,
-            noise_factor_min: 2.0,
-            noise_factor_max: 10.0,
-        }
-    }
-}
-
-/// Utility and budget constraint (paper, "Problem Formulation").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardConfig {
-    /// Trade-off coefficient `β` on missed targets. Default 3e4.
-    pub miss_penalty: f64,
-    /// Budget limit `Θmax` on the tracking fraction `Σ τ_n / T0`, in (0, 1]. Default 0.9.
-    pub budget_limit: f64,
-}
-
-impl Default for RewardConfig {
-    fn default() -> Self {
-        Self {
-            miss_penalty: 3e4,
-            budget_limit: 0.9,
-        }
+config_section! {
+    /// Utility and budget constraint (paper, "Problem Formulation").
+    pub struct RewardConfig ("reward") {
+        /// Trade-off coefficient `β` on missed targets.
+        miss_penalty: f64 = 3e4 => non_negative,
+        /// Budget limit `Θmax` on the tracking fraction `Σ τ_n / T0`, in (0, 1].
+        budget_limit: f64 = 0.9 => finite,
     }
 }
 
@@ -480,45 +393,27 @@ pub enum DualUpdate {
     Fixed,
 }
 
-/// The dual variable λ (paper, DQL-based framework, dual update).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DualConfig {
-    /// Update rule. Default `gradient`.
-    pub update: DualUpdate,
-    /// Initial value `λ0`. Default 5000.
-    pub initial: f64,
-    /// Step size `α` (the integral gain of the PID rule). Default 5000.
-    pub learning_rate: f64,
-    /// Proportional gain of the PID rule. Default 0.
-    pub proportional_gain: f64,
-    /// Derivative gain of the PID rule (on the rise of the violation). Default 0.
-    pub derivative_gain: f64,
-}
-
-impl Default for DualConfig {
-    fn default() -> Self {
-        Self {
-            update: DualUpdate::Gradient,
-            initial: 5000.0,
-            learning_rate: 5000.0,
-            proportional_gain: 0.0,
-            derivative_gain: 0.0,
-        }
+config_section! {
+    /// The dual variable λ (paper, DQL-based framework, dual update).
+    pub struct DualConfig ("dual") {
+        /// Update rule.
+        update: DualUpdate = DualUpdate::Gradient,
+        /// Initial value `λ0`.
+        initial: f64 = 5000.0 => non_negative,
+        /// Step size `α` (the integral gain of the PID rule).
+        learning_rate: f64 = 5000.0 => non_negative,
+        /// Proportional gain of the PID rule.
+        proportional_gain: f64 = 0.0 => non_negative,
+        /// Derivative gain of the PID rule (on the rise of the violation).
+        derivative_gain: f64 = 0.0 => non_negative,
     }
 }
 
-/// The discrete action grid of the per-target (DQN) agents.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ActionConfig {
-    /// Dwell levels `L`, evenly spaced on [0, T0]. Default 11.
-    pub dwell_levels: u32,
-}
-
-impl Default for ActionConfig {
-    fn default() -> Self {
-        Self { dwell_levels: 11 }
+config_section! {
+    /// The discrete action grid of the per-target (DQN) agents.
+    pub struct ActionConfig ("action") {
+        /// Dwell levels `L`, evenly spaced on [0, T0].
+        dwell_levels: u32 = 11 => within(2, MAX_DWELL_LEVELS),
     }
 }
 
@@ -638,6 +533,40 @@ impl Scenario {
     /// Never: every field of a scenario has a TOML form.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// Every field of every section declared with `config_section!`, in the sections' order:
+    /// its dotted key, its default as a TOML literal and its doc (the scenario reference's
+    /// rows; the list sections `interference`, `targets` and `arc_targets` have no defaults).
+    ///
+    /// # Panics
+    /// Never: every section's default serialises, and every key names one of its fields.
+    pub fn field_docs() -> Vec<(&'static str, String, &'static str)> {
+        let defaults =
+            toml::Table::try_from(Self::default()).expect("the default scenario serialises");
+        [
+            TimeConfig::FIELDS,
+            MotionConfig::FIELDS,
+            SpawnConfig::FIELDS,
+            MeasurementConfig::FIELDS,
+            ScanConfig::FIELDS,
+            InitiationConfig::FIELDS,
+            TrackerConfig::FIELDS,
+            WeightsConfig::FIELDS,
+            BeamMisalignmentConfig::FIELDS,
+            RandomizeConfig::FIELDS,
+            RewardConfig::FIELDS,
+            DualConfig::FIELDS,
+            ActionConfig::FIELDS,
+        ]
+        .concat()
+        .into_iter()
+        .map(|f| {
+            let (section, field) = f.key.split_once('.').expect("a dotted key");
+            let value = &defaults[section][field];
+            (f.key, value.to_string(), f.doc)
+        })
+        .collect()
     }
 
     /// Number of track slots `N`.

@@ -7,8 +7,28 @@ use super::*;
 impl Scenario {
     /// Checks every field; the error names the first one out of its domain.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        // Each field's own domain, declared with the field (`config_section!`).
+        self.time.check_fields()?;
+        self.motion.check_fields()?;
+        self.spawn.check_fields()?;
+        self.measurement.check_fields()?;
+        self.scan.check_fields()?;
+        self.initiation.check_fields()?;
+        self.tracker.check_fields()?;
+        self.weights.check_fields()?;
+        self.beam_misalignment.check_fields()?;
+        self.randomize.check_fields()?;
+        self.reward.check_fields()?;
+        self.dual.check_fields()?;
+        self.action.check_fields()?;
+        // What a single field's domain cannot say: bounds, orders and sizes across fields.
+        self.validate_ranges()?;
+        self.validate_interference()?;
+        self.validate_targets()
+    }
+
+    fn validate_ranges(&self) -> Result<(), ConfigError> {
         let t = &self.time;
-        positive("time.revisit_interval_s", t.revisit_interval_s)?;
         if t.revisit_interval_s > MAX_REVISIT_INTERVAL_S {
             return Err(ConfigError::invalid(
                 "time.revisit_interval_s",
@@ -16,104 +36,13 @@ impl Scenario {
                 "must be at most 3600 s",
             ));
         }
-        at_least("time.episode_slots", t.episode_slots, 1)?;
-
-        let m = &self.motion;
-        non_negative("motion.filter_process_noise", m.filter_process_noise)?;
-        non_negative("motion.truth_process_noise", m.truth_process_noise)?;
-
-        self.validate_spawn()?;
-
-        let me = &self.measurement;
-        positive("measurement.snr0", me.snr0)?;
-        positive("measurement.reference_range_m", me.reference_range_m)?;
-        positive("measurement.reference_dwell_s", me.reference_dwell_s)?;
-        positive("measurement.range_noise_var_m2", me.range_noise_var_m2)?;
-        positive(
-            "measurement.azimuth_noise_var_rad2",
-            me.azimuth_noise_var_rad2,
-        )?;
-        non_negative("measurement.min_dwell_s", me.min_dwell_s)?;
-
-        self.validate_scan()?;
-
-        let i = &self.initiation;
-        at_least("initiation.m", i.m, 1)?;
-        within("initiation.n", i.n, i.m, MAX_WINDOW)?;
-        positive("initiation.gate_m", i.gate_m)?;
-        within("initiation.max_buffers", i.max_buffers, 1, MAX_BUFFERS)?;
-
-        let tr = &self.tracker;
-        within("tracker.max_tracks", tr.max_tracks, 1, MAX_TRACKS_LIMIT)?;
-        positive(
-            "tracker.initial_position_var_m2",
-            tr.initial_position_var_m2,
-        )?;
-        positive(
-            "tracker.initial_velocity_var_m2ps2",
-            tr.initial_velocity_var_m2ps2,
-        )?;
-        at_least("tracker.max_missed_dwells", tr.max_missed_dwells, 1)?;
-        positive("tracker.deletion_range_m", tr.deletion_range_m)?;
-        positive("tracker.lost_beamwidths", tr.lost_beamwidths)?;
-        at_least("tracker.lost_unmeasured_slots", tr.lost_unmeasured_slots, 1)?;
-
-        let w = &self.weights;
-        finite("weights.asset_position_m[0]", w.asset_position_m[0])?;
-        finite("weights.asset_position_m[1]", w.asset_position_m[1])?;
-        positive("weights.near_radius_m", w.near_radius_m)?;
-        positive("weights.max_weight", w.max_weight)?;
-        non_negative("weights.base_weight", w.base_weight)?;
-        non_negative("weights.distance_scale_m", w.distance_scale_m)?;
-        positive("weights.far_weight", w.far_weight)?;
-
-        non_negative(
-            "beam_misalignment.exponent",
-            self.beam_misalignment.exponent,
-        )?;
-        self.validate_interference()?;
-        self.validate_randomize()?;
-
-        let r = &self.reward;
-        non_negative("reward.miss_penalty", r.miss_penalty)?;
-        finite("reward.budget_limit", r.budget_limit)?;
-        if !(r.budget_limit > 0.0 && r.budget_limit <= 1.0) {
-            return Err(ConfigError::invalid(
-                "reward.budget_limit",
-                r.budget_limit,
-                "must lie in (0, 1]",
-            ));
-        }
-
-        let d = &self.dual;
-        non_negative("dual.initial", d.initial)?;
-        non_negative("dual.learning_rate", d.learning_rate)?;
-        non_negative("dual.proportional_gain", d.proportional_gain)?;
-        non_negative("dual.derivative_gain", d.derivative_gain)?;
-
-        within(
-            "action.dwell_levels",
-            self.action.dwell_levels,
-            2,
-            MAX_DWELL_LEVELS,
-        )?;
-        self.validate_targets()
-    }
-
-    fn validate_spawn(&self) -> Result<(), ConfigError> {
         let s = &self.spawn;
-        at_least("spawn.interval_slots", s.interval_slots, 1)?;
-        probability("spawn.probability", s.probability)?;
-        non_negative("spawn.range_min_m", s.range_min_m)?;
-        positive("spawn.range_max_m", s.range_max_m)?;
         not_above(
             "spawn.range_min_m",
             s.range_min_m,
             "spawn.range_max_m",
             s.range_max_m,
         )?;
-        non_negative("spawn.speed_min_mps", s.speed_min_mps)?;
-        non_negative("spawn.speed_max_mps", s.speed_max_mps)?;
         not_above(
             "spawn.speed_min_mps",
             s.speed_min_mps,
@@ -126,14 +55,6 @@ impl Scenario {
             "spawn.initial_targets_max",
             s.initial_targets_max,
         )?;
-        within(
-            "spawn.initial_targets_max",
-            s.initial_targets_max,
-            0,
-            MAX_INITIAL_TARGETS,
-        )?;
-        at_least("spawn.max_age_slots", s.max_age_slots, 1)?;
-        positive("spawn.exit_range_m", s.exit_range_m)?;
         if s.range_max_m >= s.exit_range_m {
             return Err(ConfigError::invalid(
                 "spawn.range_max_m",
@@ -141,45 +62,55 @@ impl Scenario {
                 "must be below spawn.exit_range_m",
             ));
         }
-        Ok(())
-    }
-
-    fn validate_scan(&self) -> Result<(), ConfigError> {
-        let s = &self.scan;
-        positive("scan.transmit_power_w", s.transmit_power_w)?;
-        finite("scan.transmit_gain_db", s.transmit_gain_db)?;
-        finite("scan.receive_gain_db", s.receive_gain_db)?;
-        positive("scan.wavelength_m", s.wavelength_m)?;
-        positive("scan.rcs_m2", s.rcs_m2)?;
-        finite("scan.system_loss_db", s.system_loss_db)?;
-        positive("scan.system_temperature_k", s.system_temperature_k)?;
-        positive("scan.beam_spacing_deg", s.beam_spacing_deg)?;
-        if s.beam_spacing_deg > 360.0 {
+        let sc = &self.scan;
+        if sc.beam_spacing_deg > 360.0 {
             return Err(ConfigError::invalid(
                 "scan.beam_spacing_deg",
-                s.beam_spacing_deg,
+                sc.beam_spacing_deg,
                 "must be at most 360",
             ));
         }
-        finite("scan.pfa", s.pfa)?;
-        if !(s.pfa > 0.0 && s.pfa < 0.5) {
+        if !(sc.pfa > 0.0 && sc.pfa < 0.5) {
             return Err(ConfigError::invalid(
                 "scan.pfa",
-                s.pfa,
+                sc.pfa,
                 "must lie in (0, 0.5)",
             ));
         }
-        within("scan.n_pulses", s.n_pulses, 1, MAX_PULSES)?;
-        if s.swerling > 4 {
+        if sc.swerling > 4 {
             return Err(ConfigError::invalid(
                 "scan.swerling",
-                s.swerling,
+                sc.swerling,
                 "must be 0, 1, 2, 3 or 4",
             ));
         }
-        probability("scan.false_alarm_probability", s.false_alarm_probability)?;
-        positive("scan.surveillance_radius_m", s.surveillance_radius_m)?;
-        positive("scan.drop_gate_m", s.drop_gate_m)
+        let i = &self.initiation;
+        within("initiation.n", i.n, i.m, MAX_WINDOW)?;
+        let w = &self.weights;
+        finite("weights.asset_position_m[0]", w.asset_position_m[0])?;
+        finite("weights.asset_position_m[1]", w.asset_position_m[1])?;
+        let r = &self.randomize;
+        not_above(
+            "randomize.interference_side_min_m",
+            r.interference_side_min_m,
+            "randomize.interference_side_max_m",
+            r.interference_side_max_m,
+        )?;
+        not_above(
+            "randomize.noise_factor_min",
+            r.noise_factor_min,
+            "randomize.noise_factor_max",
+            r.noise_factor_max,
+        )?;
+        let budget = self.reward.budget_limit;
+        if !(budget > 0.0 && budget <= 1.0) {
+            return Err(ConfigError::invalid(
+                "reward.budget_limit",
+                budget,
+                "must lie in (0, 1]",
+            ));
+        }
+        Ok(())
     }
 
     fn validate_interference(&self) -> Result<(), ConfigError> {
@@ -209,47 +140,6 @@ impl Scenario {
             }
             positive(&field("noise_factor"), region.noise_factor)?;
         }
-        Ok(())
-    }
-
-    fn validate_randomize(&self) -> Result<(), ConfigError> {
-        let r = &self.randomize;
-        probability(
-            "randomize.asset_weights_probability",
-            r.asset_weights_probability,
-        )?;
-        probability(
-            "randomize.interference_probability",
-            r.interference_probability,
-        )?;
-        within(
-            "randomize.interference_regions_max",
-            r.interference_regions_max,
-            1,
-            MAX_RANDOM_REGIONS,
-        )?;
-        positive(
-            "randomize.interference_side_min_m",
-            r.interference_side_min_m,
-        )?;
-        positive(
-            "randomize.interference_side_max_m",
-            r.interference_side_max_m,
-        )?;
-        not_above(
-            "randomize.interference_side_min_m",
-            r.interference_side_min_m,
-            "randomize.interference_side_max_m",
-            r.interference_side_max_m,
-        )?;
-        positive("randomize.noise_factor_min", r.noise_factor_min)?;
-        positive("randomize.noise_factor_max", r.noise_factor_max)?;
-        not_above(
-            "randomize.noise_factor_min",
-            r.noise_factor_min,
-            "randomize.noise_factor_max",
-            r.noise_factor_max,
-        )?;
         Ok(())
     }
 
@@ -312,7 +202,7 @@ fn not_above<T: PartialOrd + std::fmt::Display + Copy>(
     Ok(())
 }
 
-fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
+pub(super) fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() {
         Ok(())
     } else {
@@ -320,7 +210,7 @@ fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+pub(super) fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     finite(field, v)?;
     if v > 0.0 {
         Ok(())
@@ -329,7 +219,7 @@ fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+pub(super) fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
     finite(field, v)?;
     if v >= 0.0 {
         Ok(())
@@ -338,7 +228,7 @@ fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn probability(field: &str, v: f64) -> Result<(), ConfigError> {
+pub(super) fn probability(field: &str, v: f64) -> Result<(), ConfigError> {
     finite(field, v)?;
     if (0.0..=1.0).contains(&v) {
         Ok(())
@@ -347,7 +237,7 @@ fn probability(field: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn within(field: &str, v: u32, min: u32, max: u32) -> Result<(), ConfigError> {
+pub(super) fn within(field: &str, v: u32, min: u32, max: u32) -> Result<(), ConfigError> {
     at_least(field, v, min)?;
     if v <= max {
         Ok(())
@@ -360,7 +250,7 @@ fn within(field: &str, v: u32, min: u32, max: u32) -> Result<(), ConfigError> {
     }
 }
 
-fn at_least(field: &str, v: u32, min: u32) -> Result<(), ConfigError> {
+pub(super) fn at_least(field: &str, v: u32, min: u32) -> Result<(), ConfigError> {
     if v >= min {
         Ok(())
     } else {
