@@ -21,6 +21,7 @@ import numpy.typing as npt
 from cdrl import scenarios
 from cdrl._core import Scenario
 from cdrl._core import oa_dwell_times as _oa_dwell_times
+from cdrl.scenarios import DEFAULT_TRACK_FRACTION
 
 if TYPE_CHECKING:
     from cdrl.envs.vector import RadarVectorEnv
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BASELINES",
     "BASELINE_NAMES",
+    "DEFAULT_TRACK_FRACTION",
     "DistanceAllocation",
     "EqualAllocation",
     "OptimizationAllocation",
@@ -39,7 +41,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class _Baseline:
-    track_fraction: float = 0.9
+    track_fraction: float = DEFAULT_TRACK_FRACTION
     """Tracking budget δ as a fraction of the revisit interval T0, in [0, 1]."""
 
     name: ClassVar[str]
@@ -126,14 +128,14 @@ BASELINES: dict[str, type[_Baseline]] = {cls.rule: cls for cls in (EqualAllocati
 BASELINE_NAMES: tuple[str, ...] = tuple(cls.name for cls in BASELINES.values())
 
 
-def baseline(rule: str, track_fraction: float = 0.9) -> _Baseline:
+def baseline(rule: str, track_fraction: float = DEFAULT_TRACK_FRACTION) -> _Baseline:
     """The baseline named ``"ea"``, ``"da"`` or ``"oa"``."""
     if rule.lower() not in BASELINES:
         raise ValueError(f"unknown baseline {rule!r}; expected one of {', '.join(BASELINES)}")
     return BASELINES[rule.lower()](track_fraction)
 
 
-def all_baselines(track_fraction: float = 0.9) -> list[_Baseline]:
+def all_baselines(track_fraction: float = DEFAULT_TRACK_FRACTION) -> list[_Baseline]:
     """Every baseline at tracking budget ``track_fraction`` δ (a fraction of T0), in
     :data:`BASELINES`' order."""
     return [cls(track_fraction) for cls in BASELINES.values()]

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from cdrl import files, names, scenarios
-from cdrl.baselines import BASELINE_NAMES, BASELINES, all_baselines
+from cdrl.baselines import BASELINE_NAMES, BASELINES, DEFAULT_TRACK_FRACTION, all_baselines
 from cdrl.datasets import FORMATS, write_dataset
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
 from cdrl.plots import plot_comparison, plot_result, plot_sweep
@@ -392,6 +392,16 @@ def cmd_rollouts(args: argparse.Namespace) -> None:
     print(f"dataset written to {folder}")
 
 
+def track_fraction_option(p: argparse.ArgumentParser) -> None:
+    """``--track-fraction``: the baselines' tracking budget δ, for every command that runs them."""
+    p.add_argument(
+        "--track-fraction",
+        type=float,
+        default=DEFAULT_TRACK_FRACTION,
+        help=f"the baselines' tracking budget δ (fraction of T0; default {DEFAULT_TRACK_FRACTION})",
+    )
+
+
 def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.ArgumentParser:
     """The ``cdrl`` parser; without ``train_options``, ``cdrl train`` has none of its trainer
     options (``main`` builds them only for that command). ``prog`` is the command's name in its
@@ -417,7 +427,7 @@ def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.Arg
         "a run folder (every seed_*/ in it) or a checkpoint path",
     )
     p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
-    p.add_argument("--track-fraction", type=float, default=0.9, help="baselines' tracking budget δ (fraction of T0)")
+    track_fraction_option(p)
     p.add_argument("--num-envs", type=int, default=None, help="episodes run in parallel (default: all, up to 64)")
     common(p, 10)
     p.set_defaults(func=cmd_evaluate, outputs=("out",))
@@ -431,7 +441,7 @@ def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.Arg
     p.add_argument(
         "--cases", nargs="+", default=list(CASES), metavar="CASE", help=f"scenarios among {', '.join(CASES)} (default: all six)"
     )
-    p.add_argument("--track-fraction", type=float, default=0.9, help="the baselines' tracking budget δ (fraction of T0)")
+    track_fraction_option(p)
     p.add_argument("--sweep-episodes", type=int, default=3, help="episodes per δ of the Case I sweep (0: skip it)")
     common(p, 10)
     p.set_defaults(func=cmd_compare, outputs=("out",))
@@ -545,7 +555,7 @@ def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.Arg
     # Not --slots: that is an episode's length in evaluate, sweep, compare and reproduce.
     p.add_argument("--chunk-slots", type=int, default=2000, help="slots per call into the core (memory per call; default 2000)")
     p.add_argument("--episodes", type=int, default=None, help="whole episodes stored (default: one per env)")
-    p.add_argument("--track-fraction", type=float, default=0.9, help="the baselines' tracking budget δ (fraction of T0)")
+    track_fraction_option(p)
     p.add_argument("--seed", type=int, default=0, help="base seed (each shard's from numpy's SeedSequence)")
     p.add_argument("--out", type=Path, required=True, help="Parquet folder, or Minari's datasets root")
     p.add_argument(

@@ -31,6 +31,7 @@ from cdrl.envs.spaces import action_space, canonical_observation, observation_sp
 from cdrl.policies import Policy, action_space_of
 from cdrl.rollouts.collect import BUILT_IN, PolicySpec, RolloutBatch, iter_collect
 from cdrl.rollouts.episodes import INFO_COLUMNS, Episode, Transitions, episodes, episodes_per_env, slots_for
+from cdrl.scenarios import DEFAULT_TRACK_FRACTION
 
 FORMATS = ("parquet", "minari")
 # The leading underscore keeps the header out of what Arrow (pyarrow, pandas) reads as the
@@ -63,7 +64,7 @@ class DatasetSpec:
     episodes: int
     seed: int
     shards: int = 1
-    track_fraction: float = 0.9
+    track_fraction: float = DEFAULT_TRACK_FRACTION
     chunk: int | None = None
     observation: str = "centralized"
     """The observation the policy reads and the data hold (``per_target`` for the DQN agents)."""
@@ -245,7 +246,7 @@ def write_dataset(
     format: str = "parquet",
     dataset_id: str | None = None,
     shards: int = 1,
-    track_fraction: float = 0.9,
+    track_fraction: float = DEFAULT_TRACK_FRACTION,
     chunk: int | None = None,
     ray: bool = False,
     address: str | None = None,

@@ -16,6 +16,7 @@ from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_kind, canonical_observation, check_observation, dwell_times, observation_space
 from cdrl.envs.spaces import action_space as _action_space
 from cdrl.envs.vector import check_actions, fresh_seed, infos_of, rebuild, restore, seed_value
+from cdrl.scenarios import DEFAULT_TRACK_FRACTION
 
 
 class RadarEnv(gym.Env):
@@ -92,7 +93,7 @@ class RadarEnv(gym.Env):
         return out["observations"][0], float(out["rewards"][0]), bool(out["terminations"][0]), bool(out["truncations"][0]), info
 
     @guarded
-    def baseline_action(self, baseline: str, track_fraction: float = 0.9, price: float = 0.0) -> np.ndarray:
+    def baseline_action(self, baseline: str, track_fraction: float = DEFAULT_TRACK_FRACTION, price: float = 0.0) -> np.ndarray:
         """Dwell times (s) that ``"ea"``, ``"da"`` or ``"oa"`` picks for the next slot (``price``:
         as :meth:`cdrl.RadarVectorEnv.baseline_actions`)."""
         return self._core.baseline_actions(

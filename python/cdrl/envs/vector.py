@@ -17,6 +17,7 @@ from cdrl._core import VecEnv as _CoreVecEnv
 from cdrl.envs.guard import guarded
 from cdrl.envs.spaces import action_kind, canonical_observation, dwell_times, observation_space
 from cdrl.envs.spaces import action_space as _action_space
+from cdrl.scenarios import DEFAULT_TRACK_FRACTION
 
 #: Step outputs that are not the observation, reward or episode flags: every one is an info.
 #: Derived from the core's table (``radar_core::outputs``), so a new output needs no edit here.
@@ -272,7 +273,7 @@ class RadarVectorEnv(VectorEnv):
 
     @guarded
     def baseline_actions(
-        self, baseline: str, track_fraction: float | npt.ArrayLike = 0.9, price: float | npt.ArrayLike = 0.0
+        self, baseline: str, track_fraction: float | npt.ArrayLike = DEFAULT_TRACK_FRACTION, price: float | npt.ArrayLike = 0.0
     ) -> np.ndarray:
         """Dwell times (s), shape ``(num_envs, N)``, that ``"ea"``, ``"da"`` or ``"oa"`` picks for
         every env's next slot. ``track_fraction`` (δ ∈ [0, 1]) is one value for all envs or one

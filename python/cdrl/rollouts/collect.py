@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cdrl._core import MAX_COLLECT_BYTES, STEP_OUTPUTS, RolloutPolicy, Scenario
-from cdrl.baselines import BASELINES, _Baseline
+from cdrl.baselines import BASELINES, DEFAULT_TRACK_FRACTION, _Baseline
 from cdrl.envs.spaces import canonical_observation
 from cdrl.envs.vector import INFO_KEYS, RadarVectorEnv, infos_of
 from cdrl.policies import Policy, action_space_of
@@ -212,7 +212,7 @@ def iter_collect(
     seed: int = 0,
     *,
     record: Sequence[str] = FIELDS,
-    track_fraction: float | npt.ArrayLike = 0.9,
+    track_fraction: float | npt.ArrayLike = DEFAULT_TRACK_FRACTION,
     chunk: int | None = None,
     max_bytes: int = DEFAULT_MAX_BYTES,
     observation: str | None = None,
@@ -294,7 +294,7 @@ def collect(
     seed: int = 0,
     *,
     record: Sequence[str] = FIELDS,
-    track_fraction: float | npt.ArrayLike = 0.9,
+    track_fraction: float | npt.ArrayLike = DEFAULT_TRACK_FRACTION,
     chunk: int | None = None,
     max_bytes: int | None = None,
     observation: str | None = None,

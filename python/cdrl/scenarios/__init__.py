@@ -21,6 +21,7 @@ from cdrl._core import ConfigError, Scenario
 
 __all__ = [
     "CASES",
+    "DEFAULT_TRACK_FRACTION",
     "DENSE_CASES",
     "DENSE_NAMES",
     "NAMES",
@@ -56,6 +57,9 @@ DENSE_TRAINING: tuple[str, ...] = ("train_dense", "train_mixed")
 DENSE_CASES: tuple[str, ...] = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
 DENSE_NAMES: tuple[str, ...] = DENSE_TRAINING + DENSE_CASES
 NAMES: tuple[str, ...] = PAPER_NAMES + DENSE_NAMES
+#: The baselines' tracking budget δ (a fraction of T0) unless one is given: the paper's Θmax of
+#: every case (``reward.budget_limit``), so that a baseline spends what the constraint allows.
+DEFAULT_TRACK_FRACTION = 0.9
 #: The frozen test episodes: results on them are the reported ones, so no training may use one.
 TEST_SCENARIOS: tuple[str, ...] = CASES + REFERENCE_CASES + DENSE_CASES
 
