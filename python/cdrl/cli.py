@@ -21,10 +21,12 @@ import re
 import shutil
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cdrl import files, names, scenarios
+from cdrl import files, names, pretrained, scenarios
+from cdrl.arguments import add_arguments, arg, outputs
 from cdrl.baselines import BASELINE_NAMES, BASELINES, DEFAULT_TRACK_FRACTION, all_baselines
 from cdrl.datasets import FORMATS, write_dataset
 from cdrl.evaluation import EvaluationResult, SweepResult, evaluate_members, sweep
@@ -392,193 +394,208 @@ def cmd_rollouts(args: argparse.Namespace) -> None:
     print(f"dataset written to {folder}")
 
 
-def track_fraction_option(p: argparse.ArgumentParser) -> None:
-    """``--track-fraction``: the baselines' tracking budget δ, for every command that runs them."""
-    p.add_argument(
-        "--track-fraction",
-        type=float,
-        default=DEFAULT_TRACK_FRACTION,
+# Each subcommand's options, declared once as a dataclass (``cdrl.arguments``): the parser is
+# made from the fields, ``main`` checks the output folders they mark, the command reads them.
+SCENARIO_HELP = f"one of {', '.join(scenarios.NAMES)} or a .toml path"
+
+
+@dataclass(kw_only=True)
+class _Episodes:
+    episodes: int = arg(10, help="episodes per evaluation (default 10)")
+    seed: int = arg(0, help="base seed: episode k uses random stream (seed, k)")
+    out: Path = arg(Path("results"), help="output folder (default results/)", output=True)
+    slots: int | None = arg(None, help="episode length override (default: the scenario's)")
+
+
+@dataclass(kw_only=True)
+class _Baselines:
+    track_fraction: float = arg(
+        DEFAULT_TRACK_FRACTION,
         help=f"the baselines' tracking budget δ (fraction of T0; default {DEFAULT_TRACK_FRACTION})",
     )
 
 
-def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.ArgumentParser:
-    """The ``cdrl`` parser; without ``train_options``, ``cdrl train`` has none of its trainer
-    options (``main`` builds them only for that command). ``prog`` is the command's name in its
-    messages (``python -m experiments`` runs this parser with the experiments registered)."""
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.set_defaults(prog=prog)
-    from cdrl import __version__, pretrained
+@dataclass(kw_only=True)
+class _Ray:
+    ray: bool = arg(False, help="run on Ray (pip install 'cdrl[ray]')")
+    address: str | None = arg(None, help="with --ray: an existing Ray cluster (default: a local instance)")
 
-    parser.add_argument("--version", action="version", version=f"cdrl {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
 
-    def common(p: argparse.ArgumentParser, episodes: int) -> None:
-        p.add_argument("--episodes", type=int, default=episodes, help=f"episodes per evaluation (default {episodes})")
-        p.add_argument("--seed", type=int, default=0, help="base seed: episode k uses random stream (seed, k)")
-        p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
-        p.add_argument("--slots", type=int, default=None, help="episode length override (default: the scenario's)")
-
-    p = sub.add_parser("evaluate", help="evaluate one policy on one scenario and save the result")
-    p.add_argument(
-        "--policy",
-        required=True,
+@dataclass(kw_only=True)
+class EvaluateOptions(_Baselines, _Episodes):
+    policy: str = arg(
         help=f"{', '.join(BASELINES)}, {', '.join(pretrained.AGENTS)} (every shipped seed), one shipped seed (ddpg:0), "
-        "a run folder (every seed_*/ in it) or a checkpoint path",
+        "a run folder (every seed_*/ in it) or a checkpoint path"
     )
-    p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
-    track_fraction_option(p)
-    p.add_argument("--num-envs", type=int, default=None, help="episodes run in parallel (default: all, up to 64)")
-    common(p, 10)
-    p.set_defaults(func=cmd_evaluate, outputs=("out",))
+    scenario: str = arg("case1", help=SCENARIO_HELP)
+    num_envs: int | None = arg(None, help="episodes run in parallel (default: all, up to 64)")
 
-    p = sub.add_parser("sweep", help="EA, DA and OA for track fractions 0.1 … 0.9")
-    p.add_argument("--scenario", default="case1", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
-    common(p, 5)
-    p.set_defaults(func=cmd_sweep, outputs=("out",))
 
-    p = sub.add_parser("compare", help="EA, DA and OA on every scenario file: tables and figures")
-    p.add_argument(
-        "--cases", nargs="+", default=list(CASES), metavar="CASE", help=f"scenarios among {', '.join(CASES)} (default: all six)"
-    )
-    track_fraction_option(p)
-    p.add_argument("--sweep-episodes", type=int, default=3, help="episodes per δ of the Case I sweep (0: skip it)")
-    common(p, 10)
-    p.set_defaults(func=cmd_compare, outputs=("out",))
+@dataclass(kw_only=True)
+class SweepOptions(_Episodes):
+    episodes: int = arg(5, help="episodes per track fraction (default 5)")
+    scenario: str = arg("case1", help=SCENARIO_HELP)
 
-    p = sub.add_parser("train", help="train one of the --algo trainers (one seed or several), cdrl's or SB3's")
-    if train_options:
-        # Every option below --algo is a config field of some trainer (agents.options); building
-        # them imports the trainers, and with them torch, which the other commands need not.
-        from cdrl.agents import train_configs
-        from cdrl.agents import train_options as made
 
-        algos = tuple(train_configs())
-        # Checked in cmd_train (names.choose) rather than by argparse's choices: a one-line
-        # error with the closest name, in any case.
-        p.add_argument("--algo", required=True, metavar="ALGO", help=f"the trainer: {', '.join(algos)}")
-        options = made()
-        recipe = p.add_argument_group("the recipes' options")
-        other = p.add_argument_group(
-            "every other config field", "the trainers' remaining hyperparameters (docs: each trainer's config class)"
-        )
-        for opt in options.values():
-            opt.add_to(recipe if opt.spec.declared else other, _DEFAULT, algos)
-    p.add_argument(
-        "--seeds",
-        default=None,
+@dataclass(kw_only=True)
+class CompareOptions(_Baselines, _Episodes):
+    cases: list[str] = arg(list(CASES), metavar="CASE", help=f"scenarios among {', '.join(CASES)} (default: all six)")
+    sweep_episodes: int = arg(3, help="episodes per δ of the Case I sweep (0: skip it)")
+
+
+@dataclass(kw_only=True)
+class TrainOptions(_Ray):
+    seeds: str | None = arg(
+        None,
         help="several seeds, e.g. 0-9 or 0,3,5-7: trained as one population "
         "(or as Ray Tune trials with --ray), seed s written to OUT/seed_s/",
     )
-    p.add_argument("--out", type=Path, default=None, help="run folder, e.g. runs/ddpg")
-    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run in DIR (its checkpoints)")
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the run already in --out (its checkpoints, logs and seed_*/ folders are deleted first)",
+    out: Path | None = arg(None, help="run folder, e.g. runs/ddpg", output=True)
+    resume: Path | None = arg(None, metavar="DIR", help="continue the run in DIR (its checkpoints)", output=True)
+    overwrite: bool = arg(
+        False, help="replace the run already in --out (its checkpoints, logs and seed_*/ folders are deleted first)"
     )
-    p.add_argument(
-        "--allow-test-scenario",
-        action="store_true",
-        help="train on a test case (case*, dense_*) all the same: its results are then not held out",
+    allow_test_scenario: bool = arg(
+        False, help="train on a test case (case*, dense_*) all the same: its results are then not held out"
     )
-    p.add_argument("--ray", action="store_true", help="run the seeds as Ray Tune trials (pip install 'cdrl[ray]')")
-    p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
-    p.set_defaults(func=cmd_train, outputs=("out", "resume"))
 
-    p = sub.add_parser(
-        "reproduce",
-        help="the paper's comparison: every shipped agent, EA, DA and OA on Cases I-IV (and the dense cases)",
-    )
-    p.add_argument("--train", action="store_true", help="retrain every shipped agent first (runs/<agent>), --seeds seeds each")
-    p.add_argument(
-        "--seeds", type=int, default=None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)"
-    )
-    p.add_argument("--sweep-episodes", type=int, default=3, help="episodes per δ of the Case I sweep (0: skip it)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="processes for the evaluation (default: one per core, at most 2; the numbers do not depend on it)",
-    )
-    common(p, 10)
-    p.set_defaults(func=cmd_reproduce, outputs=("out",))
 
-    p = sub.add_parser(
-        "check-recipe",
-        help="train fresh seeds of a shipped agent's recipe and check them against the shipped seeds on every case",
+@dataclass(kw_only=True)
+class ReproduceOptions(_Episodes):
+    train: bool = arg(False, help="retrain every shipped agent first (runs/<agent>), --seeds seeds each")
+    seeds: int | None = arg(None, help="how many seeds of each agent (default: every shipped seed; 5 with --train)")
+    sweep_episodes: int = arg(3, help="episodes per δ of the Case I sweep (0: skip it)")
+    workers: int | None = arg(
+        None, help="processes for the evaluation (default: one per core, at most 2; the numbers do not depend on it)"
     )
-    p.add_argument("agent", help=f"a shipped agent: {', '.join(pretrained.AGENTS)}")
-    p.add_argument("--seeds", default="5-9", help="the fresh seeds, e.g. 5-9 (none of them shipped; default 5-9)")
-    p.add_argument(
-        "--trained",
-        type=Path,
-        default=None,
-        help="a population folder of the fresh seeds already trained with the recipe (skips the training)",
-    )
-    p.add_argument(
-        "--against",
-        type=Path,
-        default=None,
-        help="a population folder to check against instead of the shipped seeds (seeds about to be shipped)",
-    )
-    p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per seed and case (default 10)")
-    p.add_argument(
-        "--out", type=Path, required=True, help="folder for check.md, check.json, the runs and (unless --trained) the training"
-    )
-    p.set_defaults(func=cmd_check_recipe, outputs=("out",))
 
-    p = sub.add_parser("tune", help="hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)")
-    p.add_argument("--algo", required=True, help="a cdrl trainer (as `cdrl train --algo`)")
-    p.add_argument("--space", type=Path, required=True, help="search-space TOML ([search] and [space.FIELD] tables)")
-    p.add_argument("--scenario", default="train", help="training scenario (never a case file)")
-    p.add_argument("--steps", type=int, default=None, help="env steps per seed and trial")
-    p.add_argument("--out", type=Path, required=True, help="experiment folder (Tune's state in OUT/tune/)")
-    p.add_argument("--address", default=None, help="an existing Ray cluster (default: a local instance)")
-    p.add_argument("--allow-test-scenario", action="store_true", help="search on a test case all the same")
-    p.set_defaults(func=cmd_tune, outputs=("out",))
 
-    p = sub.add_parser("ship", help="maintainers: export runs/<agent>/seed_*/ as the shipped agents (source tree)")
-    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder with one <agent>/ population run per shipped agent")
-    p.set_defaults(func=cmd_ship)
+@dataclass(kw_only=True)
+class CheckRecipeOptions:
+    agent: str = arg(help=f"a shipped agent: {', '.join(pretrained.AGENTS)}", positional=True)
+    seeds: str = arg("5-9", help="the fresh seeds, e.g. 5-9 (none of them shipped; default 5-9)")
+    trained: Path | None = arg(
+        None, help="a population folder of the fresh seeds already trained with the recipe (skips the training)"
+    )
+    against: Path | None = arg(
+        None, help="a population folder to check against instead of the shipped seeds (seeds about to be shipped)"
+    )
+    episodes: int = arg(10, help="evaluation episodes per seed and case (default 10)")
+    out: Path = arg(help="folder for check.md, check.json, the runs and (unless --trained) the training", output=True)
 
-    p = sub.add_parser("rollouts", help="a dataset of rollouts of a built-in policy or a shipped agent (Parquet or Minari)")
-    p.add_argument(
-        "--policy",
-        required=True,
+
+@dataclass(kw_only=True)
+class TuneOptions:
+    algo: str = arg(help="a cdrl trainer (as `cdrl train --algo`)")
+    space: Path = arg(help="search-space TOML ([search] and [space.FIELD] tables)")
+    scenario: str = arg("train", help="training scenario (never a case file)")
+    steps: int | None = arg(None, help="env steps per seed and trial")
+    out: Path = arg(help="experiment folder (Tune's state in OUT/tune/)", output=True)
+    address: str | None = arg(None, help="an existing Ray cluster (default: a local instance)")
+    allow_test_scenario: bool = arg(False, help="search on a test case all the same")
+
+
+@dataclass(kw_only=True)
+class ShipOptions:
+    runs: Path = arg(Path("runs"), help="folder with one <agent>/ population run per shipped agent")
+
+
+@dataclass(kw_only=True)
+class RolloutsOptions(_Baselines, _Ray):
+    policy: str = arg(
         help="ea, da, oa (at --track-fraction), random, or a shipped agent's seed such as dqn:0 "
         "(its own observation and actions: per-target rows for the DQN agents), or dqn:0:levels "
-        "(a DQN seed's greedy dwell levels as the actions, without its scan-floor cap)",
+        "(a DQN seed's greedy dwell levels as the actions, without its scan-floor cap)"
     )
-    p.add_argument("--scenario", default="train", help=f"one of {', '.join(scenarios.NAMES)} or a .toml path")
-    p.add_argument("--num-envs", type=int, default=1024, help="envs stepped together (default 1024)")
+    scenario: str = arg("train", help=SCENARIO_HELP)
+    num_envs: int = arg(1024, help="envs stepped together (default 1024)")
     # Not --slots: that is an episode's length in evaluate, sweep, compare and reproduce.
-    p.add_argument("--chunk-slots", type=int, default=2000, help="slots per call into the core (memory per call; default 2000)")
-    p.add_argument("--episodes", type=int, default=None, help="whole episodes stored (default: one per env)")
-    track_fraction_option(p)
-    p.add_argument("--seed", type=int, default=0, help="base seed (each shard's from numpy's SeedSequence)")
-    p.add_argument("--out", type=Path, required=True, help="Parquet folder, or Minari's datasets root")
-    p.add_argument(
-        "--format",
+    chunk_slots: int = arg(2000, help="slots per call into the core (memory per call; default 2000)")
+    episodes: int | None = arg(None, help="whole episodes stored (default: one per env)")
+    seed: int = arg(0, help="base seed (each shard's from numpy's SeedSequence)")
+    out: Path = arg(help="Parquet folder, or Minari's datasets root", output=True)
+    format: str = arg(
+        FORMATS[0],
         choices=FORMATS,
-        default=FORMATS[0],
-        help="parquet: Parquet files, one row per transition, in --out; minari: a Minari dataset with --out its datasets root "
-        "(default parquet)",
+        help="parquet: Parquet files, one row per transition, in --out; minari: a Minari dataset with --out its datasets "
+        "root (default parquet)",
     )
-    p.add_argument("--dataset-id", default=None, help="Minari id (default cdrl/<scenario>/<policy>-v0)")
-    p.add_argument("--shards", type=int, default=1, help="independently seeded parts (one Ray task each with --ray)")
-    p.add_argument("--ray", action="store_true", help="run the shards as Ray tasks (pip install 'cdrl[ray]')")
-    p.add_argument("--address", default=None, help="with --ray: an existing Ray cluster (default: a local instance)")
-    p.set_defaults(func=cmd_rollouts, outputs=("out",))
+    dataset_id: str | None = arg(None, help="Minari id (default cdrl/<scenario>/<policy>-v0)")
+    shards: int = arg(1, help="independently seeded parts (one Ray task each with --ray)")
 
-    p = sub.add_parser("plot", help="draw the figures of a saved result, sweep, results folder or training run")
-    p.add_argument(
-        "result_dir",
-        type=Path,
+
+@dataclass(kw_only=True)
+class PlotOptions:
+    # Checks its own folder: an input that it writes into.
+    result_dir: Path = arg(
         help="a folder cdrl wrote (train, evaluate, sweep, compare, reproduce; figures beside what it holds) or a sweep's .json",
+        positional=True,
     )
-    p.set_defaults(func=cmd_plot)  # checks its own folder (an input that it writes into)
+
+
+#: Every subcommand: its options, what runs it and its line in ``cdrl --help``.
+COMMANDS: dict[str, tuple[type, Callable[[argparse.Namespace], None], str]] = {
+    "evaluate": (EvaluateOptions, cmd_evaluate, "evaluate one policy on one scenario and save the result"),
+    "sweep": (SweepOptions, cmd_sweep, "EA, DA and OA for track fractions 0.1 … 0.9"),
+    "compare": (CompareOptions, cmd_compare, "EA, DA and OA on every scenario file: tables and figures"),
+    "train": (TrainOptions, cmd_train, "train one of the --algo trainers (one seed or several), cdrl's or SB3's"),
+    "reproduce": (
+        ReproduceOptions,
+        cmd_reproduce,
+        "the paper's comparison: every shipped agent, EA, DA and OA on Cases I-IV (and the dense cases)",
+    ),
+    "check-recipe": (
+        CheckRecipeOptions,
+        cmd_check_recipe,
+        "train fresh seeds of a shipped agent's recipe and check them against the shipped seeds on every case",
+    ),
+    "tune": (TuneOptions, cmd_tune, "hyperparameter search on Ray Tune (objective: held-out utility IQM across seeds)"),
+    "ship": (ShipOptions, cmd_ship, "maintainers: export runs/<agent>/seed_*/ as the shipped agents (source tree)"),
+    "rollouts": (
+        RolloutsOptions,
+        cmd_rollouts,
+        "a dataset of rollouts of a built-in policy or a shipped agent (Parquet or Minari)",
+    ),
+    "plot": (PlotOptions, cmd_plot, "draw the figures of a saved result, sweep, results folder or training run"),
+}
+
+
+def build_parser(train_options: bool = True, prog: str = "cdrl") -> argparse.ArgumentParser:
+    """The ``cdrl`` parser, one subparser per :data:`COMMANDS` entry; without
+    ``train_options``, ``cdrl train`` has none of its trainer options (``main`` builds them only
+    for that command). ``prog`` is the command's name in its messages (``python -m
+    experiments`` runs this parser with the experiments registered)."""
+    from cdrl import __version__
+
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.set_defaults(prog=prog)
+    parser.add_argument("--version", action="version", version=f"cdrl {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (options, func, help_line) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_line)
+        if name == "train" and train_options:
+            _add_trainer_options(p)
+        add_arguments(p, options)
+        p.set_defaults(func=func, outputs=outputs(options))
     return parser
+
+
+def _add_trainer_options(p: argparse.ArgumentParser) -> None:
+    """``cdrl train``'s --algo and every trainer's config fields (``agents.options``)."""
+    # Building them imports the trainers, and with them torch, which the other commands need not.
+    from cdrl.agents import train_configs
+    from cdrl.agents import train_options as made
+
+    algos = tuple(train_configs())
+    # Checked in cmd_train (names.choose) rather than by argparse's choices: a one-line error
+    # with the closest name, in any case.
+    p.add_argument("--algo", required=True, metavar="ALGO", help=f"the trainer: {', '.join(algos)}")
+    recipe = p.add_argument_group("the recipes' options")
+    other = p.add_argument_group(
+        "every other config field", "the trainers' remaining hyperparameters (docs: each trainer's config class)"
+    )
+    for opt in made().values():
+        opt.add_to(recipe if opt.spec.declared else other, _DEFAULT, algos)
 
 
 def preflight(args: argparse.Namespace) -> None:
