@@ -417,7 +417,9 @@ class _Baselines:
 
 @dataclass(kw_only=True)
 class _Ray:
-    ray: bool = arg(False, help="run on Ray (pip install 'cdrl[ray]')")
+    ray: bool = arg(
+        False, help="run on Ray: train's seeds as Ray Tune trials, rollouts' shards as Ray tasks (pip install 'cdrl[ray]')"
+    )
     address: str | None = arg(None, help="with --ray: an existing Ray cluster (default: a local instance)")
 
 
