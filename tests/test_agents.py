@@ -9,7 +9,7 @@ import torch
 
 import cdrl
 from cdrl import agents
-from cdrl.agents import checkpoint, ddpg, dqn
+from cdrl.agents import checkpoint, ddpg, dqn, occupancy
 from cdrl.agents.networks import Actor, soft_update
 from cdrl.agents.scaling import Scaling
 from cdrl.policies import action_space_of
@@ -39,13 +39,13 @@ def test_scaling() -> None:
 
 def test_ddpg_warmup_and_executed_fractions() -> None:
     occupied = torch.tensor([[True, False, True, False, False], [False] * 5, [True] * 5]).repeat_interleave(200, dim=0)
-    f = ddpg.simplex_splits(torch.empty(600, 6).exponential_(generator=torch.Generator().manual_seed(0)), occupied)
+    f = occupancy.simplex_splits(torch.empty(600, 6).exponential_(generator=torch.Generator().manual_seed(0)), occupied)
     assert (f[200:400] == 0).all() and (f[:200, [1, 3, 4]] == 0).all()
     assert (f >= 0).all() and (f.sum(dim=1) <= 1 + 1e-6).all()
     # uniform on the simplex of (2 slots, scan): each share has mean 1/3
     np.testing.assert_allclose(f[:200, [0, 2]].mean(dim=0).numpy(), 1 / 3, atol=0.05)
     raw = np.array([[0.9, 0.7, 0.6, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0, 0.0]], np.float32)
-    executed = ddpg.executed_fractions(raw, np.array([[True, False, True, False, False], [True, True, False, False, False]]))
+    executed = occupancy.executed_fractions(raw, np.array([[True, False, True, False, False], [True, True, False, False, False]]))
     np.testing.assert_allclose(executed, [[0.6, 0, 0.4, 0, 0], [0.2, 0.3, 0, 0, 0]], rtol=1e-6)
 
 

@@ -99,7 +99,8 @@ def test_ddpg_stores_n_step_transitions_of_its_own_steps() -> None:
     observation and executed fractions, its discounted scaled rewards and the observation n
     steps on — across the NEXT_STEP resets of 12-slot episodes."""
     from cdrl import scenarios
-    from cdrl.agents.ddpg import DDPG, DDPGConfig, executed_fractions_t
+    from cdrl.agents.ddpg import DDPG, DDPGConfig
+    from cdrl.agents.occupancy import executed_fractions_t
     from cdrl.agents.population import member_seeds
     from cdrl.envs import RadarVectorEnv
 

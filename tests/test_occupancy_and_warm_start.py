@@ -9,7 +9,7 @@ import torch
 
 import cdrl
 from cdrl import agents
-from cdrl.agents import ddpg, dqn
+from cdrl.agents import ddpg, dqn, occupancy
 from cdrl.agents.batched import BatchedMLP
 from cdrl.agents.networks import Actor
 from cdrl.agents.occupancy import LevelActions, cap_track_time, fill_track_time
@@ -100,10 +100,10 @@ def test_capped_ddpg_trains_stores_and_acts_within_the_cap(tmp_path) -> None:
     the policies' (single and stacked) never sum above the cap, and keep their proportions."""
     f = torch.tensor([[0.6, 0.5, 0.3], [0.2, 0.1, 0.1]])
     occupied = torch.tensor([[True, True, False], [True, True, True]])
-    executed = ddpg.executed_fractions_t(f, occupied, 0.9)
+    executed = occupancy.executed_fractions_t(f, occupied, 0.9)
     torch.testing.assert_close(executed[0], torch.tensor([0.6, 0.5, 0.0]) * (0.9 / 1.1))
     assert torch.equal(executed[1], f[1])  # within the cap: as proposed
-    assert torch.equal(ddpg.executed_fractions_t(f, occupied), ddpg.executed_fractions_t(f, occupied, 1.0))
+    assert torch.equal(occupancy.executed_fractions_t(f, occupied), occupancy.executed_fractions_t(f, occupied, 1.0))
     config = ddpg.DDPGConfig(**TINY, max_track_fraction=0.8)
     [path] = ddpg.train(config, tmp_path / "ddpg", progress=False)
     state = agents.checkpoint.load(path)

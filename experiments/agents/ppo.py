@@ -51,8 +51,9 @@ import torch
 from cdrl import scenarios
 from cdrl.agents.bank import BudgetBank
 from cdrl.agents.batched import BatchedMLP, load_optimizer_member_state, optimizer_member_state
-from cdrl.agents.ddpg import DDPGPolicy, capped, executed_fractions_t, features
+from cdrl.agents.ddpg import DDPGPolicy, features
 from cdrl.agents.networks import Actor, layer_sizes, mlp
+from cdrl.agents.occupancy import capped, executed_fractions_t
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling

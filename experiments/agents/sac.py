@@ -29,8 +29,9 @@ from typing import Any
 import torch
 
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
-from cdrl.agents.ddpg import DDPG, DDPGConfig, DDPGPolicy, executed_fractions_t
+from cdrl.agents.ddpg import DDPG, DDPGConfig, DDPGPolicy
 from cdrl.agents.networks import Actor, Critic, soft_update
+from cdrl.agents.occupancy import executed_fractions_t
 from cdrl.agents.population import MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.training import run_members

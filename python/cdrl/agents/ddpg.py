@@ -26,7 +26,7 @@ from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_option
-from cdrl.agents.occupancy import check_track_fraction
+from cdrl.agents.occupancy import capped, check_track_fraction, executed_fractions_t, simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -201,40 +201,6 @@ class StackedDDPGPolicy:
         k = self.members
         fractions = torch.sigmoid(self._forward(s.view(k, self.envs_each, -1))).reshape(k * self.envs_each, -1)
         return capped(fractions.double(), observations, self.cap).numpy() * self.scaling.revisit_interval_s
-
-
-def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
-    """Dwell fractions uniform on the simplex of (occupied slots, scan), from i.i.d. standard
-    exponential draws ``(..., N + 1)`` (normalised exponentials are Dirichlet(1, …, 1)): empty
-    slots get 0 and every radar spends at most T0, so the warm-up does not drive λ up for nothing."""
-    e = torch.cat([exponentials[..., :-1] * occupied, exponentials[..., -1:]], dim=-1)
-    return e[..., :-1] / e.sum(dim=-1, keepdim=True)
-
-
-def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor, cap: float | torch.Tensor | None = None) -> torch.Tensor:
-    """What the env executes (docs/model.md §6): empty slots 0, scaled down to sum 1 when above;
-    with a ``cap`` (the agent's scan floor, in (0, 1]; or one per env, shaped to broadcast over
-    the slots), scaled down to sum ``cap`` when above."""
-    f = fraction * occupied
-    total = f.sum(-1, keepdim=True)
-    return f / torch.clamp(total if cap is None else total / cap, min=1.0)
-
-
-def capped(fractions: torch.Tensor, observations: np.ndarray, cap: float | torch.Tensor | None) -> torch.Tensor:
-    """A policy's dwell fractions ``(E, N)`` for the centralized ``observations`` with the scan
-    floor ``cap`` (one for all, or ``(E, 1)``, one per env) applied (:func:`executed_fractions_t`);
-    unchanged without one (the env then scales a sum above 1 itself)."""
-    if cap is None:
-        return fractions
-    n = fractions.shape[-1]
-    occupied = torch.from_numpy(np.asarray(observations)[:, observation_layout("centralized", n).weighted_cost] > 0)
-    return executed_fractions_t(fractions, occupied, cap)
-
-
-def executed_fractions(fraction: np.ndarray, occupied: np.ndarray) -> np.ndarray:
-    """:func:`executed_fractions_t` on numpy arrays, as float32."""
-    f = executed_fractions_t(torch.from_numpy(np.asarray(fraction)), torch.from_numpy(np.asarray(occupied)))
-    return f.numpy().astype(np.float32)
 
 
 class DDPG:

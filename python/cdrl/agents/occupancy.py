@@ -1,5 +1,6 @@
-"""How a per-target agent's dwell levels become the radar's dwell times, with a cap on the
-share of a slot that tracking may take.
+"""How an agent's request occupies a slot: a per-target agent's dwell levels as the radar's
+dwell times, a centralized agent's dwell fractions as the env executes them, both with the cap
+on the share of a slot that tracking may take, and the warm-up's random splits of a slot.
 
 The env executes any request whose dwells sum to at most T0 as asked and scales a larger one
 to T0 (docs/model.md §6), so a request of T0 or more leaves no time to search. M-of-N
@@ -22,8 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 
-from cdrl.envs.spaces import level_dwell_times
+from cdrl.envs.spaces import level_dwell_times, observation_layout
 
 
 def cap_track_time(dwells: np.ndarray, cap_s: float) -> np.ndarray:
@@ -88,3 +90,37 @@ class LevelActions:
         if self.fill:
             return fill_track_time(dwells, self.max_track_fraction * self.revisit_interval_s)
         return cap_track_time(dwells, self.max_track_fraction * self.revisit_interval_s)
+
+
+def simplex_splits(exponentials: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
+    """Dwell fractions uniform on the simplex of (occupied slots, scan), from i.i.d. standard
+    exponential draws ``(..., N + 1)`` (normalised exponentials are Dirichlet(1, …, 1)): empty
+    slots get 0 and every radar spends at most T0, so the warm-up does not drive λ up for nothing."""
+    e = torch.cat([exponentials[..., :-1] * occupied, exponentials[..., -1:]], dim=-1)
+    return e[..., :-1] / e.sum(dim=-1, keepdim=True)
+
+
+def executed_fractions_t(fraction: torch.Tensor, occupied: torch.Tensor, cap: float | torch.Tensor | None = None) -> torch.Tensor:
+    """What the env executes (docs/model.md §6): empty slots 0, scaled down to sum 1 when above;
+    with a ``cap`` (the agent's scan floor, in (0, 1]; or one per env, shaped to broadcast over
+    the slots), scaled down to sum ``cap`` when above."""
+    f = fraction * occupied
+    total = f.sum(-1, keepdim=True)
+    return f / torch.clamp(total if cap is None else total / cap, min=1.0)
+
+
+def capped(fractions: torch.Tensor, observations: np.ndarray, cap: float | torch.Tensor | None) -> torch.Tensor:
+    """A policy's dwell fractions ``(E, N)`` for the centralized ``observations`` with the scan
+    floor ``cap`` (one for all, or ``(E, 1)``, one per env) applied (:func:`executed_fractions_t`);
+    unchanged without one (the env then scales a sum above 1 itself)."""
+    if cap is None:
+        return fractions
+    n = fractions.shape[-1]
+    occupied = torch.from_numpy(np.asarray(observations)[:, observation_layout("centralized", n).weighted_cost] > 0)
+    return executed_fractions_t(fractions, occupied, cap)
+
+
+def executed_fractions(fraction: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    """:func:`executed_fractions_t` on numpy arrays, as float32."""
+    f = executed_fractions_t(torch.from_numpy(np.asarray(fraction)), torch.from_numpy(np.asarray(occupied)))
+    return f.numpy().astype(np.float32)

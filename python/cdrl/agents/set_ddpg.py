@@ -55,8 +55,8 @@ from torch import nn
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
-from cdrl.agents.ddpg import simplex_splits
 from cdrl.agents.networks import mlp, soft_update
+from cdrl.agents.occupancy import simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
