@@ -113,7 +113,7 @@ def test_smoke_checkpoint_and_resume(module, extra: dict, tmp_path: Path) -> Non
     other_config = other.DDPGConfig(**TINY) if other is ddpg else other.DQNConfig(**TINY)
     with pytest.raises(ValueError, match="checkpoint, not"):
         other.train(other_config, tmp_path / "run", resume=True, progress=False)
-    checkpoint.export_policy(path, tmp_path / "policy" / "checkpoint.pt")
+    agents.export_policy(path, tmp_path / "policy" / "checkpoint.pt")
     np.testing.assert_array_equal(agents.load(tmp_path / "policy").act(obs, env), agents.load(path).act(obs, env))
     with pytest.raises(ValueError, match="policy only"):
         module.train(config, tmp_path / "policy", resume=True, progress=False)

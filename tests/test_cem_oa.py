@@ -167,7 +167,7 @@ def test_a_short_search_writes_a_safe_checkpoint_and_log_and_repeats_itself(tmp_
     assert len(log) == 3 and "eval_utility" in log[0] and "rule_cap" in log[0]
     policy = agents.load(first.parent)
     assert policy.name == "CEM-OA" and isinstance(policy, CemOaPolicy)
-    exported = checkpoint.export_policy(first, tmp_path / "policy.pt")
+    exported = agents.export_policy(first, tmp_path / "policy.pt")
     assert agents.load(exported).rules == policy.rules
 
 
@@ -201,7 +201,7 @@ def test_a_resumed_search_is_the_uninterrupted_one(tmp_path: Path) -> None:
         assert len(rows) == 5 and rows[1:3] != rows[3:]  # two rows, then two more, one header
     with pytest.raises(ValueError, match="already at 4 generations"):
         cem_oa.train(config, tmp_path / "split", seeds=[1], resume=True, progress=False)
-    policy_file = checkpoint.export_policy(straight[0], tmp_path / "policy" / "checkpoint.pt")
+    policy_file = agents.export_policy(straight[0], tmp_path / "policy" / "checkpoint.pt")
     assert "optimizers" not in checkpoint.load(policy_file) and "generator" not in checkpoint.load(policy_file)
     with pytest.raises(ValueError, match="cannot resume"):
         cem_oa.train(dataclasses.replace(config, generations=5), policy_file.parent, resume=True, progress=False)

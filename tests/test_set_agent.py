@@ -124,7 +124,7 @@ def test_trains_resumes_exports_and_acts_at_any_number_of_track_slots(tmp_path: 
     config.total_steps = 1440
     set_ddpg.train(config, tmp_path / "run", seeds=[0, 1], resume=True, progress=False)
     assert checkpoint.load(paths[0])["env_steps"] == 1440
-    exported = checkpoint.export_policy(paths[0], tmp_path / "policy.pt")
+    exported = agents.export_policy(paths[0], tmp_path / "policy.pt")
     env = cdrl.RadarVectorEnv(2, "dense_10", seed=4)
     o, _ = env.reset(seed=4)
     np.testing.assert_array_equal(agents.load(exported).act(o, env), agents.load(paths[0]).act(o, env))

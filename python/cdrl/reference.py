@@ -25,6 +25,7 @@ import numpy as np
 
 from cdrl import scenarios
 from cdrl._core import ActionError, Scenario
+from cdrl.envs.spaces import canonical_observation
 
 BOLTZMANN = 1.380649e-23
 
@@ -134,8 +135,6 @@ class ReferenceRadarEnv:
         noise: tuple[Any, Any] | None = None,
         **overrides: Any,
     ) -> None:
-        from cdrl.envs.spaces import canonical_observation
-
         observation = canonical_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
         self.c = tomllib.loads(self.scenario.to_toml())

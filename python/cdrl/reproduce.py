@@ -318,7 +318,7 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
         shutil.rmtree(target / name, ignore_errors=True)
         (target / name).mkdir(parents=True)
         for s, folder in folders:
-            checkpoint.export_policy(folder / "checkpoint.pt", target / name / f"seed_{s}.pt")
+            agents.export_policy(folder / "checkpoint.pt", target / name / f"seed_{s}.pt")
             shutil.copy(folder / "log.csv", target / name / f"seed_{s}_log.csv")
         lines += [
             f"## {pretrained.AGENTS[name].title} (`{name}/seed_<s>.pt`)",

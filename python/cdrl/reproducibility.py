@@ -29,6 +29,7 @@ from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import Policy
 from cdrl.reporting import TITLES, MethodResults, verdicts
+from cdrl.reproduce import evaluate_methods
 from cdrl.scenarios import CASES
 
 #: The relative gap allowed between the fresh and the shipped seeds' utility IQM in a case.
@@ -124,8 +125,6 @@ def check(
     (evaluation seed ``seed``: the same episodes for every method). Saves the runs under
     ``out/runs`` when given. ``overrides`` change every case's scenario (e.g. shorter
     episodes, ``time={"episode_slots": 300}``, for a smoke run)."""
-    from cdrl.reproduce import evaluate_methods
-
     if agent not in pretrained.AGENTS:
         raise ValueError(f"unknown shipped agent {agent!r}; shipped: {', '.join(pretrained.AGENTS)}")
     shipped: list[tuple[int | None, Policy]] = list(agents.load_seeds(agent if against is None else Path(against)))

@@ -20,7 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cdrl import pretrained
 from cdrl.policies import Policy
+
+# The trainers and the checkpoint format import torch: the functions below import them when
+# they need them, so that `import cdrl.agents` (the names users type, the command line's
+# parser) stays free of torch.
 
 if TYPE_CHECKING:
     from cdrl.agents.options import TrainOption
@@ -40,7 +45,7 @@ class Trainer:
     policy: Callable[[dict[str, Any]], Policy]
     """The policy of a loaded checkpoint."""
     acting_networks: tuple[str, ...]
-    """The checkpoint's networks a policy file keeps (``checkpoint.export_policy``)."""
+    """The checkpoint's networks a policy file keeps (``export_policy``)."""
     effort: Callable[[dict[str, Any]], tuple[str, str]]
     """What a checkpoint's training took, in the trainer's own units: the work per seed and the
     wall time (``TRAINING.md``)."""
@@ -124,6 +129,15 @@ def load(path: str | Path) -> Policy:
     return _policy(checkpoint.load(p), p)
 
 
+def export_policy(source: str | Path, target: str | Path) -> Path:
+    """Writes the policy part of training checkpoint ``source`` to ``target``, keeping the
+    networks its trainer acts with (:func:`cdrl.agents.checkpoint.export_policy`)."""
+    from cdrl.agents import checkpoint
+
+    keep = trainer_of(checkpoint.load(source), source).acting_networks
+    return checkpoint.export_policy(source, target, keep)
+
+
 def trainer_of(state: dict[str, Any], path: str | Path) -> Trainer:
     """The trainer that wrote checkpoint ``state`` (read from ``path``)."""
     from cdrl.agents import checkpoint
@@ -167,7 +181,6 @@ def seed_folders(path: str | Path) -> list[tuple[int, Path]]:
 def load_seeds(spec: str | Path) -> list[tuple[int, Policy]]:
     """Every seed's policy: a shipped agent's name (``"ddpg"``, ``"dqn"``, ``"cem-oa"``), a population run
     folder (``seed_*/checkpoint.pt``), or a single checkpoint (its own seed)."""
-    from cdrl import pretrained
     from cdrl.agents import checkpoint
 
     if isinstance(spec, str) and spec in pretrained.AGENTS:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -94,15 +95,13 @@ def load(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def export_policy(source: str | Path, target: str | Path) -> Path:
-    """Writes the policy part of training checkpoint ``source`` to ``target``: the acting
-    network, scaling and provenance (config, seed, counters), without critics, target networks,
-    optimizer moments or generator state. A policy file evaluates like its training checkpoint
-    but cannot resume training."""
-    from cdrl.agents import trainer_of
-
+def export_policy(source: str | Path, target: str | Path, keep: Sequence[str]) -> Path:
+    """Writes the policy part of training checkpoint ``source`` to ``target``: the networks
+    ``keep`` names (the acting ones, its trainer's ``acting_networks``: :func:`cdrl.agents.export_policy`
+    looks them up), scaling and provenance (config, seed, counters), without critics, target
+    networks, optimizer moments or generator state. A policy file evaluates like its training
+    checkpoint but cannot resume training."""
     state = load(source)
-    keep = trainer_of(state, source).acting_networks
     policy = {k: v for k, v in state.items() if k not in TRAINING_ONLY}
     policy["networks"] = {k: state["networks"][k] for k in keep}
     policy["policy_only"] = True

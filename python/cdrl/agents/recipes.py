@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from cdrl import scenarios
 from cdrl.agents import train_options, trainers
 from cdrl.pretrained import Recipe
 
@@ -21,8 +22,6 @@ def config(recipe: Recipe) -> Any:
 def trains_dense(recipe: Recipe) -> bool:
     """Whether the recipe trains on a dense scenario (docs/model.md §10): its agent is meant for
     any number of track slots, and the dense cases are among its tests."""
-    from cdrl import scenarios
-
     return str(config(recipe).scenario) in scenarios.DENSE_NAMES
 
 

@@ -26,7 +26,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cdrl.agents import checkpoint
+from cdrl.agents import checkpoint, trainers
+from cdrl.agents.population import parse_seeds
 from cdrl.agents.training import member_dirs
 
 
@@ -47,8 +48,6 @@ def _init(address: str | None) -> None:
 
 def _trainer(algo: str) -> Any:
     """cdrl trainer ``algo`` (``agents.trainers``)."""
-    from cdrl.agents import trainers
-
     known = trainers()
     if algo not in known:
         raise ValueError(f"unknown algorithm {algo!r}; expected one of {', '.join(known)}")
@@ -145,8 +144,6 @@ def _tune_domain(spec: dict[str, Any]) -> Any:
 def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: str | Path, address: str | None = None) -> dict:
     """Searches the space in ``space_file`` (see :func:`load_space`); returns the best trial's
     config overrides and objective. Each trial writes its population under ``out/tune/``."""
-    from cdrl.agents.population import parse_seeds
-
     search, space = load_space(space_file)
     fields = {f.name for f in dataclasses.fields(config)}
     unknown = sorted(set(space) - fields)

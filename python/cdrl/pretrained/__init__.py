@@ -3,7 +3,7 @@ for how they were trained). ``<name>/seed_<s>.pt`` is seed s of the agent :data:
 (``ddpg``: CDRL-DDPG, ``dqn``: CDRL-DQL, ``cem-oa``: CEM-OA, our extra row beyond the paper,
 ``set``: CDRL-SET, the agent for any number of track slots),
 each with its training log ``seed_<s>_log.csv``; the files hold the policy only
-(``agents.checkpoint.export_policy``)."""
+(``agents.export_policy``)."""
 
 from __future__ import annotations
 
