@@ -19,8 +19,7 @@ from typing import Any
 import torch
 
 from cdrl.agents.batched import clip_member_norms
-from cdrl.agents.occupancy import check_track_fraction
-from cdrl.agents.options import option
+from cdrl.agents.occupancy import check_track_fraction, track_fraction_option
 from cdrl.agents.population import MemberGenerators
 from cdrl.agents.training import TrainConfig, check_positive_integers
 
@@ -51,9 +50,7 @@ class OnPolicyConfig(TrainConfig):
     max_grad_norm: float = 10.0
     """Each member's gradient is scaled down to this norm (over all its parameters) when longer
     (``batched.clip_member_norms``)."""
-    max_track_fraction: float | None = option(
-        0.9, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
-    )
+    max_track_fraction: float | None = track_fraction_option(0.9)
     """The agents' cap on Σ τ / T0 per slot (``agents.occupancy``'s scan floor); ``None``: none."""
 
     @property

@@ -26,7 +26,7 @@ from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_option
-from cdrl.agents.occupancy import capped, check_track_fraction, executed_fractions_t, simplex_splits
+from cdrl.agents.occupancy import capped, check_track_fraction, executed_fractions_t, simplex_splits, track_fraction_option
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -89,9 +89,7 @@ class DDPGConfig(TrainConfig, NStepOption):
     """Env steps after ``learning_starts`` in which only the critic learns: a warm-started
     actor would otherwise follow the gradient of an untrained critic away from its start
     (at 10, without it, every seed fell below EA in Case I within 150 000 steps)."""
-    max_track_fraction: float | None = option(
-        0.9, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
-    )
+    max_track_fraction: float | None = track_fraction_option(0.9)
     """The actor's cap on Σ τ / T0 per slot (``agents.occupancy``'s scan floor, as CDRL-DQL's):
     executed fractions summing to more are scaled down to it, in acting, in the replay and in the
     TD target, and the budget term holds the actor's proposal at the cap. ``None``: the paper's

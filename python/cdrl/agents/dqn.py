@@ -25,7 +25,7 @@ from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedLayerNormMLP, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.networks import QNetwork, dueling_q_gradient, has_layer_norm, layer_sizes, q_values, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
-from cdrl.agents.occupancy import LevelActions, check_track_fraction
+from cdrl.agents.occupancy import LevelActions, check_track_fraction, track_fraction_option
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
@@ -90,9 +90,7 @@ class DQNConfig(TrainConfig, NStepOption):
     (``r / 20 km``, 0 for an empty slot; :func:`range_features`), which set each dwell's SNR
     and which the radar knows (docs/training.md, "The tracks' ranges"). Off: the paper's
     observation."""
-    max_track_fraction: float | None = option(
-        0.95, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
-    )
+    max_track_fraction: float | None = track_fraction_option(0.95)
     """The agents' cap on Σ τ / T0 per slot (``agents.occupancy``): the levels' dwells are
     scaled down to it when they sum to more, so that every slot keeps a scan. ``None``: the
     paper's agents, whose levels the env executes as they are (a sum above T0 scaled to T0)."""

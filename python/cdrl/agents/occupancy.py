@@ -21,10 +21,12 @@ updates, filling the cap").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
 
+from cdrl.agents.options import option
 from cdrl.envs.spaces import level_dwell_times, observation_layout
 
 
@@ -46,6 +48,15 @@ def _scale_rows_above(dwells: np.ndarray, above_s: float, to_s: float) -> np.nda
     total = dwells.sum(axis=-1, keepdims=True)
     scaled = total > above_s
     return np.where(scaled, dwells * (to_s / np.where(scaled, total, 1.0)), dwells)
+
+
+def track_fraction_option(default: float | None) -> Any:
+    """The ``max_track_fraction`` field of a trainer's config (the agents' cap on Σ τ / T0 per
+    slot, or ``None`` for the paper's agents), the ``cdrl train`` option declared once for every
+    trainer that has one, with the trainer's ``default``."""
+    return option(
+        default, "the agents' cap on Σ τ / T0 per slot, so every slot keeps a scan (none: the paper's)", metavar="F|none"
+    )
 
 
 def check_track_fraction(cap: float | None, fill: bool = False) -> None:
