@@ -2,7 +2,7 @@
 time of one vector step broken down into acting, the env step, storing and the updates,
 measured in one run beside the bare env's rate at the same batch size.
 
-    python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn]
+    python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn] [--precisions fp32 bf16]
 
 Each configuration runs its trainer's default config (``num_envs`` envs per member,
 ``updates_per_step`` updates per vector step, the default batch) sampling from a full replay
@@ -21,12 +21,13 @@ import torch
 
 from cdrl.agents import ddpg, dqn
 from cdrl.agents.population import member_seeds
+from cdrl.agents.precision import PRECISIONS
 from cdrl.envs.vector import RadarVectorEnv
 
 
-def bench(algo: str, members: int, steps: int, repeats: int) -> dict[str, float]:
+def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "fp32") -> dict[str, float]:
     module = {"ddpg": ddpg, "dqn": dqn}[algo]
-    config = module.DDPGConfig() if algo == "ddpg" else module.DQNConfig()
+    config = module.DDPGConfig(precision=precision) if algo == "ddpg" else module.DQNConfig(precision=precision)
     seeds = [member_seeds(s) for s in range(members)]
     torch.set_num_threads(1 if members < 4 else 2)
     agent = ddpg.DDPG(config, seeds) if algo == "ddpg" else dqn.DQN(config, seeds)
@@ -95,20 +96,25 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300, help="vector steps per timing")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--algos", nargs="+", choices=("ddpg", "dqn"), default=["ddpg", "dqn"])
+    parser.add_argument(
+        "--precisions", nargs="+", choices=PRECISIONS, default=["fp32"], help="bf16: where the CPU has native bf16"
+    )
     args = parser.parse_args()
     print(
-        "| trainer | members K | envs | env-steps/s (all members) | per member | one update (ms) "
+        "| trainer | precision | members K | envs | env-steps/s (all members) | per member | one update (ms) "
         "| act | env step | store | updates | bare env, same batch (env-steps/s) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for algo in args.algos:
         for k in args.members:
-            r = bench(algo, k, args.steps, args.repeats)
-            print(
-                f"| {algo} | {k} | {r['envs']:.0f} | {r['env_steps_per_s']:,.0f} | {r['per_member_env_steps_per_s']:,.0f} | "
-                f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
-                f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} |"
-            )
+            for precision in args.precisions:
+                r = bench(algo, k, args.steps, args.repeats, precision)
+                print(
+                    f"| {algo} | {precision} | {k} | {r['envs']:.0f} | {r['env_steps_per_s']:,.0f} | "
+                    f"{r['per_member_env_steps_per_s']:,.0f} | "
+                    f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
+                    f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} |"
+                )
 
 
 if __name__ == "__main__":

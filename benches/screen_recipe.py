@@ -53,7 +53,8 @@ def main() -> None:
         scen = scenarios.load(name)
         table: dict[str, MethodResults] = {}
         for side, members in sides.items():
-            runs = evaluate_members([q for _, q in members], scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False)
+            policies = [q for _, q in members]
+            runs = evaluate_members(policies, scen, episodes=args.episodes, seed=SEED, record_series=False, progress=False)
             table[side] = MethodResults(side, name, runs, [s for s, _ in members])
         print(f"\n{name}: {args.episodes} held-out episodes per seed (seed {SEED})")
         print("| population | utility IQM [95 %] | " + " | ".join(SIDE) + " | seeds' mean utility | worst seed |")

@@ -64,6 +64,8 @@ class SACConfig(DDPGConfig):
         super().validate()
         if self.warm_start is not None or self.observe_confirming:
             raise ValueError("CDRL-SAC trains from scratch on the paper's observation: no warm_start, no observe_confirming")
+        if self.precision != "fp32":
+            raise ValueError("CDRL-SAC builds its own networks and has no bf16 path: precision must be fp32")
         if not self.initial_alpha > 0.0 or not self.alpha_lr > 0.0:
             raise ValueError(f"initial_alpha and alpha_lr must be positive, got {self.initial_alpha}, {self.alpha_lr}")
 

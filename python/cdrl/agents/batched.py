@@ -46,6 +46,7 @@ class BatchedMLP(nn.Module):
         # the parameters themselves, which every load writes in place, and a deepcopy maps them
         # to the copy's own.
         self._layers = list(zip(self.weights, self.biases, strict=True))
+        self.compute_dtype: torch.dtype | None = None
         if not isinstance(members, int):
             for k, m in enumerate(members):
                 self.load_member(k, m.state_dict())
@@ -55,8 +56,16 @@ class BatchedMLP(nn.Module):
         """K, the population size."""
         return int(self.weights[0].shape[0])
 
+    def compute_in(self, dtype: torch.dtype | None) -> BatchedMLP:
+        """Runs the matmuls in ``dtype`` (``torch.bfloat16``: bf16 products with fp32
+        accumulation, the CPU's native bf16 kernels) while the parameters, biases, ReLUs,
+        inputs and outputs stay fp32: mixed precision with fp32 master weights. ``None``: all
+        fp32, bit for bit the plain path. Returns the network."""
+        self.compute_dtype = dtype
+        return self
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return _layers_forward(self._layers, x)
+        return _layers_forward(self._layers, x, self.compute_dtype)
 
     def forward_keeping(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """The forward pass without autograd, keeping what :meth:`gradients` needs: the output
@@ -65,7 +74,7 @@ class BatchedMLP(nn.Module):
         last = len(self._layers) - 1
         with torch.no_grad():
             for i, (w, b) in enumerate(self._layers):
-                x = torch.baddbmm(b, x, w)
+                x = _affine(x, w, b, self.compute_dtype)
                 if i < last:
                     x = torch.relu(x)
                     inputs.append(x)
@@ -85,12 +94,13 @@ class BatchedMLP(nn.Module):
         weights: list[torch.Tensor] = [grad_out] * layers
         biases: list[torch.Tensor] = [grad_out] * layers
         g = grad_out
+        mm = _matmul(self.compute_dtype)
         with torch.no_grad():
             for i in range(layers - 1, -1, -1):
-                weights[i] = torch.bmm(inputs[i].transpose(1, 2), g)
+                weights[i] = mm(inputs[i].transpose(1, 2), g)
                 biases[i] = g.sum(1, keepdim=True)
                 if i > 0:
-                    g = torch.bmm(g, self._layers[i][0].transpose(1, 2))
+                    g = mm(g, self._layers[i][0].transpose(1, 2))
                     g = torch.ops.aten.threshold_backward(g, inputs[i], 0.0)  # ReLU's, as autograd
         return weights + biases
 
@@ -99,7 +109,7 @@ class BatchedMLP(nn.Module):
         same arithmetic without a ``ParameterList`` lookup per layer and call (a third of a
         small network's evaluation time)."""
         layers = [(w.detach(), b.detach()) for w, b in zip(self.weights, self.biases, strict=True)]
-        return functools.partial(_layers_forward, layers)
+        return functools.partial(_layers_forward, layers, dtype=self.compute_dtype)
 
     def member_state_dict(self, k: int) -> dict[str, torch.Tensor]:
         """Member ``k``'s parameters as the state dict of a plain ``mlp(sizes)``."""
@@ -113,11 +123,29 @@ class BatchedMLP(nn.Module):
             b[k, 0].copy_(state[f"{2 * i}.bias"])
 
 
-def _layers_forward(layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor) -> torch.Tensor:
-    """``(K, B, in) → (K, B, out)`` through ``(weight, bias)`` layers, ReLU between them."""
+def _matmul(dtype: torch.dtype | None) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
+    """``bmm`` in fp32, or with both factors in ``dtype`` and the product back in fp32."""
+    if dtype is None:
+        return torch.bmm
+    return lambda a, b: torch.bmm(a.to(dtype), b.to(dtype)).float()
+
+
+def _affine(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor, dtype: torch.dtype | None) -> torch.Tensor:
+    """``b + x @ w``, batched: one fused ``baddbmm`` in fp32; in ``dtype`` the product alone
+    (the bias is added in fp32, where its small values keep their bits)."""
+    if dtype is None:
+        return torch.baddbmm(b, x, w)
+    return torch.bmm(x.to(dtype), w.to(dtype)).float() + b
+
+
+def _layers_forward(
+    layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor, dtype: torch.dtype | None = None
+) -> torch.Tensor:
+    """``(K, B, in) → (K, B, out)`` through ``(weight, bias)`` layers, ReLU between them, the
+    matmuls in ``dtype`` (``None``: fp32)."""
     last = len(layers) - 1
     for i, (w, b) in enumerate(layers):
-        x = torch.baddbmm(b, x, w)
+        x = _affine(x, w, b, dtype)
         if i < last:
             x = torch.relu(x)
     return x

@@ -29,6 +29,7 @@ from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_op
 from cdrl.agents.occupancy import capped, check_track_fraction, executed_fractions_t, simplex_splits, track_fraction_option
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
+from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, run_members
@@ -41,6 +42,10 @@ class DDPGConfig(TrainConfig, NStepOption):
     """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them. The first
     ``learning_starts`` env steps act at random, uniformly over the splits of T0 between the
     occupied slots and the scan."""
+
+    precision: str = precision_option()
+    """The networks' matmuls (``agents.precision``): ``fp32``, or ``bf16`` products with fp32
+    weights, moments and accumulation where the CPU has native bf16. The shipped recipe's is fp32."""
 
     updates_per_step: int = 1
     """Gradient updates per vector step: one update of 256 per 16 env steps learns from as many
@@ -107,6 +112,7 @@ class DDPGConfig(TrainConfig, NStepOption):
 
     def validate(self) -> None:
         super().validate()
+        check_precision(self.precision)
         check_horizon(self.n_step)
         if self.warm_start is not None and self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
@@ -238,8 +244,9 @@ class DDPG:
         optimizers; CDRL-SAC builds its own in their place."""
         config, d, n = self.config, self.d, self.n
         plain = build_members(members, lambda: _PlainPair(d, n))
-        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain])
-        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain])
+        dtype = compute_dtype(config.precision)
+        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain]).compute_in(dtype)
+        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain]).compute_in(dtype)
         if (baseline := config.warm_start) is not None:
             steps, envs = config.warm_start_steps, config.num_envs
             x, y = demonstrations(baseline, config.scenario, members, steps, envs, self.scaling)

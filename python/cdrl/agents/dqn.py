@@ -28,6 +28,7 @@ from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction, track_fraction_option
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
+from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, linear_schedule, run_members
@@ -44,6 +45,10 @@ RANGE_SCALE_M = 20_000.0
 @dataclass
 class DQNConfig(TrainConfig, NStepOption):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
+
+    precision: str = precision_option()
+    """The networks' matmuls (``agents.precision``): ``fp32``, or ``bf16`` products with fp32
+    weights, moments and accumulation where the CPU has native bf16. The shipped recipe's is fp32."""
 
     scenario: str = "train_long"
     """Training scenario (name or .toml path); never a case file. The paper's spawn model over
@@ -106,6 +111,7 @@ class DQNConfig(TrainConfig, NStepOption):
 
     def validate(self) -> None:
         super().validate()
+        check_precision(self.precision)
         check_track_fraction(self.max_track_fraction, self.fill_track_fraction)
         check_horizon(self.n_step)
         if self.final_lr is not None and not 0.0 <= self.final_lr <= self.lr:
@@ -268,7 +274,7 @@ class DQN:
         self.action_space = self.to_actions.action_space
         self.dueling = config.dueling
         plain = build_members(members, lambda: QNetwork(self.row, self.levels, self.dueling))
-        self.q = BatchedMLP(layer_sizes(plain[0].net), [p.net for p in plain])
+        self.q = BatchedMLP(layer_sizes(plain[0].net), [p.net for p in plain]).compute_in(compute_dtype(config.precision))
         self.q_target = copy.deepcopy(self.q)
         self.optimizer = Adam([self.q], config.lr)
         self.generators = MemberGenerators(members)

@@ -1,0 +1,72 @@
+"""The arithmetic of a trainer's networks: fp32, or bf16 matmuls where the CPU has them.
+
+A population's update is bound by its small matmuls (docs/benchmarks.md). With
+``precision = "bf16"`` every :class:`~cdrl.agents.batched.BatchedMLP` of the trainer multiplies
+in bf16 with fp32 accumulation (oneDNN's kernels) while its parameters, Adam's moments, the
+biases, the activations between layers, the losses and the replay stay fp32: mixed precision
+with fp32 master weights, the policy a checkpoint holds is fp32 and acts in fp32. Only a CPU
+with native bf16 instructions (AVX512_BF16, or AMX) runs bf16 faster than fp32; elsewhere the
+kernels emulate it, several times slower, so the option is refused there.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from cdrl.agents.options import option
+
+#: The precisions a gradient trainer offers.
+PRECISIONS = ("fp32", "bf16")
+#: The CPU flags (Linux's /proc/cpuinfo) that mean native bf16 matmuls.
+NATIVE_BF16_FLAGS = ("avx512_bf16", "amx_bf16")
+
+
+@functools.cache
+def cpu_flags() -> frozenset[str]:
+    """This machine's CPU flags (empty where ``/proc/cpuinfo`` is not there to read)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return frozenset()
+    flags: set[str] = set()
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        if key.strip() == "flags":
+            flags.update(value.split())
+    return frozenset(flags)
+
+
+def native_bf16() -> bool:
+    """Whether this CPU multiplies bf16 natively (AVX512_BF16 or AMX)."""
+    return bool(cpu_flags() & set(NATIVE_BF16_FLAGS))
+
+
+def check_precision(precision: str) -> None:
+    """``ValueError`` unless ``precision`` is one of :data:`PRECISIONS` and runs here natively."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    if precision == "bf16" and not native_bf16():
+        raise ValueError(
+            "precision bf16 needs a CPU with native bf16 matmuls (AVX512_BF16 or AMX); this one has "
+            "neither, and its emulated bf16 is slower than fp32: train with --precision fp32"
+        )
+
+
+def compute_dtype(precision: str) -> torch.dtype | None:
+    """The dtype :meth:`~cdrl.agents.batched.BatchedMLP.compute_in` takes for ``precision``
+    (``None``: fp32 throughout)."""
+    return torch.bfloat16 if precision == "bf16" else None
+
+
+def precision_option() -> Any:
+    """The ``precision`` field of a gradient trainer's config, the ``cdrl train`` option declared
+    once for every trainer that has it."""
+    return option(
+        "fp32",
+        "the networks' matmuls: fp32, or bf16 with fp32 weights and accumulation (CPUs with AVX512_BF16 or AMX)",
+        choices=PRECISIONS,
+    )

@@ -1,0 +1,76 @@
+"""``--precision bf16``: bf16 matmuls with fp32 weights (``cdrl.agents.precision``,
+``BatchedMLP.compute_in``), where the CPU has native bf16; refused elsewhere."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from cdrl import agents
+from cdrl.agents import dqn, precision
+from cdrl.agents.batched import BatchedMLP
+from cdrl.agents.networks import mlp
+from cdrl.cli import main
+
+SIZES = [12, 64, 64, 11]
+
+
+def _pair() -> tuple[BatchedMLP, BatchedMLP]:
+    torch.manual_seed(0)
+    members = [mlp(SIZES) for _ in range(3)]
+    return BatchedMLP(SIZES, members), BatchedMLP(SIZES, members).compute_in(torch.bfloat16)
+
+
+def test_fp32_is_the_plain_path_bit_for_bit() -> None:
+    plain, _ = _pair()
+    again = BatchedMLP(SIZES, 3)
+    again.load_state_dict(plain.state_dict())
+    again.compute_in(None)
+    x = torch.randn(3, 40, SIZES[0])
+    assert torch.equal(plain(x), again(x)) and torch.equal(plain.frozen()(x), again.frozen()(x))
+
+
+def test_bf16_products_keep_fp32_tensors_and_agree_to_bf16_rounding() -> None:
+    fp32, bf16 = _pair()
+    x = torch.randn(3, 256, SIZES[0])
+    exact = fp32.double()(x.double())
+    y = bf16(x)
+    assert y.dtype == torch.float32 and all(p.dtype == torch.float32 for p in bf16.parameters())
+    # bf16 keeps 8 bits of mantissa (relative rounding 2^-9 ≈ 0.2 % a factor, per layer).
+    assert ((y.double() - exact).norm() / exact.norm()).item() < 0.01
+    assert torch.equal(bf16.frozen()(x), y)
+
+
+def test_the_hand_written_backward_is_autograds_on_the_bf16_forward() -> None:
+    _, bf16 = _pair()
+    x = torch.randn(3, 128, SIZES[0])
+    out, inputs = bf16.forward_keeping(x)
+    g = torch.randn_like(out)
+    by_hand = bf16.gradients(inputs, g)
+    params = [*bf16.weights, *bf16.biases]
+    auto = torch.autograd.grad((bf16(x) * g).sum(), params)
+    for a, b in zip(auto, by_hand, strict=True):
+        torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+
+
+def test_bf16_is_refused_where_the_cpu_has_no_native_bf16(monkeypatch: pytest.MonkeyPatch, capsys, tmp_path) -> None:
+    monkeypatch.setattr(precision, "cpu_flags", lambda: frozenset({"avx2", "fma"}))
+    with pytest.raises(ValueError, match="AVX512_BF16 or AMX"):
+        precision.check_precision("bf16")
+    with pytest.raises(ValueError, match="one of fp32, bf16"):
+        precision.check_precision("fp16")
+    precision.check_precision("fp32")
+    with pytest.raises(SystemExit) as raised:
+        main(["train", "--algo", "dqn", "--precision", "bf16", "--steps", "256", "--out", str(tmp_path / "r")])
+    assert raised.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cdrl train: error: precision bf16 needs a CPU with native bf16") and "\n" not in err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.skipif(not precision.native_bf16(), reason="this CPU has no native bf16")
+def test_a_bf16_population_trains_and_ships_an_fp32_policy(tmp_path) -> None:
+    config = dqn.DQNConfig(total_steps=2048, num_envs=4, eval_every=1024, eval_episodes=1, eval_slots=50, precision="bf16")
+    (path,) = dqn.train(config, tmp_path / "run", seeds=[0], progress=False)
+    policy = agents.load(path)
+    assert all(p.dtype == torch.float32 for p in policy.q.parameters())
