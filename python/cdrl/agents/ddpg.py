@@ -15,7 +15,6 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,7 +31,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, run_members
+from cdrl.agents.training import TrainConfig, env_transitions, population_trainer
 from cdrl.agents.warm_start import WARM_STARTS, clone, demonstrations
 from cdrl.envs.spaces import observation_layout
 
@@ -308,8 +307,7 @@ class DDPG:
         assert self._acted is not None, "store() follows act()"
         s, occupied, fraction = self._acted
         # A NEXT_STEP reset step (its action ignored) is not a transition.
-        keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
-        reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
+        keep, reward = env_transitions(infos, rewards, self.scaling, self.k)
         executed = executed_fractions_t(fraction, occupied, self.config.max_track_fraction).float()
         if self.window is not None:  # store the transition that this step completes, n steps back
             keep, reward, first = self.window.push(keep, reward, obs=s, action=executed)
@@ -395,16 +393,8 @@ class _PlainPair(torch.nn.Module):
         self.actor, self.critic = Actor(d, n), Critic(d, n)
 
 
-def train(
-    config: DDPGConfig,
-    out: str | Path,
-    seeds: Sequence[int] | None = None,
-    resume: bool = False,
-    progress: bool = True,
-) -> list[Path]:
-    """Trains CDRL-DDPG for ``seeds`` (default: ``[config.seed]``, written to ``out/``; several
-    seeds train as one population, seed s written to ``out/seed_s/``); returns the checkpoints."""
-    return run_members(lambda members: DDPG(config, members), config, out, seeds, resume, progress)
+#: Trains CDRL-DDPG (:func:`~cdrl.agents.training.population_trainer`).
+train = population_trainer(DDPG, "CDRL-DDPG")
 
 
 def policy_from_checkpoint(state: dict) -> DDPGPolicy:

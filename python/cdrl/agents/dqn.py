@@ -15,7 +15,6 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,7 +30,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, linear_schedule, run_members
+from cdrl.agents.training import TrainConfig, linear_schedule, population_trainer
 from cdrl.envs.spaces import observation_layout
 
 if TYPE_CHECKING:
@@ -422,16 +421,8 @@ class DQN:
         return self.to_actions(torch.where(active, greedy, 0).view(-1, self.n).numpy())
 
 
-def train(
-    config: DQNConfig,
-    out: str | Path,
-    seeds: Sequence[int] | None = None,
-    resume: bool = False,
-    progress: bool = True,
-) -> list[Path]:
-    """Trains CDRL-DQL for ``seeds`` (default: ``[config.seed]``, written to ``out/``; several
-    seeds train as one population, seed s written to ``out/seed_s/``); returns the checkpoints."""
-    return run_members(lambda members: DQN(config, members), config, out, seeds, resume, progress)
+#: Trains CDRL-DQL (:func:`~cdrl.agents.training.population_trainer`).
+train = population_trainer(DQN, "CDRL-DQL")
 
 
 def policy_from_checkpoint(state: dict) -> DQNPolicy:

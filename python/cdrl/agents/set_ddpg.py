@@ -45,7 +45,6 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -60,7 +59,7 @@ from cdrl.agents.occupancy import simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import TrainConfig, run_members
+from cdrl.agents.training import TrainConfig, env_transitions, population_trainer
 from cdrl.envs.spaces import observation_layout
 
 ALGO = "set-ddpg"
@@ -363,8 +362,7 @@ class SetDDPG:
     ) -> None:
         assert self._acted is not None, "store() follows act()"
         s, fraction = self._acted  # the fractions are what the env executed (SetActor.shares)
-        keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
-        reward = torch.from_numpy(self.scaling.reward(rewards)).view(self.k, -1)
+        keep, reward = env_transitions(infos, rewards, self.scaling, self.k)
         self.replay.add(keep, obs=s, action=fraction, reward=reward, next_obs=self._scaled(next_obs))
 
     def update(self) -> dict[str, torch.Tensor]:
@@ -423,13 +421,5 @@ class SetDDPG:
         return self.actor.fractions(self._scaled(obs), self.cap).reshape(-1, self.n).double().numpy() * self.t0
 
 
-def train(
-    config: SetDDPGConfig,
-    out: str | Path,
-    seeds: Sequence[int] | None = None,
-    resume: bool = False,
-    progress: bool = True,
-) -> list[Path]:
-    """Trains CDRL-SET for ``seeds`` (default: ``[config.seed]`` into ``out/``; several seeds as
-    one population, seed s into ``out/seed_s/``); returns the checkpoints."""
-    return run_members(lambda members: SetDDPG(config, members), config, out, seeds, resume, progress)
+#: Trains CDRL-SET (:func:`~cdrl.agents.training.population_trainer`).
+train = population_trainer(SetDDPG, "CDRL-SET")

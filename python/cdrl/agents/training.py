@@ -38,6 +38,7 @@ from cdrl.agents import checkpoint
 from cdrl.agents.logging import RunLogger
 from cdrl.agents.options import RunConfig, option
 from cdrl.agents.population import MemberSeeds, member_seeds
+from cdrl.agents.scaling import Scaling
 from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, reported, run
@@ -229,6 +230,31 @@ def run_members(
     if len({m.base for m in members}) != len(members):
         raise ValueError(f"seeds must be distinct, got {list(seeds or [])}")
     return TrainingRun(config, make(members), members, member_dirs(out, seeds), resume, progress).run()
+
+
+def population_trainer(make: Callable[[Any, list[MemberSeeds]], Algorithm], title: str) -> Callable[..., list[Path]]:
+    """The ``train`` function of a gradient trainer whose algorithm ``make(config, members)``
+    builds (titled ``title`` in its docs): ``train(config, out, seeds=None, resume=False,
+    progress=True)`` trains ``seeds`` (default ``[config.seed]``, written to ``out/``; several
+    seeds train as one population, seed s written to ``out/seed_s/``) and returns the
+    checkpoints (:func:`run_members`)."""
+
+    def train(
+        config: Any, out: str | Path, seeds: Sequence[int] | None = None, resume: bool = False, progress: bool = True
+    ) -> list[Path]:
+        return run_members(lambda members: make(config, members), config, out, seeds, resume, progress)
+
+    train.__doc__ = f"Trains {title} for ``seeds`` (:func:`cdrl.agents.training.population_trainer`)."
+    return train
+
+
+def env_transitions(
+    infos: dict[str, Any], rewards: np.ndarray, scaling: Scaling, members: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Which envs' steps ``(K, E)`` make a transition (a NEXT_STEP reset step, whose action the
+    env ignored, does not) and their scaled rewards ``(K, E)``, for a centralized agent."""
+    keep = torch.from_numpy(~infos["resets"]).view(members, -1)
+    return keep, torch.from_numpy(scaling.reward(rewards)).view(members, -1)
 
 
 def effort(state: dict[str, Any]) -> tuple[str, str]:
