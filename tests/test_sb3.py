@@ -1,7 +1,13 @@
-"""The stable-baselines3 adapter: same-step resets with terminal observations, and a DDPG run."""
+"""The stable-baselines3 adapter: same-step resets with terminal observations, a DDPG run, and
+``cdrl train --algo sb3-*`` trained, saved and loaded as a policy."""
+
+from pathlib import Path
 
 import numpy as np
+import pytest
 
+import cdrl
+from cdrl import agents
 from cdrl.envs.sb3 import RadarSB3VecEnv
 
 
@@ -32,3 +38,13 @@ def test_ddpg_learns_a_few_steps() -> None:
     model.learn(total_timesteps=120)
     action, _ = model.predict(env.reset(), deterministic=True)
     assert action.shape == (2, 5) and (action >= 0).all() and (action <= 2.5).all()
+
+
+@pytest.mark.parametrize("algo", ["sb3-td3", "sb3-sac", "sb3-ddpg"])
+def test_sb3_smoke(algo: str, tmp_path: Path) -> None:
+    from cdrl.agents import sb3
+
+    path = sb3.train(algo, "train", 1200, 0, tmp_path / algo, num_envs=4, progress=False)
+    policy = agents.load(path)
+    r = cdrl.evaluate(policy, "case1", episodes=1, progress=False, time={"episode_slots": 50})
+    assert np.isfinite(r.per_episode["utility"]).all()

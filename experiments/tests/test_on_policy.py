@@ -20,7 +20,7 @@ from cdrl.agents.population import member_seeds
 from cdrl.agents.scaling import Scaling
 from cdrl.envs.spaces import observation_layout
 from experiments.agents import ppo, pqn
-from tests.test_agents import assert_stack_acts_as_each_alone
+from tests.test_dqn import assert_stack_acts_as_each_alone
 
 # The busy skies of ``train``: tracks from the first slots on, so that the tiny runs learn.
 TINY = {"scenario": "train", "num_envs": 8, "rollout_steps": 8, "minibatches": 4, "total_steps": 384, "eval_every": 192}

@@ -1,5 +1,7 @@
-"""The trainers and their shared pieces: buffers, target updates, action bounds, λ, checkpoints,
-resuming, tiny smoke runs of every algorithm."""
+"""Checkpoints and the trainer registry (``agents.checkpoint``, ``agents.load``): tiny runs of each
+trainer saved, resumed and loaded; bad files refused without running code; registration."""
+
+from __future__ import annotations
 
 from pathlib import Path
 
@@ -9,80 +11,12 @@ import torch
 
 import cdrl
 from cdrl import agents
-from cdrl.agents import checkpoint, ddpg, dqn, occupancy
-from cdrl.agents.networks import Actor, soft_update
+from cdrl.agents import checkpoint, ddpg, dqn
+from cdrl.agents.networks import Actor
 from cdrl.agents.scaling import Scaling
 from cdrl.policies import action_space_of
 
 TINY = {"total_steps": 640, "num_envs": 8, "learning_starts": 160, "eval_every": 320, "eval_episodes": 2, "eval_slots": 40}
-
-
-def test_soft_and_hard_target_updates() -> None:
-    a, b = Actor(11, 5), Actor(11, 5)
-    before = [p.clone() for p in b.parameters()]
-    soft_update(b, a, 0.25)
-    for t, s, old in zip(b.parameters(), a.parameters(), before, strict=True):
-        torch.testing.assert_close(t, 0.75 * old + 0.25 * s)
-    soft_update(b, a, 1.0)
-    for t, s in zip(b.parameters(), a.parameters(), strict=True):
-        torch.testing.assert_close(t, s)
-
-
-def test_scaling() -> None:
-    s = Scaling(5, 2.5)
-    obs = np.array([[np.e - 1, 0, 0, 0, 0, 2.5, 0, 0, 0, 1.25, 5000.0]])
-    out = s.centralized(obs)
-    assert out.dtype == np.float32
-    np.testing.assert_allclose(out[0, [0, 5, 9, 10]], [1 / 12, 1.0, 0.5, np.log1p(0.5)], rtol=1e-6)
-    assert s.reward(np.array([-2e4]))[0] == pytest.approx(-2.0)
-
-
-def test_ddpg_warmup_and_executed_fractions() -> None:
-    occupied = torch.tensor([[True, False, True, False, False], [False] * 5, [True] * 5]).repeat_interleave(200, dim=0)
-    f = occupancy.simplex_splits(torch.empty(600, 6).exponential_(generator=torch.Generator().manual_seed(0)), occupied)
-    assert (f[200:400] == 0).all() and (f[:200, [1, 3, 4]] == 0).all()
-    assert (f >= 0).all() and (f.sum(dim=1) <= 1 + 1e-6).all()
-    # uniform on the simplex of (2 slots, scan): each share has mean 1/3
-    np.testing.assert_allclose(f[:200, [0, 2]].mean(dim=0).numpy(), 1 / 3, atol=0.05)
-    raw = np.array([[0.9, 0.7, 0.6, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0, 0.0]], np.float32)
-    executed = occupancy.executed_fractions(raw, np.array([[True, False, True, False, False], [True, True, False, False, False]]))
-    np.testing.assert_allclose(executed, [[0.6, 0, 0.4, 0, 0], [0.2, 0.3, 0, 0, 0]], rtol=1e-6)
-
-
-def test_slot_relabelling() -> None:
-    from cdrl.agents.population import MemberGenerators, member_seeds
-    from cdrl.agents.symmetry import permute_slot_blocks
-
-    perm = MemberGenerators([member_seeds(0)]).permutations(20_000, 3)[0]
-    assert sorted(map(tuple, torch.unique(perm, dim=0).tolist())) == sorted(
-        [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)]
-    )
-    np.testing.assert_allclose((perm == 0).float().mean(dim=0).numpy(), 1 / 3, atol=0.02)  # uniform over positions
-    # DDPG row [costs | dwells | λ] with N = 3: both blocks move together, λ stays put.
-    x = torch.tensor([[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]])
-    out = permute_slot_blocks(x, torch.tensor([[2, 0, 1]]), (0, 3))
-    assert out.tolist() == [[30.0, 10.0, 20.0, 3.0, 1.0, 2.0, 99.0]]
-    assert x.tolist() == [[10.0, 20.0, 30.0, 1.0, 2.0, 3.0, 99.0]]  # input untouched
-
-
-def test_ddpg_actions_lie_in_the_box() -> None:
-    policy = ddpg.DDPGPolicy(Actor(11, 5), Scaling(5, 2.5))
-    obs = np.abs(np.random.default_rng(0).normal(0, 1e5, (256, 11)))
-    a = policy.act(obs)
-    assert a.shape == (256, 5) and (a >= 0).all() and (a <= 2.5).all()
-
-
-def test_lambda_rises_over_budget_and_falls_under() -> None:
-    env = cdrl.RadarVectorEnv(4, "case3_slow", seed=0)
-    env.reset(seed=0)
-    while not env.tracks()["active"].any(axis=1).all():
-        env.step(np.zeros((4, 5)))
-    lam = env.lagrange_multipliers().copy()
-    env.step(np.full((4, 5), 2.5))
-    assert (env.lagrange_multipliers() > lam).all()
-    lam = env.lagrange_multipliers().copy()
-    env.step(np.zeros((4, 5)))
-    assert (env.lagrange_multipliers() < lam).all()
 
 
 @pytest.mark.parametrize(
@@ -119,72 +53,6 @@ def test_smoke_checkpoint_and_resume(module, extra: dict, tmp_path: Path) -> Non
         module.train(config, tmp_path / "policy", resume=True, progress=False)
 
 
-def test_dueling_seeds_stack_and_act_as_each_alone(tmp_path: Path) -> None:
-    """Two seeds of a dueling CDRL-DQL, side by side in one batched network (what the evaluation
-    runs), pick each the levels it picks alone; a plain and a dueling seed do not stack."""
-    from cdrl.policies import stack
-
-    dqn.train(dqn.DQNConfig(**TINY, dueling=True), tmp_path / "duel", seeds=[0, 1], progress=False)
-    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
-    members = [p for _, p in agents.load_seeds(tmp_path / "duel")]
-    assert all(m.q.dueling for m in members) and not agents.load(plain).q.dueling
-    assert stack([members[0], agents.load(plain)], 3) is None
-    assert_stack_acts_as_each_alone(members, sliced=True)
-
-
-def assert_stack_acts_as_each_alone(members: list, sliced: bool) -> cdrl.RadarVectorEnv:
-    """Two CDRL-DQL seeds stacked on one env of 6 radars pick, for 60 slots of Case I, the levels
-    each picks alone on its 3 (``sliced``: from its own rows of the observation; otherwise from
-    the whole env's, for agents that read the env beyond it); returns the env."""
-    from cdrl.policies import stack
-
-    together = stack(members, 3)
-    env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="per_target", action_space=action_space_of(members[0]))
-    obs, _ = env.reset(seed=2)
-    for _ in range(60):
-        a = together.act(obs, env)
-        for k, m in enumerate(members):
-            rows = slice(3 * k, 3 * (k + 1))
-            alone = m.act(obs[rows], env) if sliced else m.act(obs, env)[rows]
-            np.testing.assert_array_equal(a[rows], alone)
-        obs, *_ = env.step(a)
-    return env
-
-
-def test_range_features_hold_each_rows_own_range_then_every_slots() -> None:
-    """The extended per-target row: the scaled observation, its own track's range, then every
-    slot's, each the track state's distance over 20 km and 0 for an empty slot."""
-    env = cdrl.RadarVectorEnv(3, "case1", seed=4, observation="per_target", action_space="seconds")
-    obs, _ = env.reset(seed=4)
-    for _ in range(400):
-        obs, *_ = env.step(env.baseline_actions("oa"))
-    scaling = Scaling(5, env.scenario.revisit_interval_s)
-    x = dqn.features(obs, env, scaling, ranges=True)
-    tracks = env.tracks()
-    r = np.where(tracks["active"], np.linalg.norm(tracks["state"][..., :2], axis=-1), 0.0) / 20_000.0
-    assert x.shape == (3, 5, 3 * 5 + 3) == (3, 5, dqn.row_length(5, True)) and tracks["active"].any()
-    np.testing.assert_array_equal(x[..., :12], scaling.per_target(obs))
-    np.testing.assert_allclose(x[..., 12], r, rtol=1e-6)
-    np.testing.assert_allclose(x[..., 13:], np.broadcast_to(r[:, None, :], (3, 5, 5)), rtol=1e-6)
-    np.testing.assert_array_equal(dqn.features(obs, None, scaling, ranges=False), scaling.per_target(obs))
-    with pytest.raises(ValueError, match="needs the env"):
-        dqn.features(obs, None, scaling, ranges=True)
-
-
-def test_a_range_observing_dql_trains_stacks_and_needs_its_env(tmp_path: Path) -> None:
-    from cdrl.policies import stack
-
-    config = dqn.DQNConfig(**TINY, observe_range=True, relabel_slots=True)
-    dqn.train(config, tmp_path / "range", seeds=[0, 1], progress=False)
-    members = [p for _, p in agents.load_seeds(tmp_path / "range")]
-    assert [m.name for m in members] == ["CDRL-DQL+R"] * 2 and members[0].q.net[0].in_features == 18
-    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
-    assert stack([members[0], agents.load(plain)], 3) is None
-    env = assert_stack_acts_as_each_alone(members, sliced=False)
-    with pytest.raises(ValueError, match="needs the env"):
-        members[0].act(env.observe())
-
-
 def test_resume_restores_lambda(tmp_path: Path) -> None:
     [path] = ddpg.train(ddpg.DDPGConfig(**TINY), tmp_path / "run", progress=False)
     state = checkpoint.load(path)
@@ -195,16 +63,6 @@ def test_resume_restores_lambda(tmp_path: Path) -> None:
     lam = checkpoint.load(path)["lagrange_multipliers"]
     # One slot on from λ = 123: λ + α g with g ≤ 1 − Θmax = 0.1, so at most 623 (λ0 is 5000).
     assert all(0.0 <= v <= 123.0 + 5000.0 * 0.1 + 1e-9 for v in lam), lam
-
-
-@pytest.mark.parametrize("algo", ["sb3-td3", "sb3-sac", "sb3-ddpg"])
-def test_sb3_smoke(algo: str, tmp_path: Path) -> None:
-    from cdrl.agents import sb3
-
-    path = sb3.train(algo, "train", 1200, 0, tmp_path / algo, num_envs=4, progress=False)
-    policy = agents.load(path)
-    r = cdrl.evaluate(policy, "case1", episodes=1, progress=False, time={"episode_slots": 50})
-    assert np.isfinite(r.per_episode["utility"]).all()
 
 
 def test_bad_checkpoints_fail_clearly_and_never_run_code(tmp_path: Path) -> None:

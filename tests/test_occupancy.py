@@ -1,5 +1,4 @@
-"""The agents' cap on a slot's tracking share (``agents.occupancy``) and the behaviour-cloning
-warm start of the DDPG actor (``agents.warm_start``)."""
+"""The agents' cap on a slot's tracking share and the warm-up's random splits (``agents.occupancy``)."""
 
 from __future__ import annotations
 
@@ -10,13 +9,8 @@ import torch
 import cdrl
 from cdrl import agents
 from cdrl.agents import ddpg, dqn, occupancy
-from cdrl.agents.batched import BatchedMLP
-from cdrl.agents.networks import Actor
 from cdrl.agents.occupancy import LevelActions, cap_track_time, fill_track_time
-from cdrl.agents.population import MemberGenerators, member_seeds
-from cdrl.agents.scaling import Scaling
-from cdrl.agents.warm_start import clone, demonstrations
-from cdrl.baselines import baseline
+from cdrl.agents.population import member_seeds
 from cdrl.policies import action_space_of
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
@@ -149,45 +143,13 @@ def test_a_checkpoint_without_a_cap_acts_with_levels(tmp_path) -> None:
     assert policy.act(obs, env).dtype == np.int64
 
 
-def test_cloning_fits_the_baseline_and_members_stay_independent() -> None:
-    scaling = Scaling(5, 2.5)
-    members = [member_seeds(s) for s in (0, 1)]
-    x, y = demonstrations("oa", "train", members, 8000, 8, scaling)
-    assert x.shape[:2] == y.shape[:2] and x.shape[0] == 2 and y.shape[2] == 5
-    assert float(y.sum(-1).max()) <= 0.9 + 1e-6  # OA at δ = Θmax never books more than 0.9 of T0
-
-    def fitted(seeds: list[int]) -> tuple[BatchedMLP, torch.Tensor]:
-        ms = [member_seeds(s) for s in seeds]
-        torch.manual_seed(0)
-        plain = [Actor(11, 5).net for _ in ms]
-        actor = BatchedMLP((11, *Actor.HIDDEN, 5), plain)
-        before = ((torch.sigmoid(actor(x[: len(ms)])) - y[: len(ms)]) ** 2).mean(dim=(1, 2))
-        xs, ys = demonstrations("oa", "train", ms, 8000, 8, scaling)
-        after = clone(actor, xs, ys, MemberGenerators(ms), epochs=3, batch_size=256, lr=1e-3)
-        assert (after < before / 10).all(), (before, after)
-        return actor, after
-
-    a, _ = fitted([0, 1])
-    b, _ = fitted([0, 7])  # member 1's seed changed: member 0 is fitted exactly as before
-    for name, value in a.member_state_dict(0).items():
-        torch.testing.assert_close(value, b.member_state_dict(0)[name], rtol=0, atol=0)
-
-
-def test_a_warm_started_actor_starts_near_oa_and_keeps_its_prior(tmp_path) -> None:
-    tiny = {**TINY, "total_steps": 640, "eval_every": 640}
-    config = ddpg.DDPGConfig(**tiny, warm_start="oa", warm_start_steps=32_000, warm_start_epochs=6)
-    algo = ddpg.DDPG(config, [member_seeds(0)])
-    assert algo.name == "CDRL-DDPG-OA" and "actor_prior" in algo.networks
-    cloned = ddpg.DDPGPolicy(Actor(11, 5), algo.scaling)
-    cloned.actor.load_state_dict({f"net.{k}": v for k, v in algo.actor.member_state_dict(0).items()})
-    run = {
-        p.name: cdrl.evaluate(p, "case1", episodes=2, seed=3, progress=False, record_series=False)
-        for p in (cloned, baseline("oa"), baseline("ea"))
-    }
-    utility = {name: r.per_episode["utility"].mean() for name, r in run.items()}
-    # Fitted on the train scenario only, it lands nearer OA than EA is, on a case it never saw.
-    assert abs(utility["CDRL-DDPG"] - utility["OA"]) < abs(utility["EA"] - utility["OA"]), utility
-    path = ddpg.train(config, tmp_path / "oa", progress=False)[0]
-    assert agents.load(path).name == "CDRL-DDPG-OA"
-    with pytest.raises(ValueError, match="warm_start"):
-        ddpg.train(ddpg.DDPGConfig(**tiny, warm_start="pso"), tmp_path / "bad", progress=False)
+def test_warmup_splits_and_executed_fractions() -> None:
+    occupied = torch.tensor([[True, False, True, False, False], [False] * 5, [True] * 5]).repeat_interleave(200, dim=0)
+    f = occupancy.simplex_splits(torch.empty(600, 6).exponential_(generator=torch.Generator().manual_seed(0)), occupied)
+    assert (f[200:400] == 0).all() and (f[:200, [1, 3, 4]] == 0).all()
+    assert (f >= 0).all() and (f.sum(dim=1) <= 1 + 1e-6).all()
+    # uniform on the simplex of (2 slots, scan): each share has mean 1/3
+    np.testing.assert_allclose(f[:200, [0, 2]].mean(dim=0).numpy(), 1 / 3, atol=0.05)
+    raw = np.array([[0.9, 0.7, 0.6, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0, 0.0]], np.float32)
+    executed = occupancy.executed_fractions(raw, np.array([[True, False, True, False, False], [True, True, False, False, False]]))
+    np.testing.assert_allclose(executed, [[0.6, 0, 0.4, 0, 0], [0.2, 0.3, 0, 0, 0]], rtol=1e-6)

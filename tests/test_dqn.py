@@ -1,0 +1,84 @@
+"""CDRL-DQL (``agents.dqn``): the dueling head, the range features, stacking seeds, and the stacked
+policies acting as each alone (:func:`assert_stack_acts_as_each_alone`, which the experiments'
+tests use too)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cdrl
+from cdrl import agents
+from cdrl.agents import dqn
+from cdrl.agents.scaling import Scaling
+from cdrl.policies import action_space_of
+
+TINY = {"total_steps": 640, "num_envs": 8, "learning_starts": 160, "eval_every": 320, "eval_episodes": 2, "eval_slots": 40}
+
+
+def assert_stack_acts_as_each_alone(members: list, sliced: bool) -> cdrl.RadarVectorEnv:
+    """Two CDRL-DQL seeds stacked on one env of 6 radars pick, for 60 slots of Case I, the levels
+    each picks alone on its 3 (``sliced``: from its own rows of the observation; otherwise from
+    the whole env's, for agents that read the env beyond it); returns the env."""
+    from cdrl.policies import stack
+
+    together = stack(members, 3)
+    env = cdrl.RadarVectorEnv(6, "case1", seed=2, observation="per_target", action_space=action_space_of(members[0]))
+    obs, _ = env.reset(seed=2)
+    for _ in range(60):
+        a = together.act(obs, env)
+        for k, m in enumerate(members):
+            rows = slice(3 * k, 3 * (k + 1))
+            alone = m.act(obs[rows], env) if sliced else m.act(obs, env)[rows]
+            np.testing.assert_array_equal(a[rows], alone)
+        obs, *_ = env.step(a)
+    return env
+
+
+def test_dueling_seeds_stack_and_act_as_each_alone(tmp_path: Path) -> None:
+    """Two seeds of a dueling CDRL-DQL, side by side in one batched network (what the evaluation
+    runs), pick each the levels it picks alone; a plain and a dueling seed do not stack."""
+    from cdrl.policies import stack
+
+    dqn.train(dqn.DQNConfig(**TINY, dueling=True), tmp_path / "duel", seeds=[0, 1], progress=False)
+    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
+    members = [p for _, p in agents.load_seeds(tmp_path / "duel")]
+    assert all(m.q.dueling for m in members) and not agents.load(plain).q.dueling
+    assert stack([members[0], agents.load(plain)], 3) is None
+    assert_stack_acts_as_each_alone(members, sliced=True)
+
+
+def test_range_features_hold_each_rows_own_range_then_every_slots() -> None:
+    """The extended per-target row: the scaled observation, its own track's range, then every
+    slot's, each the track state's distance over 20 km and 0 for an empty slot."""
+    env = cdrl.RadarVectorEnv(3, "case1", seed=4, observation="per_target", action_space="seconds")
+    obs, _ = env.reset(seed=4)
+    for _ in range(400):
+        obs, *_ = env.step(env.baseline_actions("oa"))
+    scaling = Scaling(5, env.scenario.revisit_interval_s)
+    x = dqn.features(obs, env, scaling, ranges=True)
+    tracks = env.tracks()
+    r = np.where(tracks["active"], np.linalg.norm(tracks["state"][..., :2], axis=-1), 0.0) / 20_000.0
+    assert x.shape == (3, 5, 3 * 5 + 3) == (3, 5, dqn.row_length(5, True)) and tracks["active"].any()
+    np.testing.assert_array_equal(x[..., :12], scaling.per_target(obs))
+    np.testing.assert_allclose(x[..., 12], r, rtol=1e-6)
+    np.testing.assert_allclose(x[..., 13:], np.broadcast_to(r[:, None, :], (3, 5, 5)), rtol=1e-6)
+    np.testing.assert_array_equal(dqn.features(obs, None, scaling, ranges=False), scaling.per_target(obs))
+    with pytest.raises(ValueError, match="needs the env"):
+        dqn.features(obs, None, scaling, ranges=True)
+
+
+def test_a_range_observing_dql_trains_stacks_and_needs_its_env(tmp_path: Path) -> None:
+    from cdrl.policies import stack
+
+    config = dqn.DQNConfig(**TINY, observe_range=True, relabel_slots=True)
+    dqn.train(config, tmp_path / "range", seeds=[0, 1], progress=False)
+    members = [p for _, p in agents.load_seeds(tmp_path / "range")]
+    assert [m.name for m in members] == ["CDRL-DQL+R"] * 2 and members[0].q.net[0].in_features == 18
+    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
+    assert stack([members[0], agents.load(plain)], 3) is None
+    env = assert_stack_acts_as_each_alone(members, sliced=False)
+    with pytest.raises(ValueError, match="needs the env"):
+        members[0].act(env.observe())
