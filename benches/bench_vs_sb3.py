@@ -1,6 +1,6 @@
 """CDRL-DDPG's trainer against stable-baselines3's DDPG, side by side in one run on one host.
 
-    python benches/bench_vs_sb3.py [--steps 40000] [--random 5000] [--seeds 5]
+    python benches/bench_vs_sb3.py [--steps 40000] [--random 5000] [--seeds 5] [--precisions fp32 bf16]
 
 Both learn on the train scenario from 16 envs with the same update-to-data ratio (one update of
 a batch of 256 per vector step of 16 envs), the same networks (actor 256-128, critic 100-100),
@@ -11,7 +11,9 @@ four for cdrl), and no evaluation during training. SB3 runs on ``RadarSB3VecEnv(
 (slot relabelling, the budget and saturation penalties), so cdrl does more per update, not
 less. One seed: one run each. ``--seeds`` seeds: cdrl trains them as one population (its
 networks batched), SB3 one run after another, as a user of SB3 would. Prints env-steps/s of
-the whole run (the random phase included) and the ratios, for ``docs/benchmarks.md``.
+the whole run (the random phase included) and the ratios, for ``docs/benchmarks.md``; every
+``--precisions`` mode of cdrl (bf16 where the CPU has it natively, ``agents.precision``) against
+the same SB3 runs, in the same run.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ import tempfile
 import time
 
 import torch
+
+from cdrl.agents.precision import check_precision
 
 
 def sb3_run(steps: int, random_steps: int, seed: int) -> float:
@@ -53,8 +57,8 @@ def sb3_run(steps: int, random_steps: int, seed: int) -> float:
     return time.perf_counter() - start
 
 
-def cdrl_run(steps: int, random_steps: int, seeds: list[int], threads: int) -> float:
-    """Seconds of one cdrl training of ``seeds`` (one population)."""
+def cdrl_run(steps: int, random_steps: int, seeds: list[int], threads: int, precision: str = "fp32") -> float:
+    """Seconds of one cdrl training of ``seeds`` (one population) at ``precision``."""
     from cdrl.agents import ddpg
 
     config = dataclasses.replace(
@@ -68,6 +72,7 @@ def cdrl_run(steps: int, random_steps: int, seeds: list[int], threads: int) -> f
         eval_episodes=1,
         eval_slots=10,
         torch_threads=threads,
+        precision=precision,
     )
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
@@ -81,21 +86,25 @@ def main() -> None:
     p.add_argument("--random", type=int, default=5_000, help="env steps of random actions before learning")
     p.add_argument("--seeds", type=int, default=5, help="seeds of the population row")
     p.add_argument("--threads", type=int, default=1, help="torch threads (0: each library's default)")
+    p.add_argument("--precisions", nargs="+", default=["fp32"], help="cdrl's modes (fp32, bf16), each against SB3")
     args = p.parse_args()
+    for precision in args.precisions:
+        check_precision(precision)
     default_threads = torch.get_num_threads()
     print(f"{platform.processor() or platform.machine()}, torch {torch.__version__}, {args.steps} env steps per seed")
     rows = []
     for label, seeds in (("one seed", [0]), (f"{args.seeds} seeds", list(range(args.seeds)))):
-        ours = cdrl_run(args.steps, args.random, seeds, args.threads)
+        total = args.steps * len(seeds)
+        ours = {precision: cdrl_run(args.steps, args.random, seeds, args.threads, precision) for precision in args.precisions}
         torch.set_num_threads(args.threads or default_threads)
         theirs = sum(sb3_run(args.steps, args.random, s) for s in seeds)
-        total = args.steps * len(seeds)
-        rows.append((label, total / ours, total / theirs))
-        print(f"{label}: cdrl {ours:.1f} s, SB3 {theirs:.1f} s", flush=True)
-    print("| run | cdrl-DDPG (env-steps/s) | SB3 DDPG (env-steps/s) | ratio |")
-    print("|---|---|---|---|")
-    for label, ours, theirs in rows:
-        print(f"| {label} | {ours:,.0f} | {theirs:,.0f} | {ours / theirs:.2f}× |")
+        for precision, seconds in ours.items():
+            rows.append((label, precision, total / seconds, total / theirs))
+        print(f"{label}: cdrl {', '.join(f'{p} {t:.1f} s' for p, t in ours.items())}, SB3 {theirs:.1f} s", flush=True)
+    print("| run | cdrl precision | cdrl-DDPG (env-steps/s) | SB3 DDPG (env-steps/s) | ratio |")
+    print("|---|---|---|---|---|")
+    for label, precision, ours_rate, theirs_rate in rows:
+        print(f"| {label} | {precision} | {ours_rate:,.0f} | {theirs_rate:,.0f} | {ours_rate / theirs_rate:.2f}× |")
 
 
 if __name__ == "__main__":
