@@ -22,6 +22,7 @@ import torch
 from cdrl.agents import ddpg, dqn
 from cdrl.agents.population import member_seeds
 from cdrl.agents.precision import PRECISIONS
+from cdrl.agents.training import VectorStep
 from cdrl.envs.vector import RadarVectorEnv
 
 
@@ -38,7 +39,7 @@ def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "f
     for _ in range(400):  # fill the replay buffers past a batch
         a = agent.act(obs, 0, env)
         nxt, r, _, _, info = env.step(a)
-        agent.store(obs, a, r, nxt, info, env)
+        agent.store(VectorStep(obs, a, r, nxt, info, env))
         obs = nxt
     # Sample from a full buffer, as late in training: random rows of a buffer of hundreds of MB
     # miss the caches, which a nearly empty one would hide. Writing materialises every page.
@@ -54,7 +55,7 @@ def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "f
             t1 = time.perf_counter()
             nxt, r, _, _, info = env.step(a)
             t2 = time.perf_counter()
-            agent.store(obs, a, r, nxt, info, env)
+            agent.store(VectorStep(obs, a, r, nxt, info, env))
             t3 = time.perf_counter()
             for _ in range(config.updates_per_step):
                 agent.update()

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from cdrl.agents.nstep import NStepWindow
+from cdrl.agents.training import VectorStep
 
 
 def reference(keep: np.ndarray, reward: np.ndarray, obs: np.ndarray, n: int, gamma: float, j: int):
@@ -114,7 +115,7 @@ def test_ddpg_stores_n_step_transitions_of_its_own_steps() -> None:
         actions = algo.act(obs, t * e, env)
         s, occupied, fraction = algo._acted
         next_obs, rewards, _, _, infos = env.step(actions)
-        algo.store(obs, actions, rewards, next_obs, infos, env)
+        algo.store(VectorStep(obs, actions, rewards, next_obs, infos, env))
         steps.append(
             dict(
                 keep=~infos["resets"],
@@ -188,7 +189,7 @@ def test_dqn_stores_each_track_slots_n_step_transitions() -> None:
         actions = algo.act(obs, t * e, env)
         s, active, level = algo._acted
         next_obs, rewards, _, _, infos = env.step(actions)
-        algo.store(obs, actions, rewards, next_obs, infos, env)
+        algo.store(VectorStep(obs, actions, rewards, next_obs, infos, env))
         keep = active[0].numpy() & np.repeat(~infos["resets"], algo.n)
         steps.append(
             dict(

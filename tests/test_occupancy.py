@@ -11,6 +11,7 @@ from cdrl import agents
 from cdrl.agents import ddpg, dqn, occupancy
 from cdrl.agents.occupancy import LevelActions, cap_track_time, fill_track_time
 from cdrl.agents.population import member_seeds
+from cdrl.agents.training import VectorStep
 from cdrl.policies import action_space_of
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
@@ -124,7 +125,7 @@ def test_capped_ddpg_trains_stores_and_acts_within_the_cap(tmp_path) -> None:
         a = agent.act(obs, 10**9 if step % 2 else 0, train_env)  # the noisy actor and the random warm-up
         assert (a.sum(1) <= 0.8 * t0 + 1e-6).all()
         nxt, r, _, _, info = train_env.step(a)
-        agent.store(obs, a, r, nxt, info, train_env)
+        agent.store(VectorStep(obs, a, r, nxt, info, train_env))
         obs = nxt
     stored = agent.replay.data["action"][0, : int(agent.replay.size[0])]
     assert (stored.sum(-1) <= 0.8 + 1e-6).all() and (stored.sum(-1) > 0.79).any()

@@ -57,7 +57,7 @@ from cdrl.agents.occupancy import capped, executed_fractions_t
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import run_members
+from cdrl.agents.training import VectorStep, run_members
 from cdrl.baselines import baseline
 from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
@@ -275,28 +275,20 @@ class PPO:
         fraction = executed_fractions_t(torch.sigmoid(u), occupied, self._cap(env, bank))
         return self._dwells(fraction, env, bank)
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: RadarVectorEnv | None = None,
-    ) -> None:
+    def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         s, u, occupied, log_prob, value = self._acted
         # A NEXT_STEP reset step (its action ignored) is not a transition.
-        keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
+        keep = torch.from_numpy(~step.infos["resets"]).view(self.k, -1)
         # CDRL-PPO+B learns from the utility: its bank holds the constraint (module docs).
-        earned = np.asarray(infos["utility"] if self.config.bank else rewards, np.float64).reshape(self.k, -1)
-        n_miss = np.asarray(infos["n_miss"], np.float64).reshape(self.k, -1)
+        earned = np.asarray(step.infos["utility"] if self.config.bank else step.rewards, np.float64).reshape(self.k, -1)
+        n_miss = np.asarray(step.infos["n_miss"], np.float64).reshape(self.k, -1)
         if self.config.miss_multiplier_step > 0:
             earned = earned - self.miss_multiplier.numpy()[:, None] * n_miss
         reward, missed = torch.from_numpy(self.scaling.reward(earned)), torch.from_numpy(n_miss)
         self.rollout.add(obs=s, u=u, occupied=occupied, log_prob=log_prob, value=value, reward=reward, keep=keep, n_miss=missed)
-        self._next_obs = next_obs
-        self._next_env = env
+        self._next_obs = step.next_obs
+        self._next_env = step.env
 
     def update(self) -> dict[str, torch.Tensor]:
         """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""

@@ -43,7 +43,7 @@ from cdrl.agents.occupancy import LevelActions
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import linear_schedule, run_members
+from cdrl.agents.training import VectorStep, linear_schedule, run_members
 from experiments.agents.on_policy import (
     OnPolicyConfig,
     Rollout,
@@ -173,20 +173,12 @@ class PQN:
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: RadarVectorEnv | None = None,
-    ) -> None:
+    def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
-        keep, reward = agent_transitions(active, infos["resets"], rewards, self.scaling)
+        keep, reward = agent_transitions(active, step.infos["resets"], step.rewards, self.scaling)
         self.rollout.add(obs=s, level=level, reward=reward, keep=keep)
-        self._next_obs = next_obs
+        self._next_obs = step.next_obs
 
     def update(self) -> dict[str, torch.Tensor]:
         """Learns from the rollout once it is complete (``rollout_steps`` stores); nothing before."""

@@ -46,7 +46,7 @@ from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, run_members
+from cdrl.agents.training import TrainConfig, VectorStep, run_members
 from cdrl.envs.spaces import observation_layout
 
 if TYPE_CHECKING:
@@ -355,24 +355,16 @@ class Residual:
         self._acted = (slot, correction)
         return actions
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: RadarVectorEnv,
-    ) -> None:
+    def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         slot, correction = self._acted
-        nxt = observe(next_obs, env, self._base(env), self.scaling, self.bound)
-        self._slot = (next_obs, nxt)
-        keep = torch.from_numpy(~infos["resets"]).view(self.k, -1)
+        nxt = observe(step.next_obs, step.env, self._base(step.env), self.scaling, self.bound)
+        self._slot = (step.next_obs, nxt)
+        keep = torch.from_numpy(~step.infos["resets"]).view(self.k, -1)
         # The utility (or its tracking part), not the λ-priced reward: the bank keeps the budget
         # (module docs).
         key, sign = REWARDS[self.config.reward]
-        reward = torch.from_numpy(self.scaling.reward(sign * infos[key])).view(self.k, -1)
+        reward = torch.from_numpy(self.scaling.reward(sign * step.infos[key])).view(self.k, -1)
         d = slot.features.shape[1]
         self.replay.add(
             keep,

@@ -18,6 +18,7 @@ from cdrl.agents.batched import BatchedLayerNormMLP
 from cdrl.agents.networks import Actor, mlp
 from cdrl.agents.population import member_seeds
 from cdrl.agents.scaling import Scaling
+from cdrl.agents.training import VectorStep
 from cdrl.envs.spaces import observation_layout
 from experiments.agents import ppo, pqn
 from tests.test_dqn import assert_stack_acts_as_each_alone
@@ -248,7 +249,7 @@ def test_ppo_with_the_bank_learns_from_the_utility_and_spends_only_what_was_save
     for t in range(3):
         actions = learner.act(obs, 0, env)
         next_obs, rewards, _, _, infos = env.step(actions)
-        learner.store(obs, actions, rewards, next_obs, infos, env)
+        learner.store(VectorStep(obs, actions, rewards, next_obs, infos, env))
         obs = next_obs
         priced.append(not np.allclose(rewards, infos["utility"]))
         np.testing.assert_array_equal(learner.rollout.data["reward"][0, t].numpy(), learner.scaling.reward(infos["utility"]))
@@ -333,7 +334,7 @@ def test_the_miss_price_rises_by_its_step_times_the_excess_over_oas_n_miss() -> 
         for t in range(config.rollout_steps):
             actions = learner.act(obs, 0, env)
             next_obs, rewards, _, _, infos = env.step(actions)
-            learner.store(obs, actions, rewards, next_obs, infos, env)
+            learner.store(VectorStep(obs, actions, rewards, next_obs, infos, env))
             obs = next_obs
             n_miss.append(infos["n_miss"].reshape(2, -1))
             # The reward it learns from is the env's less μ per missed target-slot.

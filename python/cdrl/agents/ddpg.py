@@ -31,7 +31,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, env_transitions, population_trainer
+from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
 from cdrl.agents.warm_start import WARM_STARTS, clone, demonstrations
 from cdrl.envs.spaces import observation_layout
 
@@ -294,26 +294,18 @@ class DDPG:
             fraction = executed_fractions_t(fraction, occupied, self.config.max_track_fraction)
         return fraction.reshape(-1, self.n).double().numpy() * self.t0
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: object = None,
-    ) -> None:
+    def store(self, step: VectorStep) -> None:
         # Only after act(): the scaled observation, occupancy and fractions are the ones it used.
         assert self._acted is not None, "store() follows act()"
         s, occupied, fraction = self._acted
         # A NEXT_STEP reset step (its action ignored) is not a transition.
-        keep, reward = env_transitions(infos, rewards, self.scaling, self.k)
+        keep, reward = env_transitions(step.infos, step.rewards, self.scaling, self.k)
         executed = executed_fractions_t(fraction, occupied, self.config.max_track_fraction).float()
         if self.window is not None:  # store the transition that this step completes, n steps back
             keep, reward, first = self.window.push(keep, reward, obs=s, action=executed)
             s, executed = first["obs"], first["action"]
         # The env is at the next state: its confirmation signal is the next observation's.
-        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(next_obs, env))
+        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(step.next_obs, step.env))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, cost = self.config, self.layout.weighted_cost

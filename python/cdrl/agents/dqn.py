@@ -30,7 +30,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, linear_schedule, population_trainer
+from cdrl.agents.training import TrainConfig, VectorStep, linear_schedule, population_trainer
 from cdrl.envs.spaces import observation_layout
 
 if TYPE_CHECKING:
@@ -314,25 +314,17 @@ class DQN:
         self._acted = (s, active, level)
         return self.to_actions(level.view(-1, self.n).numpy())
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: RadarVectorEnv | None = None,
-    ) -> None:
+    def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
-        keep, reward = agent_transitions(active, infos["resets"], rewards, self.scaling)
+        keep, reward = agent_transitions(active, step.infos["resets"], step.rewards, self.scaling)
         if self.window is not None:
             # Each slot's agent's window: it breaks where the slot holds no track, so it spans
             # one track's life (a track confirmed into a slot in the very slot its previous
             # track was deleted continues the window, as a 1-step transition continues it).
             keep, reward, first = self.window.push(keep, reward, obs=s, level=level)
             s, level = first["obs"], first["level"]
-        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(next_obs, env))
+        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(step.next_obs, step.env))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, gens = self.config, self.generators

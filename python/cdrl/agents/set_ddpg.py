@@ -59,7 +59,7 @@ from cdrl.agents.occupancy import simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import TrainConfig, env_transitions, population_trainer
+from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
 from cdrl.envs.spaces import observation_layout
 
 ALGO = "set-ddpg"
@@ -351,19 +351,11 @@ class SetDDPG:
         self._acted = (s, fraction)
         return fraction.reshape(-1, self.n).double().numpy() * self.t0
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: object = None,
-    ) -> None:
+    def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         s, fraction = self._acted  # the fractions are what the env executed (SetActor.shares)
-        keep, reward = env_transitions(infos, rewards, self.scaling, self.k)
-        self.replay.add(keep, obs=s, action=fraction, reward=reward, next_obs=self._scaled(next_obs))
+        keep, reward = env_transitions(step.infos, step.rewards, self.scaling, self.k)
+        self.replay.add(keep, obs=s, action=fraction, reward=reward, next_obs=self._scaled(step.next_obs))
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg = self.config

@@ -118,6 +118,25 @@ class TrainConfig(RunConfig):
         return dataclasses.asdict(self)
 
 
+@dataclass(frozen=True)
+class VectorStep:
+    """One step of a population's vector env, as an algorithm stores it (:meth:`Algorithm.store`)."""
+
+    obs: np.ndarray
+    """The observations the actions answered (every member's envs, member-major)."""
+    actions: np.ndarray
+    """The actions sent to the env."""
+    rewards: np.ndarray
+    """The λ-priced rewards, one per env."""
+    next_obs: np.ndarray
+    """The observations after the step (a reset's first one where ``infos["resets"]``)."""
+    infos: dict[str, Any]
+    """Every step output (``infos["resets"]`` marks NEXT_STEP reset steps, whose action the env
+    ignored; e.g. the utility, for a trainer that does not learn from the λ-priced reward)."""
+    env: Any = None
+    """The env, at ``next_obs``'s state: what the radar knows there beyond the observation."""
+
+
 class Algorithm(Protocol):
     """One learning algorithm for a population of K members (see the module docs)."""
 
@@ -138,19 +157,8 @@ class Algorithm(Protocol):
         dwells); the paper's agents read only ``obs``."""
         ...
 
-    def store(
-        self,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        infos: dict[str, Any],
-        env: RadarVectorEnv,
-    ) -> None:
-        """Stores the vector step's transitions (``infos["resets"]`` marks NEXT_STEP reset steps;
-        ``infos`` holds every step output, e.g. the utility of a trainer that does not learn
-        from the λ-priced reward). ``env`` is at ``next_obs``'s state: what the radar knows there
-        beyond the observation."""
+    def store(self, step: VectorStep) -> None:
+        """Stores the vector step's transitions (:class:`VectorStep`)."""
         ...
 
     def update(self) -> dict[str, torch.Tensor]:
@@ -359,7 +367,7 @@ class TrainingRun:
                 next_obs, rewards, _terminations, _truncations, infos = self.env.step(actions)
                 if cfg.dual_scope == "member":
                     next_obs = self._share_multipliers(next_obs)
-                algo.store(self.obs, actions, rewards, next_obs, infos, self.env)
+                algo.store(VectorStep(self.obs, actions, rewards, next_obs, infos, self.env))
                 self.obs = next_obs
                 self.env_steps += e
                 steps_since += 1
