@@ -1,6 +1,11 @@
 """Training throughput: env-steps/s of each trainer, single seed and population, with the
 time of one vector step broken down into acting, the env step, storing and the updates,
-measured in one run beside the bare env's rate at the same batch size.
+measured in one run beside the bare env's rate at the same batch size, and the distance of the
+update to the host's matmul rate: the matmuls of one update are recorded (their shapes,
+strides and dtypes), their FLOPs counted, and the same matmuls replayed alone on fresh tensors,
+so that "update GFLOP/s" (the update's matmul FLOPs over its whole time) stands beside "the
+same matmuls alone" (the host's rate for exactly those shapes) and their ratio is the share of
+the update the matmuls could fill at the host's rate.
 
     python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn] [--precisions fp32 bf16]
 
@@ -15,9 +20,11 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 import torch
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from cdrl.agents import ddpg, dqn
 from cdrl.agents.population import member_seeds
@@ -25,8 +32,75 @@ from cdrl.agents.precision import PRECISIONS
 from cdrl.agents.training import VectorStep
 from cdrl.envs.vector import RadarVectorEnv
 
+_MATMULS = {
+    torch.ops.aten.mm.default,
+    torch.ops.aten.bmm.default,
+    torch.ops.aten.addmm.default,
+    torch.ops.aten.baddbmm.default,
+}
 
-def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "fp32") -> dict[str, float]:
+
+class _RecordMatmuls(TorchDispatchMode):
+    """Records every matmul-family call (the op and its tensor arguments' layouts)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.calls: list[tuple[object, list[tuple[tuple[int, ...], tuple[int, ...], torch.dtype]]]] = []
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # type: ignore[no-untyped-def]
+        if func in _MATMULS:
+            self.calls.append((func, [(tuple(a.shape), tuple(a.stride()), a.dtype) for a in args if isinstance(a, torch.Tensor)]))
+        return func(*args, **(kwargs or {}))
+
+
+def _flops(func: object, layouts: list[tuple[tuple[int, ...], tuple[int, ...], torch.dtype]]) -> int:
+    """2·m·n·k (times the batch) of one recorded matmul."""
+    a, b = (layouts[1], layouts[2]) if func in (torch.ops.aten.addmm.default, torch.ops.aten.baddbmm.default) else layouts[:2]
+    (*batch, m, k), n = a[0], b[0][-1]
+    return 2 * int(np.prod(batch or [1])) * m * k * n
+
+
+def _fresh(shape: tuple[int, ...], stride: tuple[int, ...], dtype: torch.dtype) -> torch.Tensor:
+    """A random tensor laid out as recorded (a broadcast bias's zero strides included)."""
+    size = 1 + sum((n - 1) * st for n, st in zip(shape, stride, strict=True))
+    return torch.randn(size).to(dtype).as_strided(shape, stride)
+
+
+def matmul_rate(agent: object, repeats: int = 50) -> tuple[float, float, int]:
+    """One update's matmul FLOPs and the seconds the same matmuls take alone (median of
+    ``repeats`` replays on fresh tensors of the recorded shapes, strides and dtypes), and how
+    many matmuls an update runs."""
+    with _RecordMatmuls() as rec:
+        agent.update()  # type: ignore[attr-defined]
+    tensors = [(f, [_fresh(sh, st, dt) for sh, st, dt in lay]) for f, lay in rec.calls]
+    flops = sum(_flops(f, lay) for f, lay in rec.calls)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for f, args in tensors:
+            f(*args)  # type: ignore[operator]
+        times.append(time.perf_counter() - start)
+    return flops, statistics.median(times), len(rec.calls)
+
+
+def profile_update(agent: object, updates: int = 200, top: int = 12) -> str:
+    """Where one update's time goes: torch's profiler over ``updates`` updates, the ``top`` ops
+    by their own CPU time, as a markdown table (op, calls per update, µs per update, share)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(updates):
+            agent.update()  # type: ignore[attr-defined]
+    events = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+    total = sum(e.self_cpu_time_total for e in events)
+    rows = ["| op | calls per update | µs per update | share |", "|---|---|---|---|"]
+    for e in events[:top]:
+        own = e.self_cpu_time_total
+        rows.append(f"| `{e.key}` | {e.count / updates:.1f} | {own / updates:.1f} | {own / total:.0%} |")
+    return "\n".join(rows)
+
+
+def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "fp32", profile: bool = False) -> dict[str, Any]:
     module = {"ddpg": ddpg, "dqn": dqn}[algo]
     config = module.DDPGConfig(precision=precision) if algo == "ddpg" else module.DQNConfig(precision=precision)
     seeds = [member_seeds(s) for s in range(members)]
@@ -68,6 +142,8 @@ def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "f
         for k, v in t.items():
             parts[k].append(v / steps)
     per_step = {k: statistics.median(v) for k, v in parts.items()}
+    flops, alone_s, matmuls = matmul_rate(agent)
+    profiled = profile_update(agent) if profile else ""
     total = sum(per_step.values())
     bare = RadarVectorEnv(
         members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
@@ -88,6 +164,10 @@ def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "f
         "update_ms": per_step["updates"] / config.updates_per_step * 1e3,
         **{f"{k} %": 100 * v / total for k, v in per_step.items()},
         "bare_env_steps_per_s": bare_rate,
+        "update_gflops": flops / (per_step["updates"] / config.updates_per_step) / 1e9,
+        "alone_gflops": flops / alone_s / 1e9,
+        "matmuls": matmuls,
+        "profile": profiled,
     }
 
 
@@ -100,22 +180,29 @@ def main() -> None:
     parser.add_argument(
         "--precisions", nargs="+", choices=PRECISIONS, default=["fp32"], help="bf16: where the CPU has native bf16"
     )
+    parser.add_argument("--profile", action="store_true", help="also print where each update's time goes (torch's profiler)")
     args = parser.parse_args()
     print(
         "| trainer | precision | members K | envs | env-steps/s (all members) | per member | one update (ms) "
-        "| act | env step | store | updates | bare env, same batch (env-steps/s) |"
+        "| act | env step | store | updates | bare env, same batch (env-steps/s) "
+        "| update GFLOP/s | the same matmuls alone (GFLOP/s) | share |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    profiles: list[tuple[str, str]] = []
     for algo in args.algos:
         for k in args.members:
             for precision in args.precisions:
-                r = bench(algo, k, args.steps, args.repeats, precision)
+                r = bench(algo, k, args.steps, args.repeats, precision, args.profile)
                 print(
                     f"| {algo} | {precision} | {k} | {r['envs']:.0f} | {r['env_steps_per_s']:,.0f} | "
                     f"{r['per_member_env_steps_per_s']:,.0f} | "
                     f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
-                    f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} |"
+                    f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} | "
+                    f"{r['update_gflops']:.1f} | {r['alone_gflops']:.1f} | {r['update_gflops'] / r['alone_gflops']:.0%} |"
                 )
+                profiles.append((f"{algo}, {precision}, K = {k}: {r['matmuls']} matmuls per update", r["profile"]))
+    for title, table in profiles if args.profile else ():
+        print(f"\n{title}\n\n{table}")
 
 
 if __name__ == "__main__":
