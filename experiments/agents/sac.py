@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
@@ -208,6 +209,11 @@ class SAC(DDPG):
         saved, (m, v, t) = state["log_alpha"], self._alpha_moments
         self.log_alpha[k], m[k], v[k] = saved["value"], saved["exp_avg"], saved["exp_avg_sq"]
         t.fill_(saved["step"])
+
+    @torch.no_grad()
+    def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
+        # The mean's policy: the actor's first N outputs (the log standard deviations follow).
+        return self._greedy_dwells(self.actor(self._scaled(obs, env))[..., : self.n], obs)
 
 
 class _SacMember(torch.nn.Module):

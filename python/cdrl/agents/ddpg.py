@@ -240,7 +240,7 @@ class DDPG:
 
     def _build_networks(self, members: Sequence[MemberSeeds]) -> None:
         """The actor and critic (the actor cloned first with a warm start), their targets and
-        optimizers; CDRL-SAC builds its own in their place."""
+        optimizers (a subclass may build its own in their place)."""
         config, d, n = self.config, self.d, self.n
         plain = build_members(members, lambda: _PlainPair(d, n))
         dtype = compute_dtype(config.precision)
@@ -372,8 +372,12 @@ class DDPG:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        # The first N outputs: CDRL-SAC's actor also gives N log standard deviations after them.
-        fractions = torch.sigmoid(self.actor(self._scaled(obs, env))[..., : self.n]).reshape(-1, self.n)
+        return self._greedy_dwells(self.actor(self._scaled(obs, env)), obs)
+
+    def _greedy_dwells(self, preactivations: torch.Tensor, obs: np.ndarray) -> np.ndarray:
+        """The dwells (s) of the actor's outputs ``preactivations`` ``(K, E, N)`` for ``obs``:
+        their sigmoid, capped."""
+        fractions = torch.sigmoid(preactivations).reshape(-1, self.n)
         return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
 
 

@@ -209,7 +209,7 @@ class DQNPolicy:
     def stacked(cls, members: list[DQNPolicy], envs_each: int) -> StackedDQNPolicy | None:
         """The members' Q-networks as one batched network (:func:`cdrl.policies.stack`);
         ``None`` unless they share the scaling, the level actions, the layer sizes and whether
-        the networks have LayerNorms (CDRL-PQN's)."""
+        the networks have LayerNorms (the CDRL-PQN experiment's)."""
         sizes = {(layer_sizes(m.q.net), has_layer_norm(m.q.net), m.q.dueling, m.ranges) for m in members}
         if len({m.scaling for m in members}) != 1 or len({m.to_actions for m in members}) != 1 or len(sizes) != 1:
             return None

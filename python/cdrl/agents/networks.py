@@ -8,7 +8,7 @@ from torch import nn
 
 def mlp(sizes: list[int], layer_norm: bool = False) -> nn.Sequential:
     """Linear layers with ReLU between them (none after the last); with ``layer_norm``, a
-    LayerNorm (with its affine scale and shift) before every ReLU, as PQN's network has."""
+    LayerNorm (with its affine scale and shift) before every ReLU, as the PQN experiment's network has."""
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
@@ -56,7 +56,7 @@ def dueling_q_gradient(grad_q: torch.Tensor) -> torch.Tensor:
 class QNetwork(nn.Module):
     """One DQN shared by every per-target agent: (2N+2) → 64 → 64 → L Q-values, or with
     ``dueling`` → 1 + L outputs combined by :func:`dueling_q`; with ``layer_norm``, a LayerNorm
-    before each ReLU (CDRL-PQN's)."""
+    before each ReLU (the CDRL-PQN experiment's)."""
 
     HIDDEN = (64, 64)
 
