@@ -154,8 +154,9 @@ def _layers_forward(
 class BatchedLayerNormMLP(nn.Module):
     """K MLPs with layer sizes ``sizes`` and a LayerNorm (each member's own scale and shift)
     before every ReLU, ``(K, B, in) → (K, B, out)``: the batched form of
-    ``mlp(sizes, layer_norm=True)`` (the network of the CDRL-PQN experiment, `experiments/agents/pqn.py`). It trains through autograd (no
-    hand-written backward), and converts to and from the plain layout as :class:`BatchedMLP`."""
+    ``mlp(sizes, layer_norm=True)`` (the network of the CDRL-PQN experiment,
+    ``experiments/agents/pqn.py``). It trains through autograd (no hand-written backward), and
+    converts to and from the plain layout as :class:`BatchedMLP`."""
 
     EPS = 1e-5
     """``nn.LayerNorm``'s default ε, so a member computes what its plain network does."""
