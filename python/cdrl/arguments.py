@@ -78,12 +78,22 @@ def _base(annotation: Any) -> tuple[Any, bool]:
     return annotation, False
 
 
+def _own_fields_first(command: type) -> list[dataclasses.Field[Any]]:
+    """The fields of ``command`` in ``--help``'s order: its own first (a command's own options
+    before those it shares through a base class), then each base class's, nearest first."""
+    fields = {f.name: f for f in dataclasses.fields(command)}
+    order: list[str] = []
+    for cls in command.__mro__:
+        order += [name for name in vars(cls).get("__annotations__", {}) if name in fields and name not in order]
+    return [fields[name] for name in order]
+
+
 def add_arguments(parser: argparse.ArgumentParser, command: type) -> None:
     """Adds one argument to ``parser`` per field of the dataclass ``command``, in order: ``bool``
     fields (default ``False``) are flags, ``list[T]`` fields take one or more values, ``Path``,
     ``int``, ``float`` and ``str`` fields one; a field without a default is required."""
     hints = typing.get_type_hints(command)
-    for f in dataclasses.fields(command):
+    for f in _own_fields_first(command):
         spec = _spec(f)
         annotation, _ = _base(hints[f.name])
         has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
