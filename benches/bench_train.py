@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from cdrl.agents import ddpg, dqn
+from cdrl.agents import ddpg, dqn, set_ddpg
 from cdrl.agents.population import member_seeds
 from cdrl.agents.precision import PRECISIONS
 from cdrl.agents.training import VectorStep
@@ -100,12 +100,20 @@ def profile_update(agent: object, updates: int = 200, top: int = 12) -> str:
     return "\n".join(rows)
 
 
+#: The gradient trainers benchmarked: config class and algorithm, by ``--algo`` name.
+TRAINERS: dict[str, tuple[Any, Any]] = {
+    "ddpg": (ddpg.DDPGConfig, ddpg.DDPG),
+    "dqn": (dqn.DQNConfig, dqn.DQN),
+    "set-ddpg": (set_ddpg.SetDDPGConfig, set_ddpg.SetDDPG),
+}
+
+
 def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "fp32", profile: bool = False) -> dict[str, Any]:
-    module = {"ddpg": ddpg, "dqn": dqn}[algo]
-    config = module.DDPGConfig(precision=precision) if algo == "ddpg" else module.DQNConfig(precision=precision)
+    config_class, algorithm = TRAINERS[algo]
+    config = config_class(precision=precision)
     seeds = [member_seeds(s) for s in range(members)]
     torch.set_num_threads(1 if members < 4 else 2)
-    agent = ddpg.DDPG(config, seeds) if algo == "ddpg" else dqn.DQN(config, seeds)
+    agent = algorithm(config, seeds)
     env = RadarVectorEnv(
         members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
     )
@@ -176,7 +184,7 @@ def main() -> None:
     parser.add_argument("--members", type=int, nargs="+", default=[1, 10])
     parser.add_argument("--steps", type=int, default=300, help="vector steps per timing")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--algos", nargs="+", choices=("ddpg", "dqn"), default=["ddpg", "dqn"])
+    parser.add_argument("--algos", nargs="+", choices=tuple(TRAINERS), default=["ddpg", "dqn"])
     parser.add_argument(
         "--precisions", nargs="+", choices=PRECISIONS, default=["fp32"], help="bf16: where the CPU has native bf16"
     )

@@ -10,6 +10,7 @@ from cdrl import agents
 from cdrl.agents import dqn, precision
 from cdrl.agents.batched import BatchedMLP
 from cdrl.agents.networks import mlp
+from cdrl.agents.population import member_seeds
 from cdrl.cli import main
 
 SIZES = [12, 64, 64, 11]
@@ -74,3 +75,18 @@ def test_a_bf16_population_trains_and_ships_an_fp32_policy(tmp_path) -> None:
     (path,) = dqn.train(config, tmp_path / "run", seeds=[0], progress=False)
     policy = agents.load(path)
     assert all(p.dtype == torch.float32 for p in policy.q.parameters())
+
+
+@pytest.mark.skipif(not precision.native_bf16(), reason="this CPU has no native bf16")
+@pytest.mark.parametrize("algo", ["ddpg", "set-ddpg"])
+def test_every_gradient_trainers_networks_multiply_in_bf16_when_asked(algo: str) -> None:
+    trainer = agents.trainers()[algo]
+    config = trainer.config(precision="bf16")
+    config.validate()
+    from cdrl.agents import ddpg, set_ddpg
+
+    members = [member_seeds(0)]
+    algorithm = ddpg.DDPG(config, members) if algo == "ddpg" else set_ddpg.SetDDPG(config, members)
+    nets = [m for m in vars(algorithm).values() if isinstance(m, BatchedMLP)]
+    nets += [p for part in ("actor", "critic") for p in getattr(getattr(algorithm, part), "parts", {}).values()]
+    assert nets and all(n.compute_dtype == torch.bfloat16 for n in nets)

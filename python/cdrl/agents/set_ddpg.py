@@ -58,6 +58,7 @@ from cdrl.agents.networks import mlp, soft_update
 from cdrl.agents.occupancy import simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
+from cdrl.agents.precision import check_precision, compute_dtype, precision_option
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
 from cdrl.envs.spaces import observation_layout
@@ -111,6 +112,9 @@ class SetDDPGConfig(TrainConfig):
     apart passes no gradient to the small shares."""
     logit_limit: float = 8.0
     """Logit magnitude beyond which that penalty applies."""
+    precision: str = precision_option()
+    """The networks' matmuls (``agents.precision``): ``fp32``, or ``bf16`` products with fp32
+    weights, moments and accumulation where the CPU has native bf16. The shipped recipe's is fp32."""
     learn_scan: bool = option(True, "the scan token in the softmax: learn how much beyond 1 - Θmax to scan")
     """Put the scan token's logit in the softmax: the agent chooses how much more than
     (1 − Θmax) T0 to scan. Off: the tracks take exactly Θmax T0 whenever one is held; five seeds
@@ -118,6 +122,7 @@ class SetDDPGConfig(TrainConfig):
 
     def validate(self) -> None:
         super().validate()
+        check_precision(self.precision)
         if self.width < 1 or self.batch_size < 1:
             raise ValueError(f"width and batch_size must be positive, got {self.width}, {self.batch_size}")
         if self.exploration_noise < 0 or self.logit_penalty < 0:
@@ -316,8 +321,9 @@ class SetDDPG:
         self.cap = scenario.budget_limit
         a_sizes, c_sizes = actor_sizes(config.width), critic_sizes(config.width)
         plain = build_members(members, lambda: _plain(a_sizes) | _plain(c_sizes))  # actor first, then critic
-        self.actor = _actor(_batched(a_sizes, plain), config.learn_scan)
-        c = _batched(c_sizes, plain)
+        dtype = compute_dtype(config.precision)
+        self.actor = _actor({k: v.compute_in(dtype) for k, v in _batched(a_sizes, plain).items()}, config.learn_scan)
+        c = {k: v.compute_in(dtype) for k, v in _batched(c_sizes, plain).items()}
         self.critic = SetCritic(c["critic_embed"], c["critic_head"])
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_opt = Adam(list(self.actor.parts.values()), config.actor_lr)
