@@ -64,3 +64,11 @@ def test_every_recipe_names_its_options_as_train_flags() -> None:
     paper = {**dqn.DQNConfig().to_dict(), "max_track_fraction": None}
     command = recipes.command(pretrained.AGENTS["dqn"], "dqn", "0", paper)
     assert command == "cdrl train --algo dqn --max-track-fraction none --seeds 0 --out runs/dqn"
+
+
+def test_a_field_newer_than_a_checkpoint_reads_as_its_default() -> None:
+    recipe = pretrained.AGENTS["dqn"]
+    old = recipes.config(recipe).to_dict()
+    del old["precision"], old["final_lr"]  # written before these fields existed
+    assert recipes.departures(recipe, old) == []
+    assert recipes.command(recipe, "dqn", "0-4", old) == "cdrl train --algo dqn --seeds 0-4 --out runs/dqn"

@@ -40,7 +40,8 @@ def departures(recipe: Recipe, trained: dict[str, Any]) -> list[str]:
     the recipe (the trainer's defaults with the recipe's options), those that change nothing
     learned left out: a run with none is the recipe's."""
     wanted = config(recipe).to_dict()
-    return sorted(k for k, v in wanted.items() if k not in UNRECORDED and trained.get(k) != v)
+    # A field newer than the checkpoint reads as its default (what the run trained with).
+    return sorted(k for k, v in wanted.items() if k not in UNRECORDED and trained.get(k, v) != v)
 
 
 def command(recipe: Recipe, name: str, seeds: str, trained: dict[str, Any]) -> str:
@@ -49,7 +50,7 @@ def command(recipe: Recipe, name: str, seeds: str, trained: dict[str, Any]) -> s
     recipe's options among them). ``ValueError`` if ``trained`` differs from the default in a
     field no option sets."""
     default = trainers()[recipe.algo].config().to_dict()
-    differ = {k for k, v in default.items() if k not in UNRECORDED and trained.get(k) != v}
+    differ = {k for k, v in default.items() if k not in UNRECORDED and trained.get(k, v) != v}
     named = flags()
     if unset := sorted(differ - named.keys()):
         raise ValueError(f"{name}'s run was not trained with its recipe: {', '.join(unset)} differ from it")
