@@ -37,7 +37,6 @@ TITLES = {
     "dense_20_threat": "dense_20_threat",
     "dense_30": "dense_30 (N = 30)",
 }
-BASELINES = BASELINE_NAMES
 SUMMARY_FORMAT_VERSION = 3
 # Metrics reported as bootstrap means beside the utility's IQM (key in the per-episode results).
 SIDE_METRICS = (
@@ -134,7 +133,9 @@ def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[st
             "episodes": mr.episodes,
             "utility_iqm": mr.utility_iqm().as_dict(),
             "utility_mean": mr.side("utility").as_dict(),
-            "prob_improvement": {b: round(prob_improvement(mr, table[(b, case)]), 4) for b in BASELINES if (b, case) in table},
+            "prob_improvement": {
+                b: round(prob_improvement(mr, table[(b, case)]), 4) for b in BASELINE_NAMES if (b, case) in table
+            },
         }
         rec |= {key: mr.side(key).as_dict() for key in SIDE_METRICS}
         rec["worst_episode_utility"] = mr.worst_episode_utility()
@@ -154,7 +155,7 @@ def write_summary(path: str | Path, table: dict[tuple[str, str], MethodResults])
 def methods_of(table: dict[tuple[str, str], MethodResults]) -> list[str]:
     """The methods in report order: learned ones first (as found), then EA, DA, OA."""
     found = list(dict.fromkeys(m for m, _ in table))
-    return [m for m in found if m not in BASELINES] + [m for m in BASELINES if m in found]
+    return [m for m in found if m not in BASELINE_NAMES] + [m for m in BASELINE_NAMES if m in found]
 
 
 def grid(table: dict[tuple[str, str], MethodResults], cell: Callable[[MethodResults], str], cases: Sequence[str] = CASES) -> str:
@@ -168,11 +169,11 @@ def grid(table: dict[tuple[str, str], MethodResults], cell: Callable[[MethodResu
 
 def improvement_table(table: dict[tuple[str, str], MethodResults], cases: Sequence[str] = CASES) -> str:
     """P(method > EA / DA / OA) for every learned method and case."""
-    learned = [m for m in methods_of(table) if m not in BASELINES]
+    learned = [m for m in methods_of(table) if m not in BASELINE_NAMES]
     cases = [c for c in cases if any(k[1] == c for k in table)]
     lines = ["| method | vs | " + " | ".join(TITLES.get(c, c) for c in cases) + " |", "|---" * (len(cases) + 2) + "|"]
     for m in learned:
-        for b in BASELINES:
+        for b in BASELINE_NAMES:
             cells = [f"{prob_improvement(table[(m, c)], table[(b, c)]):.2f}" if (b, c) in table else "–" for c in cases]
             lines.append(f"| {m} | {b} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -208,13 +209,13 @@ def behaviour_tables(table: dict[tuple[str, str], MethodResults]) -> str:
         cells = []
         for f in findings:
             v = values[(m, f.case)]
-            if m in BASELINES:
+            if m in BASELINE_NAMES:
                 cells.append(f"{v[0]:.3g}")
                 continue
             ea = values[("EA", f.case)][0] if ("EA", f.case) in values else float("nan")
             cells.append(f"{statistics.iqm(np.array([v]).T):.3g}; {sum(x > ea for x in v)} of {len(v)} seeds above EA")
         summary.append(f"| {m} | " + " | ".join(cells) + " |")
-        if m not in BASELINES:
+        if m not in BASELINE_NAMES:
             for i, s in enumerate(table[(m, findings[0].case)].seeds or []):
                 seeds.append(f"| {m} | {s} | " + " | ".join(f"{values[(m, f.case)][i]:.3g}" for f in findings) + " |")
     return "\n".join(summary) + "\n\nEvery seed:\n\n" + "\n".join(seeds)
@@ -224,7 +225,7 @@ def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence
     """The markdown sections every across-seed report has (utility, improvement over the
     baselines when the table holds them, side metrics)."""
     sections = ["## Utility per slot: IQM [95 % interval]\n\n" + grid(table, lambda r: format(r.utility_iqm(), ".4g"), cases)]
-    if any(m in BASELINES for m, _ in table):
+    if any(m in BASELINE_NAMES for m, _ in table):
         sections.append(
             "## Probability of improvement in utility\n\nP(X > Y): per episode, the chance that a seed of X scores above "
             "a seed of Y, averaged over episodes (0.5 = tie).\n\n" + improvement_table(table, cases)

@@ -28,7 +28,7 @@ from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_op
 from cdrl.agents.occupancy import capped, check_track_fraction, executed_fractions_t, simplex_splits, track_fraction_option
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
-from cdrl.agents.precision import check_precision, compute_dtype, precision_option
+from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
@@ -37,14 +37,10 @@ from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
-class DDPGConfig(TrainConfig, NStepOption):
+class DDPGConfig(TrainConfig, NStepOption, PrecisionOption):
     """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them. The first
     ``learning_starts`` env steps act at random, uniformly over the splits of T0 between the
     occupied slots and the scan."""
-
-    precision: str = precision_option()
-    """The networks' matmuls (``agents.precision``): ``fp32``, or ``bf16`` products with fp32
-    weights, moments and accumulation where the CPU has native bf16. The shipped recipe's is fp32."""
 
     updates_per_step: int = 1
     """Gradient updates per vector step: one update of 256 per 16 env steps learns from as many

@@ -27,7 +27,7 @@ from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction, track_fraction_option
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
-from cdrl.agents.precision import check_precision, compute_dtype, precision_option
+from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, VectorStep, linear_schedule, population_trainer
@@ -42,12 +42,8 @@ RANGE_SCALE_M = 20_000.0
 
 
 @dataclass
-class DQNConfig(TrainConfig, NStepOption):
+class DQNConfig(TrainConfig, NStepOption, PrecisionOption):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
-
-    precision: str = precision_option()
-    """The networks' matmuls (``agents.precision``): ``fp32``, or ``bf16`` products with fp32
-    weights, moments and accumulation where the CPU has native bf16. The shipped recipe's is fp32."""
 
     scenario: str = "train_long"
     """Training scenario (name or .toml path); never a case file. The paper's spawn model over

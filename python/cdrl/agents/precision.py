@@ -12,6 +12,7 @@ kernels emulate it, several times slower, so the option is refused there.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -70,3 +71,14 @@ def precision_option() -> Any:
         "the networks' matmuls: fp32, or bf16 with fp32 weights and accumulation (CPUs with AVX512_BF16 or AMX)",
         choices=PRECISIONS,
     )
+
+
+@dataclass
+class PrecisionOption:
+    """The ``precision`` field of a gradient trainer's config (a base class, so that the option
+    is declared once for every trainer that has it; its ``validate`` calls
+    :func:`check_precision`)."""
+
+    precision: str = precision_option()
+    """The networks' matmuls: ``fp32``, or ``bf16`` products with fp32 weights, moments and
+    accumulation where the CPU has native bf16. The shipped recipes' is fp32."""

@@ -58,7 +58,7 @@ from cdrl.agents.networks import mlp, soft_update
 from cdrl.agents.occupancy import simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
-from cdrl.agents.precision import check_precision, compute_dtype, precision_option
+from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
 from cdrl.envs.spaces import observation_layout
@@ -77,7 +77,7 @@ CRITIC_PARTS = ("critic_embed", "critic_head")
 
 
 @dataclass
-class SetDDPGConfig(TrainConfig):
+class SetDDPGConfig(TrainConfig, PrecisionOption):
     """CDRL-SET hyperparameters: :class:`~cdrl.agents.ddpg.DDPGConfig`'s where they mean the
     same (learning rates, τ, batch, random warm-up, Huber loss); trained on ``train_mixed``
     (docs/model.md §10): ten slots and skies from the paper's one target to twelve, so the
@@ -112,9 +112,6 @@ class SetDDPGConfig(TrainConfig):
     apart passes no gradient to the small shares."""
     logit_limit: float = 8.0
     """Logit magnitude beyond which that penalty applies."""
-    precision: str = precision_option()
-    """The networks' matmuls (``agents.precision``): ``fp32``, or ``bf16`` products with fp32
-    weights, moments and accumulation where the CPU has native bf16. The shipped recipe's is fp32."""
     learn_scan: bool = option(True, "the scan token in the softmax: learn how much beyond 1 - Θmax to scan")
     """Put the scan token's logit in the softmax: the agent chooses how much more than
     (1 − Θmax) T0 to scan. Off: the tracks take exactly Θmax T0 whenever one is held; five seeds
@@ -247,8 +244,11 @@ def _plain(sizes: dict[str, tuple[int, ...]]) -> dict[str, nn.Sequential]:
     return {name: mlp(list(s)) for name, s in sizes.items()}
 
 
-def _batched(sizes: dict[str, tuple[int, ...]], plain: Sequence[dict[str, nn.Sequential]]) -> dict[str, BatchedMLP]:
-    return {name: BatchedMLP(s, [p[name] for p in plain]) for name, s in sizes.items()}
+def _batched(
+    sizes: dict[str, tuple[int, ...]], plain: Sequence[dict[str, nn.Sequential]], dtype: torch.dtype | None = None
+) -> dict[str, BatchedMLP]:
+    """The members' plain networks as batched ones, multiplying in ``dtype`` (``None``: fp32)."""
+    return {name: BatchedMLP(s, [p[name] for p in plain]).compute_in(dtype) for name, s in sizes.items()}
 
 
 # -- the policy ----------------------------------------------------------------------------------
@@ -322,8 +322,8 @@ class SetDDPG:
         a_sizes, c_sizes = actor_sizes(config.width), critic_sizes(config.width)
         plain = build_members(members, lambda: _plain(a_sizes) | _plain(c_sizes))  # actor first, then critic
         dtype = compute_dtype(config.precision)
-        self.actor = _actor({k: v.compute_in(dtype) for k, v in _batched(a_sizes, plain).items()}, config.learn_scan)
-        c = {k: v.compute_in(dtype) for k, v in _batched(c_sizes, plain).items()}
+        self.actor = _actor(_batched(a_sizes, plain, dtype), config.learn_scan)
+        c = _batched(c_sizes, plain, dtype)
         self.critic = SetCritic(c["critic_embed"], c["critic_head"])
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_opt = Adam(list(self.actor.parts.values()), config.actor_lr)
