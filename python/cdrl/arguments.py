@@ -67,15 +67,15 @@ def _spec(f: dataclasses.Field[Any]) -> ArgumentSpec:
     return f.metadata[_KEY]
 
 
-def _base(annotation: Any) -> tuple[Any, bool]:
-    """The annotation without ``| None``, and whether it allowed ``None``."""
+def _base(annotation: Any) -> Any:
+    """The annotation without ``| None`` (a ``None`` default means "not given")."""
     args = typing.get_args(annotation)
     if isinstance(annotation, types.UnionType) and type(None) in args:
         rest = [a for a in args if a is not type(None)]
         if len(rest) != 1:
             raise TypeError(f"an argument is one type or that type | None, not {annotation}")
-        return rest[0], True
-    return annotation, False
+        return rest[0]
+    return annotation
 
 
 def _own_fields_first(command: type) -> list[dataclasses.Field[Any]]:
@@ -95,7 +95,7 @@ def add_arguments(parser: argparse.ArgumentParser, command: type) -> None:
     hints = typing.get_type_hints(command)
     for f in _own_fields_first(command):
         spec = _spec(f)
-        annotation, _ = _base(hints[f.name])
+        annotation = _base(hints[f.name])
         has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
         default = f.default if f.default is not dataclasses.MISSING else None
         if f.default_factory is not dataclasses.MISSING:
