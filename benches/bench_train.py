@@ -8,11 +8,17 @@ same matmuls alone" (the host's rate for exactly those shapes) and their ratio i
 the update the matmuls could fill at the host's rate.
 
     python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn] [--precisions fp32 bf16]
+        [--devices cpu cuda]
 
 Each configuration runs its trainer's default config (``num_envs`` envs per member,
 ``updates_per_step`` updates per vector step, the default batch) sampling from a full replay
 buffer of the default capacity, with torch's thread count as the trainer picks it. Medians of
 ``--repeats`` timings. The figures go to ``docs/benchmarks.md`` with the command.
+
+``--devices cuda`` times the trainers with ``--device cuda`` (``agents.device``: the radars on
+the CPU, the networks, replay and updates on the GPU), waiting for the GPU at the end of each
+timed part so that its time is the part's; it is skipped, with a line saying so, where torch
+sees no GPU. The profile (``--profile``) is of the CPU side only.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
 from cdrl.agents import ddpg, dqn, set_ddpg
+from cdrl.agents.device import DEVICES
 from cdrl.agents.population import member_seeds
 from cdrl.agents.precision import PRECISIONS
 from cdrl.agents.training import VectorStep
@@ -60,25 +67,34 @@ def _flops(func: object, layouts: list[tuple[tuple[int, ...], tuple[int, ...], t
     return 2 * int(np.prod(batch or [1])) * m * k * n
 
 
-def _fresh(shape: tuple[int, ...], stride: tuple[int, ...], dtype: torch.dtype) -> torch.Tensor:
-    """A random tensor laid out as recorded (a broadcast bias's zero strides included)."""
+def _fresh(shape: tuple[int, ...], stride: tuple[int, ...], dtype: torch.dtype, at: torch.device) -> torch.Tensor:
+    """A random tensor on ``at`` laid out as recorded (a broadcast bias's zero strides included)."""
     size = 1 + sum((n - 1) * st for n, st in zip(shape, stride, strict=True))
-    return torch.randn(size).to(dtype).as_strided(shape, stride)
+    return torch.randn(size, device=at).to(dtype).as_strided(shape, stride)
+
+
+def _sync(at: torch.device) -> None:
+    """Waits for the work queued on ``at`` (a GPU runs its kernels after the calls that queue them return)."""
+    if at.type == "cuda":
+        torch.cuda.synchronize(at)
 
 
 def matmul_rate(agent: object, repeats: int = 50) -> tuple[float, float, int]:
     """One update's matmul FLOPs and the seconds the same matmuls take alone (median of
     ``repeats`` replays on fresh tensors of the recorded shapes, strides and dtypes), and how
     many matmuls an update runs."""
+    at = agent.transfer.device  # type: ignore[attr-defined]
     with _RecordMatmuls() as rec:
         agent.update()  # type: ignore[attr-defined]
-    tensors = [(f, [_fresh(sh, st, dt) for sh, st, dt in lay]) for f, lay in rec.calls]
+    tensors = [(f, [_fresh(sh, st, dt, at) for sh, st, dt in lay]) for f, lay in rec.calls]
     flops = sum(_flops(f, lay) for f, lay in rec.calls)
     times = []
     for _ in range(repeats):
+        _sync(at)
         start = time.perf_counter()
         for f, args in tensors:
             f(*args)  # type: ignore[operator]
+        _sync(at)
         times.append(time.perf_counter() - start)
     return flops, statistics.median(times), len(rec.calls)
 
@@ -108,12 +124,16 @@ TRAINERS: dict[str, tuple[Any, Any]] = {
 }
 
 
-def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "fp32", profile: bool = False) -> dict[str, Any]:
+def bench(
+    algo: str, members: int, steps: int, repeats: int, precision: str = "fp32", profile: bool = False, device: str = "cpu"
+) -> dict[str, Any]:
     config_class, algorithm = TRAINERS[algo]
-    config = config_class(precision=precision)
+    config = config_class(precision=precision, device=device)
+    config.validate()
     seeds = [member_seeds(s) for s in range(members)]
     torch.set_num_threads(1 if members < 4 else 2)
     agent = algorithm(config, seeds)
+    at = agent.transfer.device
     env = RadarVectorEnv(
         members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
     )
@@ -138,9 +158,11 @@ def bench(algo: str, members: int, steps: int, repeats: int, precision: str = "f
             nxt, r, _, _, info = env.step(a)
             t2 = time.perf_counter()
             agent.store(VectorStep(obs, a, r, nxt, info, env))
+            _sync(at)
             t3 = time.perf_counter()
             for _ in range(config.updates_per_step):
                 agent.update()
+            _sync(at)
             t4 = time.perf_counter()
             obs = nxt
             t["act"] += t1 - t0
@@ -189,26 +211,38 @@ def main() -> None:
         "--precisions", nargs="+", choices=PRECISIONS, default=["fp32"], help="bf16: where the CPU has native bf16"
     )
     parser.add_argument("--profile", action="store_true", help="also print where each update's time goes (torch's profiler)")
+    parser.add_argument(
+        "--devices",
+        nargs="+",
+        choices=DEVICES,
+        default=["cpu"],
+        help="cuda: the networks on the GPU (skipped where none is seen)",
+    )
     args = parser.parse_args()
+    devices = list(args.devices)
+    if "cuda" in devices and not torch.cuda.is_available():
+        print("--devices cuda skipped: torch sees no CUDA device on this machine\n")
+        devices.remove("cuda")
     print(
-        "| trainer | precision | members K | envs | env-steps/s (all members) | per member | one update (ms) "
+        "| trainer | precision | device | members K | envs | env-steps/s (all members) | per member | one update (ms) "
         "| act | env step | store | updates | bare env, same batch (env-steps/s) "
         "| update GFLOP/s | the same matmuls alone (GFLOP/s) | share |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     profiles: list[tuple[str, str]] = []
     for algo in args.algos:
         for k in args.members:
             for precision in args.precisions:
-                r = bench(algo, k, args.steps, args.repeats, precision, args.profile)
-                print(
-                    f"| {algo} | {precision} | {k} | {r['envs']:.0f} | {r['env_steps_per_s']:,.0f} | "
-                    f"{r['per_member_env_steps_per_s']:,.0f} | "
-                    f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
-                    f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} | "
-                    f"{r['update_gflops']:.1f} | {r['alone_gflops']:.1f} | {r['update_gflops'] / r['alone_gflops']:.0%} |"
-                )
-                profiles.append((f"{algo}, {precision}, K = {k}: {r['matmuls']} matmuls per update", r["profile"]))
+                for device in devices:
+                    r = bench(algo, k, args.steps, args.repeats, precision, args.profile, device)
+                    print(
+                        f"| {algo} | {precision} | {device} | {k} | {r['envs']:.0f} | {r['env_steps_per_s']:,.0f} | "
+                        f"{r['per_member_env_steps_per_s']:,.0f} | "
+                        f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
+                        f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} | "
+                        f"{r['update_gflops']:.1f} | {r['alone_gflops']:.1f} | {r['update_gflops'] / r['alone_gflops']:.0%} |"
+                    )
+                    profiles.append((f"{algo}, {precision}, {device}, K = {k}: {r['matmuls']} matmuls per update", r["profile"]))
     for title, table in profiles if args.profile else ():
         print(f"\n{title}\n\n{table}")
 

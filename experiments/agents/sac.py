@@ -67,6 +67,8 @@ class SACConfig(DDPGConfig):
             raise ValueError("CDRL-SAC trains from scratch on the paper's observation: no warm_start, no observe_confirming")
         if self.precision != "fp32":
             raise ValueError("CDRL-SAC builds its own networks and has no bf16 path: precision must be fp32")
+        if self.device != "cpu":
+            raise ValueError("CDRL-SAC builds its own networks on the CPU and has no GPU path: device must be cpu")
         if not self.initial_alpha > 0.0 or not self.alpha_lr > 0.0:
             raise ValueError(f"initial_alpha and alpha_lr must be positive, got {self.initial_alpha}, {self.alpha_lr}")
 
@@ -213,7 +215,8 @@ class SAC(DDPG):
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
         # The mean's policy: the actor's first N outputs (the log standard deviations follow).
-        return self._greedy_dwells(self.actor(self._scaled(obs, env))[..., : self.n], obs)
+        s, occupied = self._observed(obs, env)
+        return self._greedy_dwells(self.actor(s)[..., : self.n], occupied)
 
 
 class _SacMember(torch.nn.Module):

@@ -78,8 +78,11 @@ def test_sac_trains_resumes_and_acts_as_its_mean(tmp_path: Path) -> None:
     assert resumed["env_steps"] == 1600 and resumed["updates"] > state["updates"]
 
 
-def test_sac_refuses_what_it_does_not_offer() -> None:
+def test_sac_refuses_what_it_does_not_offer(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(ValueError, match="warm_start"):
         sac.SACConfig(warm_start="oa").validate()
     with pytest.raises(ValueError, match="initial_alpha"):
         sac.SACConfig(initial_alpha=0.0).validate()
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)  # so that the GPU check passes here
+    with pytest.raises(ValueError, match="no GPU path: device must be cpu"):
+        sac.SACConfig(device="cuda").validate()

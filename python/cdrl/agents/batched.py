@@ -56,6 +56,13 @@ class BatchedMLP(nn.Module):
         """K, the population size."""
         return int(self.weights[0].shape[0])
 
+    def _apply(self, fn: Any, recurse: bool = True) -> BatchedMLP:
+        # ``to(device)`` and the dtype casts may replace the parameters (torch's
+        # ``swap_module_params_on_conversion``): the pairs follow them.
+        super()._apply(fn, recurse)
+        self._layers = list(zip(self.weights, self.biases, strict=True))
+        return self
+
     def compute_in(self, dtype: torch.dtype | None) -> BatchedMLP:
         """Runs the matmuls in ``dtype`` (``torch.bfloat16``: bf16 products with fp32
         accumulation, the CPU's native bf16 kernels) while the parameters, biases, ReLUs,
@@ -342,7 +349,7 @@ class Adam:
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = [torch.zeros_like(p) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
-        self.step_count = torch.tensor(0.0)
+        self.step_count = torch.tensor(0.0, device=self.params[0].device)  # the fused kernel's, where the parameters are
         self._steps = [self.step_count] * len(self.params)
 
     def step(self, loss: torch.Tensor) -> None:

@@ -10,6 +10,8 @@ payload of plain data and tensors (state dicts, numbers, strings, lists): no pic
 * **Saving is atomic**: the file is written to a temporary file in the same folder, flushed and
   fsynced, then renamed over the old one, so a crash or a full disk during a save leaves the
   previous checkpoint intact.
+* **No GPU needed**: every tensor is saved on the CPU, whatever device trained it (``--device
+  cuda``), and loaded onto the CPU.
 """
 
 from __future__ import annotations
@@ -32,12 +34,26 @@ class CheckpointError(ValueError):
     """A file that is not a readable cdrl checkpoint (wrong format, corrupted, unsafe content)."""
 
 
+def on_cpu(data: Any) -> Any:
+    """``data`` (plain data and tensors, in dicts, lists and tuples) with every tensor on the CPU;
+    a tensor already there is itself, so a CPU payload is saved as it was."""
+    if isinstance(data, torch.Tensor):
+        return data.cpu()
+    if isinstance(data, dict):
+        return {k: on_cpu(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [on_cpu(v) for v in data]
+    if isinstance(data, tuple):
+        return tuple(on_cpu(v) for v in data)
+    return data
+
+
 def save(path: str | Path, payload: dict[str, Any]) -> Path:
-    """Writes ``payload`` (plain data and tensors) atomically to ``path``."""
+    """Writes ``payload`` (plain data and tensors, any tensor moved to the CPU) atomically to ``path``."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
-    torch.save(payload, buffer)
+    torch.save(on_cpu(payload), buffer)
     body = buffer.getvalue()
     header = b"%s %d %s\n" % (MAGIC, FORMAT_VERSION, hashlib.sha256(body).hexdigest().encode())
     write_atomic(p, header + body)

@@ -23,6 +23,7 @@ import torch.nn.functional as F
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
+from cdrl.agents.device import DeviceOption, Transfer, check_device
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_option
 from cdrl.agents.occupancy import capped, check_track_fraction, executed_fractions_t, simplex_splits, track_fraction_option
@@ -31,13 +32,13 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
+from cdrl.agents.training import TrainConfig, VectorStep, population_trainer, transition_arrays
 from cdrl.agents.warm_start import WARM_STARTS, clone, demonstrations
 from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
-class DDPGConfig(TrainConfig, NStepOption, PrecisionOption):
+class DDPGConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption):
     """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them. The first
     ``learning_starts`` env steps act at random, uniformly over the splits of T0 between the
     occupied slots and the scan."""
@@ -107,7 +108,8 @@ class DDPGConfig(TrainConfig, NStepOption, PrecisionOption):
 
     def validate(self) -> None:
         super().validate()
-        check_precision(self.precision)
+        check_device(self.device)
+        check_precision(self.precision, self.device)
         check_horizon(self.n_step)
         if self.warm_start is not None and self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
@@ -217,14 +219,18 @@ class DDPG:
         self.layout = observation_layout("centralized", self.n)
         d, n = self.layout.row_len + int(config.observe_confirming), self.n
         self.d = d
-        self.generators = MemberGenerators(members)
+        self.transfer = Transfer(config.device)
+        self.generators = MemberGenerators(members, self.transfer.device)
         self.name = display_name(config.warm_start, config.observe_confirming)
         self.actor_prior: BatchedMLP | None = None
         self._build_networks(members)
         capacity = min(config.buffer_size, config.total_steps)
         f32 = torch.float32
         self.replay = PopulationReplay(
-            self.k, capacity, {"obs": ((d,), f32), "action": ((n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)}
+            self.k,
+            capacity,
+            {"obs": ((d,), f32), "action": ((n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)},
+            self.transfer.device,
         )
         # n = 1 stores each step as it comes, as the paper's agent does.
         self.window = NStepWindow(config.n_step, config.gamma) if config.n_step > 1 else None
@@ -233,25 +239,47 @@ class DDPG:
         # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
         self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._next: tuple[np.ndarray, torch.Tensor, torch.Tensor] | None = None
+        """The next observations :meth:`store` moved to the device, and their scaled rows and
+        occupied slots there: what :meth:`act` reads next without a copy of its own."""
 
     def _build_networks(self, members: Sequence[MemberSeeds]) -> None:
         """The actor and critic (the actor cloned first with a warm start), their targets and
         optimizers (a subclass may build its own in their place)."""
         config, d, n = self.config, self.d, self.n
         plain = build_members(members, lambda: _PlainPair(d, n))
-        dtype = compute_dtype(config.precision)
-        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain]).compute_in(dtype)
-        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain]).compute_in(dtype)
+        dtype, at = compute_dtype(config.precision), self.transfer.device
+        self.actor = BatchedMLP((d, *Actor.HIDDEN, n), [p.actor.net for p in plain]).compute_in(dtype).to(at)
+        self.critic = BatchedMLP((d + n, *Critic.HIDDEN, 1), [p.critic.net for p in plain]).compute_in(dtype).to(at)
         if (baseline := config.warm_start) is not None:
             steps, envs = config.warm_start_steps, config.num_envs
             x, y = demonstrations(baseline, config.scenario, members, steps, envs, self.scaling)
-            self.clone_loss = clone(self.actor, x, y, self.generators, config.warm_start_epochs, 512, 1e-3)
+            self.clone_loss = clone(self.actor, x.to(at), y.to(at), self.generators, config.warm_start_epochs, 512, 1e-3)
             self.actor_prior = copy.deepcopy(self.actor).requires_grad_(False)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_opt, self.critic_opt = Adam([self.actor], config.actor_lr), Adam([self.critic], config.critic_lr)
 
+    def _features(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """The networks' input rows for ``obs`` (:func:`features`), on the host."""
+        return features(obs, env, self.scaling, self.config.observe_confirming)
+
+    def _occupied(self, obs: np.ndarray) -> np.ndarray:
+        """Which track slots of ``obs`` hold a track, on the host."""
+        return obs[:, self.layout.weighted_cost] > 0
+
     def _scaled(self, obs: np.ndarray, env: Any) -> torch.Tensor:
-        return torch.from_numpy(features(obs, env, self.scaling, self.config.observe_confirming)).view(self.k, -1, self.d)
+        """The scaled observations ``(K, E, d)`` on the device."""
+        (s,) = self.transfer.to_device(self._features(obs, env))
+        return s.view(self.k, -1, self.d)
+
+    def _observed(self, obs: np.ndarray, env: Any) -> tuple[torch.Tensor, torch.Tensor]:
+        """The scaled observations ``(K, E, d)`` and occupied slots ``(K, E, N)`` of ``obs`` on
+        the device: in one copy, or in none where ``obs`` is the next observation :meth:`store`
+        moved with its step (the env's output, never written in place)."""
+        if self._next is not None and self._next[0] is obs:
+            return self._next[1], self._next[2]
+        s, occupied = self.transfer.to_device(self._features(obs, env), self._occupied(obs))
+        return s.view(self.k, -1, self.d), occupied.view(self.k, -1, self.n)
 
     def _explore(self, s: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
         """The exploring fractions ``(K, E, N)`` for scaled observations ``s`` once the random
@@ -265,7 +293,7 @@ class DDPG:
         """Each member's minibatch ``(obs, action, reward, next_obs)``, slots relabelled if the
         config says so; ``None`` while some member's replay is empty."""
         cfg, n, cost = self.config, self.n, self.layout.weighted_cost
-        if bool((self.replay.size == 0).any()):
+        if self.replay.any_empty():
             # A resumed run's replay starts empty (it is not checkpointed), and an n-step window
             # stores its first row n − 1 steps later: nothing to learn from yet.
             return None
@@ -278,8 +306,8 @@ class DDPG:
         return obs, action, reward, next_obs
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
-        s = self._scaled(obs, env)
-        occupied = torch.from_numpy(obs[:, self.layout.weighted_cost] > 0).view(self.k, -1, self.n)
+        s, occupied = self._observed(obs, env)
+        self._next = None
         e = s.shape[1]
         if env_steps < self.config.learning_starts and self.actor_prior is None:
             fraction = simplex_splits(self.generators.exponential(e, self.n + 1), occupied)
@@ -288,20 +316,28 @@ class DDPG:
         self._acted = (s, occupied, fraction)
         if self.config.max_track_fraction is not None:  # the env executes the capped request
             fraction = executed_fractions_t(fraction, occupied, self.config.max_track_fraction)
-        return fraction.reshape(-1, self.n).double().numpy() * self.t0
+        return self.transfer.to_host(fraction.reshape(-1, self.n).double()) * self.t0
 
     def store(self, step: VectorStep) -> None:
         # Only after act(): the scaled observation, occupancy and fractions are the ones it used.
         assert self._acted is not None, "store() follows act()"
         s, occupied, fraction = self._acted
-        # A NEXT_STEP reset step (its action ignored) is not a transition.
-        keep, reward = env_transitions(step.infos, step.rewards, self.scaling, self.k)
+        # One copy to the device: whether each step is a transition (a NEXT_STEP reset step,
+        # its action ignored, is not), its reward, and the next observation (the env is at the
+        # next state: its confirmation signal is the next observation's), which act() reads next.
+        keep, reward, next_s, next_occupied = self.transfer.to_device(
+            *transition_arrays(step.infos, step.rewards, self.scaling),
+            self._features(step.next_obs, step.env),
+            self._occupied(step.next_obs),
+        )
+        keep, reward = keep.view(self.k, -1), reward.view(self.k, -1)
+        next_s, next_occupied = next_s.view(self.k, -1, self.d), next_occupied.view(self.k, -1, self.n)
+        self._next = (step.next_obs, next_s, next_occupied)
         executed = executed_fractions_t(fraction, occupied, self.config.max_track_fraction).float()
         if self.window is not None:  # store the transition that this step completes, n steps back
             keep, reward, first = self.window.push(keep, reward, obs=s, action=executed)
             s, executed = first["obs"], first["action"]
-        # The env is at the next state: its confirmation signal is the next observation's.
-        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=self._scaled(step.next_obs, step.env))
+        self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=next_s)
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, cost = self.config, self.layout.weighted_cost
@@ -368,13 +404,17 @@ class DDPG:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        return self._greedy_dwells(self.actor(self._scaled(obs, env)), obs)
+        s, occupied = self._observed(obs, env)
+        return self._greedy_dwells(self.actor(s), occupied)
 
-    def _greedy_dwells(self, preactivations: torch.Tensor, obs: np.ndarray) -> np.ndarray:
-        """The dwells (s) of the actor's outputs ``preactivations`` ``(K, E, N)`` for ``obs``:
-        their sigmoid, capped."""
+    def _greedy_dwells(self, preactivations: torch.Tensor, occupied: torch.Tensor) -> np.ndarray:
+        """The dwells (s) of the actor's outputs ``preactivations`` ``(K, E, N)`` for
+        observations whose ``occupied`` slots ``(K, E, N)`` hold a track: their sigmoid, capped
+        (:func:`~cdrl.agents.occupancy.capped`'s rule)."""
         fractions = torch.sigmoid(preactivations).reshape(-1, self.n)
-        return capped(fractions, obs, self.config.max_track_fraction).double().numpy() * self.t0
+        if (cap := self.config.max_track_fraction) is not None:
+            fractions = executed_fractions_t(fractions, occupied.reshape(-1, self.n), cap)
+        return self.transfer.to_host(fractions.double()) * self.t0
 
 
 class _PlainPair(torch.nn.Module):

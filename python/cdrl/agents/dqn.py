@@ -22,6 +22,7 @@ import torch
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedLayerNormMLP, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.device import DeviceOption, Transfer, check_device
 from cdrl.agents.networks import QNetwork, dueling_q_gradient, has_layer_norm, layer_sizes, q_values, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
 from cdrl.agents.occupancy import LevelActions, check_track_fraction, track_fraction_option
@@ -30,7 +31,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
-from cdrl.agents.training import TrainConfig, VectorStep, linear_schedule, population_trainer
+from cdrl.agents.training import TrainConfig, VectorStep, linear_schedule, population_trainer, transition_arrays
 from cdrl.envs.spaces import observation_layout
 
 if TYPE_CHECKING:
@@ -42,7 +43,7 @@ RANGE_SCALE_M = 20_000.0
 
 
 @dataclass
-class DQNConfig(TrainConfig, NStepOption, PrecisionOption):
+class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
 
     scenario: str = "train_long"
@@ -106,7 +107,8 @@ class DQNConfig(TrainConfig, NStepOption, PrecisionOption):
 
     def validate(self) -> None:
         super().validate()
-        check_precision(self.precision)
+        check_device(self.device)
+        check_precision(self.precision, self.device)
         check_track_fraction(self.max_track_fraction, self.fill_track_fraction)
         check_horizon(self.n_step)
         if self.final_lr is not None and not 0.0 <= self.final_lr <= self.lr:
@@ -172,10 +174,15 @@ def agent_transitions(
     """Which agent rows ``(K, E·N)`` of a vector step make a transition, and their reward: one
     per active agent, none across a reset step (``resets``, ``(K·E,)``), each with its env's
     shared reward (``rewards``, ``(K·E,)``) scaled."""
+    return per_agent(active, torch.from_numpy(~resets), torch.from_numpy(scaling.reward(rewards)))
+
+
+def per_agent(active: torch.Tensor, kept: torch.Tensor, rewards: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`agent_transitions` from tensors (on the agents' device): ``kept`` ``(K·E,)``, the
+    env steps that make transitions, and ``rewards`` ``(K·E,)``, scaled."""
     k, rows = active.shape
-    n = rows * k // len(resets)
-    keep = active & torch.from_numpy(~resets).repeat_interleave(n).view(k, -1)
-    return keep, torch.from_numpy(scaling.reward(rewards)).repeat_interleave(n).view(k, -1)
+    n = rows * k // len(kept)
+    return active & kept.repeat_interleave(n).view(k, -1), rewards.repeat_interleave(n).view(k, -1)
 
 
 class DQNPolicy:
@@ -268,21 +275,27 @@ class DQN:
         )
         self.action_space = self.to_actions.action_space
         self.dueling = config.dueling
+        self.transfer = Transfer(config.device)
+        at = self.transfer.device
         plain = build_members(members, lambda: QNetwork(self.row, self.levels, self.dueling))
-        self.q = BatchedMLP(layer_sizes(plain[0].net), [p.net for p in plain]).compute_in(compute_dtype(config.precision))
+        q = BatchedMLP(layer_sizes(plain[0].net), [p.net for p in plain]).compute_in(compute_dtype(config.precision))
+        self.q = q.to(at)
         self.q_target = copy.deepcopy(self.q)
         self.optimizer = Adam([self.q], config.lr)
-        self.generators = MemberGenerators(members)
+        self.generators = MemberGenerators(members, at)
         capacity = min(config.buffer_size, config.total_steps * self.n)
         f32 = torch.float32
         fields = {"obs": ((self.row,), f32), "action": ((), torch.long), "reward": ((), f32), "next_obs": ((self.row,), f32)}
-        self.replay = PopulationReplay(self.k, capacity, fields)
+        self.replay = PopulationReplay(self.k, capacity, fields, at)
         # n = 1 stores each step as it comes, as the paper's agents do.
         self.window = NStepWindow(config.n_step, config.gamma) if config.n_step > 1 else None
         self.updates = 0
         self._all_ready = False
-        self._scale = torch.full((self.k, 1), 1.0) / config.batch_size
+        self._scale = torch.full((self.k, 1), 1.0, device=at) / config.batch_size
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._next: tuple[np.ndarray, torch.Tensor, torch.Tensor] | None = None
+        """The next observations :meth:`store` moved to the device, and their rows and active
+        agents there: what :meth:`act` reads next without a copy of its own."""
 
     def _values(self, out: torch.Tensor) -> torch.Tensor:
         """The Q-values ``(..., L)`` of a network's outputs (a dueling head's combined)."""
@@ -290,16 +303,26 @@ class DQN:
 
     def _scaled(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> torch.Tensor:
         """``(K·E, N, 2N+2)`` observations of ``env`` → ``(K, E·N, row)`` network inputs (one row
-        per agent; :func:`features`)."""
-        return torch.from_numpy(features(obs, env, self.scaling, self.ranges)).view(self.k, -1, self.row)
+        per agent; :func:`features`), on the device."""
+        (s,) = self.transfer.to_device(features(obs, env, self.scaling, self.ranges))
+        return s.view(self.k, -1, self.row)
+
+    def _observed(self, obs: np.ndarray, env: RadarVectorEnv | None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The network inputs ``(K, E·N, row)`` of ``obs`` and which agents are active ``(K, E·N)``,
+        on the device: in one copy, or in none where ``obs`` is the next observation
+        :meth:`store` moved with its step (the env's output, never written in place)."""
+        if self._next is not None and self._next[0] is obs:
+            return self._next[1], self._next[2]
+        s, active = self.transfer.to_device(features(obs, env, self.scaling, self.ranges), active_rows(obs))
+        return s.view(self.k, -1, self.row), active.view(self.k, -1)
 
     def epsilon(self, env_steps: int) -> float:
         cfg = self.config
         return linear_schedule(cfg.epsilon_start, cfg.epsilon, cfg.exploration_fraction, env_steps / cfg.total_steps)
 
     def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv | None = None) -> np.ndarray:
-        s = self._scaled(obs, env)
-        active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
+        s, active = self._observed(obs, env)
+        self._next = None
         with torch.no_grad():
             values = self._values(self.q(s))
         level = epsilon_greedy(values, active, self.generators, self.epsilon(env_steps))
@@ -308,19 +331,28 @@ class DQN:
             # The updates after this step run at the rate of the training's progress so far.
             self.optimizer.lr = linear_schedule(cfg.lr, cfg.final_lr, 1.0, env_steps / cfg.total_steps)
         self._acted = (s, active, level)
-        return self.to_actions(level.view(-1, self.n).numpy())
+        return self.to_actions(self.transfer.to_host(level.view(-1, self.n)))
 
     def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         s, active, level = self._acted
-        keep, reward = agent_transitions(active, step.infos["resets"], step.rewards, self.scaling)
+        # One copy to the device: which env steps are transitions, their rewards, and the next
+        # observation's rows and active agents, which act() reads next.
+        kept, rewards, next_s, next_active = self.transfer.to_device(
+            *transition_arrays(step.infos, step.rewards, self.scaling),
+            features(step.next_obs, step.env, self.scaling, self.ranges),
+            active_rows(step.next_obs),
+        )
+        next_s, next_active = next_s.view(self.k, -1, self.row), next_active.view(self.k, -1)
+        self._next = (step.next_obs, next_s, next_active)
+        keep, reward = per_agent(active, kept, rewards)
         if self.window is not None:
             # Each slot's agent's window: it breaks where the slot holds no track, so it spans
             # one track's life (a track confirmed into a slot in the very slot its previous
             # track was deleted continues the window, as a 1-step transition continues it).
             keep, reward, first = self.window.push(keep, reward, obs=s, level=level)
             s, level = first["obs"], first["level"]
-        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=self._scaled(step.next_obs, step.env))
+        self.replay.add(keep, obs=s, action=level, reward=reward, next_obs=next_s)
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg, gens = self.config, self.generators
@@ -404,9 +436,9 @@ class DQN:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
-        active = torch.from_numpy(active_rows(obs)).view(self.k, -1)
-        greedy = self._values(self.q(self._scaled(obs, env))).argmax(-1)
-        return self.to_actions(torch.where(active, greedy, 0).view(-1, self.n).numpy())
+        s, active = self._observed(obs, env)
+        greedy = self._values(self.q(s)).argmax(-1)
+        return self.to_actions(self.transfer.to_host(torch.where(active, greedy, 0).view(-1, self.n)))
 
 
 #: Trains CDRL-DQL (:func:`~cdrl.agents.training.population_trainer`).

@@ -73,10 +73,12 @@ class NStepWindow:
         action it started from) — and returns ``(complete, returns, oldest)``: where an env's
         window now holds n steps of one episode, the discounted sum of their rewards, and the
         fields of the window's oldest step. Entries where ``complete`` is false are meaningless."""
-        if self.count is None:
-            self.count = torch.zeros(keep.shape, dtype=torch.long)
-            self.rings = {name: torch.zeros((self.n, *v.shape), dtype=v.dtype) for name, v in fields.items()}
-            self.rings["reward"] = torch.zeros((self.n, *reward.shape), dtype=reward.dtype)
+        if self.count is None:  # the rings live where the steps do (``agents.device``)
+            at = reward.device
+            self.count = torch.zeros(keep.shape, dtype=torch.long, device=at)
+            self.rings = {name: torch.zeros((self.n, *v.shape), dtype=v.dtype, device=at) for name, v in fields.items()}
+            self.rings["reward"] = torch.zeros((self.n, *reward.shape), dtype=reward.dtype, device=at)
+            self.discounts = self.discounts.to(at)
         for name, v in (*fields.items(), ("reward", reward)):
             self.rings[name][self.head] = v
         self.count = torch.where(keep, torch.clamp(self.count + 1, max=self.n), torch.zeros_like(self.count))

@@ -65,23 +65,25 @@ def parse_seeds(text: str) -> list[int]:
 
 
 class MemberGenerators:
-    """One ``torch.Generator`` per member; every method returns a ``(K, *shape)`` draw whose
-    slice k comes from member k's generator alone."""
+    """One ``torch.Generator`` per member, of ``device`` (``agents.device``: on a GPU, CUDA's,
+    whose streams are not the CPU's); every method returns a ``(K, *shape)`` draw on that
+    device whose slice k comes from member k's generator alone."""
 
-    def __init__(self, members: Sequence[MemberSeeds]) -> None:
-        self.generators = [torch.Generator().manual_seed(m.torch) for m in members]
+    def __init__(self, members: Sequence[MemberSeeds], device: str | torch.device = "cpu") -> None:
+        self.device = torch.device(device)
+        self.generators = [torch.Generator(self.device).manual_seed(m.torch) for m in members]
 
     def __len__(self) -> int:
         return len(self.generators)
 
     def uniform(self, *shape: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-        return torch.stack([torch.rand(shape, generator=g, dtype=dtype) for g in self.generators])
+        return torch.stack([torch.rand(shape, generator=g, dtype=dtype, device=self.device) for g in self.generators])
 
     def normal(self, *shape: int) -> torch.Tensor:
-        return torch.stack([torch.randn(shape, generator=g) for g in self.generators])
+        return torch.stack([torch.randn(shape, generator=g, device=self.device) for g in self.generators])
 
     def exponential(self, *shape: int) -> torch.Tensor:
-        return torch.stack([torch.empty(shape).exponential_(generator=g) for g in self.generators])
+        return torch.stack([torch.empty(shape, device=self.device).exponential_(generator=g) for g in self.generators])
 
     def permutations(self, count: int, n: int) -> torch.Tensor:
         """``(K, count, n)`` independent uniform permutations of ``range(n)``."""
@@ -91,6 +93,13 @@ class MemberGenerators:
         return self.generators[k].get_state()
 
     def set_state(self, k: int, state: torch.Tensor) -> None:
+        """Restores member ``k``'s generator; ``ValueError`` for the state of another device's
+        generator (a run resumes on the device type it was trained on)."""
+        if state.numel() != self.generators[k].get_state().numel():
+            raise ValueError(
+                f"this checkpoint's random generator is not a {self.device.type} one: "
+                "resume the run with the --device it was trained on"
+            )
         self.generators[k].set_state(state)
 
 
@@ -99,18 +108,29 @@ class PopulationReplay:
 
     ``fields`` maps a name to its per-transition shape and dtype. :meth:`add` takes, per field,
     a ``(K, C, ...)`` tensor and a ``(K, C)`` mask of the entries to keep (members may keep
-    different counts); :meth:`sample` draws ``batch_size`` stored transitions per member.
+    different counts); :meth:`sample` draws ``batch_size`` stored transitions per member. The
+    tensors, and those given, live on ``device``.
     """
 
-    def __init__(self, members: int, capacity: int, fields: dict[str, tuple[tuple[int, ...], torch.dtype]]) -> None:
+    def __init__(
+        self,
+        members: int,
+        capacity: int,
+        fields: dict[str, tuple[tuple[int, ...], torch.dtype]],
+        device: str | torch.device = "cpu",
+    ) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
         self.members, self.capacity = int(members), int(capacity)
-        self.data = {name: torch.zeros((members, capacity, *shape), dtype=dtype) for name, (shape, dtype) in fields.items()}
-        self.position = torch.zeros(members, dtype=torch.long)
-        self.size = torch.zeros(members, dtype=torch.long)
-        self._rows = torch.arange(members)
+        at = torch.device(device)
+        self.data = {
+            name: torch.zeros((members, capacity, *shape), dtype=dtype, device=at) for name, (shape, dtype) in fields.items()
+        }
+        self.position = torch.zeros(members, dtype=torch.long, device=at)
+        self.size = torch.zeros(members, dtype=torch.long, device=at)
+        self._rows = torch.arange(members, device=at)
         self._offsets = self._rows[:, None] * self.capacity
+        self._filled = False
 
     def add(self, keep: torch.Tensor, **values: torch.Tensor) -> None:
         """Appends the entries where ``keep`` (``(K, C)`` bool) is true, in order, per member."""
@@ -129,7 +149,7 @@ class PopulationReplay:
         draws on [0, 1) from the members' generators), as ``(K, B, ...)`` tensors. A member with
         nothing stored is an error, or with ``empty_ok`` gets its buffer's first (zero) rows, for
         a caller that masks that member out."""
-        if not empty_ok and bool((self.size == 0).any()):
+        if not empty_ok and self.any_empty():
             raise ValueError("cannot sample from an empty replay buffer")
         size = self.size[:, None]
         idx = torch.minimum((uniform * size).long(), (size - 1).clamp(min=0))
@@ -141,6 +161,14 @@ class PopulationReplay:
             row = d.shape[2:]
             out[name] = d.view(-1, *row).index_select(0, flat).view(*idx.shape, *row)
         return out
+
+    def any_empty(self) -> bool:
+        """Whether some member has stored nothing yet. A buffer never empties, so once every
+        member holds a transition the sizes are not read again (on a GPU, each read waits for
+        the device)."""
+        if not self._filled:
+            self._filled = not bool((self.size == 0).any())
+        return not self._filled
 
     def __len__(self) -> int:
         return int(self.size.min())

@@ -6,7 +6,10 @@ in bf16 with fp32 accumulation (oneDNN's kernels) while its parameters, Adam's m
 biases, the activations between layers, the losses and the replay stay fp32: mixed precision
 with fp32 master weights, the policy a checkpoint holds is fp32 and acts in fp32. Only a CPU
 with native bf16 instructions (AVX512_BF16, or AMX) runs bf16 faster than fp32; elsewhere the
-kernels emulate it, several times slower, so the option is refused there.
+kernels emulate it, several times slower, so the option is refused there. On a GPU
+(``--device cuda``, ``agents.device``) the same products run in cuBLAS's bf16 kernels with fp32
+accumulation, which need compute capability 8.0 (Ampere) or newer: the option is refused on an
+older card, whatever the CPU.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from typing import Any
 
 import torch
 
+from cdrl.agents.device import native_cuda_bf16
 from cdrl.agents.options import option
 
 #: The precisions a gradient trainer offers.
@@ -46,10 +50,18 @@ def native_bf16() -> bool:
     return bool(cpu_flags() & set(NATIVE_BF16_FLAGS))
 
 
-def check_precision(precision: str) -> None:
-    """``ValueError`` unless ``precision`` is one of :data:`PRECISIONS` and runs here natively."""
+def check_precision(precision: str, device: str = "cpu") -> None:
+    """``ValueError`` unless ``precision`` is one of :data:`PRECISIONS` and runs natively on
+    ``device`` (a valid one: :func:`cdrl.agents.device.check_device` first)."""
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    if precision == "bf16" and device != "cpu":
+        if not native_cuda_bf16(device):
+            raise ValueError(
+                f"precision bf16 on --device {device} needs a GPU of compute capability 8.0 (Ampere) or newer; "
+                "this one emulates bf16: train with --precision fp32"
+            )
+        return
     if precision == "bf16" and not native_bf16():
         raise ValueError(
             "precision bf16 needs a CPU with native bf16 matmuls (AVX512_BF16 or AMX); this one has "
@@ -68,7 +80,8 @@ def precision_option() -> Any:
     once for every trainer that has it."""
     return option(
         "fp32",
-        "the networks' matmuls: fp32, or bf16 with fp32 weights and accumulation (CPUs with AVX512_BF16 or AMX)",
+        "the networks' matmuls: fp32, or bf16 with fp32 weights and accumulation "
+        "(CPUs with AVX512_BF16 or AMX, GPUs from Ampere on)",
         choices=PRECISIONS,
     )
 
@@ -81,4 +94,5 @@ class PrecisionOption:
 
     precision: str = precision_option()
     """The networks' matmuls: ``fp32``, or ``bf16`` products with fp32 weights, moments and
-    accumulation where the CPU has native bf16. The shipped recipes' is fp32."""
+    accumulation where the CPU has native bf16 (with ``--device cuda``: where the GPU does,
+    compute capability 8.0 or newer). The shipped recipes' is fp32."""

@@ -12,6 +12,12 @@ from cdrl.pretrained import Recipe
 
 #: Config fields that do not change what is learned (a command line leaves them out).
 UNRECORDED = ("seed", "tensorboard")
+#: Config fields that say where the recipe's arithmetic runs, not what it is: a run that
+#: differs from its recipe in them is still its recipe's (:func:`departures`), and its command
+#: line names them as it was trained (:func:`command`). ``device``: a GPU runs the same fp32
+#: arithmetic in other kernels and draws from other streams, as a CPU run of another seed
+#: would (``precision``, which changes the arithmetic itself, is part of the recipe).
+WHERE_IT_RAN = ("device",)
 
 
 def config(recipe: Recipe) -> Any:
@@ -38,10 +44,10 @@ def flags() -> dict[str, str]:
 def departures(recipe: Recipe, trained: dict[str, Any]) -> list[str]:
     """The config fields in which ``trained`` (a checkpoint's config, as a dict) departs from
     the recipe (the trainer's defaults with the recipe's options), those that change nothing
-    learned left out: a run with none is the recipe's."""
+    learned and those of :data:`WHERE_IT_RAN` left out: a run with none is the recipe's."""
     wanted = config(recipe).to_dict()
     # A field newer than the checkpoint reads as its default (what the run trained with).
-    return sorted(k for k, v in wanted.items() if k not in UNRECORDED and trained.get(k, v) != v)
+    return sorted(k for k, v in wanted.items() if k not in UNRECORDED + WHERE_IT_RAN and trained.get(k, v) != v)
 
 
 def command(recipe: Recipe, name: str, seeds: str, trained: dict[str, Any]) -> str:

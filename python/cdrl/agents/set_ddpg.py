@@ -54,13 +54,14 @@ from torch import nn
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.device import DeviceOption, Transfer, check_device
 from cdrl.agents.networks import mlp, soft_update
 from cdrl.agents.occupancy import simplex_splits
 from cdrl.agents.options import option
 from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationReplay, build_members
 from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
-from cdrl.agents.training import TrainConfig, VectorStep, env_transitions, population_trainer
+from cdrl.agents.training import TrainConfig, VectorStep, population_trainer, transition_arrays
 from cdrl.envs.spaces import observation_layout
 
 ALGO = "set-ddpg"
@@ -77,7 +78,7 @@ CRITIC_PARTS = ("critic_embed", "critic_head")
 
 
 @dataclass
-class SetDDPGConfig(TrainConfig, PrecisionOption):
+class SetDDPGConfig(TrainConfig, PrecisionOption, DeviceOption):
     """CDRL-SET hyperparameters: :class:`~cdrl.agents.ddpg.DDPGConfig`'s where they mean the
     same (learning rates, τ, batch, random warm-up, Huber loss); trained on ``train_mixed``
     (docs/model.md §10): ten slots and skies from the paper's one target to twelve, so the
@@ -119,7 +120,8 @@ class SetDDPGConfig(TrainConfig, PrecisionOption):
 
     def validate(self) -> None:
         super().validate()
-        check_precision(self.precision)
+        check_device(self.device)
+        check_precision(self.precision, self.device)
         if self.width < 1 or self.batch_size < 1:
             raise ValueError(f"width and batch_size must be positive, got {self.width}, {self.batch_size}")
         if self.exploration_noise < 0 or self.logit_penalty < 0:
@@ -129,14 +131,19 @@ class SetDDPGConfig(TrainConfig, PrecisionOption):
 # -- what the networks read ---------------------------------------------------------------------
 
 
-def set_inputs(obs: np.ndarray, scaling: Scaling) -> torch.Tensor:
+def set_features(obs: np.ndarray, scaling: Scaling) -> np.ndarray:
     """The scaled centralized observations ``(..., 2N+1)`` of any N (read from the width), as
     float32: the same transforms as every other agent (:class:`Scaling`)."""
     obs = np.asarray(obs)
     n = (obs.shape[-1] - 1) // 2
     if obs.shape[-1] != 2 * n + 1 or n < 1:
         raise ValueError(f"a centralized observation is 2N+1 wide, got {obs.shape[-1]}")
-    return torch.from_numpy(replace(scaling, n=n).centralized(obs))
+    return replace(scaling, n=n).centralized(obs)
+
+
+def set_inputs(obs: np.ndarray, scaling: Scaling) -> torch.Tensor:
+    """:func:`set_features` as a tensor (on the CPU)."""
+    return torch.from_numpy(set_features(obs, scaling))
 
 
 def split(s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -245,10 +252,14 @@ def _plain(sizes: dict[str, tuple[int, ...]]) -> dict[str, nn.Sequential]:
 
 
 def _batched(
-    sizes: dict[str, tuple[int, ...]], plain: Sequence[dict[str, nn.Sequential]], dtype: torch.dtype | None = None
+    sizes: dict[str, tuple[int, ...]],
+    plain: Sequence[dict[str, nn.Sequential]],
+    dtype: torch.dtype | None = None,
+    device: torch.device | str = "cpu",
 ) -> dict[str, BatchedMLP]:
-    """The members' plain networks as batched ones, multiplying in ``dtype`` (``None``: fp32)."""
-    return {name: BatchedMLP(s, [p[name] for p in plain]).compute_in(dtype) for name, s in sizes.items()}
+    """The members' plain networks as batched ones on ``device``, multiplying in ``dtype``
+    (``None``: fp32)."""
+    return {name: BatchedMLP(s, [p[name] for p in plain]).compute_in(dtype).to(device) for name, s in sizes.items()}
 
 
 # -- the policy ----------------------------------------------------------------------------------
@@ -321,28 +332,42 @@ class SetDDPG:
         self.cap = scenario.budget_limit
         a_sizes, c_sizes = actor_sizes(config.width), critic_sizes(config.width)
         plain = build_members(members, lambda: _plain(a_sizes) | _plain(c_sizes))  # actor first, then critic
-        dtype = compute_dtype(config.precision)
-        self.actor = _actor(_batched(a_sizes, plain, dtype), config.learn_scan)
-        c = _batched(c_sizes, plain, dtype)
+        dtype, self.transfer = compute_dtype(config.precision), Transfer(config.device)
+        at = self.transfer.device
+        self.actor = _actor(_batched(a_sizes, plain, dtype, at), config.learn_scan)
+        c = _batched(c_sizes, plain, dtype, at)
         self.critic = SetCritic(c["critic_embed"], c["critic_head"])
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_opt = Adam(list(self.actor.parts.values()), config.actor_lr)
         self.critic_opt = Adam(list(self.critic.parts.values()), config.critic_lr)
-        self.generators = MemberGenerators(members)
+        self.generators = MemberGenerators(members, at)
         d, f32 = 2 * self.n + 1, torch.float32
         capacity = min(config.buffer_size, config.total_steps)
         self.replay = PopulationReplay(
-            self.k, capacity, {"obs": ((d,), f32), "action": ((self.n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)}
+            self.k,
+            capacity,
+            {"obs": ((d,), f32), "action": ((self.n,), f32), "reward": ((), f32), "next_obs": ((d,), f32)},
+            at,
         )
         self.td_loss = F.smooth_l1_loss if config.huber_loss else F.mse_loss
         self.updates = 0
         self._acted: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._next: tuple[np.ndarray, torch.Tensor] | None = None
+        """The next observations :meth:`store` moved to the device, and their scaled rows
+        there: what :meth:`act` reads next without a copy of its own."""
 
     def _scaled(self, obs: np.ndarray) -> torch.Tensor:
-        return set_inputs(obs, self.scaling).view(self.k, -1, 2 * self.n + 1)
+        """The scaled observations ``(K, E, 2N+1)`` of ``obs`` on the device: in one copy, or in
+        none where ``obs`` is the next observation :meth:`store` moved with its step (the
+        env's output, never written in place)."""
+        if self._next is not None and self._next[0] is obs:
+            return self._next[1]
+        (s,) = self.transfer.to_device(set_features(obs, self.scaling))
+        return s.view(self.k, -1, 2 * self.n + 1)
 
     def act(self, obs: np.ndarray, env_steps: int, env: object = None) -> np.ndarray:
         s = self._scaled(obs)
+        self._next = None
         e = s.shape[1]
         if env_steps < self.config.learning_starts:
             occupied = split(s)[2]
@@ -355,13 +380,19 @@ class SetDDPG:
             with torch.no_grad():
                 fraction = self.actor.fractions(s, self.cap, noise)
         self._acted = (s, fraction)
-        return fraction.reshape(-1, self.n).double().numpy() * self.t0
+        return self.transfer.to_host(fraction.reshape(-1, self.n).double()) * self.t0
 
     def store(self, step: VectorStep) -> None:
         assert self._acted is not None, "store() follows act()"
         s, fraction = self._acted  # the fractions are what the env executed (SetActor.shares)
-        keep, reward = env_transitions(step.infos, step.rewards, self.scaling, self.k)
-        self.replay.add(keep, obs=s, action=fraction, reward=reward, next_obs=self._scaled(step.next_obs))
+        # One copy to the device: which steps are transitions, their rewards and the next
+        # observation, which act() reads next.
+        keep, reward, next_s = self.transfer.to_device(
+            *transition_arrays(step.infos, step.rewards, self.scaling), set_features(step.next_obs, self.scaling)
+        )
+        next_s = next_s.view(self.k, -1, 2 * self.n + 1)
+        self._next = (step.next_obs, next_s)
+        self.replay.add(keep.view(self.k, -1), obs=s, action=fraction, reward=reward.view(self.k, -1), next_obs=next_s)
 
     def update(self) -> dict[str, torch.Tensor]:
         cfg = self.config
@@ -416,7 +447,7 @@ class SetDDPG:
 
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: object = None) -> np.ndarray:
-        return self.actor.fractions(self._scaled(obs), self.cap).reshape(-1, self.n).double().numpy() * self.t0
+        return self.transfer.to_host(self.actor.fractions(self._scaled(obs), self.cap).reshape(-1, self.n).double()) * self.t0
 
 
 #: Trains CDRL-SET (:func:`~cdrl.agents.training.population_trainer`).

@@ -256,13 +256,20 @@ def population_trainer(make: Callable[[Any, list[MemberSeeds]], Algorithm], titl
     return train
 
 
+def transition_arrays(infos: dict[str, Any], rewards: np.ndarray, scaling: Scaling) -> tuple[np.ndarray, np.ndarray]:
+    """Which envs' steps make a transition (a NEXT_STEP reset step, whose action the env
+    ignored, does not) and their scaled rewards, one per env ``(K·E,)``, on the host (for a
+    trainer to move to its device with the step's other arrays: ``agents.device``)."""
+    return ~infos["resets"], scaling.reward(rewards)
+
+
 def env_transitions(
     infos: dict[str, Any], rewards: np.ndarray, scaling: Scaling, members: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Which envs' steps ``(K, E)`` make a transition (a NEXT_STEP reset step, whose action the
     env ignored, does not) and their scaled rewards ``(K, E)``, for a centralized agent."""
-    keep = torch.from_numpy(~infos["resets"]).view(members, -1)
-    return keep, torch.from_numpy(scaling.reward(rewards)).view(members, -1)
+    keep, reward = transition_arrays(infos, rewards, scaling)
+    return torch.from_numpy(keep).view(members, -1), torch.from_numpy(reward).view(members, -1)
 
 
 def effort(state: dict[str, Any]) -> tuple[str, str]:

@@ -60,7 +60,7 @@ def clone(
     loss on its whole set after fitting."""
     opt = Adam([actor], lr)
     count = x.shape[1]
-    rows = torch.arange(x.shape[0])[:, None]
+    rows = torch.arange(x.shape[0], device=x.device)[:, None]
     for _ in range(max(1, epochs * count // batch_size)):
         idx = (generators.uniform(batch_size, dtype=torch.float64) * count).long().clamp_(max=count - 1)
         loss = ((torch.sigmoid(actor(x[rows, idx])) - y[rows, idx]) ** 2).mean(dim=(1, 2))
