@@ -98,6 +98,19 @@ class _StepOutputs(TypedDict):
     """``(M,)`` the largest unweighted track cost ``max c_n`` of this step (m²; 0 with no track)."""
     lost_tracks: npt.NDArray[np.int64]
     """``(M,)`` int64: tracks the deletion rule ended this step (docs/model.md §5; exits of their targets aside)."""
+    gospa: npt.NDArray[np.float64]
+    """``(M,)`` GOSPA (m; ``p = 2``, ``α = 2``) between the tracks and the truth after this step
+    (docs/model.md §11; 0 where the scenario does not score it)."""
+    gospa_localisation: npt.NDArray[np.float64]
+    """``(M,)`` GOSPA's localisation part ``Σ d²`` (m²)."""
+    gospa_missed: npt.NDArray[np.float64]
+    """``(M,)`` GOSPA's missed-target part, ``c²/2`` per target without a track within the cut-off (m²)."""
+    gospa_false: npt.NDArray[np.float64]
+    """``(M,)`` GOSPA's false-track part, ``c²/2`` per track without a target within the cut-off (m²)."""
+    track_swaps: npt.NDArray[np.int64]
+    """``(M,)`` int64: tracks whose GOSPA assignment moved to another target this step."""
+    association_fallbacks: npt.NDArray[np.int64]
+    """``(M,)`` int64: JPDA dwells past ``association.max_joint_events``, associated by GNN instead."""
     confirmed_target_id: npt.NDArray[np.int64]
     """``(M, N)`` int64: the target of each confirmation this step, in order (−1: a false track or none)."""
     confirmed_initiation_slots: npt.NDArray[np.int64]
@@ -151,6 +164,9 @@ class Scenario:
     @property
     def randomizes(self) -> bool:
         """Whether episodes draw their own weights or interference regions (``[randomize]``)."""
+    @property
+    def scores_gospa(self) -> bool:
+        """Whether steps score GOSPA and track swaps (``[association]``: any rule but ``truth``, or ``score = true``)."""
 
 @final
 class VecEnv:
@@ -377,6 +393,35 @@ class ExtendedKalmanFilter:
     @property
     def P(self) -> npt.NDArray[np.float64]:
         """``(4, 4)`` the covariance (a copy)."""
+
+def associate(
+    rule: str,
+    means: npt.NDArray[np.float64],
+    covariances: npt.NDArray[np.float64],
+    measurements: npt.NDArray[np.float64],
+    noise_variances: npt.NDArray[np.float64],
+    *,
+    gate_probability: float,
+    detection_probability: float,
+    clutter_density: float,
+    max_joint_events: int = 4096,
+) -> dict[str, Any]:
+    """Associates one dwell's returns to a cluster of tracks and updates them, as a dwell under
+    ``[association]`` does (docs/model.md §11).
+
+    ``rule`` is ``"gnn"`` or ``"jpda"``; ``means`` ``(k, 4)`` (m, m/s) and ``covariances``
+    ``(k, 4, 4)`` are the tracks' predictions; ``measurements`` ``(m, 2)`` (range m, azimuth
+    rad) the returns, with diagonal ``noise_variances`` ``(m, 2)`` (m², rad²). A return is
+    gated below the χ² quantile of ``gate_probability``; ``clutter_density`` is per m·rad.
+    Returns ``means``, ``covariances`` (posteriors; a coasting track's prior), ``took`` (k
+    flags), ``marginals`` (``(k, m + 1)`` JPDA probabilities, column 0 no return; empty under
+    GNN or after a fallback), ``assignment`` (GNN's return per track or −1), ``rejected`` and
+    ``fallback``."""
+
+def gospa(tracks: npt.NDArray[np.float64], truths: npt.NDArray[np.float64], cutoff_m: float) -> dict[str, Any]:
+    """GOSPA (``p = 2``, ``α = 2``) between track positions ``(n, 2)`` and true positions
+    ``(m, 2)`` (m): ``distance`` (m), its parts ``localisation``, ``missed`` and ``false`` (m²)
+    and ``assignment`` (each track's truth within ``cutoff_m``, or −1)."""
 
 def shnidman_snr_db(
     pd: npt.NDArray[np.float64], pfa: float = 1e-3, n_pulses: int = 1, swerling: int = 1

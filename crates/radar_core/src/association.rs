@@ -1,11 +1,18 @@
-//! Global nearest neighbour association (paper, "Tracking Cost Function" and "M-of-N Track
-//! Initiation Model"): the optimal one-to-one assignment of detections to buffers on distance,
-//! with a gate.
+//! Global nearest neighbour association: the optimal one-to-one assignment of rows to
+//! columns on a cost, with a gate, in two forms.
 //!
-//! A pair farther apart than the gate is forbidden. The assignment first maximises the number
-//! of gated pairs and, among those, minimises the summed distance: forbidden pairs get a cost
-//! larger than any sum of allowed ones and are dropped afterwards. The assignment problem is
-//! solved exactly by the Hungarian method (shortest augmenting paths with potentials,
+//! - [`Gnn::assign`] (paper, "M-of-N Track Initiation Model": detections to buffers): a pair
+//!   farther apart than the gate is forbidden; the assignment first maximises the number of
+//!   gated pairs and, among those, minimises the summed distance (forbidden pairs get a cost
+//!   larger than any sum of allowed ones and are dropped afterwards). GOSPA's assignment
+//!   ([`crate::gospa`]) is this form with every pair allowed.
+//! - [`Gnn::assign_with_miss`] (a dwell's returns to the tracks it illuminates,
+//!   docs/model.md §11): a row may also go unassigned at a stated cost, and the assignment
+//!   minimises the summed cost, misses included; a pair costing the miss or more is never
+//!   made. It is the rule of Stone Soup's `GNNWith2DAssignment` with a distance hypothesiser
+//!   whose missed distance is the gate, which the tests check it against.
+//!
+//! Both are solved exactly by the Hungarian method (shortest augmenting paths with potentials,
 //! `O(n² m)`), which for the ≤ 10 × ≤ 10 problems here costs well under a microsecond.
 
 /// Reusable workspace of the assignment solver (no allocation after warm-up).
@@ -86,6 +93,52 @@ impl Gnn {
         }
     }
 
+    /// Assigns each row at most one column, minimising the summed `cost` of the pairs made
+    /// plus `miss_cost` per row left unassigned. `cost` is row-major `rows × cols`; a pair whose
+    /// cost is not below `miss_cost` (or not finite) is never made. `out[i]` becomes row `i`'s
+    /// column, or `None`.
+    ///
+    /// # Panics
+    /// If `cost` does not hold `rows × cols` entries.
+    pub fn assign_with_miss(
+        &mut self,
+        cost: &[f64],
+        rows: usize,
+        cols: usize,
+        miss_cost: f64,
+        out: &mut Vec<Option<usize>>,
+    ) {
+        assert_eq!(cost.len(), rows * cols, "cost matrix must be rows × cols");
+        out.clear();
+        out.resize(rows, None);
+        if rows == 0 || cols == 0 {
+            return;
+        }
+        let allowed = |c: f64| c.is_finite() && c < miss_cost;
+        // Every row missed is a full assignment of cost rows · miss_cost, so a forbidden entry
+        // above that is never part of the optimum.
+        let forbidden = 2.0 * (rows as f64 + 1.0) * (miss_cost.abs() + 1.0);
+        // Columns: the real ones, then one miss column per row (its own only).
+        let m = cols + rows;
+        self.cost.clear();
+        for i in 0..rows {
+            for j in 0..cols {
+                let c = cost[i * cols + j];
+                self.cost.push(if allowed(c) { c } else { forbidden });
+            }
+            for k in 0..rows {
+                self.cost.push(if k == i { miss_cost } else { forbidden });
+            }
+        }
+        self.solve(rows, m);
+        for j in 1..=cols {
+            let i = self.p[j];
+            if i != 0 && allowed(cost[(i - 1) * cols + (j - 1)]) {
+                out[i - 1] = Some(j - 1);
+            }
+        }
+    }
+
     /// Hungarian method on `self.cost` (`n × m`, `n ≤ m`), 1-based potentials; leaves the
     /// row matched to column `j` in `self.p[j]` (0 = none).
     fn solve(&mut self, n: usize, m: usize) {
@@ -150,6 +203,7 @@ impl Gnn {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rng::{RandomSource, StreamRng};
 
     fn assign(d: &[f64], rows: usize, cols: usize, gate: f64) -> Vec<Option<usize>> {
         let mut out = vec![];
@@ -208,6 +262,68 @@ mod tests {
         best
     }
 
+    /// The least `Σ cost + miss · unassigned` over every assignment, by enumeration.
+    fn brute_force_with_miss(c: &[f64], rows: usize, cols: usize, miss: f64) -> f64 {
+        fn rec(c: &[f64], cols: usize, miss: f64, i: usize, rows: usize, used: &mut [bool]) -> f64 {
+            if i == rows {
+                return 0.0;
+            }
+            let mut best = miss + rec(c, cols, miss, i + 1, rows, used);
+            for j in 0..cols {
+                let v = c[i * cols + j];
+                if !used[j] && v.is_finite() && v < miss {
+                    used[j] = true;
+                    best = best.min(v + rec(c, cols, miss, i + 1, rows, used));
+                    used[j] = false;
+                }
+            }
+            best
+        }
+        rec(c, cols, miss, 0, rows, &mut vec![false; cols])
+    }
+
+    #[test]
+    fn with_a_miss_cost_a_row_may_stay_unassigned_when_that_is_cheaper() {
+        // Row 0 is close to column 0; row 1 to column 0 too; column 1 is just inside row 0's
+        // gate. Maximising pairs would give (0→1, 1→0) at 8.95 + 0.2; 0→0 and a miss cost 0.1 + 9.
+        let c = [0.1, 8.95, 0.2, f64::INFINITY];
+        let mut gnn = Gnn::new();
+        let mut out = Vec::new();
+        gnn.assign_with_miss(&c, 2, 2, 9.0, &mut out);
+        assert_eq!(out, vec![Some(0), None]);
+        // A pair at the miss cost or above is never made.
+        gnn.assign_with_miss(&[9.0], 1, 1, 9.0, &mut out);
+        assert_eq!(out, vec![None]);
+    }
+
+    #[test]
+    fn with_a_miss_cost_agrees_with_brute_force_on_random_matrices() {
+        let mut rng = StreamRng::new(11, 0);
+        let mut gnn = Gnn::new();
+        let mut out = Vec::new();
+        for _ in 0..400 {
+            let rows = 1 + (rng.uniform() * 5.0) as usize;
+            let cols = 1 + (rng.uniform() * 5.0) as usize;
+            let miss = 1.0 + 8.0 * rng.uniform();
+            let c: Vec<f64> = (0..rows * cols).map(|_| 12.0 * rng.uniform()).collect();
+            gnn.assign_with_miss(&c, rows, cols, miss, &mut out);
+            let mut used = vec![false; cols];
+            let mut total = 0.0;
+            for (i, a) in out.iter().enumerate() {
+                match a {
+                    Some(j) => {
+                        assert!(!used[*j] && c[i * cols + j] < miss);
+                        used[*j] = true;
+                        total += c[i * cols + j];
+                    }
+                    None => total += miss,
+                }
+            }
+            let best = brute_force_with_miss(&c, rows, cols, miss);
+            assert!((total - best).abs() < 1e-9, "{total} vs {best}");
+        }
+    }
+
     #[test]
     fn hand_built_matrix_prefers_the_global_optimum() {
         // Greedy would take (0,0) = 1 and leave row 1 with 9; optimal is (0,1) + (1,0) = 2 + 2.
@@ -244,7 +360,6 @@ mod tests {
 
     #[test]
     fn agrees_with_brute_force_on_random_matrices() {
-        use crate::rng::{RandomSource, StreamRng};
         let mut rng = StreamRng::new(17, 0);
         let mut gnn = Gnn::new();
         let mut out = vec![];

@@ -13,6 +13,18 @@ use crate::error::FilterError;
 use crate::measurement::wrap_angle;
 use crate::types::{Covariance, Measurement, MeasurementCovariance, Position, State};
 
+/// The linearised innovation terms of one measurement ([`Ekf::innovation_terms`]).
+struct Innovation {
+    /// `ν = [ν_r, ν_θ]`.
+    nu: [f64; 2],
+    /// `S`'s entries `[S_rr, S_rθ, S_θθ]`.
+    s: [f64; 3],
+    /// The two columns of `P Hᵀ`.
+    ph: [[f64; 4]; 2],
+    /// `H`'s entries `[a, b, c, d]`: `H = [[a, b, 0, 0], [c, d, 0, 0]]`.
+    h: [f64; 4],
+}
+
 /// State estimate and covariance of one track.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ekf {
@@ -106,18 +118,34 @@ impl Ekf {
         }
     }
 
-    /// Measurement update with `z = [r, θ]` and noise `r_cov` (diagonal), Joseph form,
-    /// innovation angle wrapped to (−π, π].
+    /// The innovation of `z` against the prediction, `ν = z − h(x̂)` (angle wrapped), and its
+    /// covariance `S = H P Hᵀ + R`, both as `[[S_rr, S_rθ], [S_rθ, S_θθ]]`: what a gate and an
+    /// association likelihood read. The same terms [`Self::update`] uses.
     ///
-    /// `H` has non-zero entries only in the position columns, so the Joseph product is formed
-    /// without the 4×4 matrix `I − KH`: with `M = (I − KH) P` and `W = M Hᵀ`,
-    /// `(I − KH) P (I − KH)ᵀ + K R Kᵀ = M + (K R − W) Kᵀ`, the same product term by term.
+    /// # Errors
+    /// As [`Self::update`], for a noise, a state or an `S` it could not use.
     #[inline]
-    pub fn update(
-        &mut self,
+    pub fn innovation(
+        &self,
         z: &Measurement,
         r_cov: &MeasurementCovariance,
-    ) -> Result<(), FilterError> {
+    ) -> Result<(Measurement, MeasurementCovariance), FilterError> {
+        let t = self.innovation_terms(z, r_cov)?;
+        let [s00, s01, s11] = t.s;
+        Ok((
+            Measurement::new(t.nu[0], t.nu[1]),
+            MeasurementCovariance::new(s00, s01, s01, s11),
+        ))
+    }
+
+    /// `ν`, `S`, `P Hᵀ` and `H`'s four entries at the prediction, checked: the one place of
+    /// the linearisation, so that a gate and the update it admits see the same numbers.
+    #[inline]
+    fn innovation_terms(
+        &self,
+        z: &Measurement,
+        r_cov: &MeasurementCovariance,
+    ) -> Result<Innovation, FilterError> {
         let (rv, av) = (r_cov[(0, 0)], r_cov[(1, 1)]);
         if !(rv.is_finite() && av.is_finite() && rv > 0.0 && av > 0.0) {
             return Err(FilterError::InvalidNoise {
@@ -145,11 +173,39 @@ impl Ekf {
         if !(det.is_finite() && det > 0.0 && s00 > 0.0) {
             return Err(FilterError::SingularInnovation { det });
         }
+        Ok(Innovation {
+            nu: [z[0] - range, wrap_angle(z[1] - py.atan2(px))],
+            s: [s00, s01, s11],
+            ph: [h0, h1],
+            h: [a, b, c, d],
+        })
+    }
+
+    /// Measurement update with `z = [r, θ]` and noise `r_cov` (diagonal), Joseph form,
+    /// innovation angle wrapped to (−π, π].
+    ///
+    /// `H` has non-zero entries only in the position columns, so the Joseph product is formed
+    /// without the 4×4 matrix `I − KH`: with `M = (I − KH) P` and `W = M Hᵀ`,
+    /// `(I − KH) P (I − KH)ᵀ + K R Kᵀ = M + (K R − W) Kᵀ`, the same product term by term.
+    #[inline]
+    pub fn update(
+        &mut self,
+        z: &Measurement,
+        r_cov: &MeasurementCovariance,
+    ) -> Result<(), FilterError> {
+        let Innovation {
+            nu: [nu0, nu1],
+            s: [s00, s01, s11],
+            ph: [h0, h1],
+            h: [a, b, c, d],
+        } = self.innovation_terms(z, r_cov)?;
+        let (rv, av) = (r_cov[(0, 0)], r_cov[(1, 1)]);
+        let p = &self.p.data.0; // p[column][row]
+        let det = s00 * s11 - s01 * s01;
         let inv_det = 1.0 / det;
         let (i00, i01, i11) = (s11 * inv_det, -s01 * inv_det, s00 * inv_det);
         let k0: [f64; 4] = std::array::from_fn(|i| h0[i] * i00 + h1[i] * i01);
         let k1: [f64; 4] = std::array::from_fn(|i| h0[i] * i01 + h1[i] * i11);
-        let (nu0, nu1) = (z[0] - range, wrap_angle(z[1] - py.atan2(px)));
         let x_new = State::from_fn(|i, _| self.x[i] + k0[i] * nu0 + k1[i] * nu1);
         // M = P − K (P Hᵀ)ᵀ (column-major m[col][row]).
         let m: [[f64; 4]; 4] = std::array::from_fn(|col| {

@@ -15,11 +15,14 @@ use crate::budget::{self, DualVariable};
 use crate::config::{InterferenceRegion, Scenario, WeightsConfig};
 use crate::dynamics::Target;
 use crate::error::{ActionError, BufferError, Result};
+use crate::gospa::{Gospa, GospaSolver};
 use crate::initiation::{Buffer, Initiator};
+use crate::origin::{SlotAssociation, Workspace as OriginWorkspace};
 use crate::randomize::Features;
 use crate::rng::{RandomSource, StreamRng};
 use crate::scan::{Detection, ScanContext, scan};
 use crate::tracker::{DwellContext, DwellOutcome, Track, Tracker, execute_dwell};
+use crate::types::Position;
 
 pub use crate::model::Model;
 pub use crate::observation::{Observation, Segment};
@@ -54,6 +57,26 @@ pub struct StepMetrics {
     /// Tracks the deletion rule ended at the end of slot `t` (docs/model.md §5), those that
     /// went with their target's exit aside.
     pub lost_tracks: u32,
+    /// GOSPA (m) between the tracks' estimates and the targets' positions after slot `t`
+    /// (`association`, docs/model.md §11); 0 when not scored (`association.scores()`, which a
+    /// report checks before it reads these).
+    #[serde(default)]
+    pub gospa: f64,
+    /// GOSPA's localisation part `Σ d²` (m²).
+    #[serde(default)]
+    pub gospa_localisation: f64,
+    /// GOSPA's missed-target part, `c²/2` per target without a track within `c` (m²).
+    #[serde(default)]
+    pub gospa_missed: f64,
+    /// GOSPA's false-track part, `c²/2` per track without a target within `c` (m²).
+    #[serde(default)]
+    pub gospa_false: f64,
+    /// Tracks whose GOSPA assignment moved to another target in slot `t` (0 when not scored).
+    #[serde(default)]
+    pub track_swaps: u32,
+    /// JPDA dwells past `association.max_joint_events`, associated by GNN instead.
+    #[serde(default)]
+    pub association_fallbacks: u32,
 }
 
 /// A track confirmed in the last step.
@@ -122,6 +145,18 @@ struct Sim<R> {
     detections: Vec<Detection>,
     confirmations: Vec<Confirmation>,
     metrics: StepMetrics,
+    /// Buffers of the association and GOSPA (no state: rebuilt on use).
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+/// Reusable buffers of a step that hold no state between steps.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    origin: OriginWorkspace,
+    gospa: GospaSolver,
+    track_positions: Vec<Position>,
+    target_positions: Vec<Position>,
 }
 
 impl RadarEnv<StreamRng> {
@@ -163,6 +198,7 @@ impl<R: RandomSource> RadarEnv<R> {
             detections: Vec::new(),
             confirmations: Vec::new(),
             metrics: StepMetrics::default(),
+            scratch: Scratch::default(),
             targets: Vec::new(),
             next_id: model.first_free_id,
             slot: 0,
@@ -456,7 +492,7 @@ impl<R: RandomSource> Sim<R> {
         let occupied = self.tracker.track_slots().iter().map(Option::is_some);
         let executed = budget::execute(action, occupied, t0, &mut self.dwell);
         // 2. The dwells: every track predicted, measured if illuminated, costed.
-        let rejected = self.run_dwells(model);
+        let dwelt = self.run_dwells(model);
         // 3. The scan in the rest of the slot, initiation, and new tracks.
         let scan_time = (t0 - executed).max(0.0);
         self.run_scan(model, scan_time);
@@ -481,10 +517,15 @@ impl<R: RandomSource> Sim<R> {
             tracks: self.tracker.len() as u32,
             confirmations: self.confirmations.len() as u32,
             scan_time_s: scan_time,
-            rejected_measurements: rejected,
+            rejected_measurements: dwelt.rejected,
             max_track_cost: self.tracker.max_cost(),
             lost_tracks: 0,
+            association_fallbacks: dwelt.fallbacks,
+            ..StepMetrics::default()
         };
+        if s.association.scores() {
+            self.score_gospa(s.association.gospa_cutoff_m);
+        }
 
         // 5. The truth moves to slot t + 1, exits, deletions and new targets.
         self.metrics.lost_tracks = self.advance(model);
@@ -507,13 +548,27 @@ impl<R: RandomSource> Sim<R> {
         (self.targets.len() - tracked) as u32
     }
 
-    fn run_dwells(&mut self, model: &Model) -> u32 {
+    fn run_dwells(&mut self, model: &Model) -> SlotAssociation {
         let s = &model.scenario;
+        let regions = self.features.interference(s);
+        if let Some(origin) = &model.origin {
+            return origin.run_slot(
+                &mut self.tracker,
+                &self.dwell,
+                &self.targets,
+                &model.sensor,
+                regions,
+                s.time.revisit_interval_s,
+                &model.q,
+                &mut self.scratch.origin,
+                &mut self.rng,
+            );
+        }
         let ctx = DwellContext {
             dt: s.time.revisit_interval_s,
             q: &model.q,
             sensor: &model.sensor,
-            regions: self.features.interference(s),
+            regions,
         };
         let mut rejected = 0;
         for (track, &dwell) in self.tracker.track_slots_mut().iter_mut().zip(&self.dwell) {
@@ -525,7 +580,51 @@ impl<R: RandomSource> Sim<R> {
                 rejected += 1;
             }
         }
-        rejected
+        SlotAssociation {
+            rejected,
+            fallbacks: 0,
+        }
+    }
+
+    /// GOSPA between the tracks' posterior positions and the targets' true ones in this slot,
+    /// and the track swaps its assignment shows: a track assigned to a target other than the
+    /// one it was last assigned (its `identity`) has swapped. Into `self.metrics`.
+    fn score_gospa(&mut self, cutoff_m: f64) {
+        let sc = &mut self.scratch;
+        sc.track_positions.clear();
+        sc.track_positions.extend(
+            self.tracker
+                .track_slots()
+                .iter()
+                .flatten()
+                .map(|t| t.filter.position()),
+        );
+        sc.target_positions.clear();
+        sc.target_positions
+            .extend(self.targets.iter().map(Target::position));
+        let g: Gospa = sc
+            .gospa
+            .compute(&sc.track_positions, &sc.target_positions, cutoff_m);
+        let mut swaps = 0;
+        for (i, track) in self
+            .tracker
+            .track_slots_mut()
+            .iter_mut()
+            .flatten()
+            .enumerate()
+        {
+            if let Some(j) = sc.gospa.assigned(i) {
+                let id = self.targets[j].id;
+                if track.identity.is_some_and(|old| old != id) {
+                    swaps += 1;
+                }
+                track.identity = Some(id);
+            }
+        }
+        let m = &mut self.metrics;
+        (m.gospa, m.gospa_localisation, m.gospa_missed, m.gospa_false) =
+            (g.distance, g.localisation, g.missed, g.false_tracks);
+        m.track_swaps = swaps;
     }
 
     fn run_scan(&mut self, model: &Model, scan_time: f64) {

@@ -33,7 +33,8 @@
 //!
 //! ## Layout
 //! One module per concept: [`config`] (the scenario), [`dynamics`] (truth), [`measurement`],
-//! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`scan`],
+//! [`detection`] (Shnidman, Pd table), [`ekf`], [`association`] (GNN), [`jpda`], [`origin`] (dwells that see every target in
+//! their beam, `[association]`), [`gospa`] (tracks against truth), [`scan`],
 //! [`initiation`] (M-of-N buffers), [`tracker`], [`weights`], [`budget`] (utility, reward, λ),
 //! [`model`] (a validated scenario and its tables), [`randomize`] (per-episode features), [`env`](mod@env) (one radar), [`outputs`] (what a step returns), [`vec_env`] (many, in parallel), [`snapshot`] (env state as bytes), [`rollout`] (many slots under a built-in policy in one call) and [`baselines`] (EA, DA, OA).
 
@@ -47,10 +48,13 @@ pub mod dynamics;
 pub mod ekf;
 pub mod env;
 pub mod error;
+pub mod gospa;
 pub mod initiation;
+pub mod jpda;
 pub mod measurement;
 pub mod model;
 pub mod observation;
+pub mod origin;
 pub mod outputs;
 pub mod randomize;
 pub mod rng;

@@ -1,6 +1,6 @@
 //! The model an env runs: a validated scenario with what is built once from it (the Pd table,
-//! the process noise, the tracking sensor and the bookkeeping rules), shared by every env of a
-//! batch.
+//! the process noise, the tracking sensor, the bookkeeping rules and the association model),
+//! shared by every env of a batch.
 
 use std::sync::Arc;
 
@@ -8,6 +8,7 @@ use crate::bookkeeping::{Deleter, TrackedFilter};
 use crate::config::Scenario;
 use crate::dynamics::process_noise;
 use crate::error::Result;
+use crate::origin::OriginModel;
 use crate::scan::ScanModel;
 use crate::sensor::TrackingSensor;
 use crate::types::Covariance;
@@ -24,6 +25,8 @@ pub struct Model {
     pub(crate) tracked: TrackedFilter,
     /// When a track is deleted (`tracker.deletion`).
     pub(crate) deleter: Deleter,
+    /// How dwells with origin uncertainty associate (`association`; `None` under `truth`).
+    pub(crate) origin: Option<OriginModel>,
     /// The first target id not taken by a labelled scripted or arc target.
     pub(crate) first_free_id: u32,
     fingerprint: u64,
@@ -49,6 +52,7 @@ impl Model {
             sensor: TrackingSensor::new(&scenario.measurement, &scenario.beam_misalignment),
             tracked: TrackedFilter::new(&scenario),
             deleter: Deleter::new(&scenario),
+            origin: OriginModel::new(&scenario),
             scenario,
             scan,
             q,

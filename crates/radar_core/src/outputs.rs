@@ -207,6 +207,19 @@ step_outputs! {
     /// `M` counts of tracks the deletion rule ended this step (docs/model.md §5; exits of
     /// their targets aside).
     lost_tracks: u32 [Env],
+    /// `M` GOSPA distances (m) between tracks and truth after this step (docs/model.md §11;
+    /// 0 where the scenario does not score them, `association.score`).
+    gospa: f64 [Env],
+    /// `M` GOSPA localisation parts `Σ d²` (m²).
+    gospa_localisation: f64 [Env],
+    /// `M` GOSPA missed-target parts (m²).
+    gospa_missed: f64 [Env],
+    /// `M` GOSPA false-track parts (m²).
+    gospa_false: f64 [Env],
+    /// `M` counts of tracks whose GOSPA assignment moved to another target this step.
+    track_swaps: u32 [Env],
+    /// `M` counts of JPDA dwells associated by GNN for exceeding the joint-event limit.
+    association_fallbacks: u32 [Env],
     /// `M × N`: target of each confirmation this step, in order (−1: false track or none).
     confirmed_target_id: i64 [TrackSlot],
     /// `M × N`: `T_init` (slots) of each confirmation this step (−1: unknown or none).
@@ -290,6 +303,12 @@ impl StepBuffers<'_> {
         put(self.rejected_measurements, i, m.rejected_measurements);
         put(self.max_track_cost, i, m.max_track_cost);
         put(self.lost_tracks, i, m.lost_tracks);
+        put(self.gospa, i, m.gospa);
+        put(self.gospa_localisation, i, m.gospa_localisation);
+        put(self.gospa_missed, i, m.gospa_missed);
+        put(self.gospa_false, i, m.gospa_false);
+        put(self.track_swaps, i, m.track_swaps);
+        put(self.association_fallbacks, i, m.association_fallbacks);
         put(self.scan_time_s, i, m.scan_time_s);
         let rows = i * n..(i + 1) * n;
         if let Some(ids) = self.confirmed_target_id.get_mut(rows.clone()) {

@@ -32,6 +32,10 @@ pub struct Track {
     pub cost: f64,
     /// Its weight `w_n` after the last slot.
     pub weight: f64,
+    /// The target its GOSPA assignment last gave it, when GOSPA is scored (`association`):
+    /// a change to another target is a track swap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identity: Option<u32>,
 }
 
 impl Track {
@@ -65,7 +69,26 @@ impl Track {
             unmeasured: 0,
             cost: filter.position_cost(),
             weight: 1.0,
+            identity: None,
         }
+    }
+}
+
+impl Track {
+    /// Closes the track's slot: its miss counters after a slot in which it took a measurement
+    /// (`measured`) or not, having been dwelled on (`dwelled`) or not, and its cost.
+    #[inline]
+    pub fn close_slot(&mut self, measured: bool, dwelled: bool) {
+        if measured {
+            self.missed = 0;
+            self.unmeasured = 0;
+        } else {
+            self.unmeasured += 1;
+            if dwelled || self.target_id.is_none() {
+                self.missed += 1;
+            }
+        }
+        self.cost = self.filter.position_cost();
     }
 }
 
@@ -116,16 +139,10 @@ pub fn execute_dwell<R: RandomSource>(
         Some(_) => DwellOutcome::Rejected,
         None => DwellOutcome::Coasted,
     };
-    if outcome == DwellOutcome::Measured {
-        track.missed = 0;
-        track.unmeasured = 0;
-    } else {
-        track.unmeasured += 1;
-        if ctx.sensor.dwells(dwell_s) || track.target_id.is_none() {
-            track.missed += 1;
-        }
-    }
-    track.cost = track.filter.position_cost();
+    track.close_slot(
+        outcome == DwellOutcome::Measured,
+        ctx.sensor.dwells(dwell_s),
+    );
     outcome
 }
 

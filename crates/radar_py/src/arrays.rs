@@ -2,7 +2,7 @@
 //! its entries. Arrays are read by index, so any memory layout (strided, Fortran-ordered)
 //! means what its indices say, and nothing borrowed from numpy outlives the call's GIL hold.
 
-use numpy::{Element, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{Element, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -75,4 +75,42 @@ pub fn square<const K: usize>(
     Ok(std::array::from_fn(|i| {
         std::array::from_fn(|j| v[i * K + j])
     }))
+}
+
+/// An `n × K` float array satisfying `entries`, as `n` rows.
+pub fn rows<const K: usize>(
+    a: &PyReadonlyArray2<'_, f64>,
+    name: &str,
+    entries: Entries,
+) -> PyResult<Vec<[f64; K]>> {
+    if a.shape()[1] != K {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, {K}), got {:?}",
+            a.shape()
+        )));
+    }
+    let v = row_major(a);
+    entries.check(name, &v)?;
+    Ok(v.chunks_exact(K)
+        .map(|c| std::array::from_fn(|i| c[i]))
+        .collect())
+}
+
+/// An `n × K × K` float array satisfying `entries`, as `n` matrices (row-major rows).
+pub fn squares<const K: usize>(
+    a: &PyReadonlyArray3<'_, f64>,
+    name: &str,
+    entries: Entries,
+) -> PyResult<Vec<[[f64; K]; K]>> {
+    let shape = a.shape();
+    if shape[1] != K || shape[2] != K {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, {K}, {K}), got {shape:?}"
+        )));
+    }
+    let v: Vec<f64> = a.as_array().iter().copied().collect();
+    entries.check(name, &v)?;
+    Ok(v.chunks_exact(K * K)
+        .map(|c| std::array::from_fn(|i| std::array::from_fn(|j| c[i * K + j])))
+        .collect())
 }

@@ -5,6 +5,7 @@
 #![allow(clippy::needless_pass_by_value)]
 
 mod arrays;
+mod association;
 mod baselines;
 mod batch;
 mod detection;
@@ -34,6 +35,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<detection::PyDetectionTable>()?;
     m.add_class::<tracking::PyExtendedKalmanFilter>()?;
     m.add_function(wrap_pyfunction!(detection::shnidman_snr_db, m)?)?;
+    m.add_function(wrap_pyfunction!(association::associate, m)?)?;
+    m.add_function(wrap_pyfunction!(association::gospa, m)?)?;
     m.add_function(wrap_pyfunction!(baselines::oa_dwell_times, m)?)?;
     m.add_function(wrap_pyfunction!(baselines::oa_track_cost, m)?)?;
     m.add_function(wrap_pyfunction!(outputs::observation_shape, m)?)?;

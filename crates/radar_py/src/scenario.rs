@@ -92,6 +92,13 @@ impl PyScenario {
         self.inner.randomize.draws_anything()
     }
 
+    /// Whether steps score GOSPA and track swaps (`[association]`: any rule but `truth`, or
+    /// `score = true`); where not, those step outputs hold 0.
+    #[getter]
+    fn scores_gospa(&self) -> bool {
+        self.inner.association.scores()
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, max_tracks={}, episode_slots={})",

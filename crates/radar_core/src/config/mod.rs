@@ -30,6 +30,9 @@ pub struct Scenario {
     pub initiation: InitiationConfig,
     /// Confirmed tracks: slots, initial covariance, deletion.
     pub tracker: TrackerConfig,
+    /// Measurement-origin uncertainty: what a dwell returns, how tracks associate it.
+    #[serde(skip_serializing_if = "AssociationConfig::is_default")]
+    pub association: AssociationConfig,
     /// Tracking priorities `w_n`.
     pub weights: WeightsConfig,
     /// Beam misalignment loss (Case III).
@@ -273,6 +276,70 @@ config_section! {
         /// Under `lost` deletion, the consecutive slots without a measurement before a track
         /// can be lost.
         lost_unmeasured_slots: u32 = 3 => at_least(1),
+    }
+}
+
+/// How a track takes the returns of its dwells (docs/model.md §11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssociationRule {
+    /// A dwell returns its own track's target alone (the paper's reliable association).
+    Truth,
+    /// A dwell returns every target in its beam and range window, and false alarms; each track
+    /// the dwell illuminates takes at most one return, by the global nearest-neighbour rule.
+    Gnn,
+    /// As `gnn`, but each illuminated track takes every gated return, weighted by its joint
+    /// probabilistic data association (JPDA) probability.
+    Jpda,
+}
+
+config_section! {
+    /// Measurement-origin uncertainty (docs/model.md §11): what a tracking dwell returns when it
+    /// sees every target inside its beam, and how the tracks it illuminates take those returns.
+    /// Off by default (`rule = "truth"`), which leaves every paper case as it was.
+    pub struct AssociationConfig ("association") {
+        /// `truth`: a dwell measures its track's own target (the paper); `gnn` or `jpda`: a
+        /// dwell returns every target in its beam (`scan.beam_spacing_deg` wide) and range
+        /// window, plus false alarms, and the illuminated tracks associate them.
+        rule: AssociationRule = AssociationRule::Truth,
+        /// Gate probability `P_G`: a return is gated to a track when its squared Mahalanobis
+        /// distance is below `γ = −2 ln(1 − P_G)` (the χ² quantile with 2 degrees of freedom);
+        /// the dwell's range window is the dwelled track's gate, `r̂ ± √(γ S_rr)`. In (0, 1).
+        gate_probability: f64 = 0.99 => finite,
+        /// Probability `P_D` that a target inside a dwell's beam and range window is detected;
+        /// 1 is the paper's tracking dwell, which always measures.
+        detection_probability: f64 = 1.0 => probability,
+        /// Range cell (m): a dwell's range window of width `W` holds `W / range_cell_m` cells,
+        /// each a false alarm with probability `scan.pfa`, so the clutter density is
+        /// `scan.pfa / (range_cell_m · beam width)` per m·rad.
+        range_cell_m: f64 = 15.0 => positive,
+        /// Most joint association events JPDA enumerates for one dwell; a dwell with more is
+        /// associated by GNN instead and counted in `association_fallbacks`.
+        max_joint_events: u32 = 4096 => at_least(1),
+        /// Cut-off `c` (m) of the GOSPA metric (`p = 2`, `α = 2`) between tracks and truth.
+        gospa_cutoff_m: f64 = 500.0 => positive,
+        /// Score GOSPA and track swaps under `rule = "truth"` too (they are always scored under
+        /// `gnn` and `jpda`; unscored, their step outputs hold 0).
+        score: bool = false,
+    }
+}
+
+impl AssociationConfig {
+    /// Whether this is the default (so a scenario that leaves it out writes no `[association]`
+    /// table, and its fingerprint stays what it was before the section existed).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Whether GOSPA and track swaps are scored.
+    pub fn scores(&self) -> bool {
+        self.score || self.rule != AssociationRule::Truth
+    }
+
+    /// The gate `γ = −2 ln(1 − P_G)` on the squared Mahalanobis distance (the χ² quantile
+    /// with 2 degrees of freedom, in closed form).
+    pub fn gate(&self) -> f64 {
+        -2.0 * (-self.gate_probability).ln_1p()
     }
 }
 
@@ -542,8 +609,7 @@ impl Scenario {
     /// # Panics
     /// Never: every section's default serialises, and every key names one of its fields.
     pub fn field_docs() -> Vec<(&'static str, String, &'static str)> {
-        let defaults =
-            toml::Table::try_from(Self::default()).expect("the default scenario serialises");
+        let defaults = default_table().expect("the default scenario serialises");
         [
             TimeConfig::FIELDS,
             MotionConfig::FIELDS,
@@ -552,6 +618,7 @@ impl Scenario {
             ScanConfig::FIELDS,
             InitiationConfig::FIELDS,
             TrackerConfig::FIELDS,
+            AssociationConfig::FIELDS,
             WeightsConfig::FIELDS,
             BeamMisalignmentConfig::FIELDS,
             RandomizeConfig::FIELDS,
@@ -633,7 +700,17 @@ fn check_sections(given: &toml::Table) -> Result<(), ConfigError> {
         }
         Ok(())
     }
-    let schema: toml::Table = toml::Table::try_from(Scenario::default())
-        .map_err(|e| ConfigError::Parse(e.to_string()))?;
+    let schema = default_table().map_err(|e| ConfigError::Parse(e.to_string()))?;
     walk(&schema, given, "")
+}
+
+/// The default scenario as a TOML table with every section, `[association]` included (a
+/// scenario's own TOML leaves that section out while it is the default).
+fn default_table() -> Result<toml::Table, toml::ser::Error> {
+    let mut table = toml::Table::try_from(Scenario::default())?;
+    table.insert(
+        "association".into(),
+        toml::Value::Table(toml::Table::try_from(AssociationConfig::default())?),
+    );
+    Ok(table)
 }

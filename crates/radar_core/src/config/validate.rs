@@ -15,6 +15,7 @@ impl Scenario {
         self.scan.check_fields()?;
         self.initiation.check_fields()?;
         self.tracker.check_fields()?;
+        self.association.check_fields()?;
         self.weights.check_fields()?;
         self.beam_misalignment.check_fields()?;
         self.randomize.check_fields()?;
@@ -28,6 +29,14 @@ impl Scenario {
     }
 
     fn validate_ranges(&self) -> Result<(), ConfigError> {
+        let pg = self.association.gate_probability;
+        if !(pg > 0.0 && pg < 1.0) {
+            return Err(ConfigError::invalid(
+                "association.gate_probability",
+                format!("{pg:e}"),
+                "must be in (0, 1)",
+            ));
+        }
         let t = &self.time;
         if t.revisit_interval_s > MAX_REVISIT_INTERVAL_S {
             return Err(ConfigError::invalid(
