@@ -135,6 +135,40 @@ impl Target {
         Self::constant_velocity(id, slot, p, v, cfg.max_age_slots)
     }
 
+    /// A companion of `self` (id `id`) on a crossing path, with probability
+    /// `cfg.pair_probability`: the same speed, a heading off by `δ ~ U[−δmax, δmax]`
+    /// (`pair_heading_max_deg`), placed so that both reach the same point `m ~ U[0, mmax]` slots
+    /// of `dt` seconds later (`pair_meet_slots_max`), if neither turns; it ages and exits as a
+    /// spawned target does.
+    ///
+    /// Draw order: none when `pair_probability` is 0; else one uniform, and two more (the
+    /// heading offset, then the meeting slot) when a companion comes.
+    pub fn companion<R: RandomSource>(
+        &self,
+        id: u32,
+        dt: f64,
+        cfg: &SpawnConfig,
+        rng: &mut R,
+    ) -> Option<Self> {
+        if cfg.pair_probability <= 0.0 || rng.uniform() >= cfg.pair_probability {
+            return None;
+        }
+        let max = cfg.pair_heading_max_deg.to_radians();
+        let offset = rng.uniform_in(-max, max);
+        let meet_s = dt * rng.uniform_in(0.0, f64::from(cfg.pair_meet_slots_max));
+        let v = Position::new(self.state[2], self.state[3]);
+        let (s, c) = offset.sin_cos();
+        let w = Position::new(c * v.x - s * v.y, s * v.x + c * v.y);
+        let p = self.position() + (v - w) * meet_s;
+        Some(Self::constant_velocity(
+            id,
+            self.first_slot,
+            p,
+            w,
+            cfg.max_age_slots,
+        ))
+    }
+
     /// Moves the target one slot of `dt` seconds; `truth_noise` is `σ²_w` of the truth.
     pub fn advance<R: RandomSource>(&mut self, dt: f64, truth_noise: f64, rng: &mut R) {
         self.age += 1;
@@ -288,6 +322,39 @@ mod tests {
             assert!((5000.0..=15000.0).contains(&r));
             assert!((0.5..=2.0).contains(&v));
         }
+    }
+
+    #[test]
+    fn a_companion_meets_its_target_at_the_drawn_slot_with_the_same_speed() {
+        let cfg = SpawnConfig {
+            pair_probability: 1.0,
+            ..SpawnConfig::default()
+        };
+        let mut rng = StreamRng::new(4, 0);
+        for id in 0..200 {
+            let t = Target::spawn(id, 7, &cfg, &mut rng);
+            // Replay the companion's draws to know its meeting slot.
+            let mut replay = rng.clone();
+            let c = t.companion(1000 + id, 2.5, &cfg, &mut rng).unwrap();
+            replay.uniform();
+            let offset = replay.uniform_in(-60f64.to_radians(), 60f64.to_radians());
+            let meet_s = 2.5 * replay.uniform_in(0.0, 1000.0);
+            let (speed, cspeed) = (t.state[2].hypot(t.state[3]), c.state[2].hypot(c.state[3]));
+            assert!((speed - cspeed).abs() < 1e-12 && c.first_slot == 7);
+            let turn = (c.state[3].atan2(c.state[2]) - t.state[3].atan2(t.state[2])).sin();
+            assert!((turn - offset.sin()).abs() < 1e-9);
+            let at = |x: &Target| x.position() + Position::new(x.state[2], x.state[3]) * meet_s;
+            assert!((at(&t) - at(&c)).norm() < 1e-6);
+        }
+        // Without pairs, no draw.
+        let mut a = StreamRng::new(1, 0);
+        let t = Target::spawn(1, 0, &SpawnConfig::default(), &mut a);
+        let mut before = a.clone();
+        assert!(
+            t.companion(2, 2.5, &SpawnConfig::default(), &mut a)
+                .is_none()
+        );
+        assert_eq!(a.uniform(), before.uniform());
     }
 
     #[test]

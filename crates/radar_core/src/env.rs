@@ -419,8 +419,9 @@ impl<R: RandomSource> Sim<R> {
     ///
     /// Draw order: the episode's features (none unless the scenario randomises them; see
     /// [`Features::draw`]), the number of initial targets (one uniform, only if the scenario's
-    /// range of initial targets is not a single value), four uniforms per initial target, then
-    /// slot 0's spawn try (see `Sim::advance`).
+    /// range of initial targets is not a single value), four uniforms per initial target (and
+    /// its companion's draws, [`Target::companion`]), then slot 0's spawn try (see
+    /// `Sim::advance`).
     fn restart(&mut self, model: &Model) {
         self.features = Features::draw(&model.scenario, &mut self.rng);
         self.slot = 0;
@@ -442,7 +443,7 @@ impl<R: RandomSource> Sim<R> {
         for _ in 0..count {
             let id = self.take_id();
             let target = Target::spawn(id, 0, spawn, &mut self.rng);
-            self.targets.push(target);
+            self.push_spawned(target, model);
         }
         self.appear(model, 0);
         self.metrics = StepMetrics {
@@ -460,7 +461,7 @@ impl<R: RandomSource> Sim<R> {
 
     /// Targets that appear in `slot`: scripted and arc targets due then, and a random spawn
     /// try when `slot` is a multiple of `spawn.interval_slots` (one uniform, and four more if
-    /// a target spawns).
+    /// a target spawns, then its companion's draws, [`Target::companion`]).
     fn appear(&mut self, model: &Model, slot: u32) {
         let s = &model.scenario;
         for spec in s.targets.iter().filter(|t| t.appear_slot == slot) {
@@ -479,7 +480,20 @@ impl<R: RandomSource> Sim<R> {
         {
             let id = self.take_id();
             let target = Target::spawn(id, slot, &s.spawn, &mut self.rng);
-            self.targets.push(target);
+            self.push_spawned(target, model);
+        }
+    }
+
+    /// Adds a spawned target and, when the spawn model pairs it ([`Target::companion`]), its
+    /// companion.
+    fn push_spawned(&mut self, target: Target, model: &Model) {
+        let s = &model.scenario;
+        let next = self.next_id;
+        let companion = target.companion(next, s.time.revisit_interval_s, &s.spawn, &mut self.rng);
+        self.targets.push(target);
+        if let Some(c) = companion {
+            self.take_id();
+            self.targets.push(c);
         }
     }
 

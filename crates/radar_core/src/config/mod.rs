@@ -153,6 +153,16 @@ config_section! {
         max_age_slots: u32 = 3000 => at_least(1),
         /// A target is removed once its range exceeds this (m).
         exit_range_m: f64 = 20_000.0 => positive,
+        /// Probability that a spawned target (at reset or later) comes with a companion on a
+        /// crossing path (docs/model.md §11): same speed, heading off by up to
+        /// `pair_heading_max_deg`, placed so that the two meet `pair_meet_slots_max` slots
+        /// later at most. 0 (the default) draws nothing.
+        pair_probability: f64 = 0.0 => probability,
+        /// Largest heading difference (degrees) of a companion, drawn uniformly in ± this.
+        pair_heading_max_deg: f64 = 60.0 => non_negative,
+        /// Latest meeting (slots after the spawn) of a companion and its target, drawn
+        /// uniformly from 0 to this.
+        pair_meet_slots_max: u32 = 1000,
     }
 }
 
