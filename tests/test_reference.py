@@ -123,9 +123,14 @@ def run_pair(scenario: cdrl.Scenario, steps: int, seed: int, starve: int = 0) ->
     return seen
 
 
-# Every scenario file but dense_30: the reference's assignment is a brute-force search,
-# exponential in the initiation buffers (30 there; 5 s a slot). dense_20 checks N > 5.
-@pytest.mark.parametrize("name", [n for n in scenarios.NAMES if n != "dense_30"])
+# Every scenario file but dense_30 (the reference's assignment is a brute-force search,
+# exponential in the initiation buffers: 30 there, 5 s a slot; dense_20 checks N > 5) and the
+# crossing scenarios (their association is checked against Stone Soup, their pairs by the core's
+# tests; the reference refuses both).
+CROSSING = scenarios.CROSSING_CASES + scenarios.CROSSING_TRAINING
+
+
+@pytest.mark.parametrize("name", [n for n in scenarios.NAMES if n != "dense_30" and n not in CROSSING])
 def test_step_by_step_on_every_case_file(name: str) -> None:
     # The dense scenarios' 10-30 tracks make the numpy reference slow: shorter episodes. An
     # episode whose first target appears late (Case IV's, at slot 3200) runs until 400 slots past it.
@@ -135,6 +140,13 @@ def test_step_by_step_on_every_case_file(name: str) -> None:
     scenario = scenarios.load(name, time={"episode_slots": slots})
     seen = run_pair(scenario, slots + 100, seed=sum(map(ord, name)))  # past the end and into a second episode
     assert seen["confirmations"] >= 1 and seen["zero"] > 0 and seen["over"] > 0 and seen["resets"] == 1
+
+
+def test_the_reference_refuses_what_it_does_not_implement() -> None:
+    with pytest.raises(ValueError, match="reliable association"):
+        ReferenceRadarEnv(scenarios.load("parallel_gnn"))
+    with pytest.raises(ValueError, match="spawn model"):
+        ReferenceRadarEnv(scenarios.load("train", spawn={"pair_probability": 0.5}))
 
 
 def test_step_by_step_under_stress(tmp_path: Path) -> None:

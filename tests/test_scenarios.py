@@ -17,7 +17,8 @@ def test_every_case_file_loads(name: str) -> None:
     assert s.name == name and s.revisit_interval_s == 2.5
     dense = name in scenarios.DENSE_NAMES
     assert s.max_tracks == (int(name.split("_")[1]) if name.startswith("dense") else 10 if dense else 5)
-    assert s.episode_slots == (2000 if name in ("train", "train_randomized", "train_dense", "train_mixed") else 10_000)
+    short = name in ("train", "train_randomized", "train_dense", "train_mixed", "train_crossing", *scenarios.CROSSING_CASES)
+    assert s.episode_slots == (2000 if short else 10_000)
 
 
 def test_the_dense_files_are_their_generators_and_hold_their_occupancy(tmp_path: Path) -> None:

@@ -93,6 +93,49 @@ def plot_trajectories(result: EvaluationResult, path: str | Path) -> Path:
     return _save(fig, path)
 
 
+def plot_crossings(results: Sequence[EvaluationResult], path: str | Path, near_m: float = 500.0) -> Path:
+    """The meeting targets of each crossing case (each result's recorded episode 0), zoomed on
+    where they meet: the targets that come within ``near_m`` of another, their paths in km with
+    a dot every 200 slots and a star at their closest approach (docs/model.md §11)."""
+    cols = 2
+    rows_n = max(1, -(-len(results) // cols))
+    fig, axes = plt.subplots(rows_n, cols, figsize=(5.2 * cols, 4.6 * rows_n), squeeze=False)
+    for ax, result in zip(axes.ravel(), results, strict=False):
+        paths = _truth_by_target(result)
+        ids = sorted(paths)
+        near: set[int] = set()
+        closest: tuple[float, np.ndarray] = (np.inf, np.zeros(2))
+        for a in ids:
+            for b in ids:
+                if a < b:
+                    pa, pb = paths[a], paths[b]
+                    common, ia, ib = np.intersect1d(pa[:, 0], pb[:, 0], return_indices=True)
+                    if len(common) == 0:
+                        continue
+                    d = np.hypot(pa[ia, 2] - pb[ib, 2], pa[ia, 3] - pb[ib, 3])
+                    if d.min() < near_m:
+                        near |= {a, b}
+                        k = int(np.argmin(d))
+                        if d[k] < closest[0]:
+                            closest = (float(d[k]), (pa[ia[k], 2:4] + pb[ib[k], 2:4]) / 2.0)
+        for target in sorted(near):
+            rows = paths[target]
+            (line,) = ax.plot(rows[:, 2] / 1e3, rows[:, 3] / 1e3, label=f"target {target}")
+            marks = rows[(rows[:, 0] % 200) == 0]
+            ax.plot(marks[:, 2] / 1e3, marks[:, 3] / 1e3, ".", color=line.get_color())
+        if near:
+            ax.plot(closest[1][0] / 1e3, closest[1][1] / 1e3, "k*", markersize=12, label=f"closest {closest[0]:.0f} m")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (km)")
+        ax.set_ylabel("y (km)")
+        ax.set_title(result.scenario, fontsize=10)
+        _legend(ax, fontsize=7, loc="best")
+    for ax in axes.ravel()[len(results) :]:
+        ax.set_visible(False)
+    fig.suptitle("Crossing cases: the targets that meet (dots every 200 slots)")
+    return _save(fig, path)
+
+
 def plot_distances(result: EvaluationResult, path: str | Path) -> Path:
     """True distance of each target to the radar over the episode."""
     fig, ax = plt.subplots(figsize=(9, 4))

@@ -138,6 +138,12 @@ class ReferenceRadarEnv:
         observation = canonical_observation(observation)
         self.scenario = scenarios.load(scenario, **overrides)
         self.c = tomllib.loads(self.scenario.to_toml())
+        # The reference is the paper's model; association is checked against Stone Soup instead
+        # (tests/test_association_reference.py), and crossing pairs by the core's own tests.
+        if self.c.get("association", {}).get("rule", "truth") != "truth":
+            raise ValueError("the reference implements the paper's reliable association only (association.rule = 'truth')")
+        if self.c["spawn"].get("pair_probability", 0.0) > 0.0:
+            raise ValueError("the reference implements the paper's spawn model only (spawn.pair_probability = 0)")
         self.observation = observation
         self.noise = _Noise(seed, noise)
         self.N = self.c["tracker"]["max_tracks"]

@@ -48,6 +48,10 @@ SIDE_METRICS = (
     "over_budget_rate",
     "lost_tracks",
 )
+#: What a case that scores association adds to its side metrics (docs/model.md §11): GOSPA and
+#: its missed and false parts per slot, the track swaps and JPDA's fallbacks per episode. A case
+#: that does not score them (every paper case) reports none of them.
+ASSOCIATION_METRICS = ("gospa_m", "gospa_missed_m2", "gospa_false_m2", "track_swaps", "association_fallbacks")
 
 
 @dataclass
@@ -78,6 +82,13 @@ class MethodResults:
 
     def side(self, key: str) -> statistics.Estimate:
         return self._estimate("mean", key)
+
+    def scores_association(self) -> bool:
+        """Whether the case scored GOSPA and track swaps (``Scenario.scores_gospa``; a result
+        built by hand without the key did not)."""
+        if any("gospa_m" not in r.per_episode for r in self.results):
+            return False
+        return bool(np.isfinite(self.scores("gospa_m")).any())
 
     def worst_episode_utility(self) -> float:
         """The lowest utility per slot of any seed's episode: a divergence a mean would hide."""
@@ -138,6 +149,8 @@ def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[st
             },
         }
         rec |= {key: mr.side(key).as_dict() for key in SIDE_METRICS}
+        if mr.scores_association():
+            rec |= {key: mr.side(key).as_dict() for key in ASSOCIATION_METRICS}
         rec["worst_episode_utility"] = mr.worst_episode_utility()
         rec["max_track_cost"] = mr.max_track_cost()
         rec["decision_latency_us"] = float(np.mean([r.decision_latency_us for r in mr.results]))
@@ -239,6 +252,14 @@ def report_sections(table: dict[tuple[str, str], MethodResults], cases: Sequence
         "over_budget_rate": ("Fraction of slots over Θmax, mean", ".3f"),
         "lost_tracks": ("Tracks lost per episode (docs/model.md §5), mean", ".3g"),
     }
+    if any(mr.scores_association() for mr in table.values()):
+        labels |= {
+            "gospa_m": ("GOSPA per slot (m; p = 2, α = 2, the case's cut-off), mean", ".4g"),
+            "gospa_missed_m2": ("GOSPA's missed-target part per slot (m²), mean", ".4g"),
+            "gospa_false_m2": ("GOSPA's false-track part per slot (m²), mean", ".4g"),
+            "track_swaps": ("Track swaps per episode, mean", ".3g"),
+            "association_fallbacks": ("JPDA dwells past the joint-event limit per episode, mean", ".3g"),
+        }
     for key, (label, fmt) in labels.items():
 
         def cell(r: MethodResults, key: str = key, fmt: str = fmt) -> str:

@@ -32,7 +32,14 @@ from cdrl.agents import recipes
 from cdrl.agents.logging import read_log
 from cdrl.baselines import all_baselines
 from cdrl.evaluation import EvaluationResult, evaluate_members, sweep
-from cdrl.plots import plot_comparison, plot_learning_curves, plot_performance_profiles, plot_result, plot_sweep
+from cdrl.plots import (
+    plot_comparison,
+    plot_crossings,
+    plot_learning_curves,
+    plot_performance_profiles,
+    plot_result,
+    plot_sweep,
+)
 from cdrl.policies import Policy
 from cdrl.reporting import (
     TITLES,
@@ -42,7 +49,7 @@ from cdrl.reporting import (
     report_sections,
     write_summary,
 )
-from cdrl.scenarios import CASES, DENSE_CASES, REFERENCE_CASES
+from cdrl.scenarios import CASES, CROSSING_CASES, CROSSINGS, DENSE_CASES, REFERENCE_CASES
 
 log = logging.getLogger(__name__)
 
@@ -178,6 +185,10 @@ def reproduce(
     dense = evaluate_methods(any_n, DENSE_CASES, episodes, seed, out, workers, **overrides) if dense_agents else {}
     for case in DENSE_CASES if dense else ():
         plot_profiles(dense, case, figures / f"{case}_profiles.png")
+    # Beyond the paper: targets a dwell cannot tell apart, under GNN and under JPDA.
+    crossing = evaluate_methods(methods, CROSSING_CASES, episodes, seed, out, workers, **overrides)
+    first_baseline = next(m for m in methods if methods[m][0][0] is None)
+    plot_crossings([crossing[(first_baseline, f"{c}_gnn")].results[0] for c in CROSSINGS], figures / "crossing_cases.png")
     for case in CASES:
         firsts = [table[(m, case)].results[0] for m in methods]
         for r in firsts:
@@ -187,9 +198,9 @@ def reproduce(
     sw = sweep("case1", episodes=sweep_episodes, seed=seed, **overrides)
     sw.save(out / "sweep_case1.json")
     plot_sweep(sw, figures / "case1_sweep.png", references={m: table[(m, "case1")].results[0] for m in LEARNED.values()})
-    text = report(table, episodes, seed, dense, references)
+    text = report(table, episodes, seed, dense, references, crossing)
     files.write_text(out / "reproduction.md", text)
-    write_summary(out / "summary.json", table | dense)
+    write_summary(out / "summary.json", table | dense | crossing)
     log.info("wrote %s, %s and %s", out / "reproduction.md", out / "summary.json", figures)
     return out / "reproduction.md"
 
@@ -208,10 +219,12 @@ def report(
     seed: int,
     dense: dict[tuple[str, str], MethodResults] | None = None,
     references: dict[tuple[str, str], MethodResults] | None = None,
+    crossing: dict[tuple[str, str], MethodResults] | None = None,
 ) -> str:
     """``reproduction.md``: the paper's tables with across-seed statistics, then (``dense``)
-    the methods that act at any number of track slots on the dense cases. ``references``: the
-    behaviour findings' reference episodes (:data:`cdrl.scenarios.REFERENCE_CASES`)."""
+    the methods that act at any number of track slots on the dense cases, and (``crossing``)
+    every method on the crossing cases under GNN and JPDA. ``references``: the behaviour
+    findings' reference episodes (:data:`cdrl.scenarios.REFERENCE_CASES`)."""
     seeds_line = "; ".join(
         f"{m}: seeds {', '.join(str(s) for s in mr.seeds)}" for (m, c), mr in table.items() if c == "case1" and mr.seeds
     )
@@ -252,6 +265,18 @@ def report(
             "# Beyond the paper: more track slots (docs/model.md §10)\n\nThe agents trained for any number of "
             f"track slots and the baselines, on the dense cases, {episodes} episodes per seed (episode 0 the frozen "
             "one). CDRL-SET was trained at N = 10 (`train_mixed`) and never saw 20 or 30 track slots.",
+            *(part.replace("## ", "### ", 1) for part in parts),
+        ]
+    if crossing:
+        parts = report_sections(crossing, CROSSING_CASES)
+        sections += [
+            "# Beyond the paper: targets a dwell cannot tell apart (docs/model.md §11)\n\nEvery method on the "
+            "crossing cases, each under GNN and under JPDA association (the same episode; `_gnn`, `_jpda`), "
+            f"{episodes} episodes per seed. A dwell sees every target in its track's gate and clutter; the agents "
+            "were trained with the paper's reliable association (`train`) and never saw a crossing. Tracking cost is "
+            "the trace of the covariance, which JPDA inflates by the spread of its hypotheses; GOSPA scores the "
+            "estimates against the truth; a swap is a track whose GOSPA assignment moves to another target "
+            "(figures/crossing_cases.png shows where the targets meet).",
             *(part.replace("## ", "### ", 1) for part in parts),
         ]
     return "\n\n".join(sections) + "\n"

@@ -33,12 +33,19 @@ PER_EPISODE_KEYS = (
     "never_confirmed",
     "max_track_cost",
     "lost_tracks",
+    "gospa_m",
+    "gospa_localisation_m2",
+    "gospa_missed_m2",
+    "gospa_false_m2",
+    "track_swaps",
+    "association_fallbacks",
 )
 
 
 def _per_episode(saved: dict[str, list[float | None]]) -> dict[str, np.ndarray]:
     """A saved result's per-episode metrics (``null`` → NaN); a metric a result of an earlier
-    cdrl did not keep (``max_track_cost`` and ``lost_tracks`` came on 2026-12-24) is NaN in
+    cdrl did not keep (``max_track_cost``, ``lost_tracks`` and the association metrics came on
+    2026-12-24) is NaN in
     every episode, so reports show it as not measured instead of failing."""
     out = {k: np.array([math.nan if x is None else x for x in v], dtype=np.float64) for k, v in saved.items()}
     episodes = len(out["utility"])

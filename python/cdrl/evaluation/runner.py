@@ -21,6 +21,9 @@ from cdrl.policies import Policy, action_space_of, stack
 from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, Step, reported, run
 
 TRUTH_EVERY = 10  # slots between truth samples in the recorded series
+#: What a scenario that scores association (``Scenario.scores_gospa``, docs/model.md §11) adds
+#: per slot: GOSPA and its parts, track swaps, and JPDA's fallbacks to GNN.
+ASSOCIATION_INFOS = ("gospa", "gospa_localisation", "gospa_missed", "gospa_false", "track_swaps", "association_fallbacks")
 #: The step infos an evaluation reads (the metric sums, T_init, the recorded series); the core
 #: fills no other output.
 EVALUATION_INFOS = (
@@ -30,6 +33,7 @@ EVALUATION_INFOS = (
     "confirmed_initiation_slots",
     "max_track_cost",
     "lost_tracks",
+    *ASSOCIATION_INFOS,
 )
 
 
@@ -238,6 +242,7 @@ class _EpisodeStats:
         self.over_budget = np.zeros(envs)
         self.max_track_cost = np.zeros(envs)
         self.lost_tracks = np.zeros(envs)
+        self.association = {key: np.zeros(envs) for key in ASSOCIATION_INFOS}
         self.lam_min, self.lam_max = np.full(envs, np.inf), np.full(envs, -np.inf)
         self.init_slots: list[list[int]] = [[] for _ in range(envs)]
         self.confirmed: list[set[int]] = [set() for _ in range(envs)]
@@ -249,12 +254,29 @@ class _EpisodeStats:
         self.lam_max = np.maximum(self.lam_max, info["lagrange_multiplier"])
         self.max_track_cost = np.maximum(self.max_track_cost, info["max_track_cost"])
         self.lost_tracks += info["lost_tracks"]
+        for key, total in self.association.items():
+            total += info[key]
         if info["confirmations"].any():
             for e in np.flatnonzero(info["confirmations"]).tolist():
                 for target, init in zip(info["confirmed_target_id"][e], info["confirmed_initiation_slots"][e], strict=True):
                     if target >= 0 and init >= 0 and int(target) not in self.confirmed[e]:
                         self.confirmed[e].add(int(target))
                         self.init_slots[e].append(int(init))
+
+
+def _association_metrics(stats: _EpisodeStats, slots: int, scored: bool) -> dict[str, list[float]]:
+    """Per episode: GOSPA (m) and its parts (m²) averaged over slots, and the track swaps and
+    JPDA fallbacks summed; NaN where the scenario does not score them (its step outputs hold 0)."""
+    a = stats.association
+    values = {
+        "gospa_m": a["gospa"] / slots,
+        "gospa_localisation_m2": a["gospa_localisation"] / slots,
+        "gospa_missed_m2": a["gospa_missed"] / slots,
+        "gospa_false_m2": a["gospa_false"] / slots,
+        "track_swaps": a["track_swaps"],
+        "association_fallbacks": a["association_fallbacks"],
+    }
+    return {key: list(v) if scored else [math.nan] * len(v) for key, v in values.items()}
 
 
 class _Timed:
@@ -326,4 +348,5 @@ def _run_batch(
         "confirmed_targets": [float(len(c)) for c in stats.confirmed],
         "never_confirmed": [float(len(s - c)) for s, c in zip(seen, stats.confirmed, strict=True)],
     }
+    out |= _association_metrics(stats, slots, scen.scores_gospa)
     return out, (None if recorder is None else [recorder.result(i) for i in range(k)]), timed.seconds, drawn

@@ -21,6 +21,9 @@ from cdrl._core import ConfigError, Scenario
 
 __all__ = [
     "CASES",
+    "CROSSINGS",
+    "CROSSING_CASES",
+    "CROSSING_TRAINING",
     "DEFAULT_TRACK_FRACTION",
     "DENSE_CASES",
     "DENSE_NAMES",
@@ -56,12 +59,19 @@ PAPER_NAMES: tuple[str, ...] = TRAINING + CASES + REFERENCE_CASES
 DENSE_TRAINING: tuple[str, ...] = ("train_dense", "train_mixed")
 DENSE_CASES: tuple[str, ...] = ("dense_10", "dense_20", "dense_20_threat", "dense_30")
 DENSE_NAMES: tuple[str, ...] = DENSE_TRAINING + DENSE_CASES
-NAMES: tuple[str, ...] = PAPER_NAMES + DENSE_NAMES
+#: Beyond the paper, targets a dwell cannot tell apart (``tools/cases/make_crossing.py``,
+#: docs/model.md §11): frozen crossing episodes under the dwell model with origin uncertainty,
+#: where association meets the time budget; each episode under GNN, then under JPDA.
+CROSSINGS: tuple[str, ...] = ("crossing_shallow", "crossing_steep", "parallel", "converging")
+CROSSING_CASES: tuple[str, ...] = tuple(f"{c}_{rule}" for rule in ("gnn", "jpda") for c in CROSSINGS)
+#: The spawn model with crossing pairs under JPDA: where an agent may learn ambiguity.
+CROSSING_TRAINING: tuple[str, ...] = ("train_crossing",)
+NAMES: tuple[str, ...] = PAPER_NAMES + DENSE_NAMES + CROSSING_TRAINING + CROSSING_CASES
 #: The baselines' tracking budget δ (a fraction of T0) unless one is given: the paper's Θmax of
 #: every case (``reward.budget_limit``), so that a baseline spends what the constraint allows.
 DEFAULT_TRACK_FRACTION = 0.9
 #: The frozen test episodes: results on them are the reported ones, so no training may use one.
-TEST_SCENARIOS: tuple[str, ...] = CASES + REFERENCE_CASES + DENSE_CASES
+TEST_SCENARIOS: tuple[str, ...] = CASES + REFERENCE_CASES + DENSE_CASES + CROSSING_CASES
 
 
 def path_of(name: str) -> Path:
