@@ -85,7 +85,8 @@ def test_a_jpda_rollout_does_not_depend_on_the_thread_count() -> None:
 
 def test_gnn_and_jpda_differ_on_one_episode_and_truth_scores_nothing() -> None:
     da = baselines.all_baselines()[1]
-    runs = {c: cdrl.evaluate(da, c, episodes=2, seed=0, progress=False, record_series=False) for c in ("parallel_gnn", "parallel_jpda")}
+    cases = ("parallel_gnn", "parallel_jpda")
+    runs = {c: cdrl.evaluate(da, c, episodes=2, seed=0, progress=False, record_series=False) for c in cases}
     gnn, jpda = (runs[c].per_episode for c in ("parallel_gnn", "parallel_jpda"))
     assert np.all(np.isfinite(gnn["gospa_m"])) and np.all(np.isfinite(jpda["gospa_m"]))
     assert not np.array_equal(gnn["tracking_cost"], jpda["tracking_cost"])
