@@ -4,11 +4,17 @@ episodes and on Case I, under DA's dwell times (every track dwelled on every slo
 slot associates), all in one run.
 
     python benches/bench_association.py [--envs 1024] [--threads N]
+    python benches/bench_association.py --paper-env    # one number: Case I as shipped
 
 The truth rows of the crossing episodes keep GOSPA scored (``association.score``), so the
 three rules differ by the association alone; Case I's truth row is the paper's env as it runs
 today (nothing scored). Medians of 5 repeats of at least 0.5 s; the rules alternate within each
 repeat so that a host's drift falls on all of them alike.
+
+``--paper-env`` prints one figure, the env-steps/s of Case I under DA with only ``utility``
+recorded (990 slots in, then 3000 steps timed), the same under any build of cdrl that has
+``RadarVectorEnv(infos=...)``: run it with one build's package first on ``PYTHONPATH`` and then
+the other's, in turn, to compare two builds on the paper's env.
 """
 
 from __future__ import annotations
@@ -27,10 +33,9 @@ RULES = ("truth", "gnn", "jpda")
 def _env(case: str, rule: str, envs: int, threads: int | None) -> tuple[cdrl.RadarVectorEnv, np.ndarray]:
     """An env of ``case`` under ``rule`` stepped into its episode (slot 1000: the crossing
     targets meet there), and the DA action it holds from then on."""
-    base = case.rsplit("_", 1)[0] if case in scenarios.CROSSING_CASES else case
-    name = f"{base}_gnn" if case in scenarios.CROSSING_CASES else case
+    name = f"{case}_gnn" if case in scenarios.CROSSINGS else case
     overrides: dict[str, object] = {"association.rule": rule}
-    if base != "case1":
+    if case != "case1":
         overrides["association.score"] = True
     da = baselines.all_baselines()[1]
     env = cdrl.RadarVectorEnv(envs, scenarios.load(name, **overrides), seed=3, num_threads=threads)
@@ -40,11 +45,29 @@ def _env(case: str, rule: str, envs: int, threads: int | None) -> tuple[cdrl.Rad
     return env, da.act(obs, env)
 
 
+def paper_env(envs: int) -> float:
+    """Case I's env-steps/s under DA as shipped, only ``utility`` recorded."""
+    da = baselines.all_baselines()[1]
+    env = cdrl.RadarVectorEnv(envs, scenarios.load("case1"), seed=3, infos=("utility",))
+    obs, _ = env.reset(seed=3)
+    for _ in range(990):
+        obs, *_ = env.step(da.act(obs, env))
+    action = da.act(obs, env)
+    start = time.perf_counter()
+    for _ in range(3000):
+        env.step(action)
+    return 3000 * envs / (time.perf_counter() - start)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--envs", type=int, default=1024, help="envs per vector step")
     parser.add_argument("--threads", type=int, default=None, help="core threads (default: all cores)")
+    parser.add_argument("--paper-env", action="store_true", help="print Case I's env-steps/s as shipped and stop")
     args = parser.parse_args()
+    if args.paper_env:
+        print(f"{paper_env(args.envs):.0f}")
+        return
     cases = ("case1", *scenarios.CROSSINGS)
     print(f"env-steps/s, {args.envs} envs, DA dwell times held from slot 990 (medians of 5)")
     print("| case | " + " | ".join(RULES) + " | gnn / truth | jpda / truth |")

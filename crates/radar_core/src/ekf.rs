@@ -139,8 +139,10 @@ impl Ekf {
     }
 
     /// `ν`, `S`, `P Hᵀ` and `H`'s four entries at the prediction, checked: the one place of
-    /// the linearisation, so that a gate and the update it admits see the same numbers.
-    #[inline]
+    /// the linearisation, so that a gate and the update it admits see the same numbers. Always
+    /// inlined: returned by value through `update`'s `Result`, it cost 19 % of
+    /// `ekf_predict_update` (137 → 163 ns) where it was merely `#[inline]`.
+    #[inline(always)]
     fn innovation_terms(
         &self,
         z: &Measurement,

@@ -145,9 +145,10 @@ struct Sim<R> {
     detections: Vec<Detection>,
     confirmations: Vec<Confirmation>,
     metrics: StepMetrics,
-    /// Buffers of the association and GOSPA (no state: rebuilt on use).
+    /// Buffers of the association and GOSPA (no state: rebuilt on use), boxed and made on
+    /// first use, so that a radar of the paper's model stays as small in memory as before.
     #[serde(skip)]
-    scratch: Scratch,
+    scratch: Option<Box<Scratch>>,
 }
 
 /// Reusable buffers of a step that hold no state between steps.
@@ -198,7 +199,7 @@ impl<R: RandomSource> RadarEnv<R> {
             detections: Vec::new(),
             confirmations: Vec::new(),
             metrics: StepMetrics::default(),
-            scratch: Scratch::default(),
+            scratch: None,
             targets: Vec::new(),
             next_id: model.first_free_id,
             slot: 0,
@@ -574,7 +575,7 @@ impl<R: RandomSource> Sim<R> {
                 regions,
                 s.time.revisit_interval_s,
                 &model.q,
-                &mut self.scratch.origin,
+                &mut self.scratch.get_or_insert_with(Box::default).origin,
                 &mut self.rng,
             );
         }
@@ -604,7 +605,7 @@ impl<R: RandomSource> Sim<R> {
     /// and the track swaps its assignment shows: a track assigned to a target other than the
     /// one it was last assigned (its `identity`) has swapped. Into `self.metrics`.
     fn score_gospa(&mut self, cutoff_m: f64) {
-        let sc = &mut self.scratch;
+        let sc = self.scratch.get_or_insert_with(Box::default);
         sc.track_positions.clear();
         sc.track_positions.extend(
             self.tracker

@@ -387,72 +387,61 @@ mod tests {
         assert!((m.clutter_density() - want).abs() < 1e-15 * want);
     }
 
-    #[test]
-    fn a_dwell_on_one_of_two_close_targets_updates_both_tracks() {
-        for rule in [AssociationRule::Gnn, AssociationRule::Jpda] {
-            let s = scenario(rule);
-            let model = OriginModel::new(&s).unwrap();
-            let sensor = TrackingSensor::new(&s.measurement, &s.beam_misalignment);
-            let q = process_noise(2.5, 16.0);
-            let mut tracker = Tracker::new(3);
-            // Two tracks 60 m apart in range on one bearing, inside one beam and one window.
-            tracker.insert(0, track_at(5000.0, 0.0, 1));
-            tracker.insert(2, track_at(5060.0, 0.0, 2));
-            let targets = [still(1, 5000.0, 0.0), still(2, 5060.0, 0.0)];
-            let mut rng = StreamRng::new(9, 0);
-            let mut ws = Workspace::default();
-            let before: Vec<f64> = tracker
-                .track_slots()
-                .iter()
-                .flatten()
-                .map(|t| t.cost)
-                .collect();
-            model.run_slot(
-                &mut tracker,
-                &[1.0, 0.0, 0.0],
-                &targets,
-                &sensor,
-                &[],
-                2.5,
-                &q,
-                &mut ws,
-                &mut rng,
-            );
-            let after: Vec<&Track> = tracker.track_slots().iter().flatten().collect();
-            // Both were measured by the one dwell on slot 0.
-            assert!(
-                after.iter().all(|t| t.unmeasured == 0 && t.missed == 0),
-                "{rule:?}"
-            );
-            assert!(
-                after[0].cost < before[0] && after[1].cost < before[1],
-                "{rule:?}"
-            );
-        }
-    }
-
-    #[test]
-    fn a_far_track_is_not_in_the_cluster_and_coasts() {
-        let s = scenario(AssociationRule::Jpda);
+    /// One slot under `rule` of the tracks `tracks` (by slot, in a tracker of `n`) with
+    /// `dwells`, against `targets`, on random stream `seed`.
+    fn one_slot(
+        rule: AssociationRule,
+        n: usize,
+        tracks: &[(usize, Track)],
+        targets: &[Target],
+        dwells: &[f64],
+        seed: u64,
+    ) -> Tracker {
+        let s = scenario(rule);
         let model = OriginModel::new(&s).unwrap();
         let sensor = TrackingSensor::new(&s.measurement, &s.beam_misalignment);
+        let mut tracker = Tracker::new(n);
+        for (slot, track) in tracks {
+            tracker.insert(*slot, *track);
+        }
         let q = process_noise(2.5, 16.0);
-        let mut tracker = Tracker::new(2);
-        tracker.insert(0, track_at(5000.0, 0.0, 1));
-        tracker.insert(1, track_at(0.0, 5000.0, 2));
-        let targets = [still(1, 5000.0, 0.0), still(2, 0.0, 5000.0)];
+        let mut rng = StreamRng::new(seed, 0);
         let mut ws = Workspace::default();
         model.run_slot(
             &mut tracker,
-            &[1.0, 0.0],
-            &targets,
+            dwells,
+            targets,
             &sensor,
             &[],
             2.5,
             &q,
             &mut ws,
-            &mut StreamRng::new(1, 0),
+            &mut rng,
         );
+        tracker
+    }
+
+    #[test]
+    fn a_dwell_on_one_of_two_close_targets_updates_both_tracks() {
+        // Two tracks 60 m apart in range on one bearing, inside one beam and one window.
+        let tracks = [(0, track_at(5000.0, 0.0, 1)), (2, track_at(5060.0, 0.0, 2))];
+        let targets = [still(1, 5000.0, 0.0), still(2, 5060.0, 0.0)];
+        for rule in [AssociationRule::Gnn, AssociationRule::Jpda] {
+            let tracker = one_slot(rule, 3, &tracks, &targets, &[1.0, 0.0, 0.0], 9);
+            let after: Vec<&Track> = tracker.track_slots().iter().flatten().collect();
+            // Both were measured by the one dwell on slot 0.
+            for (a, (_, b)) in after.iter().zip(&tracks) {
+                assert!(a.unmeasured == 0 && a.missed == 0, "{rule:?}");
+                assert!(a.cost < b.cost, "{rule:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_far_track_is_not_in_the_cluster_and_coasts() {
+        let tracks = [(0, track_at(5000.0, 0.0, 1)), (1, track_at(0.0, 5000.0, 2))];
+        let targets = [still(1, 5000.0, 0.0), still(2, 0.0, 5000.0)];
+        let tracker = one_slot(AssociationRule::Jpda, 2, &tracks, &targets, &[1.0, 0.0], 1);
         let t = tracker.track_slots();
         assert_eq!(t[0].unwrap().unmeasured, 0);
         // Not dwelled on and not illuminated: unmeasured, but not a missed dwell.
