@@ -142,6 +142,7 @@ impl Ekf {
     /// the linearisation, so that a gate and the update it admits see the same numbers. Always
     /// inlined: returned by value through `update`'s `Result`, it cost 19 % of
     /// `ekf_predict_update` (137 → 163 ns) where it was merely `#[inline]`.
+    #[allow(clippy::inline_always)]
     #[inline(always)]
     fn innovation_terms(
         &self,

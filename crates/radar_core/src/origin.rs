@@ -6,7 +6,8 @@
 //! A slot runs in two passes. Every track is first predicted to the slot. Then each dwell, in
 //! track-slot order: it points at its track's predicted azimuth and looks into the box that
 //! bounds that track's gate, `r̂ ± √(γ S_rr)` in range and `θ̂ ± √(γ S_θθ)` in azimuth (at
-//! least one beam wide), with the covariance the dwell expects in `S`; a gate wider than one
+//! least one beam wide, at most the gate of a track at §5's lost limit), with the covariance the
+//! dwell expects in `S`; a gate wider than one
 //! beam is covered by adjacent beam positions, as a phased array spreads a dwell over a track
 //! whose angle it knows worse than its beam. It returns what the sensor sees there
 //! ([`TrackingSensor::illuminate`]); the tracks whose predictions lie inside the dwell's cell
@@ -49,6 +50,11 @@ pub struct OriginModel {
     odds: CellReturns,
     /// Half the beam width (rad).
     half_beam_rad: f64,
+    /// The largest half-width (rad) of a dwell's box: the gate of a track whose position the
+    /// radar knows to `tracker.lost_beamwidths` beam widths across (§5's lost-track limit),
+    /// `√γ · lost_beamwidths · φ`; a box's range half-window is capped at the same times the
+    /// predicted range.
+    max_half_width_rad: f64,
     /// Most joint events JPDA enumerates per dwell.
     max_joint_events: usize,
 }
@@ -90,7 +96,9 @@ impl OriginModel {
         };
         let beam_rad = scenario.scan.beam_spacing_deg.to_radians();
         let clutter_density = scenario.scan.pfa / (a.range_cell_m * beam_rad);
+        let lost_sigma_rad = scenario.tracker.lost_beamwidths * beam_rad;
         Some(Self {
+            max_half_width_rad: a.gate().sqrt() * lost_sigma_rad,
             rule,
             gate: a.gate(),
             detection_probability: a.detection_probability,
@@ -117,7 +125,9 @@ impl OriginModel {
         max_joint_events: usize,
     ) -> Self {
         let half_beam_rad = 1f64.to_radians();
+        let gate = -2.0 * (-gate_probability).ln_1p();
         Self {
+            max_half_width_rad: gate.sqrt() * 2.0 * half_beam_rad,
             rule,
             gate: -2.0 * (-gate_probability).ln_1p(),
             detection_probability,
@@ -176,10 +186,17 @@ impl OriginModel {
             let Ok((_, s)) = track.filter.innovation(&predicted, &expected) else {
                 continue;
             };
-            let half_window = (self.gate * s[(0, 0)]).sqrt();
+            // The gate's box, at least one beam wide, at most the gate of a track at the lost
+            // limit: a radar does not spread one dwell over a region it could not use.
+            let max_half = self.max_half_width_rad.max(self.half_beam_rad);
+            let half_window = (self.gate * s[(0, 0)])
+                .sqrt()
+                .min(self.max_half_width_rad * predicted[0]);
             let cell = DwellCell {
                 azimuth_rad: predicted[1],
-                half_width_rad: (self.gate * s[(1, 1)]).sqrt().max(self.half_beam_rad),
+                half_width_rad: (self.gate * s[(1, 1)])
+                    .sqrt()
+                    .clamp(self.half_beam_rad, max_half),
                 range_min_m: (predicted[0] - half_window).max(0.0),
                 range_max_m: predicted[0] + half_window,
             };
@@ -435,6 +452,44 @@ mod tests {
                 assert!(a.cost < b.cost, "{rule:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_dwell_never_looks_wider_than_the_gate_of_a_lost_track() {
+        // A track known to 5 km and dwelled on for 10 µs: its gate spans kilometres and half
+        // the sky, but the dwell's box stops at the lost limit, so its clutter stays bounded.
+        let mut t = track_at(10_000.0, 0.0, 1);
+        t.filter.p = Covariance::from_diagonal(&nalgebra::Vector4::new(2.5e7, 2.5e7, 1.0, 1.0));
+        let s = scenario(AssociationRule::Jpda);
+        let model = OriginModel::new(&s).unwrap();
+        let sensor = TrackingSensor::new(&s.measurement, &s.beam_misalignment);
+        let q = process_noise(2.5, 16.0);
+        let mut tracker = Tracker::new(1);
+        tracker.insert(0, t);
+        let mut ws = Workspace::default();
+        let mut most = 0;
+        for seed in 0..200 {
+            let mut trk = tracker.clone();
+            let mut rng = StreamRng::new(seed, 0);
+            model.run_slot(
+                &mut trk,
+                &[1e-5],
+                &[],
+                &sensor,
+                &[],
+                2.5,
+                &q,
+                &mut ws,
+                &mut rng,
+            );
+            most = most.max(ws.returns.len());
+            for r in &ws.returns {
+                assert!((r.z[0] - 10_000.0).abs() <= model.max_half_width_rad * 10_000.0 + 1e-6);
+                assert!(r.z[1].abs() <= model.max_half_width_rad + 1e-12);
+            }
+        }
+        // λ V at the limit: 1e-3 / (15 m · 2°) × (2 · 1059 m) × (2 · 0.106 rad) ≈ 0.86.
+        assert!(most <= 12, "{most} false alarms in one dwell");
     }
 
     #[test]
