@@ -33,6 +33,8 @@ __all__ = [
     "Scenario",
     "VecEnv",
     "__version__",
+    "associate",
+    "gospa",
     "level_dwell_times",
     "oa_dwell_times",
     "oa_track_cost",
