@@ -125,11 +125,15 @@ impl OriginModel {
         max_joint_events: usize,
     ) -> Self {
         let half_beam_rad = 1f64.to_radians();
-        let gate = -2.0 * (-gate_probability).ln_1p();
+        let gate = AssociationConfig {
+            gate_probability,
+            ..AssociationConfig::default()
+        }
+        .gate();
         Self {
             max_half_width_rad: gate.sqrt() * 2.0 * half_beam_rad,
             rule,
-            gate: -2.0 * (-gate_probability).ln_1p(),
+            gate,
             detection_probability,
             gate_probability,
             clutter_density,
