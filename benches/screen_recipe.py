@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -30,8 +29,9 @@ SEED = 20_000
 SIDE = ("budget_fraction", "n_miss", "never_confirmed", "t_init_s")
 
 
-def population(folders: list[Path]) -> list[tuple[int, object]]:
-    """Every seed of the run folders, pooled; a seed found twice is an error."""
+def population(folders: list[str]) -> list[tuple[int, object]]:
+    """Every seed of the run folders (or shipped agents, by name: ``set``), pooled; a seed found
+    twice is an error."""
     members = [m for f in folders for m in agents.load_seeds(f)]
     seeds = [s for s, _ in members]
     if len(set(seeds)) != len(seeds):
@@ -41,8 +41,8 @@ def population(folders: list[Path]) -> list[tuple[int, object]]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--reference", nargs="+", type=Path, required=True, help="run folders of the recipe screened against")
-    p.add_argument("--candidate", nargs="+", type=Path, required=True, help="run folders of the candidate recipe")
+    p.add_argument("--reference", nargs="+", required=True, help="run folders or a shipped agent (its name)")
+    p.add_argument("--candidate", nargs="+", required=True, help="run folders or a shipped agent (its name)")
     p.add_argument("--on", nargs="+", default=["train", "train_long"], help="training scenarios (never a case)")
     p.add_argument("--episodes", type=int, default=192, help="held-out episodes per seed and scenario")
     args = p.parse_args()

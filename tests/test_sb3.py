@@ -1,6 +1,7 @@
 """The stable-baselines3 adapter: same-step resets with terminal observations, a DDPG run, and
 ``cdrl train --algo sb3-*`` trained, saved and loaded as a policy."""
 
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -41,10 +42,16 @@ def test_ddpg_learns_a_few_steps() -> None:
 
 
 @pytest.mark.parametrize("algo", ["sb3-td3", "sb3-sac", "sb3-ddpg"])
-def test_sb3_smoke(algo: str, tmp_path: Path) -> None:
+def test_sb3_smoke(algo: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from cdrl.agents import sb3
 
+    # SB3's default logger makes an empty SB3-<date> folder in the temp directory at every
+    # learn(); cdrl's training gives it one that writes nowhere.
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     path = sb3.train(algo, "train", 1200, 0, tmp_path / algo, num_envs=4, progress=False)
+    assert not list(scratch.glob("SB3-*"))
     policy = agents.load(path)
     r = cdrl.evaluate(policy, "case1", episodes=1, progress=False, time={"episode_slots": 50})
     assert np.isfinite(r.per_episode["utility"]).all()

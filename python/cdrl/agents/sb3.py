@@ -51,6 +51,7 @@ def train(
 ) -> Path:
     """Trains ``algo`` (one of ``ALGOS``) and saves ``out/model.zip`` and ``out/normalize.json``."""
     from stable_baselines3 import DDPG, SAC, TD3
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.noise import NormalActionNoise
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -68,6 +69,9 @@ def train(
     if algo != "sb3-sac":
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), np.full(n, 0.1 * high))
     model = cls("MlpPolicy", env, **kwargs)
+    # A logger of our own with no outputs: SB3's default one makes an empty folder in the temp
+    # directory at every learn() (verbose 0 writes nothing to it), one per run left behind.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     start = time.perf_counter()
     try:
         import rich  # noqa: F401  (SB3's progress bar needs it)
