@@ -16,10 +16,10 @@ from __future__ import annotations
 import argparse
 
 from cdrl import agents, names, statistics
-from cdrl.baselines import all_baselines
+from cdrl.baselines import baseline
 from cdrl.evaluation import evaluate_members
 from cdrl.reporting import MethodResults
-from cdrl.scenarios import CROSSING_CASES
+from cdrl.scenarios import CROSSING_CASES, DEFAULT_TRACK_FRACTION
 
 
 def main() -> None:
@@ -28,9 +28,9 @@ def main() -> None:
     parser.add_argument("--agent", default="dqn", help="the shipped agent of the same recipe")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per seed and case")
     args = parser.parse_args()
-    trained = names.load_members(args.run, 0.9)
-    shipped = list(agents.load_seeds(args.agent))
-    oa = next(b for b in all_baselines() if b.name == "OA")
+    trained = names.load_members(args.run, DEFAULT_TRACK_FRACTION)
+    shipped = agents.load_seeds(args.agent)
+    oa = baseline("oa")
     print(f"crossing-trained {args.run} (seeds {[s for s, _ in trained]}) against shipped {args.agent}, {args.episodes} episodes")
     print(
         "| case | utility IQM: crossing-trained / shipped / OA | P(crossing > shipped) | P(crossing > OA) "

@@ -15,7 +15,7 @@
 //! twice, each time with independent returns.
 
 use crate::association::Gnn;
-use crate::config::{AssociationConfig, AssociationRule, InterferenceRegion, Scenario};
+use crate::config::{AssociationConfig, AssociationRule, InterferenceRegion, Scenario, gate_of};
 use crate::dynamics::Target;
 use crate::ekf::Ekf;
 use crate::jpda::{Jpda, reduce};
@@ -125,11 +125,7 @@ impl OriginModel {
         max_joint_events: usize,
     ) -> Self {
         let half_beam_rad = 1f64.to_radians();
-        let gate = AssociationConfig {
-            gate_probability,
-            ..AssociationConfig::default()
-        }
-        .gate();
+        let gate = gate_of(gate_probability);
         Self {
             max_half_width_rad: gate.sqrt() * 2.0 * half_beam_rad,
             rule,

@@ -346,11 +346,17 @@ impl AssociationConfig {
         self.score || self.rule != AssociationRule::Truth
     }
 
-    /// The gate `γ = −2 ln(1 − P_G)` on the squared Mahalanobis distance (the χ² quantile
-    /// with 2 degrees of freedom, in closed form).
+    /// The gate on the squared Mahalanobis distance for this config's `P_G` ([`gate_of`]).
     pub fn gate(&self) -> f64 {
-        -2.0 * (-self.gate_probability).ln_1p()
+        gate_of(self.gate_probability)
     }
+}
+
+/// The gate `γ = −2 ln(1 − P_G)` on the squared Mahalanobis distance that a 2-D innovation
+/// falls inside with probability `P_G` (the χ² quantile with 2 degrees of freedom, in closed
+/// form).
+pub fn gate_of(gate_probability: f64) -> f64 {
+    -2.0 * (-gate_probability).ln_1p()
 }
 
 /// Which priority rule sets `w_n`.
