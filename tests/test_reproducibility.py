@@ -49,6 +49,13 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     check = reproducibility.CaseCheck("case2", shipped, close, ea, da)
     assert check.iqm_gap == pytest.approx(-0.02, abs=1e-3)
     assert check.verdicts(shipped) == {"EA": True, "DA": True} and check.failures == []
+    # Seeds 0.1 apart around a 2 % gap: its interval is tight around it and clear of 0.
+    gap = check.gap_interval
+    assert gap.mean == pytest.approx(check.iqm_gap) and -0.021 < gap.low < gap.mean < gap.high < -0.019
+    # Seeds that spread 10 % apart: the same gap is one five seeds cannot resolve.
+    noisy = method("fresh", -102.0 + rng.normal(0, 10.0, (5, episodes)), seeds=[5, 6, 7, 8, 9])
+    wide = reproducibility.CaseCheck("case2", shipped, noisy, ea, da).gap_interval
+    assert wide.low < 0 < wide.high
     # 5 % off: outside the ±3 %; and below DA, so the DA verdict differs too.
     far = method("fresh", -105.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, far, ea, da).failures
@@ -73,6 +80,7 @@ def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:
     record = json.loads(js.read_text())
     assert [c["case"] for c in record["cases"]] == list(CASES)
     assert all(isinstance(c["failures"], list) and set(c["verdicts_fresh"]) == {"EA", "DA"} for c in record["cases"])
+    assert all(set(c["iqm_gap_interval"]) == {"mean", "low", "high"} for c in record["cases"])
     assert md.read_text().count("\n| Case") == len(CASES)
     # The same seeds on both sides are refused: fresh seeds must be new ones.
     with pytest.raises(ValueError, match="shipped seeds"):

@@ -67,6 +67,30 @@ def test_the_vectorised_bootstrap_is_rliables(shape: tuple[int, int]) -> None:
         np.testing.assert_allclose(band, expected, rtol=1e-12)
 
 
+def test_the_relative_gap_and_its_interval_are_rliables() -> None:
+    from rliable.library import StratifiedIndependentBootstrap
+
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(-97.0, 6.0, (5, 10)), rng.normal(-100.0, 6.0, (6, 10))
+
+    def gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.array([(metrics.aggregate_iqm(a) - metrics.aggregate_iqm(b)) / abs(metrics.aggregate_iqm(b))])
+
+    ours = statistics.relative_gap(x, y)
+    assert ours.mean == pytest.approx(gap(x, y)[0], rel=1e-12)
+    # rliable draws its replicates in another order, so the two intervals agree to Monte Carlo
+    # error (2000 replicates: a few per cent of the width), not digit for digit.
+    np.random.seed(11)  # noqa: NPY002
+    low, high = np.asarray(StratifiedIndependentBootstrap(x, y).conf_int(gap, reps=2000, size=0.95, method="percentile"))[:, 0]
+    width = high - low
+    assert ours.low == pytest.approx(low, abs=0.1 * width) and ours.high == pytest.approx(high, abs=0.1 * width)
+    assert ours.low < ours.mean < ours.high
+    # One run on a side: nothing to resample across seeds.
+    assert math.isnan(statistics.relative_gap(x, y[:1]).low)
+    with pytest.raises(ValueError, match="same episodes"):
+        statistics.relative_gap(x, y[:, :3])
+
+
 def test_probability_of_improvement_by_hand() -> None:
     x = np.array([[1.0, 5.0], [3.0, 7.0]])  # 2 runs × 2 episodes
     y = np.array([[2.0, 7.0]])  # a baseline: one run

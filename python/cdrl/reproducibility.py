@@ -24,7 +24,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from cdrl import agents, files, pretrained
+from cdrl import agents, files, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import Policy
@@ -64,6 +64,14 @@ class CaseCheck:
             return 0.0 if fresh == 0.0 else math.copysign(math.inf, fresh)
         return (fresh - shipped) / abs(shipped)
 
+    @cached_property
+    def gap_interval(self) -> statistics.Estimate:
+        """:attr:`iqm_gap` with its 95 % interval (``statistics.relative_gap``: the two
+        populations' seeds resampled independently within every episode). An interval that
+        holds 0 is a gap five seeds cannot tell from seed noise; one wider than the tolerance
+        says the tolerance is finer than the populations resolve."""
+        return statistics.relative_gap(self.fresh.scores(), self.shipped.scores())
+
     def verdicts(self, which: MethodResults) -> dict[str, bool]:
         return verdicts(which, self.ea, self.da)
 
@@ -88,6 +96,7 @@ class CaseCheck:
             "iqm_shipped": self.shipped.utility_iqm().as_dict(),
             "iqm_fresh": self.fresh.utility_iqm().as_dict(),
             "iqm_gap": self.iqm_gap,
+            "iqm_gap_interval": self.gap_interval.as_dict(),
             "verdicts_shipped": self.verdicts(self.shipped),
             "verdicts_fresh": self.verdicts(self.fresh),
             "worst_episode_utility": {
@@ -156,9 +165,10 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
         "",
         f"`{command}`; {first.fresh.episodes} episodes per seed and case, the same episodes for every method.",
         f"Standard: utility IQM within ±{IQM_TOLERANCE:.0%}, the same verdicts against EA and DA, "
-        f"no track cost above {TRACK_COST_BOUND_M2:.0e} m².",
+        f"no track cost above {TRACK_COST_BOUND_M2:.0e} m². The gap's interval resamples each "
+        "population's seeds within every episode: one that holds 0 is a gap the seeds cannot tell from noise.",
         "",
-        "| case | IQM shipped | IQM fresh | gap | beats EA (shipped / fresh) | beats DA (shipped / fresh) "
+        "| case | IQM shipped | IQM fresh | gap [95 %] | beats EA (shipped / fresh) | beats DA (shipped / fresh) "
         "| worst episode (fresh) | max track cost (fresh, m²) | holds |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -166,13 +176,19 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
         s, f = c.verdicts(c.shipped), c.verdicts(c.fresh)
         fails = c.failures
         lines.append(
-            f"| {TITLES.get(c.case, c.case)} | {c.shipped.utility_iqm():.4g} | {c.fresh.utility_iqm():.4g} | {c.iqm_gap:+.1%} "
+            f"| {TITLES.get(c.case, c.case)} | {c.shipped.utility_iqm():.4g} | {c.fresh.utility_iqm():.4g} | {_gap(c)} "
             f"| {_yes(s['EA'])} / {_yes(f['EA'])} | {_yes(s['DA'])} / {_yes(f['DA'])} | {c.fresh.worst_episode_utility():.4g} "
             f"| {c.fresh.max_track_cost():.3g} | {'yes' if not fails else 'no: ' + '; '.join(fails)} |"
         )
     held = sum(not c.failures for c in checks)
     lines += ["", f"**{held} of {len(checks)} cases hold.**", ""]
     return "\n".join(lines)
+
+
+def _gap(c: CaseCheck) -> str:
+    iv = c.gap_interval
+    interval = f" [{iv.low:+.1%}, {iv.high:+.1%}]" if math.isfinite(iv.low) and math.isfinite(iv.high) else ""
+    return f"{c.iqm_gap:+.1%}{interval}"
 
 
 def _yes(flag: bool) -> str:

@@ -123,14 +123,47 @@ def _interval(m: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray]) -> n
     ``tests/test_statistics.py`` holds the intervals equal to rliable's. The global generator
     is seeded for the call and restored after it: the same scores give the same interval in
     every run."""
+    [rows] = _replicate_rows(m)
+    values = statistic(m[rows, np.arange(m.shape[1])])
+    return np.stack([np.percentile(values, 2.5, axis=0), np.percentile(values, 97.5, axis=0)])
+
+
+def _replicate_rows(*matrices: np.ndarray) -> list[np.ndarray]:
+    """For each ``(runs, episodes)`` matrix in turn, the run indices of :data:`BOOTSTRAP_REPS`
+    replicates ``(reps, runs, episodes)``, drawn from numpy's legacy global generator seeded
+    with :data:`BOOTSTRAP_SEED` (rliable's draws) and restored after: the same scores give the
+    same interval in every run."""
     saved = np.random.get_state()  # noqa: NPY002
     np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
     try:
-        rows = np.random.choice(m.shape[0], (BOOTSTRAP_REPS, *m.shape), replace=True)  # noqa: NPY002
+        return [np.random.choice(m.shape[0], (BOOTSTRAP_REPS, *m.shape), replace=True) for m in matrices]  # noqa: NPY002
     finally:
         np.random.set_state(saved)  # noqa: NPY002
-    values = statistic(m[rows, np.arange(m.shape[1])])
-    return np.stack([np.percentile(values, 2.5, axis=0), np.percentile(values, 97.5, axis=0)])
+
+
+def relative_gap(x: np.ndarray, y: np.ndarray) -> Estimate:
+    """``(IQM(x) − IQM(y)) / |IQM(y)|`` of two populations' scores, each ``(runs, episodes)``
+    over the same episodes, with its 95 % interval from rliable's stratified *independent*
+    bootstrap (``StratifiedIndependentBootstrap``: each population's runs resampled within every
+    episode, the two independently, the ratio taken per replicate): whether two populations of
+    one recipe differ by more than their seeds can resolve. Interval NaN where either has one
+    run; ``tests/test_statistics.py`` checks it against rliable's."""
+    mx, my = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    if mx.ndim != 2 or my.ndim != 2 or mx.shape[1] != my.shape[1]:
+        raise ValueError(f"both populations need (runs, episodes) scores over the same episodes, got {mx.shape} and {my.shape}")
+
+    def gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        iqm_b = _iqm_of_replicates(b)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return (_iqm_of_replicates(a) - iqm_b) / np.abs(iqm_b)
+
+    point = float(gap(mx[None], my[None])[0, 0])
+    if mx.shape[0] < 2 or my.shape[0] < 2:
+        return Estimate(point, math.nan, math.nan)
+    rx, ry = _replicate_rows(mx, my)
+    episodes = np.arange(mx.shape[1])
+    values = gap(mx[rx, episodes], my[ry, episodes])[:, 0]
+    return Estimate(point, float(np.percentile(values, 2.5)), float(np.percentile(values, 97.5)))
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
