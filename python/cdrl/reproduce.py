@@ -350,7 +350,10 @@ def ship(runs: Path = Path("runs"), target: Path = pretrained.HERE) -> Path:
             "",
             f"- command: `{command}`",
             *_effort(state, seeds),
-            f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+            # A run repeats bit for bit on one CPU capability only (torch's matmul kernels round
+            # differently on AVX2 and AVX-512), so the page names it.
+            f"- machine: {platform.machine()}, {os.cpu_count()} cores (torch's CPU capability "
+            f"{torch.backends.cpu.get_cpu_capability()}), {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}, torch {torch.__version__}",
             f"- date: {datetime.date.today().isoformat()}",
             f"- training logs: `{name}/seed_<s>_log.csv`",
