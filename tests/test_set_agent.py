@@ -43,8 +43,8 @@ def test_the_actor_is_permutation_equivariant_and_blind_to_empty_slots(algo: set
         occupied = obs[:, :n] > 0
         assert dwell.shape == (64, n)
         assert (dwell[~occupied] == 0).all() and (dwell[occupied] > 0).all()
-        # The tracks never take more than Θmax T0; the scan's softmax share is never 0.
-        assert (dwell.sum(axis=1) < 0.9 * 2.5).all()
+        # The tracks never take more than Θmax T0.
+        assert (dwell.sum(axis=1) <= 0.9 * 2.5 * (1 + 1e-6)).all()
         perm = rng.permutation(n)
         permuted = obs.copy()
         permuted[:, :n], permuted[:, n : 2 * n] = obs[:, perm], obs[:, n + perm]
@@ -61,12 +61,23 @@ def test_the_actor_is_permutation_equivariant_and_blind_to_empty_slots(algo: set
 
 
 def test_without_the_scan_token_the_tracks_take_exactly_the_budget(algo: set_ddpg.SetDDPG) -> None:
-    fixed = set_ddpg.SetActor(algo.actor.embed, algo.actor.track, algo.actor.scan, learn_scan=False)
+    assert not algo.config.learn_scan  # the default
     obs = random_observations(6, 64, np.random.default_rng(5))
     obs[0, :6] = 0.0  # a radar holding no track: all scan
-    dwell = set_ddpg.SetPolicy(fixed, algo.scaling, 0.9).act(obs)
+    dwell = set_ddpg.SetPolicy(algo.actor, algo.scaling, 0.9).act(obs)
     np.testing.assert_allclose(dwell[1:].sum(axis=1), 0.9 * 2.5, rtol=1e-6)
+    # Never past it, not even by the float32 shares' rounding (the env counts a slot over Θmax
+    # when its fraction exceeds it by 1e-9).
+    assert (dwell.sum(axis=1) / 2.5 <= 0.9 + 1e-12).all()
     assert (dwell[0] == 0).all()
+
+
+def test_with_the_scan_token_the_scan_takes_more_than_its_floor(algo: set_ddpg.SetDDPG) -> None:
+    learned = set_ddpg.SetActor(algo.actor.embed, algo.actor.track, algo.actor.scan, learn_scan=True)
+    obs = random_observations(6, 64, np.random.default_rng(5))
+    dwell = set_ddpg.SetPolicy(learned, algo.scaling, 0.9).act(obs)
+    # The scan token's softmax share is never 0, so the tracks take less than Θmax T0.
+    assert (dwell.sum(axis=1) < 0.9 * 2.5).all()
 
 
 def test_the_critic_is_permutation_invariant(algo: set_ddpg.SetDDPG) -> None:

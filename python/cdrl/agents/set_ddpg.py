@@ -14,12 +14,14 @@ global row:
 through one shared embedding ``φ``; the occupied slots' embeddings are averaged into a context;
 a shared head reads ``[φᵢ, context, global]`` and gives slot i's logit, a scan head (the scan
 token) reads ``[context, global]`` and gives the scan's. Slot i's dwell fraction is Θmax times
-its share of the softmax over the occupied slots' logits and the scan's, so an empty slot gets
-exactly 0, the tracks never take more than Θmax T0 and the scan never less than (1 − Θmax) T0:
-the agent learns the split and how much more to scan. Without ``learn_scan`` the scan's logit
-leaves the softmax and the tracks take exactly Θmax T0 whenever one is held, as EA, DA and OA
-do. Nothing depends on N or on the slots' order: permuting the slots permutes the dwells, and
-an agent trained at N = 10 acts at N = 5 or 30.
+its share of the softmax over the occupied slots' logits, so an empty slot gets exactly 0 and
+the tracks take exactly Θmax T0 whenever one is held, as EA, DA and OA book them: the agent
+learns the split. With ``learn_scan`` the scan's logit joins the softmax, the scan never gets
+less than (1 − Θmax) T0 and the agent also learns how much more to scan; that was the recipe
+until 2026-12-25, when it was dropped because each run settled the scan's share elsewhere and
+two populations of five seeds disagreed (docs/training.md, "CDRL-SET's spread"). Nothing
+depends on N or on the slots' order: permuting the slots permutes the dwells, and an agent
+trained at N = 10 acts at N = 5 or 30.
 
 The budget is kept by construction, not by the dual variable alone: in a first version whose
 fractions were the plain softmax with the scan (the tracks could take all of T0), every seed's
@@ -34,10 +36,10 @@ features and the scan fraction, into an MLP that gives Q. It is trained at the t
 scenario's N only; the actor is what generalises.
 
 Training is :mod:`cdrl.agents.ddpg`'s (the λ-priced reward, random splits for the first
-``learning_starts`` env steps — uniform on the simplex of occupied slots and scan, mapped like
-the actor's shares — the target networks and Polyak updates), for a population of K
-members driven by :mod:`cdrl.agents.training`; exploration is Gaussian noise on the logits (it
-keeps the proposal on the simplex).
+``learning_starts`` env steps — uniform on the simplex of the occupied slots (and the scan,
+with ``learn_scan``), mapped like the actor's shares — the target networks and Polyak updates),
+for a population of K members driven by :mod:`cdrl.agents.training`; exploration is Gaussian
+noise on the logits (it keeps the proposal on the simplex).
 """
 
 from __future__ import annotations
@@ -101,7 +103,8 @@ class SetDDPGConfig(TrainConfig, PrecisionOption, DeviceOption):
     tau: float = 0.01
     """Soft update rate of the target networks (paper: 0.01)."""
     learning_starts: int = 50_000
-    """Env steps of random splits (uniform on the simplex of occupied slots and scan) before learning."""
+    """Env steps of random splits (uniform on the simplex of the occupied slots, and the scan with
+    ``learn_scan``) before learning."""
     exploration_noise: float = 0.3
     """Std of the Gaussian noise added to the logits while collecting (nats)."""
     huber_loss: bool = True
@@ -113,10 +116,13 @@ class SetDDPGConfig(TrainConfig, PrecisionOption, DeviceOption):
     apart passes no gradient to the small shares."""
     logit_limit: float = 8.0
     """Logit magnitude beyond which that penalty applies."""
-    learn_scan: bool = option(True, "the scan token in the softmax: learn how much beyond 1 - Θmax to scan")
+    learn_scan: bool = option(False, "the scan token in the softmax: learn how much beyond 1 - Θmax to scan")
     """Put the scan token's logit in the softmax: the agent chooses how much more than
-    (1 − Θmax) T0 to scan. Off: the tracks take exactly Θmax T0 whenever one is held; five seeds
-    trained so generalised worse to 20 and 30 track slots (docs/training.md)."""
+    (1 − Θmax) T0 to scan. Off (the default since 2026-12-25): the tracks take exactly Θmax T0
+    whenever one is held, as EA, DA and OA book them. With the token each run settles its scan
+    share elsewhere (the tracks' share in a full sky 0.74–0.90 by seed) and two populations of
+    five differed by 11–41 % on the cases; without it they agree within 3 % on the training
+    scenarios (docs/training.md, "CDRL-SET's spread")."""
 
     def validate(self) -> None:
         super().validate()
@@ -179,7 +185,7 @@ class SetActor(nn.Module):
     −∞ unless ``learn_scan``; empty slots −∞) and ``fractions(s, cap)`` ``(K, B, N)`` (see the
     module docs)."""
 
-    def __init__(self, embed: BatchedMLP, track: BatchedMLP, scan: BatchedMLP, learn_scan: bool = True) -> None:
+    def __init__(self, embed: BatchedMLP, track: BatchedMLP, scan: BatchedMLP, learn_scan: bool = False) -> None:
         super().__init__()
         self.embed, self.track, self.scan = embed, track, scan
         self.learn_scan = learn_scan
@@ -286,7 +292,13 @@ class SetPolicy:
         scenario = getattr(env, "scenario", None)
         cap = self.budget_limit if scenario is None else float(scenario.budget_limit)
         f = self.actor.fractions(s.view(self.members, -1, s.shape[-1]), cap)
-        return f.reshape(s.shape[0], -1).numpy().astype(np.float64) * self.scaling.revisit_interval_s
+        out = f.reshape(s.shape[0], -1).numpy().astype(np.float64)
+        # float32 shares of Θmax sum to Θmax within a few float32 ulps, above it in about a
+        # fifth of the slots: scaled back in float64, the tracks never book past Θmax T0 (and
+        # the over-budget count does not read rounding as spending).
+        total = out.sum(axis=1, keepdims=True)
+        out *= cap / np.maximum(total, cap)
+        return out * self.scaling.revisit_interval_s
 
     @classmethod
     def stacked(cls, members: list[SetPolicy], envs_each: int) -> SetPolicy | None:
