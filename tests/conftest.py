@@ -16,6 +16,15 @@ def package_trainers_only(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(cdrl.agents, "_REGISTERED", {})
 
 
+@pytest.fixture(autouse=True)
+def sb3_logs_under_pytests_temp(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """SB3 used directly, as the README and the tutorials show it, makes an ``SB3-<date>``
+    folder in the system's temp directory at every ``learn()`` (its default logger, unless
+    ``SB3_LOGDIR`` names another): the tests' go under pytest's own temp directory, which
+    pytest prunes, instead of piling up in /tmp. Subprocesses inherit it."""
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path_factory.getbasetemp() / "sb3-logs"))
+
+
 @pytest.fixture
 def short_train() -> cdrl.Scenario:
     """The train scenario with 50-slot episodes."""

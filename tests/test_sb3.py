@@ -50,6 +50,7 @@ def test_sb3_smoke(algo: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)  # SB3's own default, not the suite's
     path = sb3.train(algo, "train", 1200, 0, tmp_path / algo, num_envs=4, progress=False)
     assert not list(scratch.glob("SB3-*"))
     policy = agents.load(path)

@@ -81,7 +81,8 @@ def test_the_wheel_installs_and_runs_without_rust(tmp_path: Path) -> None:
 
     path = os.pathsep.join([str(venv / "bin"), "/usr/bin", "/bin"])
     assert shutil.which("cargo", path=path) is None and shutil.which("rustc", path=path) is None
-    env = {"PATH": path, "HOME": str(tmp_path), "MPLBACKEND": "Agg"}
+    # A bare environment, but SB3's logs where the suite keeps them (tests/conftest.py).
+    env = {"PATH": path, "HOME": str(tmp_path), "MPLBACKEND": "Agg", "SB3_LOGDIR": os.environ["SB3_LOGDIR"]}
     out = subprocess.run([str(python), "-c", QUICK_START], cwd=tmp_path, env=env, check=True, capture_output=True, text=True)
     assert "quick start ok" in out.stdout
     version = subprocess.run(
