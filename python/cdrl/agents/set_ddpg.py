@@ -45,7 +45,7 @@ noise on the logits (it keeps the proposal on the simplex).
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -164,7 +164,11 @@ def split(s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     return tracks, torch.stack([lam, (dwell * occupied).sum(-1)], dim=-1), occupied
 
 
-def _per_slot(net: BatchedMLP, x: torch.Tensor) -> torch.Tensor:
+Net = Callable[[torch.Tensor], torch.Tensor]
+"""A part of the actor: a :class:`BatchedMLP` or its frozen forward pass, ``(K, B, in) → (K, B, out)``."""
+
+
+def _per_slot(net: Net, x: torch.Tensor) -> torch.Tensor:
     """A shared per-slot network on ``(K, B, N, in)`` → ``(K, B, N, out)`` (one batched matmul
     over all K·B·N rows)."""
     k, b, n, d = x.shape
@@ -178,6 +182,25 @@ def _with_global(tracks: torch.Tensor, glob: torch.Tensor) -> torch.Tensor:
 def _mean(h: torch.Tensor, occupied: torch.Tensor) -> torch.Tensor:
     """The occupied slots' mean of ``h`` ``(K, B, N, W)`` (zeros where none is occupied)."""
     return (h * occupied.unsqueeze(-1)).sum(-2) / occupied.sum(-1, keepdim=True).clamp(min=1.0)
+
+
+def _logits(embed: Net, track: Net, scan: Net, s: torch.Tensor, learn_scan: bool) -> torch.Tensor:
+    """:meth:`SetActor.logits` with its three parts passed in: the modules, or their frozen
+    forward passes (:meth:`BatchedMLP.frozen`) for inference."""
+    tracks, glob, occupied = split(s)
+    h = torch.relu(_per_slot(embed, _with_global(tracks, glob)))
+    pooled = torch.cat([_mean(h, occupied), glob], -1)
+    slot = _per_slot(track, _with_global(h, pooled)).squeeze(-1)
+    if learn_scan:
+        scan_logit = scan(pooled)
+    else:
+        # Out of the softmax, but 0 where no slot is held (the softmax of −∞ alone is NaN).
+        scan_logit = torch.where(occupied.sum(-1, keepdim=True) > 0, -torch.inf, 0.0)
+        if torch.is_grad_enabled():
+            # The optimiser differentiates every parameter, so the unused head still enters,
+            # as 0 · its output (a zero gradient); acting and the targets skip it.
+            scan_logit = scan_logit + 0.0 * scan(pooled)
+    return torch.cat([slot.masked_fill(occupied == 0, -torch.inf), scan_logit], dim=-1)
 
 
 class SetActor(nn.Module):
@@ -195,15 +218,7 @@ class SetActor(nn.Module):
         return dict(zip(ACTOR_PARTS, (self.embed, self.track, self.scan), strict=True))
 
     def logits(self, s: torch.Tensor) -> torch.Tensor:
-        tracks, glob, occupied = split(s)
-        h = torch.relu(_per_slot(self.embed, _with_global(tracks, glob)))
-        context = _mean(h, occupied)
-        slot = _per_slot(self.track, _with_global(h, torch.cat([context, glob], -1))).squeeze(-1)
-        scan = self.scan(torch.cat([context, glob], -1))
-        if not self.learn_scan:
-            # Out of the softmax, but 0 where no slot is held (the softmax of −∞ alone is NaN).
-            scan = torch.where(occupied.sum(-1, keepdim=True) > 0, -torch.inf, 0.0 * scan)
-        return torch.cat([slot.masked_fill(occupied == 0, -torch.inf), scan], dim=-1)
+        return _logits(self.embed, self.track, self.scan, s, self.learn_scan)
 
     def fractions(self, s: torch.Tensor, cap: float, noise: torch.Tensor | None = None) -> torch.Tensor:
         """The slots' dwell fractions (:meth:`shares` of the logits, plus ``noise`` if given)."""
@@ -280,6 +295,9 @@ class SetPolicy:
 
     def __init__(self, actor: SetActor, scaling: Scaling, budget_limit: float, name: str = NAME) -> None:
         self.actor = actor.eval().requires_grad_(False)
+        # The parts' frozen forward passes: the same arithmetic, bit for bit, without a module
+        # call per part and step (docs/benchmarks.md, "Decision latency").
+        self._parts: tuple[Net, Net, Net] = (actor.embed.frozen(), actor.track.frozen(), actor.scan.frozen())
         self.members = actor.embed.members  # each member's envs: an equal share of the batch
         self.scaling, self.name = scaling, name
         self.budget_limit = float(budget_limit)
@@ -291,7 +309,8 @@ class SetPolicy:
         # The env's own Θmax where it has one (a scenario with another budget), else training's.
         scenario = getattr(env, "scenario", None)
         cap = self.budget_limit if scenario is None else float(scenario.budget_limit)
-        f = self.actor.fractions(s.view(self.members, -1, s.shape[-1]), cap)
+        z = _logits(*self._parts, s.view(self.members, -1, s.shape[-1]), self.actor.learn_scan)
+        f = SetActor.shares(z, cap)
         out = f.reshape(s.shape[0], -1).numpy().astype(np.float64)
         # float32 shares of Θmax sum to Θmax within a few float32 ulps, above it in about a
         # fifth of the slots: scaled back in float64, the tracks never book past Θmax T0 (and
