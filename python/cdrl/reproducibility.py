@@ -59,10 +59,7 @@ class CaseCheck:
     def iqm_gap(self) -> float:
         """(fresh − shipped) / |shipped| of the utility IQM (0 when both are 0: an episode
         too short to hold a target)."""
-        shipped, fresh = self.shipped.utility_iqm().mean, self.fresh.utility_iqm().mean
-        if shipped == 0.0:
-            return 0.0 if fresh == 0.0 else math.copysign(math.inf, fresh)
-        return (fresh - shipped) / abs(shipped)
+        return float(statistics.relative_change(self.fresh.utility_iqm().mean, self.shipped.utility_iqm().mean))
 
     @cached_property
     def gap_interval(self) -> statistics.Estimate:

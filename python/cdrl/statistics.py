@@ -141,9 +141,17 @@ def _replicate_rows(*matrices: np.ndarray) -> list[np.ndarray]:
         np.random.set_state(saved)  # noqa: NPY002
 
 
+def relative_change(new: np.ndarray | float, old: np.ndarray | float) -> np.ndarray:
+    """``(new − old) / |old|``, elementwise; 0 where both are 0 (an episode too short to hold a
+    target scores 0 for every method) and ±∞ where ``old`` alone is 0."""
+    a, b = np.asarray(new, np.float64), np.asarray(old, np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(b == 0.0, np.where(a == 0.0, 0.0, np.copysign(np.inf, a)), (a - b) / np.abs(b))
+
+
 def relative_gap(x: np.ndarray, y: np.ndarray) -> Estimate:
-    """``(IQM(x) − IQM(y)) / |IQM(y)|`` of two populations' scores, each ``(runs, episodes)``
-    over the same episodes, with its 95 % interval from rliable's stratified *independent*
+    """:func:`relative_change` of two populations' IQMs, ``IQM(x)`` against ``IQM(y)``, from
+    scores ``(runs, episodes)`` over the same episodes, with its 95 % interval from rliable's stratified *independent*
     bootstrap (``StratifiedIndependentBootstrap``: each population's runs resampled within every
     episode, the two independently, the ratio taken per replicate): whether two populations of
     one recipe differ by more than their seeds can resolve. Interval NaN where either has one
@@ -153,9 +161,7 @@ def relative_gap(x: np.ndarray, y: np.ndarray) -> Estimate:
         raise ValueError(f"both populations need (runs, episodes) scores over the same episodes, got {mx.shape} and {my.shape}")
 
     def gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        iqm_b = _iqm_of_replicates(b)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return (_iqm_of_replicates(a) - iqm_b) / np.abs(iqm_b)
+        return relative_change(_iqm_of_replicates(a), _iqm_of_replicates(b))
 
     point = float(gap(mx[None], my[None])[0, 0])
     if mx.shape[0] < 2 or my.shape[0] < 2:
