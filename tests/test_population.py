@@ -55,10 +55,11 @@ def test_batched_mlp_gradients_by_hand_are_autograds_bit_for_bit(sizes: tuple[in
     net = BatchedMLP(sizes, [mlp(list(sizes)) for _ in range(members)])
     x = torch.randn(members, batch, sizes[0])
     upstream = torch.randn(members, batch, sizes[-1]) * (torch.rand(members, batch, sizes[-1]) < 0.5)
-    expected = torch.autograd.grad((net(x) * upstream).sum(), [*net.weights, *net.biases])
-    out, inputs = net.forward_keeping(x)
+    leaf = x.clone().requires_grad_()
+    expected = torch.autograd.grad((net(leaf) * upstream).sum(), [*net.weights, *net.biases, leaf])
+    out, tape = net.forward_keeping(x)
     assert torch.equal(out, net(x)) and not out.requires_grad
-    got = net.gradients(inputs, upstream)
+    got = [*net.gradients(tape, upstream), net.input_gradient(tape, upstream)]
     assert len(got) == len(expected)
     for g, e in zip(got, expected, strict=True):
         assert g.shape == e.shape and torch.equal(g, e)

@@ -39,19 +39,29 @@ def test_bf16_products_keep_fp32_tensors_and_agree_to_bf16_rounding() -> None:
     assert y.dtype == torch.float32 and all(p.dtype == torch.float32 for p in bf16.parameters())
     # bf16 keeps 8 bits of mantissa (relative rounding 2^-9 ≈ 0.2 % a factor, per layer).
     assert ((y.double() - exact).norm() / exact.norm()).item() < 0.01
+    # The hidden activations are bf16, the output layer's product fp32.
+    _, tape = bf16.forward_keeping(x)
+    assert [t.dtype for t in tape.inputs] == [torch.bfloat16, torch.bfloat16, torch.float32]
     assert torch.equal(bf16.frozen()(x), y)
 
 
-def test_the_hand_written_backward_is_autograds_on_the_bf16_forward() -> None:
-    _, bf16 = _pair()
+def test_the_hand_written_backward_is_as_close_to_the_exact_gradients_as_autograds() -> None:
+    # bf16 rounds differently in the two (autograd sums a bias's gradient in bf16, the hand-written
+    # backward in fp32), so the reference is the float64 gradient of the fp32 network: the
+    # hand-written one is no farther from it than autograd's through the same bf16 forward pass.
+    fp32, bf16 = _pair()
     x = torch.randn(3, 128, SIZES[0])
-    out, inputs = bf16.forward_keeping(x)
+    out, tape = bf16.forward_keeping(x)
     g = torch.randn_like(out)
-    by_hand = bf16.gradients(inputs, g)
-    params = [*bf16.weights, *bf16.biases]
-    auto = torch.autograd.grad((bf16(x) * g).sum(), params)
-    for a, b in zip(auto, by_hand, strict=True):
-        torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+    by_hand = [*bf16.gradients(tape, g), bf16.input_gradient(tape, g)]
+    leaf = x.clone().requires_grad_()
+    auto = torch.autograd.grad((bf16(leaf) * g).sum(), [*bf16.weights, *bf16.biases, leaf])
+    exact_net, exact_x = fp32.double(), x.double().requires_grad_()
+    exact = torch.autograd.grad((exact_net(exact_x) * g.double()).sum(), [*exact_net.weights, *exact_net.biases, exact_x])
+    assert len(by_hand) == len(exact)
+    for h, a, e in zip(by_hand, auto, exact, strict=True):
+        assert h.dtype == torch.float32 and h.shape == e.shape
+        assert (h.double() - e).norm() <= 1.05 * (a.double() - e).norm() + 1e-7 * e.norm()
 
 
 def test_bf16_is_refused_where_the_cpu_has_no_native_bf16(monkeypatch: pytest.MonkeyPatch, capsys, tmp_path) -> None:

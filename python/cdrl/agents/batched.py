@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -64,52 +65,67 @@ class BatchedMLP(nn.Module):
         return self
 
     def compute_in(self, dtype: torch.dtype | None) -> BatchedMLP:
-        """Runs the matmuls in ``dtype`` (``torch.bfloat16``: bf16 products with fp32
-        accumulation, the CPU's native bf16 kernels) while the parameters, biases, ReLUs,
-        inputs and outputs stay fp32: mixed precision with fp32 master weights. ``None``: all
-        fp32, bit for bit the plain path. Returns the network."""
+        """Runs the hidden layers in ``dtype`` (``torch.bfloat16``: the CPU's native bf16 kernels,
+        which accumulate in fp32 and round each product to bf16) while the parameters stay fp32:
+        mixed precision with fp32 master weights, as autocast does it. The input is rounded to
+        ``dtype`` once, each hidden layer's weights and bias are cast at every call (Adam moves
+        them every step), the hidden activations stay in ``dtype``, and the last layer runs in
+        fp32 on them, so the output (a Q-value, an actor's pre-activation) keeps fp32's bits
+        where a TD target or a sigmoid reads them. ``None``: all fp32, bit for bit the plain
+        path. Returns the network."""
         self.compute_dtype = dtype
         return self
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return _layers_forward(self._layers, x, self.compute_dtype)
 
-    def forward_keeping(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    def forward_keeping(self, x: torch.Tensor) -> tuple[torch.Tensor, Tape]:
         """The forward pass without autograd, keeping what :meth:`gradients` needs: the output
-        and each layer's input (``x``, then the hidden ReLU outputs)."""
-        inputs = [x]
-        last = len(self._layers) - 1
+        and each layer's factors as multiplied (its input, then the hidden ReLU outputs, and its
+        weight, in the layer's precision)."""
         with torch.no_grad():
-            for i, (w, b) in enumerate(self._layers):
-                x = _affine(x, w, b, self.compute_dtype)
-                if i < last:
-                    x = torch.relu(x)
-                    inputs.append(x)
-        return x, inputs
+            tape = Tape([], [])
+            out = _layers_forward(self._layers, x, self.compute_dtype, tape)
+        return out, tape
 
-    def gradients(self, inputs: list[torch.Tensor], grad_out: torch.Tensor) -> list[torch.Tensor]:
+    def gradients(self, tape: Tape, grad_out: torch.Tensor) -> list[torch.Tensor]:
         """Backpropagation by hand: the gradients, in ``parameters_in_order`` order, of a loss
         whose gradient with respect to the output of :meth:`forward_keeping` is ``grad_out``.
 
-        The ops are the ones autograd's ``BaddbmmBackward`` and ``ReluBackward`` run, in the
-        same order, so the gradients equal ``torch.autograd.grad``'s bit for bit
+        In fp32 the ops are the ones autograd's ``BaddbmmBackward`` and ``ReluBackward`` run, in
+        the same order, so the gradients equal ``torch.autograd.grad``'s bit for bit
         (``tests/test_population.py``); what is saved is the graph's bookkeeping, about half of
         a small DQN update's time on a CPU (``docs/benchmarks.md``). A ReLU's output is
-        positive exactly where its input is, so the layer inputs carry its derivative.
+        positive exactly where its input is, so the layer inputs carry its derivative. In a
+        lower ``compute_dtype`` the gradient enters each hidden layer in that dtype (one cast
+        per layer), its products run there, and each weight's gradient comes back to fp32; a
+        bias's gradient is summed in fp32.
         """
+        grads, _ = self._backward(tape, grad_out, parameters=True)
+        return grads
+
+    def input_gradient(self, tape: Tape, grad_out: torch.Tensor) -> torch.Tensor:
+        """The gradient with respect to the network's input, as :meth:`gradients` computes the
+        parameters' (and as autograd would, bit for bit in fp32), without the parameters': a
+        DDPG actor's step differentiates through the critic to its action."""
+        _, g = self._backward(tape, grad_out, parameters=False)
+        return g
+
+    def _backward(self, tape: Tape, g: torch.Tensor, parameters: bool) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """The parameters' gradients (if ``parameters``; else none) and, if not, the input's."""
         layers = len(self._layers)
-        weights: list[torch.Tensor] = [grad_out] * layers
-        biases: list[torch.Tensor] = [grad_out] * layers
-        g = grad_out
-        mm = _matmul(self.compute_dtype)
+        grads: list[torch.Tensor] = [g] * (2 * layers) if parameters else []
         with torch.no_grad():
             for i in range(layers - 1, -1, -1):
-                weights[i] = mm(inputs[i].transpose(1, 2), g)
-                biases[i] = g.sum(1, keepdim=True)
+                x, w = tape.inputs[i], tape.weights[i]
+                if parameters:
+                    grads[i] = torch.bmm(x.transpose(1, 2), g).float()
+                    grads[layers + i] = g.sum(1, keepdim=True, dtype=torch.float32)
+                if i > 0 or not parameters:
+                    g = torch.bmm(g, w.transpose(1, 2))
                 if i > 0:
-                    g = mm(g, self._layers[i][0].transpose(1, 2))
-                    g = torch.ops.aten.threshold_backward(g, inputs[i], 0.0)  # ReLU's, as autograd
-        return weights + biases
+                    g = torch.ops.aten.threshold_backward(g, x, 0.0).to(tape.inputs[i - 1].dtype)  # ReLU's, as autograd
+        return grads, g.float()
 
     def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
         """The forward pass with the parameters captured as plain tensors, for inference: the
@@ -130,29 +146,30 @@ class BatchedMLP(nn.Module):
             b[k, 0].copy_(state[f"{2 * i}.bias"])
 
 
-def _matmul(dtype: torch.dtype | None) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
-    """``bmm`` in fp32, or with both factors in ``dtype`` and the product back in fp32."""
-    if dtype is None:
-        return torch.bmm
-    return lambda a, b: torch.bmm(a.to(dtype), b.to(dtype)).float()
+@dataclass
+class Tape:
+    """What :meth:`BatchedMLP.forward_keeping` keeps for :meth:`BatchedMLP.gradients`: each
+    layer's input and weight as its matmul multiplied them."""
 
-
-def _affine(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor, dtype: torch.dtype | None) -> torch.Tensor:
-    """``b + x @ w``, batched: one fused ``baddbmm`` in fp32; in ``dtype`` the product alone
-    (the bias is added in fp32, where its small values keep their bits)."""
-    if dtype is None:
-        return torch.baddbmm(b, x, w)
-    return torch.bmm(x.to(dtype), w.to(dtype)).float() + b
+    inputs: list[torch.Tensor]
+    weights: list[torch.Tensor]
 
 
 def _layers_forward(
-    layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor, dtype: torch.dtype | None = None
+    layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor, dtype: torch.dtype | None = None, tape: Tape | None = None
 ) -> torch.Tensor:
-    """``(K, B, in) → (K, B, out)`` through ``(weight, bias)`` layers, ReLU between them, the
-    matmuls in ``dtype`` (``None``: fp32)."""
+    """``(K, B, in) → (K, B, out)`` through ``(weight, bias)`` layers, ReLU between them: one
+    fused ``baddbmm`` per layer; with ``dtype`` the hidden layers in ``dtype`` (input, weight,
+    bias and activations) and the last in fp32 (:meth:`BatchedMLP.compute_in`). ``tape``, if
+    given, receives each layer's factors."""
     last = len(layers) - 1
     for i, (w, b) in enumerate(layers):
-        x = _affine(x, w, b, dtype)
+        if dtype is not None:
+            w, b, x = (w, b, x.float()) if i == last else (w.to(dtype), b.to(dtype), x.to(dtype))
+        if tape is not None:
+            tape.inputs.append(x)
+            tape.weights.append(w)
+        x = torch.baddbmm(b, x, w)
         if i < last:
             x = torch.relu(x)
     return x

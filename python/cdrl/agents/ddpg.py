@@ -235,6 +235,8 @@ class DDPG:
         # n = 1 stores each step as it comes, as the paper's agent does.
         self.window = NStepWindow(config.n_step, config.gamma) if config.n_step > 1 else None
         self.td_loss = F.smooth_l1_loss if config.huber_loss else F.mse_loss
+        self._td_loss_backward = _huber_backward if config.huber_loss else _mse_backward
+        self._critic_step, self._actor_step = self._critic_gradients, self._actor_gradients
         self.updates = 0
         # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
         self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step
@@ -340,36 +342,87 @@ class DDPG:
         self.replay.add(keep, obs=s, action=executed, reward=reward, next_obs=next_s)
 
     def update(self) -> dict[str, torch.Tensor]:
-        cfg, cost = self.config, self.layout.weighted_cost
+        cfg = self.config
         if (batch := self._minibatch()) is None:
             return {}
         obs, action, reward, next_obs = batch
-        target = self.td_target(reward, next_obs)  # the critic, to the target networks' TD target
-        q = self.critic(torch.cat([obs, action], -1)).squeeze(-1)
-        # Per-member mean, summed over members: each member's gradient is its own loss's.
-        critic_loss = self.td_loss(q, target, reduction="none").mean(dim=1)
-        self.critic_opt.step(critic_loss.sum())
+        critic_loss, grads = self._critic_step(obs, action, reward, next_obs)  # to the TD target of the target networks
+        self.critic_opt.apply(grads)
         soft_update(self.critic_target, self.critic, cfg.tau)  # the actor's step reads the critic, not its target
         self.updates += 1
         if self.updates <= self.actor_starts:
-            return {"losses/critic": critic_loss.detach()}
-        # Actor: up the critic, out of the rescaled region, off the sigmoid's flat tails.
-        z = self.actor(obs)
-        proposed = torch.sigmoid(z) * (obs[..., cost] > 0)
+            return {"losses/critic": critic_loss}
+        actor_loss, grads = self._actor_step(obs)
+        self.actor_opt.apply(grads)  # the actor's parameters only: the critic stays as it is
+        soft_update(self.actor_target, self.actor, cfg.tau)
+        return {"losses/critic": critic_loss, "losses/actor": actor_loss}
+
+    # The two steps take their gradients by hand (BatchedMLP.gradients and the losses' own
+    # derivatives), in the ops and the order autograd's chain would run them, so in fp32 they
+    # equal torch.autograd.grad's bit for bit (tests/test_ddpg.py) without the graph's
+    # bookkeeping; in bf16 the hidden layers' backward stays in bf16 (BatchedMLP.compute_in).
+    # Each member's loss is its batch mean and the population's the members' sum, so each
+    # member's gradient is its own loss's.
+
+    def _critic_gradients(
+        self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor
+    ) -> tuple[torch.Tensor, list]:
+        """The members' TD losses ``(K,)`` of the critic against the target networks' TD target
+        for the transitions of a minibatch and the critic's gradients of their sum."""
+        target = self.td_target(reward, next_obs)
+        q, tape = self.critic.forward_keeping(torch.cat([obs, action], -1))
+        q = q.squeeze(-1)
+        loss = self.td_loss(q, target, reduction="none").mean(dim=1)
+        upstream = self._td_loss_backward(self._mean_grad(q, 1.0), q, target)
+        return loss, self.critic.gradients(tape, upstream.unsqueeze(-1))
+
+    def _actor_gradients(self, obs: torch.Tensor) -> tuple[torch.Tensor, list]:
+        """The members' actor losses ``(K,)`` (up the critic, out of the rescaled region, off the
+        sigmoid's flat tails, near the prior of a warm start) and the actor's gradients of their
+        sum: through the critic to its input, then through the actor."""
+        cfg, cost, d = self.config, self.layout.weighted_cost, self.d
+        z, actor_tape = self.actor.forward_keeping(obs)
+        occupied = obs[..., cost] > 0
+        fraction = torch.sigmoid(z)
+        proposed = fraction * occupied
+        q, critic_tape = self.critic.forward_keeping(torch.cat([obs, proposed], -1))
         overshoot = torch.relu(proposed.sum(-1) - (1.0 if cfg.max_track_fraction is None else cfg.max_track_fraction))
         saturation = torch.relu(z.abs() - cfg.saturation_limit)
-        actor_loss = (
-            -self.critic(torch.cat([obs, proposed], -1)).squeeze(-1).mean(dim=1)
+        loss = (
+            -q.squeeze(-1).mean(dim=1)
             + cfg.budget_penalty * (overshoot**2).mean(dim=1)
             + cfg.saturation_penalty * (saturation**2).mean(dim=(1, 2))
         )
+        # d loss / d proposed: through the critic's input (its action columns), and the budget term.
+        through_critic = self.critic.input_gradient(critic_tape, self._mean_grad(q, -1.0))
+        budget = self._square_backward(self._mean_grad(overshoot, cfg.budget_penalty), overshoot)
+        budget = torch.ops.aten.threshold_backward(budget, overshoot, 0.0)  # the ReLU's
+        to_proposed = through_critic[..., d:] + budget.unsqueeze(-1).expand_as(proposed)
         if self.actor_prior is not None:
             with torch.no_grad():
-                prior = torch.sigmoid(self.actor_prior(obs)) * (obs[..., cost] > 0)
-            actor_loss = actor_loss + cfg.prior_weight * ((proposed - prior) ** 2).mean(dim=(1, 2))
-        self.actor_opt.step(actor_loss.sum())  # the actor's parameters only: the critic stays as it is
-        soft_update(self.actor_target, self.actor, cfg.tau)
-        return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach()}
+                prior = torch.sigmoid(self.actor_prior(obs)) * occupied
+            gap = proposed - prior
+            loss = loss + cfg.prior_weight * (gap**2).mean(dim=(1, 2))
+            to_proposed = to_proposed + self._square_backward(self._mean_grad(gap, cfg.prior_weight, 2), gap)
+        # d loss / d z: the sigmoid of the occupied slots, and the saturation term through |z|.
+        to_z = torch.ops.aten.sigmoid_backward(to_proposed * occupied, fraction)
+        tails = self._square_backward(self._mean_grad(z, cfg.saturation_penalty, 2), saturation)
+        to_z = to_z + torch.ops.aten.threshold_backward(tails, saturation, 0.0) * z.sgn()
+        return loss, self.actor.gradients(actor_tape, to_z)
+
+    @staticmethod
+    def _mean_grad(x: torch.Tensor, weight: float, dims: int = 1) -> torch.Tensor:
+        """The gradient that ``weight · x.mean(dim=1)`` (``dims = 2``: ``dim=(1, 2)``), summed
+        over members, passes to each element of ``x``: ``weight / (the count averaged)``,
+        computed as autograd's mean backward computes it."""
+        count = int(x.shape[1 : 1 + dims].numel())
+        return torch.full((), float(weight), device=x.device).expand(x.shape) / count
+
+    @staticmethod
+    def _square_backward(upstream: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """The gradient to ``y`` of a term whose gradient to ``y²`` is ``upstream``:
+        ``upstream · 2y``, as autograd's pow backward computes it."""
+        return upstream * (y * 2.0)
 
     @torch.no_grad()
     def td_target(self, reward: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
@@ -415,6 +468,17 @@ class DDPG:
         if (cap := self.config.max_track_fraction) is not None:
             fractions = executed_fractions_t(fractions, occupied.reshape(-1, self.n), cap)
         return self.transfer.to_host(fractions.double()) * self.t0
+
+
+def _huber_backward(upstream: torch.Tensor, q: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The gradient to ``q`` of ``smooth_l1_loss(q, target, reduction="none")`` (δ = 1) whose
+    gradient to each element is ``upstream``: torch's own backward kernel."""
+    return torch.ops.aten.smooth_l1_loss_backward(upstream, q, target, 0, 1.0)
+
+
+def _mse_backward(upstream: torch.Tensor, q: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The same for ``mse_loss``."""
+    return torch.ops.aten.mse_loss_backward(upstream, q, target, 0)
 
 
 class _PlainPair(torch.nn.Module):

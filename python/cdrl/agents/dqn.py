@@ -292,6 +292,7 @@ class DQN:
         self.updates = 0
         self._all_ready = False
         self._scale = torch.full((self.k, 1), 1.0, device=at) / config.batch_size
+        self._step = self._gradients
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
         self._next: tuple[np.ndarray, torch.Tensor, torch.Tensor] | None = None
         """The next observations :meth:`store` moved to the device, and their rows and active
@@ -374,8 +375,27 @@ class DQN:
             if self.ranges:  # every slot's range, after the row's own
                 blocks += (self.layout.row_len + 1,)
             obs, next_obs = relabel_slots(perm, (obs, blocks), (next_obs, blocks))
+        if self._all_ready:
+            scale = self._scale
+        else:
+            scale = ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size
+        loss, grads = self._step(obs, action, reward, next_obs, scale)
+        if not self._all_ready:
+            loss = loss * ready
+        self.optimizer.apply(grads)
+        self.updates += 1
+        if self.updates % cfg.target_update_every == 0:
+            soft_update(self.q_target, self.q, 1.0)
+        return {"losses/q": loss.detach()}
+
+    def _gradients(
+        self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor, scale: torch.Tensor
+    ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """The members' Huber losses ``(K,)`` on a minibatch against the TD target, and the
+        Q-network's gradients of their sum, each member's scaled by ``scale`` ``(K, 1)`` (1/B, or
+        0 for a member that holds no batch yet)."""
         target = self.td_target(reward, next_obs)
-        out, inputs = self.q.forward_keeping(obs)
+        out, tape = self.q.forward_keeping(obs)
         values = self._values(out)
         taken = action.unsqueeze(-1)
         error = values.gather(-1, taken).squeeze(-1) - target
@@ -387,19 +407,10 @@ class DQN:
         # is not ready), so the gradients are autograd's bit for bit (tests/test_population.py).
         clipped = error.clamp(-1.0, 1.0)
         loss = (clipped * (error - 0.5 * clipped)).mean(dim=1)
-        if self._all_ready:
-            scale = self._scale
-        else:
-            loss = loss * ready
-            scale = ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size
         grad = torch.zeros_like(values).scatter_(-1, taken, (clipped * scale).unsqueeze(-1))
         if self.dueling:
             grad = dueling_q_gradient(grad)
-        self.optimizer.apply(self.q.gradients(inputs, grad))
-        self.updates += 1
-        if self.updates % cfg.target_update_every == 0:
-            soft_update(self.q_target, self.q, 1.0)
-        return {"losses/q": loss.detach()}
+        return loss, self.q.gradients(tape, grad)
 
     @torch.no_grad()
     def td_target(self, reward: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:

@@ -1,15 +1,17 @@
 """The arithmetic of a trainer's networks: fp32, or bf16 matmuls where the CPU has them.
 
 A population's update is bound by its small matmuls (docs/benchmarks.md). With
-``precision = "bf16"`` every :class:`~cdrl.agents.batched.BatchedMLP` of the trainer multiplies
-in bf16 with fp32 accumulation (oneDNN's kernels) while its parameters, Adam's moments, the
-biases, the activations between layers, the losses and the replay stay fp32: mixed precision
-with fp32 master weights, the policy a checkpoint holds is fp32 and acts in fp32. Only a CPU
-with native bf16 instructions (AVX512_BF16, or AMX) runs bf16 faster than fp32; elsewhere the
-kernels emulate it, several times slower, so the option is refused there. On a GPU
-(``--device cuda``, ``agents.device``) the same products run in cuBLAS's bf16 kernels with fp32
-accumulation, which need compute capability 8.0 (Ampere) or newer: the option is refused on an
-older card, whatever the CPU.
+``precision = "bf16"`` every :class:`~cdrl.agents.batched.BatchedMLP` of the trainer runs its
+hidden layers in bf16 (oneDNN's kernels, which accumulate in fp32 and round each product to
+bf16: the input, the weights, the biases and the hidden activations in bf16, as autocast runs a
+linear layer) and its last layer in fp32, so the outputs a TD target or a sigmoid reads keep
+fp32's bits; the parameters, Adam's moments, the gradients handed to Adam, the losses and the
+replay stay fp32: mixed precision with fp32 master weights, and the policy a checkpoint holds is
+fp32 and acts in fp32. Only a CPU with native bf16 instructions (AVX512_BF16, or AMX) runs
+bf16 faster than fp32; elsewhere the kernels emulate it, several times slower, so the option
+is refused there. On a GPU (``--device cuda``, ``agents.device``) the same products run in
+cuBLAS's bf16 kernels, which need compute capability 8.0 (Ampere) or newer: the option is
+refused on an older card, whatever the CPU.
 """
 
 from __future__ import annotations
@@ -80,7 +82,7 @@ def precision_option() -> Any:
     once for every trainer that has it."""
     return option(
         "fp32",
-        "the networks' matmuls: fp32, or bf16 with fp32 weights and accumulation "
+        "the networks' hidden layers: fp32, or bf16 with fp32 weights and accumulation "
         "(CPUs with AVX512_BF16 or AMX, GPUs from Ampere on)",
         choices=PRECISIONS,
     )
@@ -93,6 +95,7 @@ class PrecisionOption:
     :func:`check_precision`)."""
 
     precision: str = precision_option()
-    """The networks' matmuls: ``fp32``, or ``bf16`` products with fp32 weights, moments and
-    accumulation where the CPU has native bf16 (with ``--device cuda``: where the GPU does,
-    compute capability 8.0 or newer). The shipped recipes' is fp32."""
+    """The networks' hidden layers: ``fp32``, or ``bf16`` (products, activations) with fp32
+    weights, moments, accumulation and output layers where the CPU has native bf16 (with
+    ``--device cuda``: where the GPU does, compute capability 8.0 or newer). The shipped
+    recipes' is fp32."""
