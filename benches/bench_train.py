@@ -8,12 +8,16 @@ same matmuls alone" (the host's rate for exactly those shapes) and their ratio i
 the update the matmuls could fill at the host's rate.
 
     python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn] [--precisions fp32 bf16]
-        [--devices cpu cuda]
+        [--devices cpu cuda] [--compile]
 
 Each configuration runs its trainer's default config (``num_envs`` envs per member,
 ``updates_per_step`` updates per vector step, the default batch) sampling from a full replay
 buffer of the default capacity, with torch's thread count as the trainer picks it. Medians of
 ``--repeats`` timings. The figures go to ``docs/benchmarks.md`` with the command.
+
+``--compile`` adds, after each CDRL-DDPG and CDRL-DQL row, the same with ``--compile``
+(``agents.compilation``), timed after its first update (which compiles, and whose seconds the
+last column reports for every row).
 
 ``--devices cuda`` times the trainers with ``--device cuda`` (``agents.device``: the radars on
 the CPU, the networks, replay and updates on the GPU), waiting for the GPU at the end of each
@@ -24,6 +28,7 @@ sees no GPU. The profile (``--profile``) is of the CPU side only.
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import time
 from typing import Any
@@ -116,6 +121,8 @@ def profile_update(agent: object, updates: int = 200, top: int = 12) -> str:
     return "\n".join(rows)
 
 
+#: The trainers whose update ``--compile`` compiles (``agents.compilation``).
+COMPILED = ("ddpg", "dqn")
 #: The gradient trainers benchmarked: config class and algorithm, by ``--algo`` name.
 TRAINERS: dict[str, tuple[Any, Any]] = {
     "ddpg": (ddpg.DDPGConfig, ddpg.DDPG),
@@ -125,10 +132,21 @@ TRAINERS: dict[str, tuple[Any, Any]] = {
 
 
 def bench(
-    algo: str, members: int, steps: int, repeats: int, precision: str = "fp32", profile: bool = False, device: str = "cpu"
+    algo: str,
+    members: int,
+    steps: int,
+    repeats: int,
+    precision: str = "fp32",
+    profile: bool = False,
+    device: str = "cpu",
+    compile: bool = False,
+    matmuls_of: dict[tuple, tuple[float, float, int]] | None = None,
 ) -> dict[str, Any]:
+    """One row. A compiled update (``compile``) is timed after its compile (reported apart) and
+    its matmuls are the eager update's of the same configuration, read from ``matmuls_of``
+    (which every eager row fills): recording them would run the compiled code eagerly."""
     config_class, algorithm = TRAINERS[algo]
-    config = config_class(precision=precision, device=device)
+    config = config_class(precision=precision, device=device, **({"compile": True} if compile else {}))
     config.validate()
     seeds = [member_seeds(s) for s in range(members)]
     torch.set_num_threads(1 if members < 4 else 2)
@@ -148,6 +166,12 @@ def bench(
     for t in agent.replay.data.values():
         t.fill_(0)
     agent.replay.size.fill_(agent.replay.capacity)
+    start = time.perf_counter()
+    agent.update()  # a compiled update compiles here
+    _sync(at)
+    first_update_s = time.perf_counter() - start
+    for _ in range(3):
+        agent.update()
     parts: dict[str, list[float]] = {"act": [], "env step": [], "store": [], "updates": []}
     for _ in range(repeats):
         t = dict.fromkeys(parts, 0.0)
@@ -172,7 +196,13 @@ def bench(
         for k, v in t.items():
             parts[k].append(v / steps)
     per_step = {k: statistics.median(v) for k, v in parts.items()}
-    flops, alone_s, matmuls = matmul_rate(agent)
+    key = (algo, members, precision, device)
+    if compile:
+        flops, alone_s, matmuls = (matmuls_of or {})[key]
+    else:
+        flops, alone_s, matmuls = matmul_rate(agent)
+        if matmuls_of is not None:
+            matmuls_of[key] = (flops, alone_s, matmuls)
     profiled = profile_update(agent) if profile else ""
     total = sum(per_step.values())
     bare = RadarVectorEnv(
@@ -197,6 +227,7 @@ def bench(
         "update_gflops": flops / (per_step["updates"] / config.updates_per_step) / 1e9,
         "alone_gflops": flops / alone_s / 1e9,
         "matmuls": matmuls,
+        "first_update_s": first_update_s,
         "profile": profiled,
     }
 
@@ -212,6 +243,9 @@ def main() -> None:
     )
     parser.add_argument("--profile", action="store_true", help="also print where each update's time goes (torch's profiler)")
     parser.add_argument(
+        "--compile", action="store_true", help="also time each ddpg and dqn row with --compile (after its compile)"
+    )
+    parser.add_argument(
         "--devices",
         nargs="+",
         choices=DEVICES,
@@ -224,25 +258,30 @@ def main() -> None:
         print("--devices cuda skipped: torch sees no CUDA device on this machine\n")
         devices.remove("cuda")
     print(
-        "| trainer | precision | device | members K | envs | env-steps/s (all members) | per member | one update (ms) "
+        "| trainer | precision | compiled | device | members K | envs | env-steps/s (all members) | per member | one update (ms) "
         "| act | env step | store | updates | bare env, same batch (env-steps/s) "
-        "| update GFLOP/s | the same matmuls alone (GFLOP/s) | share |"
+        "| update GFLOP/s | the same matmuls alone (GFLOP/s) | share | first update (s) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    matmuls_of: dict[tuple, tuple[float, float, int]] = {}
     profiles: list[tuple[str, str]] = []
+    compiles = (False, True) if args.compile else (False,)
     for algo in args.algos:
-        for k in args.members:
-            for precision in args.precisions:
-                for device in devices:
-                    r = bench(algo, k, args.steps, args.repeats, precision, args.profile, device)
-                    print(
-                        f"| {algo} | {precision} | {device} | {k} | {r['envs']:.0f} | {r['env_steps_per_s']:,.0f} | "
-                        f"{r['per_member_env_steps_per_s']:,.0f} | "
-                        f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
-                        f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} | "
-                        f"{r['update_gflops']:.1f} | {r['alone_gflops']:.1f} | {r['update_gflops'] / r['alone_gflops']:.0%} |"
-                    )
-                    profiles.append((f"{algo}, {precision}, {device}, K = {k}: {r['matmuls']} matmuls per update", r["profile"]))
+        for k, precision, device in itertools.product(args.members, args.precisions, devices):
+            for compile in compiles if algo in COMPILED else (False,):
+                r = bench(algo, k, args.steps, args.repeats, precision, args.profile, device, compile, matmuls_of)
+                compiled = "yes" if compile else "no"
+                print(
+                    f"| {algo} | {precision} | {compiled} | {device} | {k} | {r['envs']:.0f} | "
+                    f"{r['env_steps_per_s']:,.0f} | {r['per_member_env_steps_per_s']:,.0f} | "
+                    f"{r['update_ms']:.2f} | {r['act %']:.1f} % | {r['env step %']:.1f} % | {r['store %']:.1f} % | "
+                    f"{r['updates %']:.1f} % | {r['bare_env_steps_per_s']:,.0f} | "
+                    f"{r['update_gflops']:.1f} | {r['alone_gflops']:.1f} | {r['update_gflops'] / r['alone_gflops']:.0%} | "
+                    f"{r['first_update_s']:.2f} |",
+                    flush=True,
+                )
+                title = f"{algo}, {precision}, compiled {compiled}, {device}, K = {k}: {r['matmuls']} matmuls per update"
+                profiles.append((title, r["profile"]))
     for title, table in profiles if args.profile else ():
         print(f"\n{title}\n\n{table}")
 

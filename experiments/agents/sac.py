@@ -69,6 +69,8 @@ class SACConfig(DDPGConfig):
             raise ValueError("CDRL-SAC builds its own networks and has no bf16 path: precision must be fp32")
         if self.device != "cpu":
             raise ValueError("CDRL-SAC builds its own networks on the CPU and has no GPU path: device must be cpu")
+        if self.compile:
+            raise ValueError("CDRL-SAC's update runs through autograd and has no compiled path: compile must be false")
         if not self.initial_alpha > 0.0 or not self.alpha_lr > 0.0:
             raise ValueError(f"initial_alpha and alpha_lr must be positive, got {self.initial_alpha}, {self.alpha_lr}")
 

@@ -23,6 +23,7 @@ import torch.nn.functional as F
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
+from cdrl.agents.compilation import CompileOption, check_compile, compiled
 from cdrl.agents.device import DeviceOption, Transfer, check_device
 from cdrl.agents.networks import Actor, Critic, layer_sizes, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon, n_step_option
@@ -38,7 +39,7 @@ from cdrl.envs.spaces import observation_layout
 
 
 @dataclass
-class DDPGConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption):
+class DDPGConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption, CompileOption):
     """CDRL-DDPG hyperparameters; defaults are the paper's where it gives them. The first
     ``learning_starts`` env steps act at random, uniformly over the splits of T0 between the
     occupied slots and the scan."""
@@ -110,6 +111,7 @@ class DDPGConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption):
         super().validate()
         check_device(self.device)
         check_precision(self.precision, self.device)
+        check_compile(self.compile)
         check_horizon(self.n_step)
         if self.warm_start is not None and self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start must be None or one of {', '.join(WARM_STARTS)}, got {self.warm_start!r}")
@@ -236,7 +238,8 @@ class DDPG:
         self.window = NStepWindow(config.n_step, config.gamma) if config.n_step > 1 else None
         self.td_loss = F.smooth_l1_loss if config.huber_loss else F.mse_loss
         self._td_loss_backward = _huber_backward if config.huber_loss else _mse_backward
-        self._critic_step, self._actor_step = self._critic_gradients, self._actor_gradients
+        self._critic_step = compiled(self._critic_gradients, config.compile)
+        self._actor_step = compiled(self._actor_gradients, config.compile)
         self.updates = 0
         # Updates before the actor's first: critic_warmup env steps' worth of vector steps.
         self.actor_starts = config.critic_warmup // config.num_envs * config.updates_per_step

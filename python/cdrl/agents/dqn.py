@@ -22,6 +22,7 @@ import torch
 
 from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedLayerNormMLP, BatchedMLP, load_member_networks, member_networks
+from cdrl.agents.compilation import CompileOption, check_compile, compiled
 from cdrl.agents.device import DeviceOption, Transfer, check_device
 from cdrl.agents.networks import QNetwork, dueling_q_gradient, has_layer_norm, layer_sizes, q_values, soft_update
 from cdrl.agents.nstep import NStepOption, NStepWindow, check_horizon
@@ -43,7 +44,7 @@ RANGE_SCALE_M = 20_000.0
 
 
 @dataclass
-class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption):
+class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption, CompileOption):
     """CDRL-DQL hyperparameters; defaults are the paper's where it gives them."""
 
     scenario: str = "train_long"
@@ -109,6 +110,7 @@ class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption):
         super().validate()
         check_device(self.device)
         check_precision(self.precision, self.device)
+        check_compile(self.compile)
         check_track_fraction(self.max_track_fraction, self.fill_track_fraction)
         check_horizon(self.n_step)
         if self.final_lr is not None and not 0.0 <= self.final_lr <= self.lr:
@@ -292,7 +294,7 @@ class DQN:
         self.updates = 0
         self._all_ready = False
         self._scale = torch.full((self.k, 1), 1.0, device=at) / config.batch_size
-        self._step = self._gradients
+        self._step = compiled(self._gradients, config.compile)
         self._acted: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
         self._next: tuple[np.ndarray, torch.Tensor, torch.Tensor] | None = None
         """The next observations :meth:`store` moved to the device, and their rows and active

@@ -16,8 +16,9 @@ UNRECORDED = ("seed", "tensorboard")
 #: differs from its recipe in them is still its recipe's (:func:`departures`), and its command
 #: line names them as it was trained (:func:`command`). ``device``: a GPU runs the same fp32
 #: arithmetic in other kernels and draws from other streams, as a CPU run of another seed
-#: would (``precision``, which changes the arithmetic itself, is part of the recipe).
-WHERE_IT_RAN = ("device",)
+#: would; ``compile``: inductor's fused kernels run the same arithmetic up to rounding
+#: (``precision``, which changes the arithmetic itself, is part of the recipe).
+WHERE_IT_RAN = ("device", "compile")
 
 
 def config(recipe: Recipe) -> Any:
