@@ -162,9 +162,14 @@ def bench(
         agent.store(VectorStep(obs, a, r, nxt, info, env))
         obs = nxt
     # Sample from a full buffer, as late in training: random rows of a buffer of hundreds of MB
-    # miss the caches, which a nearly empty one would hide. Writing materialises every page.
+    # miss the caches, which a nearly empty one would hide. Writing materialises every page. The
+    # rows are the transitions just stored, repeated: a buffer of zeros timed the compiled bf16
+    # update of five members slower than the eager one, real rows faster (docs/benchmarks.md,
+    # 2026-12-25).
+    stored = max(1, int(agent.replay.size.min()))
     for t in agent.replay.data.values():
-        t.fill_(0)
+        reps = -(-t.shape[1] // stored)
+        t.copy_(t[:, :stored].repeat(1, reps, *([1] * (t.dim() - 2)))[:, : t.shape[1]])
     agent.replay.size.fill_(agent.replay.capacity)
     start = time.perf_counter()
     agent.update()  # a compiled update compiles here

@@ -70,8 +70,8 @@ class BatchedMLP(nn.Module):
         mixed precision with fp32 master weights, as autocast does it. The input is rounded to
         ``dtype`` once, each hidden layer's weights and bias are cast at every call (Adam moves
         them every step), the hidden activations stay in ``dtype``, and the last layer runs in
-        fp32 on them, so the output (a Q-value, an actor's pre-activation) keeps fp32's bits
-        where a TD target or a sigmoid reads them. ``None``: all fp32, bit for bit the plain
+        fp32 on them, so the output (a Q-value, an actor's pre-activation) is not rounded to
+        bf16 where a TD target or a sigmoid reads it. ``None``: all fp32, bit for bit the plain
         path. Returns the network."""
         self.compute_dtype = dtype
         return self

@@ -4,8 +4,8 @@ A population's update is bound by its small matmuls (docs/benchmarks.md). With
 ``precision = "bf16"`` every :class:`~cdrl.agents.batched.BatchedMLP` of the trainer runs its
 hidden layers in bf16 (oneDNN's kernels, which accumulate in fp32 and round each product to
 bf16: the input, the weights, the biases and the hidden activations in bf16, as autocast runs a
-linear layer) and its last layer in fp32, so the outputs a TD target or a sigmoid reads keep
-fp32's bits; the parameters, Adam's moments, the gradients handed to Adam, the losses and the
+linear layer) and its last layer in fp32, so the outputs a TD target or a sigmoid reads are not
+rounded to bf16; the parameters, Adam's moments, the gradients handed to Adam, the losses and the
 replay stay fp32: mixed precision with fp32 master weights, and the policy a checkpoint holds is
 fp32 and acts in fp32. Only a CPU with native bf16 instructions (AVX512_BF16, or AMX) runs
 bf16 faster than fp32; elsewhere the kernels emulate it, several times slower, so the option
