@@ -109,10 +109,11 @@ class BatchedMLP(nn.Module):
         parameters' (and as autograd would, bit for bit in fp32), without the parameters': a
         DDPG actor's step differentiates through the critic to its action."""
         _, g = self._backward(tape, grad_out, parameters=False)
-        return g
+        return g.float()
 
     def _backward(self, tape: Tape, g: torch.Tensor, parameters: bool) -> tuple[list[torch.Tensor], torch.Tensor]:
-        """The parameters' gradients (if ``parameters``; else none) and, if not, the input's."""
+        """The parameters' gradients (if ``parameters``; else none) and, if not, the input's (in
+        the input's dtype; with ``parameters`` the second item is not an input gradient)."""
         layers = len(self._layers)
         grads: list[torch.Tensor] = [g] * (2 * layers) if parameters else []
         with torch.no_grad():
@@ -125,7 +126,7 @@ class BatchedMLP(nn.Module):
                     g = torch.bmm(g, w.transpose(1, 2))
                 if i > 0:
                     g = torch.ops.aten.threshold_backward(g, x, 0.0).to(tape.inputs[i - 1].dtype)  # ReLU's, as autograd
-        return grads, g.float()
+        return grads, g
 
     def frozen(self) -> Callable[[torch.Tensor], torch.Tensor]:
         """The forward pass with the parameters captured as plain tensors, for inference: the

@@ -27,6 +27,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+import torch
+
 from cdrl.agents.options import option
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -48,8 +50,6 @@ def compiled(fn: F, enabled: bool) -> F:
     """``fn`` through ``torch.compile`` (one graph, static shapes) when ``enabled``; else ``fn``."""
     if not enabled:
         return fn
-    import torch
-
     return torch.compile(fn, fullgraph=True, dynamic=False)  # type: ignore[return-value]
 
 

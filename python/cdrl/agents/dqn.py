@@ -378,11 +378,9 @@ class DQN:
                 blocks += (self.layout.row_len + 1,)
             obs, next_obs = relabel_slots(perm, (obs, blocks), (next_obs, blocks))
         if self._all_ready:
-            scale = self._scale
-        else:
-            scale = ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size
-        loss, grads = self._step(obs, action, reward, next_obs, scale)
-        if not self._all_ready:
+            loss, grads = self._step(obs, action, reward, next_obs, self._scale)
+        else:  # the members without a batch yet step by 0, and report a loss of 0
+            loss, grads = self._step(obs, action, reward, next_obs, ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size)
             loss = loss * ready
         self.optimizer.apply(grads)
         self.updates += 1
