@@ -72,7 +72,10 @@ def choose(what: str, word: str, choices: Sequence[str]) -> str:
 def scenario_name(text: str) -> str:
     """A scenario as the loader wants it: a shipped scenario's name in any case (``Case1`` →
     ``case1``) or a ``.toml`` path, unchanged. A :class:`ValueError` (``unknown scenario ...``,
-    with the closest name) for anything else."""
+    with the closest name) for anything else. Names joined by ``+`` (a training mixture,
+    ``cdrl.envs.mixture``) are read part by part."""
+    if "+" in text:
+        return "+".join(scenario_name(part.strip()) for part in text.split("+"))
     if text.endswith(".toml"):
         return text
     for name in scenarios.NAMES:
@@ -87,8 +90,11 @@ def scenario_name(text: str) -> str:
 def is_test_scenario(text: str) -> bool:
     """Whether ``text`` (a name or a ``.toml`` path) is one of the frozen test episodes: the case
     files (``case1`` … ``case4``) and the dense cases (``dense_10`` … ``dense_30``), whose
-    results are the reported ones; an agent trained on one is tested on its training data."""
+    results are the reported ones; an agent trained on one is tested on its training data. A
+    mixture ``"a+b"`` is one where any part is."""
     tests = scenarios.TEST_SCENARIOS
+    if "+" in text:  # a mixture (cdrl.envs.mixture) is a test scenario where any part is
+        return any(is_test_scenario(part.strip()) for part in text.split("+"))
     if not text.endswith(".toml"):
         return text.lower() in tests
     # A path to a shipped test file is the same file under another name.

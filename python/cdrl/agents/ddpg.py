@@ -21,7 +21,6 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, actor_critic_state, load_actor_critic_state
 from cdrl.agents.compilation import CompileOption, check_compile, compiled
 from cdrl.agents.device import DeviceOption, Transfer, check_device
@@ -35,6 +34,7 @@ from cdrl.agents.scaling import Scaling
 from cdrl.agents.symmetry import relabel_slots
 from cdrl.agents.training import TrainConfig, VectorStep, population_trainer, transition_arrays
 from cdrl.agents.warm_start import WARM_STARTS, clone, demonstrations
+from cdrl.envs import mixture
 from cdrl.envs.spaces import observation_layout
 
 
@@ -214,7 +214,7 @@ class DDPG:
     loss_names: tuple[str, ...] = ("losses/critic", "losses/actor")
 
     def __init__(self, config: DDPGConfig, members: Sequence[MemberSeeds]) -> None:
-        scenario = scenarios.load(config.scenario)
+        scenario = mixture.shape_of(config.scenario)
         self.config, self.k = config, len(members)
         self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
         self.scaling = Scaling(self.n, self.t0)

@@ -66,8 +66,12 @@ class RunConfig:
     """The options every trainer's config has (its base class): a trainer changes a default by
     redeclaring the field with a plain default, and the option stays."""
 
-    scenario: str = option("train", "training scenario, a name or a .toml path (never a case file)")
-    """Training scenario (name or .toml path); never a case file."""
+    scenario: str = option(
+        "train", "training scenario, a name or a .toml path (never a case file); names joined by + train on a mixture"
+    )
+    """Training scenario (name or .toml path); never a case file. Names joined by ``+``
+    (``"train+train_mixed"``) train the centralized agents on a mixture, each member's envs split
+    equally among them (:mod:`cdrl.envs.mixture`)."""
     seed: int = option(0, "the seed of a single run, written to --out (--seeds: several)")
     """Base seed of a single run (several seeds name their own)."""
     num_envs: int = option(16, "envs per seed")

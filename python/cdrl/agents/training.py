@@ -39,6 +39,7 @@ from cdrl.agents.logging import RunLogger
 from cdrl.agents.options import RunConfig, option
 from cdrl.agents.population import MemberSeeds, member_seeds
 from cdrl.agents.scaling import Scaling
+from cdrl.envs import mixture
 from cdrl.envs.spaces import observation_layout
 from cdrl.envs.vector import RadarVectorEnv
 from cdrl.rollouts.loop import SLOT_METRICS, MetricSums, reported, run
@@ -83,7 +84,8 @@ class TrainConfig(RunConfig):
     """Slots per held-out evaluation episode."""
     eval_scenario: str | None = None
     """Scenario of the held-out evaluations (name or .toml path, the training scenario's number
-    of track slots); ``None``: the training scenario."""
+    of track slots); ``None``: the training scenario (of a mixture, its part with the most track
+    slots: ``cdrl.envs.mixture``)."""
     eval_seed: int = 10_000
     """Base seed of the held-out evaluation (the same episodes for every member and every
     evaluation, so rows compare; training streams are ``SeedSequence``-derived, never this)."""
@@ -310,15 +312,20 @@ class TrainingRun:
         self.config, self.algorithm = config, algorithm
         self.members = list(members)
         self.dirs = [Path(d) for d in dirs]
-        self.scenario = scenarios.load(config.scenario)
+        k, e = len(self.members), config.num_envs
+        kinds = {"observation": algorithm.observation, "action_space": algorithm.action_space}
+        self.env: RadarVectorEnv | mixture.MixtureVectorEnv
+        if mixture.is_mixture(config.scenario):  # the loop needs reset, step and λ of it, nothing more
+            self.env = mixture.MixtureVectorEnv(k * e, mixture.load_parts(config.scenario), groups=k, **kinds)
+        else:
+            self.env = RadarVectorEnv(k * e, scenarios.load(config.scenario), **kinds)
+        self.scenario = self.env.scenario
         self.eval_scenario = self.scenario if config.eval_scenario is None else scenarios.load(config.eval_scenario)
         if self.eval_scenario.max_tracks != self.scenario.max_tracks:
             raise ValueError(
                 f"eval_scenario {config.eval_scenario!r} has {self.eval_scenario.max_tracks} track slots; "
                 f"the training scenario {config.scenario!r} has {self.scenario.max_tracks}"
             )
-        k, e = len(self.members), config.num_envs
-        self.env = RadarVectorEnv(k * e, self.scenario, observation=algorithm.observation, action_space=algorithm.action_space)
         self.obs, _ = self.env.reset(seed=[m.env for m in self.members])
         self.env_steps, self.updates, self.wall_s = 0, 0, 0.0
         if resume:

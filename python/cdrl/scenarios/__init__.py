@@ -76,6 +76,11 @@ TEST_SCENARIOS: tuple[str, ...] = CASES + REFERENCE_CASES + DENSE_CASES + CROSSI
 
 def path_of(name: str) -> Path:
     """The file of a named scenario."""
+    if "+" in name:
+        raise ConfigError(
+            f"{name!r} is a mixture of scenarios (cdrl.envs.mixture), which only training steps, and only for "
+            "agents of the centralized observation; name one scenario here"
+        )
     if name not in NAMES:
         raise ConfigError(f"unknown scenario {name!r}; expected one of {', '.join(NAMES)} or a path to a .toml file")
     return _HERE / f"{name}.toml"
