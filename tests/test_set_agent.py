@@ -142,8 +142,8 @@ def test_trains_resumes_exports_and_acts_at_any_number_of_track_slots(tmp_path: 
     assert set(checkpoint.load(exported)["networks"]) == set(set_ddpg.ACTOR_PARTS)
 
 
-def test_the_cli_trains_it_on_the_mixed_density_scenario_by_default(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert set_ddpg.SetDDPGConfig().scenario == "train_mixed"
+def test_the_cli_trains_it_on_the_sparse_and_mixed_skies_by_default(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert set_ddpg.SetDDPGConfig().scenario == "train+train_mixed"
     assert "set-ddpg" in agents.train_configs()
     with pytest.raises(SystemExit):
         main(["train", "--algo", "set-ddpg", "--generations", "2", "--out", str(tmp_path / "x")])

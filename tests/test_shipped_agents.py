@@ -34,8 +34,9 @@ _cache: dict[tuple[str, str], MethodResults] = {}
 # unmeasured for 3 slots whose beam would point blind is lost, its target missed until the scan
 # re-confirms it), under which no seed's track cost runs away (the largest is 7.6e5 m²). CDRL-DQL
 # misses more targets than OA in four cases: its seeds still leave tracks unmeasured, now
-# losing them instead of keeping them at any cost. CDRL-SET's, retrained on 2026-12-25 without
-# the scan token (docs/training.md, "CDRL-SET's spread"), measured on that day.
+# losing them instead of keeping them at any cost. CDRL-SET's, retrained on 2026-12-25 on the
+# mixture of `train` and `train_mixed` (docs/training.md, "A mixture of the sparse and the mixed
+# sky"), measured on that day.
 NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_ea", "CDRL-DDPG", "case4"): "P(CDRL-DDPG > EA) = 0.40",
     ("beats_ea", "CDRL-DQL", "case1"): "P(CDRL-DQL > EA) = 0.80",
@@ -43,8 +44,9 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_ea", "CDRL-DQL", "case3_fast"): "P(CDRL-DQL > EA) = 0.80",
     ("beats_ea", "CDRL-DQL", "case3_slow"): "P(CDRL-DQL > EA) = 0.80",
     ("beats_ea", "CDRL-DQL", "case4"): "P(CDRL-DQL > EA) = 0.35",
-    ("beats_ea", "CDRL-SET", "case1"): "P(CDRL-SET > EA) = 0.80",
-    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.80",
+    ("beats_ea", "CDRL-SET", "case2"): "P(CDRL-SET > EA) = 0.75",
+    ("beats_ea", "CDRL-SET", "case3_fast"): "P(CDRL-SET > EA) = 0.80",
+    ("beats_ea", "CDRL-SET", "case4"): "P(CDRL-SET > EA) = 0.40",
     (
         "beats_da",
         "CDRL-DDPG",
@@ -63,25 +65,23 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     (
         "beats_da",
         "CDRL-SET",
-        "case4",
-    ): "CDRL-SET IQM -5.392e+04 [-5.448e+04, -5.388e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
+        "case2",
+    ): "CDRL-SET IQM -4.016e+04 [-4.059e+04, -3.955e+04] against DA -4.12e+04 [-4.149e+04, -4.027e+04]",
     (
         "beats_da",
         "CDRL-SET",
-        "dense_20",
-    ): "CDRL-SET IQM -7.471e+05 [-7.689e+05, -7.222e+05] against DA -7.693e+05 [-7.704e+05, -7.639e+05]",
+        "case4",
+    ): "CDRL-SET IQM -5.433e+04 [-5.478e+04, -5.403e+04] against DA -5.428e+04 [-5.43e+04, -5.427e+04]",
     (
         "beats_da",
         "CDRL-SET",
         "dense_30",
-    ): "CDRL-SET IQM -1.37e+06 [-1.421e+06, -1.319e+06] against DA -1.413e+06 [-1.435e+06, -1.384e+06]",
+    ): "CDRL-SET IQM -1.366e+06 [-1.409e+06, -1.316e+06] against DA -1.413e+06 [-1.435e+06, -1.384e+06]",
     ("comparable", "CDRL-DQL", "case1"): "CDRL-DQL IQM -1.785e+04 against CDRL-DDPG's -1.732e+04 (-3.0%)",
     ("comparable", "CDRL-DQL", "case2"): "CDRL-DQL IQM -4.017e+04 against CDRL-DDPG's -3.847e+04 (-4.4%)",
     ("comparable", "CDRL-DQL", "case3_fast"): "CDRL-DQL IQM -9492 against CDRL-DDPG's -7839 (-21.1%)",
     ("comparable", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -8876 against CDRL-DDPG's -7633 (-16.3%)",
     ("t_init", "CDRL-DQL", "case1"): "CDRL-DQL T_init 268 s against the fastest baseline's 136 s",
-    # It scans exactly what the baselines scan, (1 − Θmax) T0 whenever a track is held.
-    ("t_init", "CDRL-SET", "case1"): "CDRL-SET T_init 136 s against the fastest baseline's 136 s",
     (
         "no_shortcut",
         "CDRL-DQL",
@@ -120,19 +120,19 @@ NOT_REACHED: dict[tuple[str, str, str], str] = {
     ("beats_oa", "CDRL-DQL", "case3_fast"): "CDRL-DQL IQM -9492.23 [-11158.1, -8770.64] against OA -7577.92 [-7596.77, -7559.6]",
     ("beats_oa", "CDRL-DQL", "case3_slow"): "CDRL-DQL IQM -8876.38 [-10451, -8359.19] against OA -7362.64 [-7381.87, -7344.44]",
     ("beats_oa", "CDRL-DQL", "case4"): "CDRL-DQL IQM -55355.6 [-56529.5, -54317.3] against OA -53525 [-53538.5, -53517.7]",
-    ("beats_oa", "CDRL-SET", "case1"): "CDRL-SET IQM -17656.2 [-18112, -17479.2] against OA -17107.2 [-17178.3, -17033.5]",
-    ("beats_oa", "CDRL-SET", "case2"): "CDRL-SET IQM -39929.1 [-40245.4, -39618.4] against OA -38132 [-38313.6, -37482.3]",
-    ("beats_oa", "CDRL-SET", "case3_fast"): "CDRL-SET IQM -9216.67 [-10286.7, -8645.64] against OA -7577.92 [-7596.77, -7559.6]",
-    ("beats_oa", "CDRL-SET", "case3_slow"): "CDRL-SET IQM -9006.04 [-10193.2, -8288.11] against OA -7362.64 [-7381.87, -7344.44]",
-    ("beats_oa", "CDRL-SET", "case4"): "CDRL-SET IQM -53915.3 [-54479.2, -53878.3] against OA -53525 [-53538.5, -53517.7]",
-    ("beats_oa", "CDRL-SET", "dense_20"): "CDRL-SET IQM -747062 [-768932, -722208] against OA -683780 [-684789, -678948]",
+    ("beats_oa", "CEM-OA", "case3_fast"): "CEM-OA IQM -7564.4 [-7565.15, -7563.42] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CEM-OA", "case3_slow"): "CEM-OA IQM -7349.29 [-7349.88, -7348.4] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CDRL-SET", "case1"): "CDRL-SET IQM -17400 [-17496.3, -17319.3] against OA -17107.2 [-17178.3, -17033.5]",
+    ("beats_oa", "CDRL-SET", "case2"): "CDRL-SET IQM -40164.3 [-40590.7, -39551.4] against OA -38132 [-38313.6, -37482.3]",
+    ("beats_oa", "CDRL-SET", "case3_fast"): "CDRL-SET IQM -8985.47 [-10127.4, -8567.1] against OA -7577.92 [-7596.77, -7559.6]",
+    ("beats_oa", "CDRL-SET", "case3_slow"): "CDRL-SET IQM -8399.43 [-9409.71, -7931.11] against OA -7362.64 [-7381.87, -7344.44]",
+    ("beats_oa", "CDRL-SET", "case4"): "CDRL-SET IQM -54333.3 [-54781.8, -54035] against OA -53525 [-53538.5, -53517.7]",
+    ("beats_oa", "CDRL-SET", "dense_20"): "CDRL-SET IQM -725364 [-740958, -709222] against OA -683780 [-684789, -678948]",
     (
         "beats_oa",
         "CDRL-SET",
         "dense_30",
-    ): "CDRL-SET IQM -1.37008e+06 [-1.42109e+06, -1.31946e+06] against OA -1.2554e+06 [-1.27479e+06, -1.22931e+06]",
-    ("beats_oa", "CEM-OA", "case3_fast"): "CEM-OA IQM -7564.4 [-7565.15, -7563.42] against OA -7577.92 [-7596.77, -7559.6]",
-    ("beats_oa", "CEM-OA", "case3_slow"): "CEM-OA IQM -7349.29 [-7349.88, -7348.4] against OA -7362.64 [-7381.87, -7344.44]",
+    ): "CDRL-SET IQM -1.36578e+06 [-1.40894e+06, -1.31635e+06] against OA -1.2554e+06 [-1.27479e+06, -1.22931e+06]",
 }
 
 

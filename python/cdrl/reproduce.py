@@ -264,7 +264,7 @@ def report(
         sections += [
             "# Beyond the paper: more track slots (docs/model.md §10)\n\nThe agents trained for any number of "
             f"track slots and the baselines, on the dense cases, {episodes} episodes per seed (episode 0 the frozen "
-            "one). CDRL-SET was trained at N = 10 (`train_mixed`) and never saw 20 or 30 track slots.",
+            "one). CDRL-SET was trained at N = 5 and 10 (`train+train_mixed`) and never saw 20 or 30 track slots.",
             *(part.replace("## ", "### ", 1) for part in parts),
         ]
     if crossing:

@@ -54,7 +54,6 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from cdrl import scenarios
 from cdrl.agents.batched import Adam, BatchedMLP, load_member_networks, member_networks
 from cdrl.agents.device import DeviceOption, Transfer, check_device
 from cdrl.agents.networks import mlp, soft_update
@@ -64,6 +63,7 @@ from cdrl.agents.population import MemberGenerators, MemberSeeds, PopulationRepl
 from cdrl.agents.precision import PrecisionOption, check_precision, compute_dtype
 from cdrl.agents.scaling import Scaling
 from cdrl.agents.training import TrainConfig, VectorStep, population_trainer, transition_arrays
+from cdrl.envs import mixture
 from cdrl.envs.spaces import observation_layout
 
 ALGO = "set-ddpg"
@@ -82,13 +82,16 @@ CRITIC_PARTS = ("critic_embed", "critic_head")
 @dataclass
 class SetDDPGConfig(TrainConfig, PrecisionOption, DeviceOption):
     """CDRL-SET hyperparameters: :class:`~cdrl.agents.ddpg.DDPGConfig`'s where they mean the
-    same (learning rates, τ, batch, random warm-up, Huber loss); trained on ``train_mixed``
-    (docs/model.md §10): ten slots and skies from the paper's one target to twelve, so the
-    track count varies from 0 to 10 within and between episodes (``train_dense``, four targets
-    and more, generalised as well to 20 and 30 slots but not to the paper's sparse skies:
-    docs/training.md)."""
+    same (learning rates, τ, batch, random warm-up, Huber loss); trained on a mixture
+    (:mod:`cdrl.envs.mixture`) of ``train``, the paper's sparse five-slot sky, and
+    ``train_mixed`` (docs/model.md §10), ten slots and skies from one target to twelve, half
+    of every seed's envs on each, so the track count varies from 0 to 10 within and between
+    episodes (``train_dense``, four targets and more, generalised as well to 20 and 30 slots
+    but not to the paper's sparse skies; ``train_mixed`` alone, the recipe until 2026-12-25,
+    let the seeds spread on the sparse sky that ranks them as the paper's cases do:
+    docs/training.md, "A mixture of the sparse and the mixed sky")."""
 
-    scenario: str = "train_mixed"
+    scenario: str = "train+train_mixed"
     total_steps: int = 400_000
     """Env steps per member (the shipped seeds' recipe: about 10 minutes for five seeds on 2 cores)."""
     updates_per_step: int = 1
@@ -356,7 +359,7 @@ class SetDDPG:
     loss_names: tuple[str, ...] = ("losses/critic", "losses/actor")
 
     def __init__(self, config: SetDDPGConfig, members: Sequence[MemberSeeds]) -> None:
-        scenario = scenarios.load(config.scenario)
+        scenario = mixture.shape_of(config.scenario)
         self.config, self.k = config, len(members)
         self.n, self.t0 = scenario.max_tracks, scenario.revisit_interval_s
         self.scaling = Scaling(self.n, self.t0)
