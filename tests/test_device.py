@@ -19,11 +19,12 @@ from torch import nn
 
 import cdrl
 from cdrl import agents, pretrained
-from cdrl.agents import checkpoint, ddpg, device, dqn, precision, recipes, set_ddpg
+from cdrl.agents import checkpoint, ddpg, device, dqn, precision, recipes, set_ddpg, training
 from cdrl.agents.options import apply
 from cdrl.agents.population import MemberGenerators, member_seeds
 from cdrl.agents.training import VectorStep
 from cdrl.cli import _DEFAULT, build_parser, main
+from cdrl.envs import mixture
 
 TINY = {"total_steps": 1024, "num_envs": 8, "learning_starts": 256, "eval_every": 512, "eval_episodes": 1, "eval_slots": 30}
 #: The gradient trainers: module and config class, by ``--algo`` name.
@@ -212,9 +213,7 @@ def test_a_population_lives_on_its_device_and_its_checkpoint_on_the_cpu(algo: st
     module, config_class = TRAINERS[algo]
     config = config_class(**TINY, device=at, n_step=2) if algo != "set-ddpg" else config_class(**TINY, device=at)
     algorithm = ALGORITHMS[algo](config, [member_seeds(0), member_seeds(1)])
-    env = cdrl.RadarVectorEnv(
-        2 * config.num_envs, config.scenario, observation=algorithm.observation, action_space=algorithm.action_space
-    )
+    env = training.training_env(config.scenario, 2 * config.num_envs, 2, algorithm.observation, algorithm.action_space)
     obs, _ = env.reset(seed=[0, 1])
     for step in range(40):
         actions = algorithm.act(obs, 10**9 if step > 20 else 0, env)
@@ -235,7 +234,7 @@ def test_a_population_lives_on_its_device_and_its_checkpoint_on_the_cpu(algo: st
     assert tensors and all(t.device.type == "cpu" for t in tensors)
     policy = agents.load(path)
     spaces = {"observation": policy.observation, "action_space": getattr(policy, "action_space", "seconds")}
-    eval_env = cdrl.RadarVectorEnv(2, config.scenario, seed=3, **spaces)
+    eval_env = cdrl.RadarVectorEnv(2, mixture.shape_of(config.scenario), seed=3, **spaces)
     obs, _ = eval_env.reset(seed=3)
     for _ in range(5):
         obs, *_ = eval_env.step(policy.act(obs, eval_env))
@@ -291,7 +290,7 @@ def test_a_cuda_population_trains_finite_and_ships_a_cpu_checkpoint(algo: str, t
             assert all(math.isfinite(float(v)) for k, v in row.items() if k.startswith(("losses/", "eval_"))), row
         policy = agents.load(path)
         spaces = {"observation": policy.observation, "action_space": getattr(policy, "action_space", "seconds")}
-        env = cdrl.RadarVectorEnv(2, config_class().scenario, seed=1, **spaces)
+        env = cdrl.RadarVectorEnv(2, mixture.shape_of(config_class().scenario), seed=1, **spaces)
         obs, _ = env.reset(seed=1)
         for _ in range(5):
             actions = policy.act(obs, env)

@@ -29,6 +29,7 @@ from typing import Any
 from cdrl.agents import checkpoint, trainers
 from cdrl.agents.population import parse_seeds
 from cdrl.agents.training import member_dirs
+from cdrl.envs import mixture
 
 
 def _ray() -> Any:
@@ -165,13 +166,14 @@ def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: st
         trial_dir = Path(tune.get_context().get_trial_dir())
         paths = trainer.train(cfg, trial_dir, seeds=seeds, progress=False)
         policies = [agents.load(p) for p in paths]
-        runs = evaluate_members(
-            policies, cfg.scenario, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False
-        )
-        scores = [r.per_episode["utility"] for r in runs]
         import numpy as np
 
-        tune.report({"utility_iqm": statistics.iqm(np.stack(scores)).mean})
+        # Every seed's held-out episodes on each scenario it trained on (a mixture's parts alike).
+        scores = []
+        for part in mixture.parts_of(cfg.scenario):
+            runs = evaluate_members(policies, part, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False)
+            scores.append(np.stack([r.per_episode["utility"] for r in runs]))
+        tune.report({"utility_iqm": statistics.iqm(np.concatenate(scores, axis=1)).mean})
 
     search_alg = None
     if search["algorithm"] == "optuna":

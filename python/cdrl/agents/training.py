@@ -153,10 +153,10 @@ class Algorithm(Protocol):
     loss_names: tuple[str, ...]
     """The keys :meth:`update` returns (logged as columns from the first row on)."""
 
-    def act(self, obs: np.ndarray, env_steps: int, env: RadarVectorEnv) -> np.ndarray:
+    def act(self, obs: np.ndarray, env_steps: int, env: Any) -> np.ndarray:
         """Actions for all ``K × num_envs`` envs of ``env`` (member-major), exploring. ``env``
-        is there for what the radar knows beyond the observation (its buffers, a baseline's
-        dwells); the paper's agents read only ``obs``."""
+        (:func:`training_env`'s) is there for what the radar knows beyond the observation (its
+        buffers, a baseline's dwells); the paper's agents read only ``obs``."""
         ...
 
     def store(self, step: VectorStep) -> None:
@@ -200,6 +200,19 @@ def held_out_evaluation(
     sums = MetricSums(members * episodes, reduce=lambda v: v.reshape(members, episodes).mean(axis=1))
     run(algorithm.greedy, env, obs, slots, observers=(sums,))
     return {f"eval_{reported(m)}": v for m, v in sums.means().items()}
+
+
+def training_env(
+    scenario: str, num_envs: int, groups: int, observation: str, action_space: str
+) -> RadarVectorEnv | mixture.MixtureVectorEnv:
+    """The env a population of ``groups`` members trains on, ``num_envs`` envs member-major: a
+    :class:`~cdrl.envs.vector.RadarVectorEnv` of ``scenario``, or for a mixture (names joined
+    by ``+``) a :class:`~cdrl.envs.mixture.MixtureVectorEnv` of its parts (the loop needs
+    reset, step and λ of it, nothing more)."""
+    if mixture.is_mixture(scenario):
+        parts = mixture.load_parts(scenario)
+        return mixture.MixtureVectorEnv(num_envs, parts, groups=groups, observation=observation, action_space=action_space)
+    return RadarVectorEnv(num_envs, scenarios.load(scenario), observation=observation, action_space=action_space)
 
 
 def linear_schedule(start: float, end: float, fraction: float, progress: float) -> float:
@@ -313,12 +326,7 @@ class TrainingRun:
         self.members = list(members)
         self.dirs = [Path(d) for d in dirs]
         k, e = len(self.members), config.num_envs
-        kinds = {"observation": algorithm.observation, "action_space": algorithm.action_space}
-        self.env: RadarVectorEnv | mixture.MixtureVectorEnv
-        if mixture.is_mixture(config.scenario):  # the loop needs reset, step and λ of it, nothing more
-            self.env = mixture.MixtureVectorEnv(k * e, mixture.load_parts(config.scenario), groups=k, **kinds)
-        else:
-            self.env = RadarVectorEnv(k * e, scenarios.load(config.scenario), **kinds)
+        self.env = training_env(config.scenario, k * e, k, algorithm.observation, algorithm.action_space)
         self.scenario = self.env.scenario
         self.eval_scenario = self.scenario if config.eval_scenario is None else scenarios.load(config.eval_scenario)
         if self.eval_scenario.max_tracks != self.scenario.max_tracks:
