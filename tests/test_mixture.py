@@ -107,6 +107,8 @@ def test_what_a_mixture_refuses(tmp_path: Path) -> None:
         env.step(np.zeros((8, 5)))
     with pytest.raises(ValueError, match="needs 2 seeds"):
         env.reset(seed=[1, 2, 3])
+    # One seed, a Python or a NumPy integer, seeds every group alike.
+    np.testing.assert_array_equal(env.reset(seed=np.int64(7))[0], env.reset(seed=[7, 7])[0])
     # Everything but training names one scenario, and says why a mixture is refused there.
     with pytest.raises(ConfigError, match="mixture of scenarios"):
         scenarios.load("train+train_mixed")
