@@ -74,8 +74,8 @@ def scenario_name(text: str) -> str:
     ``case1``) or a ``.toml`` path, unchanged. A :class:`ValueError` (``unknown scenario ...``,
     with the closest name) for anything else. Names joined by ``+`` (a training mixture,
     ``cdrl.envs.mixture``) are read part by part."""
-    if "+" in text:
-        return "+".join(scenario_name(part.strip()) for part in text.split("+"))
+    if scenarios.MIXTURE_SEPARATOR in text:
+        return scenarios.MIXTURE_SEPARATOR.join(scenario_name(part) for part in scenarios.parts_of(text))
     if text.endswith(".toml"):
         return text
     for name in scenarios.NAMES:
@@ -93,8 +93,8 @@ def is_test_scenario(text: str) -> bool:
     results are the reported ones; an agent trained on one is tested on its training data. A
     mixture ``"a+b"`` is one where any part is."""
     tests = scenarios.TEST_SCENARIOS
-    if "+" in text:  # a mixture (cdrl.envs.mixture) is a test scenario where any part is
-        return any(is_test_scenario(part.strip()) for part in text.split("+"))
+    if scenarios.MIXTURE_SEPARATOR in text:  # a mixture (cdrl.envs.mixture) is one where any part is
+        return any(is_test_scenario(part) for part in scenarios.parts_of(text))
     if not text.endswith(".toml"):
         return text.lower() in tests
     # A path to a shipped test file is the same file under another name.

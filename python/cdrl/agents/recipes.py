@@ -8,7 +8,6 @@ from typing import Any
 
 from cdrl import scenarios
 from cdrl.agents import train_options, trainers
-from cdrl.envs import mixture
 from cdrl.pretrained import Recipe
 
 #: Config fields that do not change what is learned (a command line leaves them out).
@@ -31,7 +30,7 @@ def trains_dense(recipe: Recipe) -> bool:
     """Whether the recipe trains on a dense scenario (docs/model.md §10): its agent is meant for
     any number of track slots, and the dense cases are among its tests; a mixture does where any
     part is dense."""
-    return any(part in scenarios.DENSE_NAMES for part in mixture.parts_of(str(config(recipe).scenario)))
+    return any(part in scenarios.DENSE_NAMES for part in scenarios.parts_of(str(config(recipe).scenario)))
 
 
 def train(recipe: Recipe, out: Path, seeds: list[int]) -> list[Path]:

@@ -26,10 +26,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from cdrl import scenarios
 from cdrl.agents import checkpoint, trainers
 from cdrl.agents.population import parse_seeds
 from cdrl.agents.training import member_dirs
-from cdrl.envs import mixture
 
 
 def _ray() -> Any:
@@ -170,7 +170,7 @@ def tune_hyperparameters(algo: str, config: Any, space_file: str | Path, out: st
 
         # Every seed's held-out episodes on each scenario it trained on (a mixture's parts alike).
         scores = []
-        for part in mixture.parts_of(cfg.scenario):
+        for part in scenarios.parts_of(cfg.scenario):
             runs = evaluate_members(policies, part, episodes=episodes, seed=cfg.eval_seed, record_series=False, progress=False)
             scores.append(np.stack([r.per_episode["utility"] for r in runs]))
         tune.report({"utility_iqm": statistics.iqm(np.concatenate(scores, axis=1)).mean})

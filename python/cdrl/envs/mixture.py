@@ -33,27 +33,15 @@ from cdrl import scenarios
 from cdrl._core import Scenario
 from cdrl.envs.spaces import canonical_observation, observation_layout
 from cdrl.envs.vector import RadarVectorEnv, seed_value
+from cdrl.scenarios import MIXTURE_SEPARATOR, parts_of
 
-#: What joins the parts' names in a mixture's name.
-SEPARATOR = "+"
 #: Per-slot infos whose padding is −1 ("no confirmation here"); every other one pads with 0.
 PAD_MINUS_ONE = ("confirmed_target_id", "confirmed_initiation_slots")
 
 
-def parts_of(name: str) -> tuple[str, ...]:
-    """The scenarios of a training scenario's name: ``"train+train_mixed"`` → both, a plain
-    name or path → itself. ``ValueError`` for an empty part or a part named twice."""
-    parts = tuple(p.strip() for p in str(name).split(SEPARATOR))
-    if any(not p for p in parts):
-        raise ValueError(f"scenario mixture {name!r} has an empty part; write it as e.g. 'train+train_mixed'")
-    if len(set(parts)) != len(parts):
-        raise ValueError(f"scenario mixture {name!r} names a scenario twice")
-    return parts
-
-
 def is_mixture(name: Any) -> bool:
     """Whether ``name`` names a mixture of scenarios (two or more parts)."""
-    return isinstance(name, str) and SEPARATOR in name
+    return isinstance(name, str) and MIXTURE_SEPARATOR in name
 
 
 def part_seed(seed: int, part: int) -> int:
@@ -122,16 +110,21 @@ class MixtureVectorEnv:
             np.array([g * per_group + p * per_part + j for g in range(groups) for j in range(per_part)])
             for p in range(len(parts))
         ]
-        n = self.scenario.max_tracks
-        self._layout = observation_layout("centralized", n)
-        self._part_layouts = [observation_layout("centralized", s.max_tracks) for s in parts]
+        self._layout = observation_layout("centralized", self.scenario.max_tracks)
+        # Each part's observation segments and where they go in the mixture's row, once.
+        self._copies = [
+            [
+                (slice(start, start + length), slice(self._layout[name].start, self._layout[name].start + length))
+                for name, start, length in observation_layout("centralized", s.max_tracks).segments
+            ]
+            for s in parts
+        ]
 
     def _pad(self, obs: Sequence[np.ndarray]) -> np.ndarray:
         out = np.zeros((self.num_envs, self._layout.row_len))
-        for rows, part, layout in zip(self.rows, obs, self._part_layouts, strict=True):
-            for name, start, length in layout.segments:
-                dst = self._layout[name].start
-                out[rows, dst : dst + length] = part[:, start : start + length]
+        for rows, part, copies in zip(self.rows, obs, self._copies, strict=True):
+            for src, dst in copies:
+                out[rows, dst] = part[:, src]
         return out
 
     def _merge(self, values: Sequence[np.ndarray], key: str = "") -> np.ndarray:

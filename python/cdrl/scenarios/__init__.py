@@ -27,6 +27,7 @@ __all__ = [
     "DEFAULT_TRACK_FRACTION",
     "DENSE_CASES",
     "DENSE_NAMES",
+    "MIXTURE_SEPARATOR",
     "NAMES",
     "PAPER_NAMES",
     "REFERENCE_CASES",
@@ -37,6 +38,7 @@ __all__ = [
     "dense_training",
     "field_reference",
     "load",
+    "parts_of",
     "path_of",
     "sections",
 ]
@@ -74,9 +76,25 @@ DEFAULT_TRACK_FRACTION = 0.9
 TEST_SCENARIOS: tuple[str, ...] = CASES + REFERENCE_CASES + DENSE_CASES + CROSSING_CASES
 
 
+#: What joins the scenarios of a training mixture's name (``"train+train_mixed"``,
+#: ``cdrl.envs.mixture``).
+MIXTURE_SEPARATOR = "+"
+
+
+def parts_of(name: str) -> tuple[str, ...]:
+    """The scenarios of a training scenario's name: ``"train+train_mixed"`` → both, a plain
+    name or path → itself. ``ValueError`` for an empty part or a part named twice."""
+    parts = tuple(p.strip() for p in str(name).split(MIXTURE_SEPARATOR))
+    if any(not p for p in parts):
+        raise ValueError(f"scenario mixture {name!r} has an empty part; write it as e.g. 'train+train_mixed'")
+    if len(set(parts)) != len(parts):
+        raise ValueError(f"scenario mixture {name!r} names a scenario twice")
+    return parts
+
+
 def path_of(name: str) -> Path:
     """The file of a named scenario."""
-    if "+" in name:
+    if MIXTURE_SEPARATOR in name:
         raise ConfigError(
             f"{name!r} is a mixture of scenarios (cdrl.envs.mixture), which only training steps, and only for "
             "agents of the centralized observation; name one scenario here"
