@@ -142,3 +142,21 @@ def test_cdrl_set_trains_on_a_mixture_and_acts_on_each_part(tmp_path: Path) -> N
         obs, _ = env.reset(seed=0)
         dwell = policy.act(obs)
         assert dwell.shape == (4, env.scenario.max_tracks) and np.isfinite(dwell).all()
+
+
+def test_the_cli_refuses_a_mixture_where_it_cannot_run_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from cdrl.cli import main
+
+    refusals = {
+        ("train", "--algo", "set-ddpg", "--scenario", "train+case1"): "is a test case",
+        ("train", "--algo", "dqn", "--scenario", "train+train_mixed"): "mixture of scenarios",
+        ("evaluate", "--policy", "ea", "--scenario", "train+train_mixed", "--episodes", "1"): "mixture of scenarios",
+        ("train", "--algo", "set-ddpg", "--scenario", "train+train_mixd"): "did you mean 'train_mixed'",
+    }
+    for argv, message in refusals.items():
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exit_info:
+            main([*argv, "--out", str(tmp_path / "out")])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and "Traceback" not in err and err.count("\n") == 1, err
+        assert message in err, err
