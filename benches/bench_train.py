@@ -41,8 +41,7 @@ from cdrl.agents import ddpg, dqn, set_ddpg
 from cdrl.agents.device import DEVICES
 from cdrl.agents.population import member_seeds
 from cdrl.agents.precision import PRECISIONS
-from cdrl.agents.training import VectorStep
-from cdrl.envs.vector import RadarVectorEnv
+from cdrl.agents.training import VectorStep, training_env
 
 _MATMULS = {
     torch.ops.aten.mm.default,
@@ -152,9 +151,8 @@ def bench(
     torch.set_num_threads(1 if members < 4 else 2)
     agent = algorithm(config, seeds)
     at = agent.transfer.device
-    env = RadarVectorEnv(
-        members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
-    )
+    # The trainer's own env (a mixture for CDRL-SET's recipe), as the training loop builds it.
+    env = training_env(config.scenario, members * config.num_envs, members, agent.observation, agent.action_space)
     obs, _ = env.reset(seed=[m.env for m in seeds])
     for _ in range(400):  # fill the replay buffers past a batch
         a = agent.act(obs, 0, env)
@@ -210,12 +208,10 @@ def bench(
             matmuls_of[key] = (flops, alone_s, matmuls)
     profiled = profile_update(agent) if profile else ""
     total = sum(per_step.values())
-    bare = RadarVectorEnv(
-        members * config.num_envs, config.scenario, observation=agent.observation, action_space=agent.action_space
-    )
+    bare = training_env(config.scenario, members * config.num_envs, members, agent.observation, agent.action_space)
     bare.reset(seed=0)
     rng = np.random.default_rng(0)
-    shape = bare.action_space.shape
+    shape = (bare.num_envs, bare.scenario.max_tracks)  # one dwell (s) or level per track slot
     # Random dwells as in benches/bench_vec_env.py: uniform on [0, 0.5] s, or levels 0-2.
     draws = [rng.integers(0, 3, shape) if agent.observation == "per_target" else rng.uniform(0, 0.5, shape) for _ in range(16)]
     start = time.perf_counter()

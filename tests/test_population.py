@@ -12,7 +12,7 @@ import torch
 import cdrl
 from cdrl import agents
 from cdrl.agents import checkpoint, ddpg, dqn
-from cdrl.agents.batched import Adam, BatchedMLP
+from cdrl.agents.batched import Adam, BatchedMLP, parameters_in_order
 from cdrl.agents.networks import dueling_q, dueling_q_gradient, mlp
 from cdrl.agents.population import MemberGenerators, PopulationReplay, member_seeds, parse_seeds
 from cdrl.agents.training import TrainingRun
@@ -47,6 +47,27 @@ def test_batched_mlp_matches_plain_mlps_forward_backward_and_adam() -> None:
     named = dict(plain[1].named_parameters())
     for name, value in saved["exp_avg"].items():
         torch.testing.assert_close(value, plain_opts[1].state[named[name]]["exp_avg"], rtol=1e-5, atol=1e-7)
+
+
+def test_adam_reads_a_transposed_gradient_as_the_same_values() -> None:
+    """torch's fused Adam kernel reads a gradient's memory in its parameter's order, so a
+    transposed gradient (what autograd returns for a weight used transposed) must give the
+    step of its contiguous copy, not of its memory read wrongly."""
+    steps = []
+    for layout in ("contiguous", "transposed"):
+        torch.manual_seed(2)
+        net = BatchedMLP((4, 6, 3), 2)
+        with torch.no_grad():
+            for p in net.parameters():
+                p.copy_(torch.randn_like(p))
+        opt = Adam([net], 1e-2)
+        grads = [torch.randn(p.shape, generator=torch.Generator().manual_seed(i)) for i, p in enumerate(parameters_in_order(net))]
+        if layout == "transposed":
+            grads = [g.transpose(1, 2).contiguous().transpose(1, 2) for g in grads]
+            assert not grads[0].is_contiguous()
+        opt.apply(grads)
+        steps.append([p.detach().clone() for p in parameters_in_order(net)])
+    assert all(torch.equal(a, b) for a, b in zip(*steps, strict=True))
 
 
 @pytest.mark.parametrize(("sizes", "members", "batch"), [((12, 64, 64, 11), 1, 32), ((7, 16, 5, 3), 3, 48)])

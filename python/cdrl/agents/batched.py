@@ -381,7 +381,10 @@ class Adam:
             self.step_count.add_(1.0)
             torch._fused_adam_(
                 self.params,
-                grads,
+                # The kernel reads each gradient's memory in its parameter's order: a transposed
+                # gradient (one autograd returns for a weight used transposed) would be read
+                # wrongly without an error. Contiguous ones pass through as they are.
+                [g.contiguous() for g in grads],
                 self.exp_avg,
                 self.exp_avg_sq,
                 [],
