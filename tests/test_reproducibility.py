@@ -63,6 +63,17 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     worse = method("fresh", -112.0 + rng.normal(0, 0.1, (5, episodes)), seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, worse, ea, da).failures
     assert any(f.startswith("beats DA: shipped True, fresh False") for f in fails), fails
+    # ... with the margins the verdict thresholds: the shipped interval ~10 above DA's, the fresh ~2 below.
+    [da_failure] = [f for f in fails if f.startswith("beats DA")]
+    shipped_margin, fresh_margin = (
+        float(v) for v in da_failure.split("(IQM low − DA's IQM high ")[1].split(", needs")[0].split(" / ")
+    )
+    assert shipped_margin == pytest.approx(10.0, abs=0.3) and fresh_margin == pytest.approx(-2.0, abs=0.3), da_failure
+    assert da_failure.endswith("needs > 0)")
+    # A fresh population at EA's level half the time: the EA verdict flips, and its P shows it.
+    half = np.where(np.arange(episodes) % 2 == 0, -130.0, -100.0)[None, :] + rng.normal(0, 0.1, (5, episodes))
+    fails = reproducibility.CaseCheck("case2", shipped, method("fresh", half, seeds=[5, 6, 7, 8, 9]), ea, da).failures
+    assert any(f.startswith("beats EA: shipped True, fresh False (P(X > EA) 1.00 / 0.50, needs ≥ 0.9)") for f in fails), fails
     costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures
     assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]
@@ -81,6 +92,10 @@ def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:
     assert [c["case"] for c in record["cases"]] == list(CASES)
     assert all(isinstance(c["failures"], list) and set(c["verdicts_fresh"]) == {"EA", "DA"} for c in record["cases"])
     assert all(set(c["iqm_gap_interval"]) == {"mean", "low", "high"} for c in record["cases"])
+    assert all(0.0 <= c["verdict_statistics_fresh"]["EA"] <= 1.0 for c in record["cases"])
+    assert all(
+        c["verdicts_fresh"]["DA"] == (c["verdict_statistics_fresh"]["DA"] > 0) for c in record["cases"]
+    )  # the verdict is its statistic's threshold
     assert md.read_text().count("\n| Case") == len(CASES)
     # The same seeds on both sides are refused: fresh seeds must be new ones.
     with pytest.raises(ValueError, match="shipped seeds"):

@@ -122,15 +122,27 @@ def beats_ea(x: MethodResults, ea: MethodResults) -> bool:
     return prob_improvement(x, ea) >= BEATS_EA_PROBABILITY - 1e-9
 
 
+def da_margin(x: MethodResults, da: MethodResults) -> float:
+    """How far x's utility IQM interval lies above DA's: its low end minus DA's high end
+    (positive: wholly above)."""
+    return x.utility_iqm().low - da.utility_iqm().high
+
+
 def beats_da(x: MethodResults, da: MethodResults) -> bool:
     """Finding 1 against DA: x's utility IQM interval lies wholly above DA's."""
-    return x.utility_iqm().low > da.utility_iqm().high
+    return da_margin(x, da) > 0
 
 
 def verdicts(x: MethodResults, ea: MethodResults, da: MethodResults) -> dict[str, bool]:
     """Whether ``x`` beats EA and DA by finding 1's tests (the paper claims DA only in Cases
     II and IV; the verdict is reported in every case)."""
     return {"EA": beats_ea(x, ea), "DA": beats_da(x, da)}
+
+
+def verdict_statistics(x: MethodResults, ea: MethodResults, da: MethodResults) -> dict[str, float]:
+    """The numbers :func:`verdicts` thresholds, so a verdict at its threshold shows as one:
+    P(x > EA) (against :data:`BEATS_EA_PROBABILITY`) and :func:`da_margin` (against 0)."""
+    return {"EA": prob_improvement(x, ea), "DA": da_margin(x, da)}
 
 
 def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[str, Any]]:

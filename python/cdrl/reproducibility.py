@@ -28,7 +28,7 @@ from cdrl import agents, files, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import Policy
-from cdrl.reporting import TITLES, MethodResults, verdicts
+from cdrl.reporting import BEATS_EA_PROBABILITY, TITLES, MethodResults, verdict_statistics, verdicts
 from cdrl.reproduce import evaluate_methods
 from cdrl.scenarios import CASES
 
@@ -72,6 +72,9 @@ class CaseCheck:
     def verdicts(self, which: MethodResults) -> dict[str, bool]:
         return verdicts(which, self.ea, self.da)
 
+    def verdict_statistics(self, which: MethodResults) -> dict[str, float]:
+        return verdict_statistics(which, self.ea, self.da)
+
     @cached_property
     def failures(self) -> list[str]:
         """What this case breaks of the standard (empty: it holds); computed once (a report,
@@ -80,9 +83,14 @@ class CaseCheck:
         if abs(self.iqm_gap) > IQM_TOLERANCE:
             out.append(f"IQM {self.iqm_gap:+.1%} from the shipped seeds' (tolerance ±{IQM_TOLERANCE:.0%})")
         shipped, fresh = self.verdicts(self.shipped), self.verdicts(self.fresh)
+        s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
         for rule in shipped:
             if shipped[rule] != fresh[rule]:
-                out.append(f"beats {rule}: shipped {shipped[rule]}, fresh {fresh[rule]}")
+                out.append(
+                    f"beats {rule}: shipped {shipped[rule]}, fresh {fresh[rule]} "
+                    f"({STATISTIC_OF[rule]} {_statistic(rule, s_stat[rule])} / {_statistic(rule, f_stat[rule])}, "
+                    f"needs {THRESHOLD_OF[rule]})"
+                )
         if (cost := self.fresh.max_track_cost()) > TRACK_COST_BOUND_M2:
             out.append(f"a track cost {cost:.3g} m² (bound {TRACK_COST_BOUND_M2:.0e})")
         return out
@@ -96,6 +104,8 @@ class CaseCheck:
             "iqm_gap_interval": self.gap_interval.as_dict(),
             "verdicts_shipped": self.verdicts(self.shipped),
             "verdicts_fresh": self.verdicts(self.fresh),
+            "verdict_statistics_shipped": self.verdict_statistics(self.shipped),
+            "verdict_statistics_fresh": self.verdict_statistics(self.fresh),
             "worst_episode_utility": {
                 "shipped": self.shipped.worst_episode_utility(),
                 "fresh": self.fresh.worst_episode_utility(),
@@ -165,16 +175,22 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
         f"no track cost above {TRACK_COST_BOUND_M2:.0e} m². The gap's interval resamples each "
         "population's seeds within every episode: one that holds 0 is a gap the seeds cannot tell from noise.",
         "",
-        "| case | IQM shipped | IQM fresh | gap [95 %] | beats EA (shipped / fresh) | beats DA (shipped / fresh) "
-        "| worst episode (fresh) | max track cost (fresh, m²) | holds |",
+        f"| case | IQM shipped | IQM fresh | gap [95 %] | beats EA: {STATISTIC_OF['EA']} {THRESHOLD_OF['EA']} (shipped / fresh) "
+        f"| beats DA: {STATISTIC_OF['DA']} {THRESHOLD_OF['DA']} (shipped / fresh) | worst episode (fresh) "
+        "| max track cost (fresh, m²) | holds |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in checks:
         s, f = c.verdicts(c.shipped), c.verdicts(c.fresh)
+        s_stat, f_stat = c.verdict_statistics(c.shipped), c.verdict_statistics(c.fresh)
+        cells = {
+            rule: f"{_yes(s[rule])} {_statistic(rule, s_stat[rule])} / {_yes(f[rule])} {_statistic(rule, f_stat[rule])}"
+            for rule in ("EA", "DA")
+        }
         fails = c.failures
         lines.append(
             f"| {TITLES.get(c.case, c.case)} | {c.shipped.utility_iqm():.4g} | {c.fresh.utility_iqm():.4g} | {_gap(c)} "
-            f"| {_yes(s['EA'])} / {_yes(f['EA'])} | {_yes(s['DA'])} / {_yes(f['DA'])} | {c.fresh.worst_episode_utility():.4g} "
+            f"| {cells['EA']} | {cells['DA']} | {c.fresh.worst_episode_utility():.4g} "
             f"| {c.fresh.max_track_cost():.3g} | {'yes' if not fails else 'no: ' + '; '.join(fails)} |"
         )
     held = sum(not c.failures for c in checks)
@@ -190,6 +206,16 @@ def _gap(c: CaseCheck) -> str:
 
 def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
+
+
+#: What each verdict thresholds (``reporting.verdict_statistics``) and where, as the report names them.
+STATISTIC_OF = {"EA": "P(X > EA)", "DA": "IQM low − DA's IQM high"}
+THRESHOLD_OF = {"EA": f"≥ {BEATS_EA_PROBABILITY:g}", "DA": "> 0"}
+
+
+def _statistic(rule: str, value: float) -> str:
+    """A verdict's statistic as the report prints it: P to two decimals, the DA margin in utility units."""
+    return f"{value:.2f}" if rule == "EA" else f"{value:+.4g}"
 
 
 def write(out: Path, agent: str, checks: Sequence[CaseCheck], command: str) -> tuple[Path, Path]:
