@@ -34,6 +34,12 @@ def algo() -> set_ddpg.SetDDPG:
     return set_ddpg.SetDDPG(set_ddpg.SetDDPGConfig(total_steps=1000), [member_seeds(3)])
 
 
+def test_a_policy_leaves_the_actor_it_is_given_trainable(algo: set_ddpg.SetDDPG) -> None:
+    before = [p.requires_grad for p in algo.actor.parameters()]
+    set_ddpg.SetPolicy(algo.actor, algo.scaling, 0.9).act(random_observations(5, 4, np.random.default_rng(1)))
+    assert before and all(before) and [p.requires_grad for p in algo.actor.parameters()] == before
+
+
 def test_the_actor_is_permutation_equivariant_and_blind_to_empty_slots(algo: set_ddpg.SetDDPG) -> None:
     rng = np.random.default_rng(0)
     for n in (1, 5, 7, 23):

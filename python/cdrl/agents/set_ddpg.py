@@ -297,7 +297,9 @@ class SetPolicy:
     observation = "centralized"
 
     def __init__(self, actor: SetActor, scaling: Scaling, budget_limit: float, name: str = NAME) -> None:
-        self.actor = actor.eval().requires_grad_(False)
+        # eval() as the other policies set it; the parameters keep requires_grad (act runs in
+        # inference mode), so a trainer's own actor handed here still trains afterwards.
+        self.actor = actor.eval()
         # The parts' frozen forward passes: the same arithmetic, bit for bit, without a module
         # call per part and step (docs/benchmarks.md, "Decision latency").
         self._parts: tuple[Net, Net, Net] = (actor.embed.frozen(), actor.track.frozen(), actor.scan.frozen())
