@@ -123,24 +123,31 @@ class PopulationReplay:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
         self.members, self.capacity = int(members), int(capacity)
         at = torch.device(device)
-        self.data = {
-            name: torch.zeros((members, capacity, *shape), dtype=dtype, device=at) for name, (shape, dtype) in fields.items()
+        # Each member's buffer has one row more than its capacity, row `capacity`, where the
+        # entries not kept are written: never sampled, it lets every step write all its entries
+        # with one index_copy_ per field instead of selecting the kept ones by a boolean mask (a
+        # mask costs three indexing ops per field, and on a GPU a wait for the device to count).
+        self._storage = {
+            name: torch.zeros((members, capacity + 1, *shape), dtype=dtype, device=at) for name, (shape, dtype) in fields.items()
         }
+        self.data = {name: t[:, :capacity] for name, t in self._storage.items()}
+        """Each field's stored transitions, ``(K, capacity, ...)`` views of the buffers."""
         self.position = torch.zeros(members, dtype=torch.long, device=at)
         self.size = torch.zeros(members, dtype=torch.long, device=at)
         self._rows = torch.arange(members, device=at)
-        self._offsets = self._rows[:, None] * self.capacity
+        self._offsets = self._rows[:, None] * (self.capacity + 1)
         self._filled = False
 
     def add(self, keep: torch.Tensor, **values: torch.Tensor) -> None:
         """Appends the entries where ``keep`` (``(K, C)`` bool) is true, in order, per member."""
         count = keep.sum(dim=1)
         offset = torch.cumsum(keep, dim=1) - 1
-        slot = (self.position[:, None] + offset) % self.capacity
-        member = self._rows[:, None].expand_as(keep)
-        k_idx, s_idx = member[keep], slot[keep]
+        slot = torch.where(keep, (self.position[:, None] + offset) % self.capacity, self.capacity)
+        flat = (slot + self._offsets).view(-1)
         for name, v in values.items():
-            self.data[name][k_idx, s_idx] = v[keep]
+            buffer = self._storage[name]
+            row = buffer.shape[2:]
+            buffer.view(-1, *row).index_copy_(0, flat, v.reshape(-1, *row).to(buffer.dtype))
         self.position = (self.position + count) % self.capacity
         self.size = torch.clamp(self.size + count, max=self.capacity)
 
@@ -153,11 +160,11 @@ class PopulationReplay:
             raise ValueError("cannot sample from an empty replay buffer")
         size = self.size[:, None]
         idx = torch.minimum((uniform * size).long(), (size - 1).clamp(min=0))
-        # Member k's row i is row k·capacity + i of the flattened buffer: one index_select per
-        # field is the same gather as ``d[rows, idx]`` at half the dispatch cost.
+        # Member k's row i is row k·(capacity + 1) + i of the flattened buffer: one index_select
+        # per field is the same gather as ``d[rows, idx]`` at half the dispatch cost.
         flat = (idx + self._offsets).view(-1)
         out = {}
-        for name, d in self.data.items():
+        for name, d in self._storage.items():
             row = d.shape[2:]
             out[name] = d.view(-1, *row).index_select(0, flat).view(*idx.shape, *row)
         return out
