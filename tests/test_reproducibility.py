@@ -73,7 +73,7 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     # A fresh population at EA's level half the time: the EA verdict flips, and its P shows it.
     half = np.where(np.arange(episodes) % 2 == 0, -130.0, -100.0)[None, :] + rng.normal(0, 0.1, (5, episodes))
     fails = reproducibility.CaseCheck("case2", shipped, method("fresh", half, seeds=[5, 6, 7, 8, 9]), ea, da).failures
-    assert any(f.startswith("beats EA: shipped True, fresh False (P(X > EA) 1.00 / 0.50, needs ≥ 0.9)") for f in fails), fails
+    assert any(f.startswith("beats EA: shipped True, fresh False (P(X > EA) 1.000 / 0.500, needs ≥ 0.9)") for f in fails), fails
     costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures
     assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]

@@ -214,8 +214,9 @@ THRESHOLD_OF = {"EA": f"≥ {BEATS_EA_PROBABILITY:g}", "DA": "> 0"}
 
 
 def _statistic(rule: str, value: float) -> str:
-    """A verdict's statistic as the report prints it: P to two decimals, the DA margin in utility units."""
-    return f"{value:.2f}" if rule == "EA" else f"{value:+.4g}"
+    """A verdict's statistic as the report prints it: P to three decimals (two could print 0.895,
+    a "no", as 0.90), the DA margin in utility units."""
+    return f"{value:.3f}" if rule == "EA" else f"{value:+.4g}"
 
 
 def write(out: Path, agent: str, checks: Sequence[CaseCheck], command: str) -> tuple[Path, Path]:
