@@ -116,10 +116,22 @@ def prob_improvement(x: MethodResults, y: MethodResults) -> float:
 BEATS_EA_PROBABILITY = 0.9
 
 
+#: Finding 1's two tests, by the baseline they compare with: the statistic each reads (as a
+#: report names it) and the threshold it must pass (:func:`passes`).
+VERDICT_TESTS = {"EA": ("P(X > EA)", f"≥ {BEATS_EA_PROBABILITY:g}"), "DA": ("IQM low − DA's IQM high", "> 0")}
+
+
+def passes(rule: str, statistic: float) -> bool:
+    """Whether a verdict's statistic (:func:`verdict_statistics`) passes its test in
+    :data:`VERDICT_TESTS`: P(x > EA) ≥ :data:`BEATS_EA_PROBABILITY` (P is a mean of
+    per-episode fractions: 18 of 20 seed-episodes comes out as 0.8999…, hence the 1e-9), or a
+    DA margin above 0."""
+    return statistic >= BEATS_EA_PROBABILITY - 1e-9 if rule == "EA" else statistic > 0
+
+
 def beats_ea(x: MethodResults, ea: MethodResults) -> bool:
-    """Finding 1 against EA: P(x > EA) ≥ :data:`BEATS_EA_PROBABILITY` (P is a mean of
-    per-episode fractions: 18 of 20 seed-episodes comes out as 0.8999…, hence the 1e-9)."""
-    return prob_improvement(x, ea) >= BEATS_EA_PROBABILITY - 1e-9
+    """Finding 1 against EA: P(x > EA) ≥ :data:`BEATS_EA_PROBABILITY`."""
+    return passes("EA", prob_improvement(x, ea))
 
 
 def da_margin(x: MethodResults, da: MethodResults) -> float:
@@ -130,19 +142,24 @@ def da_margin(x: MethodResults, da: MethodResults) -> float:
 
 def beats_da(x: MethodResults, da: MethodResults) -> bool:
     """Finding 1 against DA: x's utility IQM interval lies wholly above DA's."""
-    return da_margin(x, da) > 0
+    return passes("DA", da_margin(x, da))
+
+
+def verdict_statistics(x: MethodResults, ea: MethodResults, da: MethodResults) -> dict[str, float]:
+    """The numbers :func:`verdicts` thresholds, so a verdict at its threshold shows as one:
+    P(x > EA) and :func:`da_margin`."""
+    return {"EA": prob_improvement(x, ea), "DA": da_margin(x, da)}
+
+
+def verdicts_of(statistics: dict[str, float]) -> dict[str, bool]:
+    """The verdicts that :func:`verdict_statistics`' numbers give."""
+    return {rule: passes(rule, value) for rule, value in statistics.items()}
 
 
 def verdicts(x: MethodResults, ea: MethodResults, da: MethodResults) -> dict[str, bool]:
     """Whether ``x`` beats EA and DA by finding 1's tests (the paper claims DA only in Cases
     II and IV; the verdict is reported in every case)."""
-    return {"EA": beats_ea(x, ea), "DA": beats_da(x, da)}
-
-
-def verdict_statistics(x: MethodResults, ea: MethodResults, da: MethodResults) -> dict[str, float]:
-    """The numbers :func:`verdicts` thresholds, so a verdict at its threshold shows as one:
-    P(x > EA) (against :data:`BEATS_EA_PROBABILITY`) and :func:`da_margin` (against 0)."""
-    return {"EA": prob_improvement(x, ea), "DA": da_margin(x, da)}
+    return verdicts_of(verdict_statistics(x, ea, da))
 
 
 def summary_records(table: dict[tuple[str, str], MethodResults]) -> list[dict[str, Any]]:

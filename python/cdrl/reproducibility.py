@@ -28,7 +28,7 @@ from cdrl import agents, files, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import Policy
-from cdrl.reporting import BEATS_EA_PROBABILITY, TITLES, MethodResults, verdict_statistics, verdicts
+from cdrl.reporting import TITLES, VERDICT_TESTS, MethodResults, passes, verdict_statistics, verdicts_of
 from cdrl.reproduce import evaluate_methods
 from cdrl.scenarios import CASES
 
@@ -69,11 +69,11 @@ class CaseCheck:
         says the tolerance is finer than the populations resolve."""
         return statistics.relative_gap(self.fresh.scores(), self.shipped.scores())
 
-    def verdicts(self, which: MethodResults) -> dict[str, bool]:
-        return verdicts(which, self.ea, self.da)
-
     def verdict_statistics(self, which: MethodResults) -> dict[str, float]:
         return verdict_statistics(which, self.ea, self.da)
+
+    def verdicts(self, which: MethodResults) -> dict[str, bool]:
+        return verdicts_of(self.verdict_statistics(which))
 
     @cached_property
     def failures(self) -> list[str]:
@@ -82,30 +82,31 @@ class CaseCheck:
         out = []
         if abs(self.iqm_gap) > IQM_TOLERANCE:
             out.append(f"IQM {self.iqm_gap:+.1%} from the shipped seeds' (tolerance ±{IQM_TOLERANCE:.0%})")
-        shipped, fresh = self.verdicts(self.shipped), self.verdicts(self.fresh)
         s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
+        shipped, fresh = verdicts_of(s_stat), verdicts_of(f_stat)
         for rule in shipped:
             if shipped[rule] != fresh[rule]:
                 out.append(
                     f"beats {rule}: shipped {shipped[rule]}, fresh {fresh[rule]} "
-                    f"({STATISTIC_OF[rule]} {_statistic(rule, s_stat[rule])} / {_statistic(rule, f_stat[rule])}, "
-                    f"needs {THRESHOLD_OF[rule]})"
+                    f"({VERDICT_TESTS[rule][0]} {_statistic(rule, s_stat[rule])} / {_statistic(rule, f_stat[rule])}, "
+                    f"needs {VERDICT_TESTS[rule][1]})"
                 )
         if (cost := self.fresh.max_track_cost()) > TRACK_COST_BOUND_M2:
             out.append(f"a track cost {cost:.3g} m² (bound {TRACK_COST_BOUND_M2:.0e})")
         return out
 
     def record(self) -> dict[str, Any]:
+        s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
         return {
             "case": self.case,
             "iqm_shipped": self.shipped.utility_iqm().as_dict(),
             "iqm_fresh": self.fresh.utility_iqm().as_dict(),
             "iqm_gap": self.iqm_gap,
             "iqm_gap_interval": self.gap_interval.as_dict(),
-            "verdicts_shipped": self.verdicts(self.shipped),
-            "verdicts_fresh": self.verdicts(self.fresh),
-            "verdict_statistics_shipped": self.verdict_statistics(self.shipped),
-            "verdict_statistics_fresh": self.verdict_statistics(self.fresh),
+            "verdicts_shipped": verdicts_of(s_stat),
+            "verdicts_fresh": verdicts_of(f_stat),
+            "verdict_statistics_shipped": s_stat,
+            "verdict_statistics_fresh": f_stat,
             "worst_episode_utility": {
                 "shipped": self.shipped.worst_episode_utility(),
                 "fresh": self.fresh.worst_episode_utility(),
@@ -175,17 +176,17 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
         f"no track cost above {TRACK_COST_BOUND_M2:.0e} m². The gap's interval resamples each "
         "population's seeds within every episode: one that holds 0 is a gap the seeds cannot tell from noise.",
         "",
-        f"| case | IQM shipped | IQM fresh | gap [95 %] | beats EA: {STATISTIC_OF['EA']} {THRESHOLD_OF['EA']} (shipped / fresh) "
-        f"| beats DA: {STATISTIC_OF['DA']} {THRESHOLD_OF['DA']} (shipped / fresh) | worst episode (fresh) "
-        "| max track cost (fresh, m²) | holds |",
+        "| case | IQM shipped | IQM fresh | gap [95 %] "
+        + "".join(f"| beats {rule}: {name} {threshold} (shipped / fresh) " for rule, (name, threshold) in VERDICT_TESTS.items())
+        + "| worst episode (fresh) | max track cost (fresh, m²) | holds |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in checks:
-        s, f = c.verdicts(c.shipped), c.verdicts(c.fresh)
         s_stat, f_stat = c.verdict_statistics(c.shipped), c.verdict_statistics(c.fresh)
         cells = {
-            rule: f"{_yes(s[rule])} {_statistic(rule, s_stat[rule])} / {_yes(f[rule])} {_statistic(rule, f_stat[rule])}"
-            for rule in ("EA", "DA")
+            rule: f"{_yes(passes(rule, s_stat[rule]))} {_statistic(rule, s_stat[rule])} / "
+            f"{_yes(passes(rule, f_stat[rule]))} {_statistic(rule, f_stat[rule])}"
+            for rule in VERDICT_TESTS
         }
         fails = c.failures
         lines.append(
@@ -206,11 +207,6 @@ def _gap(c: CaseCheck) -> str:
 
 def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
-
-
-#: What each verdict thresholds (``reporting.verdict_statistics``) and where, as the report names them.
-STATISTIC_OF = {"EA": "P(X > EA)", "DA": "IQM low − DA's IQM high"}
-THRESHOLD_OF = {"EA": f"≥ {BEATS_EA_PROBABILITY:g}", "DA": "> 0"}
 
 
 def _statistic(rule: str, value: float) -> str:
