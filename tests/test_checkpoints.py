@@ -20,7 +20,9 @@ TINY = {"total_steps": 640, "num_envs": 8, "learning_starts": 160, "eval_every":
 
 
 @pytest.mark.parametrize(
-    ("module", "extra"), [(ddpg, {}), (dqn, {}), (dqn, {"dueling": True})], ids=["ddpg", "dqn", "dqn-dueling"]
+    ("module", "extra"),
+    [(ddpg, {}), (dqn, {}), (dqn, {"dueling": True}), (dqn, {"average_rate": 0.01})],
+    ids=["ddpg", "dqn", "dqn-dueling", "dqn-averaged"],
 )
 def test_smoke_checkpoint_and_resume(module, extra: dict, tmp_path: Path) -> None:
     config = module.DDPGConfig(**TINY) if module is ddpg else module.DQNConfig(**TINY, **extra)

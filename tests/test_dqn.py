@@ -82,3 +82,49 @@ def test_a_range_observing_dql_trains_stacks_and_needs_its_env(tmp_path: Path) -
     env = assert_stack_acts_as_each_alone(members, sliced=False)
     with pytest.raises(ValueError, match="needs the env"):
         members[0].act(env.observe())
+
+
+def test_weight_averaging_follows_the_trained_dqn_and_changes_nothing_else(tmp_path: Path, monkeypatch) -> None:
+    """Under ``average_rate`` τ the checkpoint's acting network ``q`` is the Polyak average of
+    the DQN's weights after every update, θ̄ₙ = θ̄ₙ₋₁ + τ (θₙ − θ̄ₙ₋₁) from θ̄₀ = θ₀ (recomputed
+    here from the recorded weights), while the DQN itself (``q_online``), its target network and
+    so every transition are those of the run without averaging, bit for bit; τ = 1 acts with
+    the DQN itself."""
+    import torch
+
+    from cdrl.agents import checkpoint
+
+    average = {}
+    original = dqn.DQN.update
+
+    def recording(self: dqn.DQN) -> dict:
+        if not average:
+            average["reference"] = [p.detach().clone() for p in self.q.parameters()]
+        out = original(self)
+        online = list(self.q.parameters())
+        average["reference"] = [torch.lerp(a, p.detach(), 0.05) for a, p in zip(average["reference"], online, strict=True)]
+        average["trained"] = [p.detach().clone() for p in self.q_average.parameters()]
+        return out
+
+    [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
+    monkeypatch.setattr(dqn.DQN, "update", recording)
+    [averaged] = dqn.train(dqn.DQNConfig(**TINY, average_rate=0.05), tmp_path / "averaged", progress=False)
+    monkeypatch.undo()
+    for ours, reference in zip(average["trained"], average["reference"], strict=True):
+        torch.testing.assert_close(ours, reference, rtol=0, atol=0)
+    p, a = checkpoint.load(plain)["networks"], checkpoint.load(averaged)["networks"]
+    assert set(a) == {"q", "q_online", "q_target"} and set(p) == {"q", "q_target"}
+    for key in p["q"]:
+        torch.testing.assert_close(a["q_online"][key], p["q"][key], rtol=0, atol=0)
+        torch.testing.assert_close(a["q_target"][key], p["q_target"][key], rtol=0, atol=0)
+    assert any(not torch.equal(a["q"][key], p["q"][key]) for key in p["q"])
+    # The policy file keeps the average and acts with it.
+    policy = agents.load(agents.export_policy(averaged, tmp_path / "policy" / "checkpoint.pt"))
+    for key, value in policy.q.state_dict().items():
+        torch.testing.assert_close(value, a["q"][key], rtol=0, atol=0)
+    [copied] = dqn.train(dqn.DQNConfig(**TINY, average_rate=1.0), tmp_path / "copied", progress=False)
+    c = checkpoint.load(copied)["networks"]
+    for key in p["q"]:
+        torch.testing.assert_close(c["q"][key], p["q"][key], rtol=0, atol=0)
+    with pytest.raises(ValueError, match="average_rate must lie in"):
+        dqn.DQNConfig(**TINY, average_rate=0.0).validate()

@@ -106,6 +106,18 @@ class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption, Compile
     filling the cap"). Off: the paper's agents choose their dwells, and so the budget,
     themselves."""
 
+    average_rate: float | None = option(
+        None,
+        "act, evaluate and export with a running average of the DQN's weights, moved this far towards them "
+        "per update (none: the DQN itself)",
+        metavar="TAU|none",
+    )
+    """Weight averaging (beyond the paper): a copy of the DQN whose weights follow the trained
+    ones by Polyak averaging, ``θ̄ ← θ̄ + τ (θ − θ̄)`` after every update, so that the agent
+    shipped is the average over the last ~1/τ updates rather than the last update's network
+    (docs/training.md, "Averaged weights"). Exploration and the TD targets use the DQN itself;
+    the held-out evaluation and the policy file use the average. ``None``: the paper's agent."""
+
     def validate(self) -> None:
         super().validate()
         check_device(self.device)
@@ -115,6 +127,8 @@ class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption, Compile
         check_horizon(self.n_step)
         if self.final_lr is not None and not 0.0 <= self.final_lr <= self.lr:
             raise ValueError(f"final_lr must lie in [0, lr = {self.lr}], got {self.final_lr}")
+        if self.average_rate is not None and not 0.0 < self.average_rate <= 1.0:
+            raise ValueError(f"average_rate must lie in (0, 1], got {self.average_rate}")
 
 
 def track_ranges(env: RadarVectorEnv) -> np.ndarray:
@@ -283,6 +297,8 @@ class DQN:
         q = BatchedMLP(layer_sizes(plain[0].net), [p.net for p in plain]).compute_in(compute_dtype(config.precision))
         self.q = q.to(at)
         self.q_target = copy.deepcopy(self.q)
+        # The averaged DQN (config.average_rate), starting from the initial weights.
+        self.q_average = None if config.average_rate is None else copy.deepcopy(self.q)
         self.optimizer = Adam([self.q], config.lr)
         self.generators = MemberGenerators(members, at)
         capacity = min(config.buffer_size, config.total_steps * self.n)
@@ -383,6 +399,8 @@ class DQN:
             loss, grads = self._step(obs, action, reward, next_obs, ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size)
             loss = loss * ready
         self.optimizer.apply(grads)
+        if self.q_average is not None and cfg.average_rate is not None:
+            soft_update(self.q_average, self.q, cfg.average_rate)
         self.updates += 1
         if self.updates % cfg.target_update_every == 0:
             soft_update(self.q_target, self.q, 1.0)
@@ -429,18 +447,25 @@ class DQN:
     def log_extras(self, env_steps: int) -> dict[str, float]:
         return {"epsilon": self.epsilon(env_steps)}
 
+    def _networks(self) -> dict[str, BatchedMLP]:
+        """The networks a checkpoint holds, by name: ``q`` is always the one the policy acts with
+        (the average, under weight averaging, with the DQN itself as ``q_online``)."""
+        if self.q_average is None:
+            return {"q": self.q, "q_target": self.q_target}
+        return {"q": self.q_average, "q_online": self.q, "q_target": self.q_target}
+
     def member_state(self, k: int) -> dict[str, Any]:
         return {
             "scaling": self.scaling.to_dict(),
             "levels": self.levels,
-            "networks": member_networks({"q": self.q, "q_target": self.q_target}, k),
+            "networks": member_networks(self._networks(), k),
             "optimizers": {"q": self.optimizer.member_state(self.q, k)},
             "generator": self.generators.get_state(k),
             "algorithm_updates": self.updates,
         }
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
-        load_member_networks({"q": self.q, "q_target": self.q_target}, k, state["networks"])
+        load_member_networks(self._networks(), k, state["networks"])
         self.optimizer.load_member_state(self.q, k, state["optimizers"]["q"])
         self.generators.set_state(k, state["generator"])
         self.updates = int(state["algorithm_updates"])
@@ -448,7 +473,7 @@ class DQN:
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
         s, active = self._observed(obs, env)
-        greedy = self._values(self.q(s)).argmax(-1)
+        greedy = self._values(self._networks()["q"](s)).argmax(-1)
         return self.to_actions(self.transfer.to_host(torch.where(active, greedy, 0).view(-1, self.n)))
 
 
