@@ -8,7 +8,7 @@ same matmuls alone" (the host's rate for exactly those shapes) and their ratio i
 the update the matmuls could fill at the host's rate.
 
     python benches/bench_train.py [--members 1 10] [--steps 300] [--algos ddpg dqn] [--precisions fp32 bf16]
-        [--devices cpu cuda] [--compile]
+        [--devices cpu cuda] [--compile] [--profile] [--matmuls]
 
 Each configuration runs its trainer's default config (``num_envs`` envs per member,
 ``updates_per_step`` updates per vector step, the default batch) sampling from a full replay
@@ -18,6 +18,9 @@ buffer of the default capacity, with torch's thread count as the trainer picks i
 ``--compile`` adds, after each CDRL-DDPG and CDRL-DQL row, the same with ``--compile``
 (``agents.compilation``), timed after its first update (which compiles, and whose seconds the
 last column reports for every row).
+
+``--matmuls`` prints, after the table, every eager row's matmuls shape by shape, each timed
+alone (:func:`matmul_table`): which of them keeps the update from the host's rate.
 
 ``--devices cuda`` times the trainers with ``--device cuda`` (``agents.device``: the radars on
 the CPU, the networks, replay and updates on the GPU), waiting for the GPU at the end of each
@@ -103,6 +106,42 @@ def matmul_rate(agent: object, repeats: int = 50) -> tuple[float, float, int]:
     return flops, statistics.median(times), len(rec.calls)
 
 
+def matmul_table(agent: object, repeats: int = 15, calls: int = 20) -> str:
+    """Each distinct matmul of one update (op, operand shapes and dtypes, strides recorded but
+    not shown) replayed alone on fresh tensors: calls per update, µs per call (median of
+    ``repeats`` timings of ``calls`` calls in a row) and its GFLOP/s, and its share of the
+    matmuls' time alone, as a markdown table, costliest first. What the "matmuls alone" column
+    sums, shape by shape, so that a slow kernel (a narrow layer) reads from the table."""
+    at = agent.transfer.device  # type: ignore[attr-defined]
+    with _RecordMatmuls() as rec:
+        agent.update()  # type: ignore[attr-defined]
+    counts: dict[tuple, int] = {}
+    for f, lay in rec.calls:
+        counts[(f, tuple(lay))] = counts.get((f, tuple(lay)), 0) + 1
+    rows = []
+    for (f, lay), count in counts.items():
+        args = [_fresh(sh, st, dt, at) for sh, st, dt in lay]
+        times = []
+        for _ in range(repeats):
+            _sync(at)
+            start = time.perf_counter()
+            for _ in range(calls):
+                f(*args)  # type: ignore[operator]
+            _sync(at)
+            times.append((time.perf_counter() - start) / calls)
+        per_call = statistics.median(times)
+        rows.append((count * per_call, f, lay, count, per_call, _flops(f, list(lay))))
+    rows.sort(key=lambda r: r[0], reverse=True)
+    total = sum(r[0] for r in rows)
+    out = ["| op | operands (shape, dtype) | calls per update | µs per call | GFLOP/s | share |", "|---|---|---|---|---|---|"]
+    for spent, f, lay, count, per_call, flops in rows:
+        operands = " · ".join(f"{'×'.join(map(str, sh))} {str(dt).removeprefix('torch.')}" for sh, _, dt in lay)
+        name = str(f).removeprefix("aten.").removesuffix(".default")
+        rate = flops / per_call / 1e9
+        out.append(f"| `{name}` | {operands} | {count} | {per_call * 1e6:.1f} | {rate:.1f} | {spent / total:.0%} |")
+    return "\n".join(out)
+
+
 def profile_update(agent: object, updates: int = 200, top: int = 12) -> str:
     """Where one update's time goes: torch's profiler over ``updates`` updates, the ``top`` ops
     by their own CPU time, as a markdown table (op, calls per update, µs per update, share)."""
@@ -140,6 +179,7 @@ def bench(
     device: str = "cpu",
     compile: bool = False,
     matmuls_of: dict[tuple, tuple[float, float, int]] | None = None,
+    shapes: bool = False,
 ) -> dict[str, Any]:
     """One row. A compiled update (``compile``) is timed after its compile (reported apart) and
     its matmuls are the eager update's of the same configuration, read from ``matmuls_of``
@@ -207,6 +247,8 @@ def bench(
         if matmuls_of is not None:
             matmuls_of[key] = (flops, alone_s, matmuls)
     profiled = profile_update(agent) if profile else ""
+    # A compiled update's matmuls are the eager one's: its table would repeat the eager row's.
+    by_shape = matmul_table(agent) if shapes and not compile else ""
     total = sum(per_step.values())
     bare = training_env(config.scenario, members * config.num_envs, members, agent.observation, agent.action_space)
     bare.reset(seed=0)
@@ -230,6 +272,7 @@ def bench(
         "matmuls": matmuls,
         "first_update_s": first_update_s,
         "profile": profiled,
+        "matmul_table": by_shape,
     }
 
 
@@ -243,6 +286,9 @@ def main() -> None:
         "--precisions", nargs="+", choices=PRECISIONS, default=["fp32"], help="bf16: where the CPU has native bf16"
     )
     parser.add_argument("--profile", action="store_true", help="also print where each update's time goes (torch's profiler)")
+    parser.add_argument(
+        "--matmuls", action="store_true", help="also print each eager update's matmuls shape by shape, each timed alone"
+    )
     parser.add_argument(
         "--compile", action="store_true", help="also time each ddpg and dqn row with --compile (after its compile)"
     )
@@ -266,11 +312,12 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     matmuls_of: dict[tuple, tuple[float, float, int]] = {}
     profiles: list[tuple[str, str]] = []
+    tables: list[tuple[str, str]] = []
     compiles = (False, True) if args.compile else (False,)
     for algo in args.algos:
         for k, precision, device in itertools.product(args.members, args.precisions, devices):
             for compile in compiles if algo in COMPILED else (False,):
-                r = bench(algo, k, args.steps, args.repeats, precision, args.profile, device, compile, matmuls_of)
+                r = bench(algo, k, args.steps, args.repeats, precision, args.profile, device, compile, matmuls_of, args.matmuls)
                 compiled = "yes" if compile else "no"
                 print(
                     f"| {algo} | {precision} | {compiled} | {device} | {k} | {r['envs']:.0f} | "
@@ -283,7 +330,9 @@ def main() -> None:
                 )
                 title = f"{algo}, {precision}, compiled {compiled}, {device}, K = {k}: {r['matmuls']} matmuls per update"
                 profiles.append((title, r["profile"]))
-    for title, table in profiles if args.profile else ():
+                if r["matmul_table"]:
+                    tables.append((f"{title}, each alone", r["matmul_table"]))
+    for title, table in (profiles if args.profile else []) + tables:
         print(f"\n{title}\n\n{table}")
 
 

@@ -23,9 +23,12 @@ def _bench_train():  # type: ignore[no-untyped-def]
 def test_bench_train_times_each_trainers_recipe(algo: str) -> None:
     threads = torch.get_num_threads()
     try:
-        row = _bench_train().bench(algo, members=1, steps=2, repeats=1)
+        row = _bench_train().bench(algo, members=1, steps=2, repeats=1, shapes=True)
     finally:
         torch.set_num_threads(threads)  # the benchmark sets the trainer's count
     assert row["env_steps_per_s"] > 0 and row["update_ms"] > 0
     assert row["alone_gflops"] > 0 and row["bare_env_steps_per_s"] > 0
     assert sum(row[f"{part} %"] for part in ("act", "env step", "store", "updates")) == pytest.approx(100.0)
+    # The shape-by-shape table holds every matmul of the update once per distinct layout.
+    lines = row["matmul_table"].splitlines()[2:]
+    assert lines and sum(int(line.split(" | ")[2]) for line in lines) == row["matmuls"]
