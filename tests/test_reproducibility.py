@@ -14,7 +14,7 @@ from cdrl import reproducibility
 from cdrl.agents import dqn
 from cdrl.cli import main
 from cdrl.evaluation import EvaluationResult
-from cdrl.reporting import MethodResults
+from cdrl.reporting import MethodResults, prob_improvement, share_above_ea
 from cdrl.scenarios import CASES
 
 TINY = {"total_steps": 1280, "num_envs": 8, "learning_starts": 320, "eval_every": 640, "eval_episodes": 1, "eval_slots": 30}
@@ -73,10 +73,35 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     # A fresh population at EA's level half the time: the EA verdict flips, and its P shows it.
     half = np.where(np.arange(episodes) % 2 == 0, -130.0, -100.0)[None, :] + rng.normal(0, 0.1, (5, episodes))
     fails = reproducibility.CaseCheck("case2", shipped, method("fresh", half, seeds=[5, 6, 7, 8, 9]), ea, da).failures
-    assert any(f.startswith("beats EA: shipped True, fresh False (P(X > EA) 1.000 / 0.500, needs ≥ 0.9)") for f in fails), fails
+    # Every fresh seed is at EA's level in half the episodes, and the failure names each so.
+    assert any(
+        f == "beats EA: shipped True, fresh False (P(X > EA) 1.000 / 0.500, needs ≥ 0.9; seeds under 0.9: "
+        "shipped none / fresh 5 (0.50), 6 (0.50), 7 (0.50), 8 (0.50), 9 (0.50))"
+        for f in fails
+    ), fails
+    # One seed of five below EA in every episode: P = 0.8, and the failure names that seed alone.
+    one_low = np.where(np.arange(5)[:, None] == 3, -130.0, -100.0) + rng.normal(0, 0.1, (5, episodes))
+    fails = reproducibility.CaseCheck("case2", shipped, method("fresh", one_low, seeds=[5, 6, 7, 8, 9]), ea, da).failures
+    assert any(f.endswith("needs ≥ 0.9; seeds under 0.9: shipped none / fresh 8 (0.00))") for f in fails), fails
     costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures
     assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]
+
+
+def test_each_seeds_share_above_ea_averages_to_the_populations_p() -> None:
+    """Against one EA run, rliable's P(X > EA) is the mean over seeds of each seed's share of
+    episodes above EA (ties half): the per-seed shares split P, they do not restate it."""
+    rng = np.random.default_rng(1)
+    x = rng.integers(-5, 5, (7, 40)).astype(float)  # integers, so that ties occur
+    ea = rng.integers(-5, 5, 40).astype(float)
+    pop, base = method("x", x, seeds=list(range(10, 17))), method("EA", ea)
+    shares = share_above_ea(pop, base)
+    assert list(shares) == list(range(10, 17))
+    expected = [((row > ea).sum() + 0.5 * (row == ea).sum()) / 40 for row in x]
+    assert list(shares.values()) == pytest.approx(expected)
+    assert np.mean(list(shares.values())) == pytest.approx(prob_improvement(pop, base), abs=1e-12)
+    with pytest.raises(ValueError, match="same episodes"):
+        share_above_ea(pop, method("EA", ea[:30]))
 
 
 def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:
@@ -93,6 +118,10 @@ def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:
     assert all(isinstance(c["failures"], list) and set(c["verdicts_fresh"]) == {"EA", "DA"} for c in record["cases"])
     assert all(set(c["iqm_gap_interval"]) == {"mean", "low", "high"} for c in record["cases"])
     assert all(0.0 <= c["verdict_statistics_fresh"]["EA"] <= 1.0 for c in record["cases"])
+    assert all(
+        set(c["share_above_ea_by_seed"]["fresh"]) == {"5", "6"} and set(c["share_above_ea_by_seed"]["shipped"]) == {"0", "1"}
+        for c in record["cases"]
+    )
     assert all(
         c["verdicts_fresh"]["DA"] == (c["verdict_statistics_fresh"]["DA"] > 0) for c in record["cases"]
     )  # the verdict is its statistic's threshold

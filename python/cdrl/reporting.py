@@ -134,6 +134,21 @@ def beats_ea(x: MethodResults, ea: MethodResults) -> bool:
     return passes("EA", prob_improvement(x, ea))
 
 
+def share_above_ea(x: MethodResults, ea: MethodResults) -> dict[int | None, float]:
+    """Each seed of ``x``'s share of the episodes in which it scores above EA (ties count half),
+    by seed: which seeds carry P(x > EA). Against one EA run, P(x > EA) is the mean of these
+    shares (rliable's per-episode fraction of seeds above, averaged over episodes), so a
+    population at 0.8 with one seed at 0.0 is four seeds above EA everywhere and one below."""
+    xs, ys = x.scores(), ea.scores()
+    if ys.shape[0] != 1:
+        raise ValueError(f"EA is one run, got {ys.shape[0]}")
+    if xs.shape[1] != ys.shape[1]:
+        raise ValueError(f"both methods need the same episodes, got {xs.shape[1]} and {ys.shape[1]}")
+    shares = ((xs > ys) + 0.5 * (xs == ys)).mean(axis=1)
+    seeds: list[int | None] = list(x.seeds) if x.seeds is not None else [None] * len(shares)
+    return {s: float(v) for s, v in zip(seeds, shares, strict=True)}
+
+
 def da_margin(x: MethodResults, da: MethodResults) -> float:
     """How far x's utility IQM interval lies above DA's: its low end minus DA's high end
     (positive: wholly above)."""

@@ -28,7 +28,16 @@ from cdrl import agents, files, pretrained, statistics
 from cdrl.agents import recipes
 from cdrl.baselines import baseline
 from cdrl.policies import Policy
-from cdrl.reporting import TITLES, VERDICT_TESTS, MethodResults, passes, verdict_statistics, verdicts_of
+from cdrl.reporting import (
+    BEATS_EA_PROBABILITY,
+    TITLES,
+    VERDICT_TESTS,
+    MethodResults,
+    passes,
+    share_above_ea,
+    verdict_statistics,
+    verdicts_of,
+)
 from cdrl.reproduce import evaluate_methods
 from cdrl.scenarios import CASES
 
@@ -89,11 +98,24 @@ class CaseCheck:
                 out.append(
                     f"beats {rule}: shipped {shipped[rule]}, fresh {fresh[rule]} "
                     f"({VERDICT_TESTS[rule][0]} {_statistic(rule, s_stat[rule])} / {_statistic(rule, f_stat[rule])}, "
-                    f"needs {VERDICT_TESTS[rule][1]})"
+                    f"needs {VERDICT_TESTS[rule][1]}{self._laggards() if rule == 'EA' else ''})"
                 )
         if (cost := self.fresh.max_track_cost()) > TRACK_COST_BOUND_M2:
             out.append(f"a track cost {cost:.3g} m² (bound {TRACK_COST_BOUND_M2:.0e})")
         return out
+
+    def _laggards(self) -> str:
+        """The seeds that hold an EA verdict down, on each side: those above EA in fewer than
+        :data:`BEATS_EA_PROBABILITY` of the episodes, with their shares (``; seeds under 0.9:
+        shipped 4 (0.00) / fresh none``), so one failing seed reads apart from a population
+        that is near EA throughout."""
+        sides = []
+        for side, which in (("shipped", self.shipped), ("fresh", self.fresh)):
+            low = [
+                f"{seed} ({share:.2f})" for seed, share in share_above_ea(which, self.ea).items() if share < BEATS_EA_PROBABILITY
+            ]
+            sides.append(f"{side} {', '.join(low) if low else 'none'}")
+        return f"; seeds under {BEATS_EA_PROBABILITY:g}: " + " / ".join(sides)
 
     def record(self) -> dict[str, Any]:
         s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
@@ -107,6 +129,10 @@ class CaseCheck:
             "verdicts_fresh": verdicts_of(f_stat),
             "verdict_statistics_shipped": s_stat,
             "verdict_statistics_fresh": f_stat,
+            "share_above_ea_by_seed": {
+                side: {str(seed): share for seed, share in share_above_ea(which, self.ea).items()}
+                for side, which in (("shipped", self.shipped), ("fresh", self.fresh))
+            },
             "worst_episode_utility": {
                 "shipped": self.shipped.worst_episode_utility(),
                 "fresh": self.fresh.worst_episode_utility(),
