@@ -84,32 +84,37 @@ def test_a_range_observing_dql_trains_stacks_and_needs_its_env(tmp_path: Path) -
         members[0].act(env.observe())
 
 
-def test_weight_averaging_follows_the_trained_dqn_and_changes_nothing_else(tmp_path: Path, monkeypatch) -> None:
-    """Under ``average_rate`` τ the checkpoint's acting network ``q`` is the Polyak average of
-    the DQN's weights after every update, θ̄ₙ = θ̄ₙ₋₁ + τ (θₙ − θ̄ₙ₋₁) from θ̄₀ = θ₀ (recomputed
-    here from the recorded weights), while the DQN itself (``q_online``), its target network and
-    so every transition are those of the run without averaging, bit for bit; τ = 1 acts with
-    the DQN itself."""
+def test_weight_averaging_follows_the_trained_dqn_and_changes_nothing_else(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Under ``average_rate`` τ the checkpoint's acting network ``q`` is the running average of
+    the DQN's weights after every update, θ̄ₜ = θ̄ₜ₋₁ + max(τ, 1/t) (θₜ − θ̄ₜ₋₁) (recomputed here
+    from the recorded weights: the plain mean of the first 1/τ updates, so nothing of the initial
+    weights, then exponential), while the DQN itself (``q_online``), its target network and so
+    every transition are those of the run without averaging, bit for bit; the held-out
+    evaluation acts with the average; τ = 1 acts with the DQN itself."""
     import torch
 
     from cdrl.agents import checkpoint
 
-    average = {}
+    tau = 0.05
+    average: dict[str, list[torch.Tensor]] = {}
     original = dqn.DQN.update
 
     def recording(self: dqn.DQN) -> dict:
-        if not average:
-            average["reference"] = [p.detach().clone() for p in self.q.parameters()]
         out = original(self)
-        online = list(self.q.parameters())
-        average["reference"] = [torch.lerp(a, p.detach(), 0.05) for a, p in zip(average["reference"], online, strict=True)]
+        online = [p.detach() for p in self.q.parameters()]
+        rate = max(tau, 1.0 / self.updates)
+        average["reference"] = [torch.lerp(a, p, rate) for a, p in zip(average.get("reference", online), online, strict=True)]
+        assert self.q_average is not None
         average["trained"] = [p.detach().clone() for p in self.q_average.parameters()]
         return out
 
     [plain] = dqn.train(dqn.DQNConfig(**TINY), tmp_path / "plain", progress=False)
     monkeypatch.setattr(dqn.DQN, "update", recording)
-    [averaged] = dqn.train(dqn.DQNConfig(**TINY, average_rate=0.05), tmp_path / "averaged", progress=False)
+    [averaged] = dqn.train(dqn.DQNConfig(**TINY, average_rate=tau), tmp_path / "averaged", progress=False)
     monkeypatch.undo()
+    assert checkpoint.load(averaged)["updates"] > 2 / tau  # both phases of the average ran
     for ours, reference in zip(average["trained"], average["reference"], strict=True):
         torch.testing.assert_close(ours, reference, rtol=0, atol=0)
     p, a = checkpoint.load(plain)["networks"], checkpoint.load(averaged)["networks"]
@@ -118,6 +123,18 @@ def test_weight_averaging_follows_the_trained_dqn_and_changes_nothing_else(tmp_p
         torch.testing.assert_close(a["q_online"][key], p["q"][key], rtol=0, atol=0)
         torch.testing.assert_close(a["q_target"][key], p["q_target"][key], rtol=0, atol=0)
     assert any(not torch.equal(a["q"][key], p["q"][key]) for key in p["q"])
+    # The training columns of the log are the plain run's; the held-out ones are the average's.
+    logs = [(tmp_path / run / "log.csv").read_text().splitlines() for run in ("plain", "averaged")]
+    header = logs[0][0].split(",")
+    assert logs[1][0].split(",") == header
+    columns = [[line.split(",") for line in log[1:]] for log in logs]
+    for i, name in enumerate(header):
+        same = [row[i] for row in columns[0]] == [row[i] for row in columns[1]]
+        if name.startswith("train_") or name.startswith("losses/") or name in ("env_steps", "updates", "epsilon"):
+            assert same, name
+    assert not all(
+        [row[i] for row in columns[0]] == [row[i] for row in columns[1]] for i, n in enumerate(header) if n.startswith("eval_")
+    )
     # The policy file keeps the average and acts with it.
     policy = agents.load(agents.export_policy(averaged, tmp_path / "policy" / "checkpoint.pt"))
     for key, value in policy.q.state_dict().items():
@@ -128,3 +145,48 @@ def test_weight_averaging_follows_the_trained_dqn_and_changes_nothing_else(tmp_p
         torch.testing.assert_close(c["q"][key], p["q"][key], rtol=0, atol=0)
     with pytest.raises(ValueError, match="average_rate must lie in"):
         dqn.DQNConfig(**TINY, average_rate=0.0).validate()
+
+
+def test_an_averaged_run_resumes_its_average_and_only_with_its_averaging(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A resumed run with weight averaging starts from the saved average (not from the DQN) and
+    goes on with the rate schedule of its restored update count, max(τ, 1/t), to the recurrence
+    recomputed from the recorded weights; resumed with the averaging switched (a resumed run's
+    config is its command line), it is refused in one line instead of loading the average as
+    the DQN. (A resumed run is not the uninterrupted one: the replay is not checkpointed.)"""
+    import torch
+
+    from cdrl.agents import checkpoint
+    from cdrl.agents.batched import member_networks
+
+    tau, short = 0.05, {**TINY, "total_steps": TINY["total_steps"] // 2}
+    [path] = dqn.train(dqn.DQNConfig(**short, average_rate=tau), tmp_path / "run", progress=False)
+    saved = checkpoint.load(path)
+    average: dict[str, list[torch.Tensor]] = {}
+    original = dqn.DQN.update
+
+    def recording(self: dqn.DQN) -> dict:
+        assert self.q_average is not None
+        if not average:  # the first update after the resume: the average it starts from is the saved one
+            for key, value in member_networks({"q": self.q_average, "q_online": self.q}, 0).items():
+                for name, tensor in value.items():
+                    torch.testing.assert_close(tensor, saved["networks"][key][name], rtol=0, atol=0)
+            assert self.updates == saved["updates"]
+            average["reference"] = [p.detach().clone() for p in self.q_average.parameters()]
+        out = original(self)
+        rate = max(tau, 1.0 / self.updates)
+        online = [p.detach() for p in self.q.parameters()]
+        average["reference"] = [torch.lerp(a, p, rate) for a, p in zip(average["reference"], online, strict=True)]
+        average["trained"] = [p.detach().clone() for p in self.q_average.parameters()]
+        return out
+
+    monkeypatch.setattr(dqn.DQN, "update", recording)
+    dqn.train(dqn.DQNConfig(**TINY, average_rate=tau), tmp_path / "run", resume=True, progress=False)
+    monkeypatch.undo()
+    assert checkpoint.load(path)["updates"] > saved["updates"]
+    for ours, reference in zip(average["trained"], average["reference"], strict=True):
+        torch.testing.assert_close(ours, reference, rtol=0, atol=0)
+    with pytest.raises(ValueError, match="trained with weight averaging: resume the run with the --average-rate"):
+        dqn.train(dqn.DQNConfig(**{**TINY, "total_steps": 960}), tmp_path / "run", resume=True, progress=False)
+    dqn.train(dqn.DQNConfig(**short), tmp_path / "plain", progress=False)
+    with pytest.raises(ValueError, match="trained without weight averaging: resume the run without --average-rate"):
+        dqn.train(dqn.DQNConfig(**TINY, average_rate=tau), tmp_path / "plain", resume=True, progress=False)

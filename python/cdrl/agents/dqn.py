@@ -108,15 +108,19 @@ class DQNConfig(TrainConfig, NStepOption, PrecisionOption, DeviceOption, Compile
 
     average_rate: float | None = option(
         None,
-        "act, evaluate and export with a running average of the DQN's weights, moved this far towards them "
-        "per update (none: the DQN itself)",
+        "evaluate and export (so the policy acts) with a running average of the DQN's weights, moved this "
+        "far towards them per update (none: the DQN itself)",
         metavar="TAU|none",
     )
     """Weight averaging (beyond the paper): a copy of the DQN whose weights follow the trained
-    ones by Polyak averaging, ``θ̄ ← θ̄ + τ (θ − θ̄)`` after every update, so that the agent
-    shipped is the average over the last ~1/τ updates rather than the last update's network
-    (docs/training.md, "Averaged weights"). Exploration and the TD targets use the DQN itself;
-    the held-out evaluation and the policy file use the average. ``None``: the paper's agent."""
+    ones after every update, ``θ̄ ← θ̄ + τₜ (θ − θ̄)`` with ``τₜ = max(τ, 1 / t)`` at the t-th
+    update: the plain mean of the updates' weights until t = 1/τ, an exponential average of
+    time constant 1/τ updates after, so the initial random weights carry no weight (a fixed τ
+    from them would leave (1 − τ)ᵗ on them, 2 % at τ = 2e-5 over the recipe's ~199 000
+    updates). The agent shipped is then the average of the last ~1/τ updates' networks rather
+    than the last one's (docs/training.md, "Averaged weights"). Exploration and the TD targets
+    use the DQN itself; the held-out evaluation and the policy file use the average. ``None``:
+    the paper's agent."""
 
     def validate(self) -> None:
         super().validate()
@@ -399,9 +403,9 @@ class DQN:
             loss, grads = self._step(obs, action, reward, next_obs, ready.to(torch.float32).unsqueeze(-1) / cfg.batch_size)
             loss = loss * ready
         self.optimizer.apply(grads)
-        if self.q_average is not None and cfg.average_rate is not None:
-            soft_update(self.q_average, self.q, cfg.average_rate)
         self.updates += 1
+        if self.q_average is not None and cfg.average_rate is not None:  # (the second test is mypy's)
+            soft_update(self.q_average, self.q, max(cfg.average_rate, 1.0 / self.updates))
         if self.updates % cfg.target_update_every == 0:
             soft_update(self.q_target, self.q, 1.0)
         return {"losses/q": loss.detach()}
@@ -447,9 +451,15 @@ class DQN:
     def log_extras(self, env_steps: int) -> dict[str, float]:
         return {"epsilon": self.epsilon(env_steps)}
 
+    @property
+    def acting(self) -> BatchedMLP:
+        """The network the policy acts with: the average under weight averaging, else the DQN."""
+        return self.q if self.q_average is None else self.q_average
+
     def _networks(self) -> dict[str, BatchedMLP]:
-        """The networks a checkpoint holds, by name: ``q`` is always the one the policy acts with
-        (the average, under weight averaging, with the DQN itself as ``q_online``)."""
+        """The networks a checkpoint holds, by name: ``q`` is always :attr:`acting` (with the
+        DQN itself as ``q_online`` under weight averaging), so that a policy file, an export
+        and ``policy_from_checkpoint`` read every checkpoint alike."""
         if self.q_average is None:
             return {"q": self.q, "q_target": self.q_target}
         return {"q": self.q_average, "q_online": self.q, "q_target": self.q_target}
@@ -465,6 +475,14 @@ class DQN:
         }
 
     def load_member_state(self, k: int, state: dict[str, Any]) -> None:
+        # A resumed run's config comes from its command line: without this check an averaged
+        # run resumed without --average-rate would load the average into the DQN it trains.
+        averaged, saved = self.q_average is not None, "q_online" in state["networks"]
+        if averaged != saved:
+            mend = "with the --average-rate it was trained with" if saved else "without --average-rate"
+            raise ValueError(
+                f"this checkpoint was trained {'with' if saved else 'without'} weight averaging: resume the run {mend}"
+            )
         load_member_networks(self._networks(), k, state["networks"])
         self.optimizer.load_member_state(self.q, k, state["optimizers"]["q"])
         self.generators.set_state(k, state["generator"])
@@ -473,7 +491,7 @@ class DQN:
     @torch.no_grad()
     def greedy(self, obs: np.ndarray, env: RadarVectorEnv | None = None) -> np.ndarray:
         s, active = self._observed(obs, env)
-        greedy = self._values(self._networks()["q"](s)).argmax(-1)
+        greedy = self._values(self.acting(s)).argmax(-1)
         return self.to_actions(self.transfer.to_host(torch.where(active, greedy, 0).view(-1, self.n)))
 
 
