@@ -75,14 +75,14 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     fails = reproducibility.CaseCheck("case2", shipped, method("fresh", half, seeds=[5, 6, 7, 8, 9]), ea, da).failures
     # Every fresh seed is at EA's level in half the episodes, and the failure names each so.
     assert any(
-        f == "beats EA: shipped True, fresh False (P(X > EA) 1.000 / 0.500, needs ≥ 0.9; seeds under 0.9: "
-        "shipped none / fresh 5 (0.50), 6 (0.50), 7 (0.50), 8 (0.50), 9 (0.50))"
+        f == "beats EA: shipped True, fresh False (P(X > EA) 1.000 / 0.500, needs ≥ 0.9; seeds above EA in under 0.9 "
+        "of the episodes: shipped none / fresh 5 (0.500), 6 (0.500), 7 (0.500), 8 (0.500), 9 (0.500))"
         for f in fails
     ), fails
     # One seed of five below EA in every episode: P = 0.8, and the failure names that seed alone.
     one_low = np.where(np.arange(5)[:, None] == 3, -130.0, -100.0) + rng.normal(0, 0.1, (5, episodes))
     fails = reproducibility.CaseCheck("case2", shipped, method("fresh", one_low, seeds=[5, 6, 7, 8, 9]), ea, da).failures
-    assert any(f.endswith("needs ≥ 0.9; seeds under 0.9: shipped none / fresh 8 (0.00))") for f in fails), fails
+    assert any(f.endswith("in under 0.9 of the episodes: shipped none / fresh 8 (0.000))") for f in fails), fails
     costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures
     assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]
@@ -102,6 +102,8 @@ def test_each_seeds_share_above_ea_averages_to_the_populations_p() -> None:
     assert np.mean(list(shares.values())) == pytest.approx(prob_improvement(pop, base), abs=1e-12)
     with pytest.raises(ValueError, match="same episodes"):
         share_above_ea(pop, method("EA", ea[:30]))
+    with pytest.raises(ValueError, match="without seeds"):
+        share_above_ea(MethodResults("x", "case2", pop.results, None), base)
 
 
 def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:

@@ -145,7 +145,9 @@ def share_above_ea(x: MethodResults, ea: MethodResults) -> dict[int | None, floa
     if xs.shape[1] != ys.shape[1]:
         raise ValueError(f"both methods need the same episodes, got {xs.shape[1]} and {ys.shape[1]}")
     shares = ((xs > ys) + 0.5 * (xs == ys)).mean(axis=1)
-    seeds: list[int | None] = list(x.seeds) if x.seeds is not None else [None] * len(shares)
+    if x.seeds is None and len(shares) > 1:
+        raise ValueError(f"{x.method}: {len(shares)} runs without seeds; a share is kept by seed")
+    seeds: list[int | None] = list(x.seeds) if x.seeds is not None else [None]
     return {s: float(v) for s, v in zip(seeds, shares, strict=True)}
 
 

@@ -106,16 +106,18 @@ class CaseCheck:
 
     def _laggards(self) -> str:
         """The seeds that hold an EA verdict down, on each side: those above EA in fewer than
-        :data:`BEATS_EA_PROBABILITY` of the episodes, with their shares (``; seeds under 0.9:
-        shipped 4 (0.00) / fresh none``), so one failing seed reads apart from a population
-        that is near EA throughout."""
+        :data:`BEATS_EA_PROBABILITY` of the episodes, by the verdict's own test, with their shares
+        (``; seeds above EA in under 0.9 of the episodes: shipped 4 (0.000) / fresh none``), so
+        one failing seed reads apart from a population that is near EA throughout."""
         sides = []
         for side, which in (("shipped", self.shipped), ("fresh", self.fresh)):
             low = [
-                f"{seed} ({share:.2f})" for seed, share in share_above_ea(which, self.ea).items() if share < BEATS_EA_PROBABILITY
+                f"{seed} ({_statistic('EA', share)})"
+                for seed, share in share_above_ea(which, self.ea).items()
+                if not passes("EA", share)
             ]
             sides.append(f"{side} {', '.join(low) if low else 'none'}")
-        return f"; seeds under {BEATS_EA_PROBABILITY:g}: " + " / ".join(sides)
+        return f"; seeds above EA in under {BEATS_EA_PROBABILITY:g} of the episodes: " + " / ".join(sides)
 
     def record(self) -> dict[str, Any]:
         s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
