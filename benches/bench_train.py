@@ -54,12 +54,16 @@ _MATMULS = {
 }
 
 
+#: One matmul operand as recorded: shape, strides, dtype.
+Layout = tuple[tuple[int, ...], tuple[int, ...], torch.dtype]
+
+
 class _RecordMatmuls(TorchDispatchMode):
     """Records every matmul-family call (the op and its tensor arguments' layouts)."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.calls: list[tuple[object, list[tuple[tuple[int, ...], tuple[int, ...], torch.dtype]]]] = []
+        self.calls: list[tuple[object, list[Layout]]] = []
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # type: ignore[no-untyped-def]
         if func in _MATMULS:
@@ -67,7 +71,7 @@ class _RecordMatmuls(TorchDispatchMode):
         return func(*args, **(kwargs or {}))
 
 
-def _flops(func: object, layouts: list[tuple[tuple[int, ...], tuple[int, ...], torch.dtype]]) -> int:
+def _flops(func: object, layouts: list[Layout]) -> int:
     """2·m·n·k (times the batch) of one recorded matmul."""
     a, b = (layouts[1], layouts[2]) if func in (torch.ops.aten.addmm.default, torch.ops.aten.baddbmm.default) else layouts[:2]
     (*batch, m, k), n = a[0], b[0][-1]
@@ -86,50 +90,52 @@ def _sync(at: torch.device) -> None:
         torch.cuda.synchronize(at)
 
 
-def matmul_rate(agent: object, repeats: int = 50) -> tuple[float, float, int]:
-    """One update's matmul FLOPs and the seconds the same matmuls take alone (median of
-    ``repeats`` replays on fresh tensors of the recorded shapes, strides and dtypes), and how
-    many matmuls an update runs."""
-    at = agent.transfer.device  # type: ignore[attr-defined]
+def _record(agent: object) -> tuple[torch.device, list[tuple[object, list[Layout]]]]:
+    """The device of ``agent``'s update and the matmuls one update runs (op, operand layouts)."""
     with _RecordMatmuls() as rec:
         agent.update()  # type: ignore[attr-defined]
-    tensors = [(f, [_fresh(sh, st, dt, at) for sh, st, dt in lay]) for f, lay in rec.calls]
-    flops = sum(_flops(f, lay) for f, lay in rec.calls)
+    return agent.transfer.device, rec.calls  # type: ignore[attr-defined]
+
+
+def _median_seconds(at: torch.device, calls: list[tuple[object, list[torch.Tensor]]], repeats: int, rounds: int = 1) -> float:
+    """The median over ``repeats`` timings of the seconds one pass over ``calls`` takes, each
+    timing ``rounds`` passes in a row (a single short kernel is timed over several calls)."""
     times = []
     for _ in range(repeats):
         _sync(at)
         start = time.perf_counter()
-        for f, args in tensors:
-            f(*args)  # type: ignore[operator]
+        for _ in range(rounds):
+            for f, args in calls:
+                f(*args)  # type: ignore[operator]
         _sync(at)
-        times.append(time.perf_counter() - start)
-    return flops, statistics.median(times), len(rec.calls)
+        times.append((time.perf_counter() - start) / rounds)
+    return statistics.median(times)
+
+
+def matmul_rate(agent: object, repeats: int = 50) -> tuple[float, float, int]:
+    """One update's matmul FLOPs and the seconds the same matmuls take alone (median of
+    ``repeats`` replays on fresh tensors of the recorded shapes, strides and dtypes), and how
+    many matmuls an update runs."""
+    at, calls = _record(agent)
+    tensors = [(f, [_fresh(sh, st, dt, at) for sh, st, dt in lay]) for f, lay in calls]
+    flops = sum(_flops(f, lay) for f, lay in calls)
+    return flops, _median_seconds(at, tensors, repeats), len(calls)
 
 
 def matmul_table(agent: object, repeats: int = 15, calls: int = 20) -> str:
-    """Each distinct matmul of one update (op, operand shapes and dtypes, strides recorded but
-    not shown) replayed alone on fresh tensors: calls per update, µs per call (median of
+    """Each distinct matmul of one update (op, operand shapes, strides and dtypes; strides not
+    shown) replayed alone on fresh tensors: calls per update, µs per call (median of
     ``repeats`` timings of ``calls`` calls in a row) and its GFLOP/s, and its share of the
     matmuls' time alone, as a markdown table, costliest first. What the "matmuls alone" column
     sums, shape by shape, so that a slow kernel (a narrow layer) reads from the table."""
-    at = agent.transfer.device  # type: ignore[attr-defined]
-    with _RecordMatmuls() as rec:
-        agent.update()  # type: ignore[attr-defined]
+    at, recorded = _record(agent)
     counts: dict[tuple, int] = {}
-    for f, lay in rec.calls:
+    for f, lay in recorded:
         counts[(f, tuple(lay))] = counts.get((f, tuple(lay)), 0) + 1
     rows = []
     for (f, lay), count in counts.items():
         args = [_fresh(sh, st, dt, at) for sh, st, dt in lay]
-        times = []
-        for _ in range(repeats):
-            _sync(at)
-            start = time.perf_counter()
-            for _ in range(calls):
-                f(*args)  # type: ignore[operator]
-            _sync(at)
-            times.append((time.perf_counter() - start) / calls)
-        per_call = statistics.median(times)
+        per_call = _median_seconds(at, [(f, args)], repeats, calls)
         rows.append((count * per_call, f, lay, count, per_call, _flops(f, list(lay))))
     rows.sort(key=lambda r: r[0], reverse=True)
     total = sum(r[0] for r in rows)
