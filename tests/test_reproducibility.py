@@ -83,6 +83,14 @@ def test_a_case_holds_within_the_tolerance_and_fails_outside_it_or_above_the_cos
     one_low = np.where(np.arange(5)[:, None] == 3, -130.0, -100.0) + rng.normal(0, 0.1, (5, episodes))
     fails = reproducibility.CaseCheck("case2", shipped, method("fresh", one_low, seeds=[5, 6, 7, 8, 9]), ea, da).failures
     assert any(f.endswith("in under 0.9 of the episodes: shipped none / fresh 8 (0.000))") for f in fails), fails
+    # ... and the report's seed table shows that seed at EA's level, the others above it.
+    check = reproducibility.CaseCheck("case2", shipped, method("fresh", one_low, seeds=[5, 6, 7, 8, 9]), ea, da)
+    header, _, row = reproducibility.seed_table([check])[2:5]
+    cells = {k.strip(): v.strip() for k, v in zip(header.strip("|").split("|"), row.strip("|").split("|"), strict=True)}
+    assert cells["EA"] == "-120" and cells["fresh 8"].startswith("-130") and cells["fresh 8"].endswith("[0.000]")
+    assert all(
+        cells[f"{side} {seed}"].endswith("[1.000]") for side, seed in [("shipped", 0), ("shipped", 4), ("fresh", 5), ("fresh", 9)]
+    )
     costly = method("fresh", -100.0 + rng.normal(0, 0.1, (5, episodes)), max_cost=2e6, seeds=[5, 6, 7, 8, 9])
     fails = reproducibility.CaseCheck("case2", shipped, costly, ea, da).failures
     assert fails == ["a track cost 2e+06 m² (bound 1e+06)"]
@@ -127,7 +135,8 @@ def test_a_smoke_check_of_tiny_populations_end_to_end(tmp_path: Path) -> None:
     assert all(
         c["verdicts_fresh"]["DA"] == (c["verdict_statistics_fresh"]["DA"] > 0) for c in record["cases"]
     )  # the verdict is its statistic's threshold
-    assert md.read_text().count("\n| Case") == len(CASES)
+    assert md.read_text().count("\n| Case") == 2 * len(CASES)  # the cases' table and the seeds'
+    assert "| case | EA | DA | shipped 0 | shipped 1 | fresh 5 | fresh 6 |" in md.read_text()
     # The same seeds on both sides are refused: fresh seeds must be new ones.
     with pytest.raises(ValueError, match="shipped seeds"):
         reproducibility.check("dqn", tmp_path / "zero", episodes=1, against=tmp_path / "zero")

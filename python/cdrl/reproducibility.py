@@ -223,8 +223,35 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
             f"| {c.fresh.max_track_cost():.3g} | {'yes' if not fails else 'no: ' + '; '.join(fails)} |"
         )
     held = sum(not c.failures for c in checks)
-    lines += ["", f"**{held} of {len(checks)} cases hold.**", ""]
+    lines += ["", f"**{held} of {len(checks)} cases hold.**", "", *seed_table(checks), ""]
     return "\n".join(lines)
+
+
+def seed_table(checks: Sequence[CaseCheck]) -> list[str]:
+    """Every seed's mean utility per case beside EA's and DA's, with its share of the episodes
+    above EA in brackets (:func:`cdrl.reporting.share_above_ea`), as markdown lines: where a
+    verdict turns on one seed, the seed shows."""
+    first = checks[0]
+    columns = [
+        (side, seed)
+        for side, which in (("shipped", first.shipped), ("fresh", first.fresh))
+        for seed in share_above_ea(which, first.ea)
+    ]
+    lines = [
+        "Each seed's mean utility per case [its share of the episodes above EA]:",
+        "",
+        "| case | EA | DA | " + " | ".join(f"{side} {seed}" for side, seed in columns) + " |",
+        "|---|---|---|" + "---|" * len(columns),
+    ]
+    for c in checks:
+        cells = []
+        for which in (c.shipped, c.fresh):
+            shares = share_above_ea(which, c.ea)
+            for share, mean in zip(shares.values(), which.scores().mean(axis=1), strict=True):
+                cells.append(f"{mean:.4g} [{_statistic('EA', share)}]")
+        ea, da = (float(m.scores().mean()) for m in (c.ea, c.da))
+        lines.append(f"| {TITLES.get(c.case, c.case)} | {ea:.4g} | {da:.4g} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _gap(c: CaseCheck) -> str:
