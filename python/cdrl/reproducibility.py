@@ -78,11 +78,24 @@ class CaseCheck:
         says the tolerance is finer than the populations resolve."""
         return statistics.relative_gap(self.fresh.scores(), self.shipped.scores())
 
-    def verdict_statistics(self, which: MethodResults) -> dict[str, float]:
-        return verdict_statistics(which, self.ea, self.da)
+    @property
+    def sides(self) -> dict[str, MethodResults]:
+        """The two populations compared, by the name the report gives them."""
+        return {"shipped": self.shipped, "fresh": self.fresh}
+
+    @cached_property
+    def verdict_stats(self) -> dict[str, dict[str, float]]:
+        """Each side's verdict statistics (:func:`cdrl.reporting.verdict_statistics`), computed
+        once for the failures, the record and the report."""
+        return {side: verdict_statistics(which, self.ea, self.da) for side, which in self.sides.items()}
+
+    @cached_property
+    def shares(self) -> dict[str, dict[int | None, float]]:
+        """Each side's seeds' shares of the episodes above EA (:func:`cdrl.reporting.share_above_ea`)."""
+        return {side: share_above_ea(which, self.ea) for side, which in self.sides.items()}
 
     def verdicts(self, which: MethodResults) -> dict[str, bool]:
-        return verdicts_of(self.verdict_statistics(which))
+        return verdicts_of(verdict_statistics(which, self.ea, self.da))
 
     @cached_property
     def failures(self) -> list[str]:
@@ -91,7 +104,7 @@ class CaseCheck:
         out = []
         if abs(self.iqm_gap) > IQM_TOLERANCE:
             out.append(f"IQM {self.iqm_gap:+.1%} from the shipped seeds' (tolerance ±{IQM_TOLERANCE:.0%})")
-        s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
+        s_stat, f_stat = self.verdict_stats["shipped"], self.verdict_stats["fresh"]
         shipped, fresh = verdicts_of(s_stat), verdicts_of(f_stat)
         for rule in shipped:
             if shipped[rule] != fresh[rule]:
@@ -110,17 +123,13 @@ class CaseCheck:
         (``; seeds above EA in under 0.9 of the episodes: shipped 4 (0.000) / fresh none``), so
         one failing seed reads apart from a population that is near EA throughout."""
         sides = []
-        for side, which in (("shipped", self.shipped), ("fresh", self.fresh)):
-            low = [
-                f"{seed} ({_statistic('EA', share)})"
-                for seed, share in share_above_ea(which, self.ea).items()
-                if not passes("EA", share)
-            ]
+        for side, shares in self.shares.items():
+            low = [f"{seed} ({_statistic('EA', share)})" for seed, share in shares.items() if not passes("EA", share)]
             sides.append(f"{side} {', '.join(low) if low else 'none'}")
         return f"; seeds above EA in under {BEATS_EA_PROBABILITY:g} of the episodes: " + " / ".join(sides)
 
     def record(self) -> dict[str, Any]:
-        s_stat, f_stat = self.verdict_statistics(self.shipped), self.verdict_statistics(self.fresh)
+        s_stat, f_stat = self.verdict_stats["shipped"], self.verdict_stats["fresh"]
         return {
             "case": self.case,
             "iqm_shipped": self.shipped.utility_iqm().as_dict(),
@@ -132,8 +141,7 @@ class CaseCheck:
             "verdict_statistics_shipped": s_stat,
             "verdict_statistics_fresh": f_stat,
             "share_above_ea_by_seed": {
-                side: {str(seed): share for seed, share in share_above_ea(which, self.ea).items()}
-                for side, which in (("shipped", self.shipped), ("fresh", self.fresh))
+                side: {str(seed): share for seed, share in shares.items()} for side, shares in self.shares.items()
             },
             "worst_episode_utility": {
                 "shipped": self.shipped.worst_episode_utility(),
@@ -210,7 +218,7 @@ def report(agent: str, checks: Sequence[CaseCheck], command: str) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in checks:
-        s_stat, f_stat = c.verdict_statistics(c.shipped), c.verdict_statistics(c.fresh)
+        s_stat, f_stat = c.verdict_stats["shipped"], c.verdict_stats["fresh"]
         cells = {
             rule: f"{_yes(passes(rule, s_stat[rule]))} {_statistic(rule, s_stat[rule])} / "
             f"{_yes(passes(rule, f_stat[rule]))} {_statistic(rule, f_stat[rule])}"
@@ -231,12 +239,7 @@ def seed_table(checks: Sequence[CaseCheck]) -> list[str]:
     """Every seed's mean utility per case beside EA's and DA's, with its share of the episodes
     above EA in brackets (:func:`cdrl.reporting.share_above_ea`), as markdown lines: where a
     verdict turns on one seed, the seed shows."""
-    first = checks[0]
-    columns = [
-        (side, seed)
-        for side, which in (("shipped", first.shipped), ("fresh", first.fresh))
-        for seed in share_above_ea(which, first.ea)
-    ]
+    columns = [(side, seed) for side, shares in checks[0].shares.items() for seed in shares]
     lines = [
         "Each seed's mean utility per case [its share of the episodes above EA]:",
         "",
@@ -245,9 +248,8 @@ def seed_table(checks: Sequence[CaseCheck]) -> list[str]:
     ]
     for c in checks:
         cells = []
-        for which in (c.shipped, c.fresh):
-            shares = share_above_ea(which, c.ea)
-            for share, mean in zip(shares.values(), which.scores().mean(axis=1), strict=True):
+        for side, which in c.sides.items():
+            for share, mean in zip(c.shares[side].values(), which.scores().mean(axis=1), strict=True):
                 cells.append(f"{mean:.4g} [{_statistic('EA', share)}]")
         ea, da = (float(m.scores().mean()) for m in (c.ea, c.da))
         lines.append(f"| {TITLES.get(c.case, c.case)} | {ea:.4g} | {da:.4g} | " + " | ".join(cells) + " |")
